@@ -1,0 +1,130 @@
+cmake_minimum_required(VERSION 3.10)
+project(servosila_engineer)
+
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+
+find_package(catkin REQUIRED COMPONENTS
+  diagnostic_msgs
+  diagnostic_updater
+  geometry_msgs
+  message_generation
+  nav_msgs
+  nodelet
+  pluginlib
+  roscpp
+  sensor_msgs
+  std_msgs
+  tf2
+  tf2_ros
+)
+find_package(Threads REQUIRED)
+
+add_message_files(FILES MotorState.msg Telemetry.msg)
+generate_messages(DEPENDENCIES std_msgs)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES servosila_engineer_core servosila_engineer_ros
+  CATKIN_DEPENDS
+    diagnostic_msgs diagnostic_updater geometry_msgs message_runtime nav_msgs nodelet pluginlib
+    roscpp sensor_msgs std_msgs tf2 tf2_ros
+)
+
+# Our own targets are warning-free; ROS headers are included as system headers.
+set(SERVOSILA_WARNINGS -Wall -Wextra -Werror)
+include_directories(include)
+include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
+
+# --- ROS-free core: protocol, transport, teleop logic, mock robot -------------------
+add_library(servosila_engineer_core
+  src/protocol/packets.cpp
+  src/protocol/si_conversion.cpp
+  src/transport/udp_socket.cpp
+  src/teleop/drive_controller.cpp
+  src/mock/mock_robot.cpp
+)
+target_compile_options(servosila_engineer_core PRIVATE ${SERVOSILA_WARNINGS})
+target_link_libraries(servosila_engineer_core Threads::Threads)
+
+# --- ROS adapters ---------------------------------------------------------------------
+add_library(servosila_engineer_ros src/ros/teleop_bridge.cpp)
+target_compile_options(servosila_engineer_ros PRIVATE ${SERVOSILA_WARNINGS})
+add_dependencies(servosila_engineer_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
+target_link_libraries(servosila_engineer_ros servosila_engineer_core ${catkin_LIBRARIES})
+
+add_library(servosila_engineer_nodelets src/ros/teleop_bridge_nodelet.cpp)
+target_compile_options(servosila_engineer_nodelets PRIVATE ${SERVOSILA_WARNINGS})
+target_link_libraries(servosila_engineer_nodelets servosila_engineer_ros ${catkin_LIBRARIES})
+
+# --- executables ----------------------------------------------------------------------
+add_executable(teleop_bridge_node src/nodes/teleop_bridge_node.cpp)
+set_target_properties(teleop_bridge_node PROPERTIES OUTPUT_NAME teleop_bridge)
+target_link_libraries(teleop_bridge_node servosila_engineer_ros ${catkin_LIBRARIES})
+
+add_executable(square_drive_node src/nodes/square_drive_node.cpp)
+set_target_properties(square_drive_node PROPERTIES OUTPUT_NAME square_drive)
+add_dependencies(square_drive_node ${PROJECT_NAME}_generate_messages_cpp)
+target_link_libraries(square_drive_node ${catkin_LIBRARIES})
+
+# ROS-free: links the core only.
+add_executable(mock_robot src/nodes/mock_robot_main.cpp)
+target_link_libraries(mock_robot servosila_engineer_core)
+
+foreach(t teleop_bridge_node square_drive_node mock_robot)
+  target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
+endforeach()
+
+# --- install --------------------------------------------------------------------------
+install(TARGETS servosila_engineer_core servosila_engineer_ros servosila_engineer_nodelets
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
+)
+install(TARGETS teleop_bridge_node square_drive_node mock_robot
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
+)
+install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
+install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+# --- tests ----------------------------------------------------------------------------
+if(CATKIN_ENABLE_TESTING)
+  find_package(rostest REQUIRED)
+  find_package(roslaunch REQUIRED)
+
+  # Tier 1: ROS-free gtests, no roscore.
+  catkin_add_gtest(protocol_test test/unit/protocol_test.cpp)
+  target_compile_definitions(protocol_test PRIVATE SERVOSILA_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/test/data")
+  target_link_libraries(protocol_test servosila_engineer_core)
+
+  catkin_add_gtest(si_conversion_test test/unit/si_conversion_test.cpp)
+  target_link_libraries(si_conversion_test servosila_engineer_core)
+
+  catkin_add_gtest(drive_controller_test test/unit/drive_controller_test.cpp)
+  target_link_libraries(drive_controller_test servosila_engineer_core)
+
+  catkin_add_gtest(udp_mock_robot_test test/unit/udp_mock_robot_test.cpp)
+  target_link_libraries(udp_mock_robot_test servosila_engineer_core)
+
+  foreach(t protocol_test si_conversion_test drive_controller_test udp_mock_robot_test)
+    target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
+  endforeach()
+
+  # Tier 2: rostests over real UDP on loopback, the bridge as node and as nodelet.
+  add_rostest_gtest(teleop_bridge_rostest test/integration/teleop_bridge_node.test
+    test/integration/teleop_bridge_test.cpp)
+  target_compile_options(teleop_bridge_rostest PRIVATE ${SERVOSILA_WARNINGS})
+  target_compile_definitions(teleop_bridge_rostest PRIVATE
+    SERVOSILA_BRIDGE_EXE="$<TARGET_FILE:teleop_bridge_node>")
+  add_dependencies(teleop_bridge_rostest teleop_bridge_node mock_robot servosila_engineer_nodelets
+    ${PROJECT_NAME}_generate_messages_cpp)
+  target_link_libraries(teleop_bridge_rostest servosila_engineer_core ${catkin_LIBRARIES})
+  add_rostest(test/integration/teleop_bridge_nodelet.test DEPENDENCIES teleop_bridge_rostest)
+
+  roslaunch_add_file_check(launch USE_TEST_DEPENDENCIES)
+endif()

@@ -1,0 +1,36 @@
+<?xml version="1.0"?>
+<package format="3">
+  <name>servosila_engineer</name>
+  <version>0.1.0</version>
+  <description>
+    ROS 1 stack for the Servosila Engineer crawler robot: the UDP control and telemetry
+    protocol, a cmd_vel teleop bridge with watchdog and dead-reckoned odometry, and a
+    mock robot that speaks the same protocol.
+  </description>
+  <maintainer email="dev@servosila-engineer.invalid">servosila_engineer developers</maintainer>
+  <license>BSD-3-Clause</license>
+
+  <buildtool_depend>catkin</buildtool_depend>
+  <build_depend>message_generation</build_depend>
+  <exec_depend>message_runtime</exec_depend>
+
+  <depend>roscpp</depend>
+  <depend>nodelet</depend>
+  <depend>pluginlib</depend>
+  <depend>std_msgs</depend>
+  <depend>geometry_msgs</depend>
+  <depend>sensor_msgs</depend>
+  <depend>nav_msgs</depend>
+  <depend>diagnostic_msgs</depend>
+  <depend>diagnostic_updater</depend>
+  <depend>tf2</depend>
+  <depend>tf2_ros</depend>
+
+  <test_depend>rostest</test_depend>
+  <test_depend>roslaunch</test_depend>
+  <test_depend>gtest</test_depend>
+
+  <export>
+    <nodelet plugin="${prefix}/nodelet_plugins.xml"/>
+  </export>
+</package>

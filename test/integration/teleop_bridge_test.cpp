@@ -1,0 +1,642 @@
+// rostest: teleop_bridge (as node or as nodelet) against mock_robot over real UDP
+// on loopback. The mock writes every control packet it decodes to a CSV file
+// (--record) with its wall-clock receive time, which is what these tests read.
+//
+// Private parameters: mode ("node" | "nodelet"), bridge (the bridge's node name),
+// manager (nodelet manager, nodelet mode), record_file, bridge_port (the bridge's
+// ~local_port), sigint_ports (two free ports for the SIGINT test, node mode).
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+
+#include <fcntl.h>
+#include <poll.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <geometry_msgs/Twist.h>
+#include <nodelet/NodeletLoad.h>
+#include <nodelet/NodeletUnload.h>
+#include <rosgraph_msgs/Log.h>
+#include <sensor_msgs/JointState.h>
+#include <xmlrpcpp/XmlRpcClient.h>
+
+#include "servosila_engineer/Telemetry.h"
+#include "servosila_engineer/protocol/packets.h"
+#include "servosila_engineer/transport/udp_socket.h"
+
+extern char** environ;
+
+using namespace servosila_engineer;
+
+namespace
+{
+struct Record
+{
+  double t = 0.0;  // wall clock, s
+  int axes[16] = {};
+  int buttons[16] = {};
+
+  bool isZero() const
+  {
+    return std::all_of(std::begin(axes), std::end(axes), [](int a) { return a == 0; }) &&
+           std::all_of(std::begin(buttons), std::end(buttons), [](int b) { return b == 0; });
+  }
+};
+
+class BridgeTest : public ::testing::Test
+{
+protected:
+  static void SetUpTestCase()
+  {
+    ros::NodeHandle pnh("~");
+    pnh.param<std::string>("mode", mode_, "node");
+    pnh.param<std::string>("bridge", bridge_, "/teleop_bridge");
+    pnh.param<std::string>("manager", manager_, "/teleop_manager");
+    pnh.getParam("record_file", record_file_);
+    pnh.param("bridge_port", bridge_port_, 15001);
+    pnh.param("sigint_port", sigint_port_, 15010);
+  }
+
+  void SetUp() override
+  {
+    ros::NodeHandle nh;
+    cmd_pub_ = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
+    tel_sub_ = nh.subscribe("telemetry", 50, &BridgeTest::onTelemetry, this);
+    js_sub_ = nh.subscribe("joint_states", 50, &BridgeTest::onJointState, this);
+    diag_sub_ = nh.subscribe("/diagnostics", 50, &BridgeTest::onDiagnostics, this);
+    spinner_.reset(new ros::AsyncSpinner(2));
+    spinner_->start();
+    ASSERT_TRUE(waitFor([&] { return cmd_pub_.getNumSubscribers() > 0; }, 15.0)) << "the bridge never subscribed";
+    ASSERT_TRUE(waitFor([&] { return !readRecords().empty(); }, 10.0)) << "mock_robot recorded no packet in "
+                                                                        << record_file_;
+  }
+
+  void TearDown() override { spinner_->stop(); }
+
+  template <typename F>
+  static bool waitFor(F cond, double seconds)
+  {
+    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
+    while (ros::WallTime::now() < end)
+    {
+      if (cond())
+        return true;
+      ros::WallDuration(0.002).sleep();
+    }
+    return cond();
+  }
+
+  std::vector<Record> readRecords() const
+  {
+    std::vector<Record> out;
+    std::ifstream f(record_file_);
+    std::string line;
+    while (std::getline(f, line))
+    {
+      std::istringstream s(line);
+      std::string field;
+      std::vector<double> v;
+      while (std::getline(s, field, ','))
+        v.push_back(std::atof(field.c_str()));
+      if (v.size() != 35)
+        continue;  // a line being written
+      Record r;
+      r.t = v[0];
+      for (int i = 0; i < 16; ++i)
+      {
+        r.axes[i] = static_cast<int>(v[2 + i]);
+        r.buttons[i] = static_cast<int>(v[18 + i]);
+      }
+      out.push_back(r);
+    }
+    return out;
+  }
+
+  // Waits for the first record after t0 with these drive axes; returns its time
+  // (or a negative value on timeout).
+  double waitForAxes(double t0, int axis0, int axis1, double timeout, Record* found = nullptr) const
+  {
+    double when = -1.0;
+    waitFor(
+        [&] {
+          for (const Record& r : readRecords())
+            if (r.t >= t0 && r.axes[0] == axis0 && r.axes[1] == axis1)
+            {
+              when = r.t;
+              if (found)
+                *found = r;
+              return true;
+            }
+          return false;
+        },
+        timeout);
+    return when;
+  }
+
+  void publish(double v, double w)
+  {
+    geometry_msgs::Twist t;
+    t.linear.x = v;
+    t.angular.z = w;
+    cmd_pub_.publish(t);
+  }
+
+  void onTelemetry(const servosila_engineer::Telemetry::ConstPtr& m)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    telemetry_.push_back(*m);
+  }
+  void onJointState(const sensor_msgs::JointState::ConstPtr& m)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    joint_state_ = *m;
+    ++joint_states_;
+  }
+  void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& m)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    for (const auto& s : m->status)
+    {
+      if (s.name.size() >= 6 && s.name.compare(s.name.size() - 6, 6, ": link") == 0)
+      {
+        diag_.clear();
+        for (const auto& kv : s.values)
+          diag_[kv.key] = kv.value;
+        diag_level_ = s.level;
+        ++diag_count_;
+      }
+    }
+  }
+  long diagValue(const std::string& key)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    auto it = diag_.find(key);
+    return it == diag_.end() ? -1 : std::atol(it->second.c_str());
+  }
+
+  static std::string mode_, bridge_, manager_, record_file_;
+  static int bridge_port_, sigint_port_;
+
+  ros::Publisher cmd_pub_;
+  ros::Subscriber tel_sub_, js_sub_, diag_sub_;
+  std::unique_ptr<ros::AsyncSpinner> spinner_;
+  std::mutex mutex_;
+  std::vector<servosila_engineer::Telemetry> telemetry_;
+  sensor_msgs::JointState joint_state_;
+  int joint_states_ = 0;
+  std::map<std::string, std::string> diag_;
+  int diag_level_ = -1;
+  int diag_count_ = 0;
+};
+
+std::string BridgeTest::mode_, BridgeTest::bridge_, BridgeTest::manager_, BridgeTest::record_file_;
+int BridgeTest::bridge_port_ = 0, BridgeTest::sigint_port_ = 0;
+
+// Runs argv, capturing stdout+stderr; returns the exit status, or -1 on timeout
+// (the process is then killed).
+int runProcess(const std::vector<std::string>& argv, double timeout, std::string* output)
+{
+  int pipefd[2];
+  if (pipe(pipefd) != 0)
+    return -2;
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_adddup2(&fa, pipefd[1], 1);
+  posix_spawn_file_actions_adddup2(&fa, pipefd[1], 2);
+  posix_spawn_file_actions_addclose(&fa, pipefd[0]);
+  std::vector<char*> args;
+  for (const auto& a : argv)
+    args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, args[0], &fa, nullptr, args.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  close(pipefd[1]);
+  if (rc != 0)
+  {
+    close(pipefd[0]);
+    return -2;
+  }
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
+  char buf[4096];
+  int status = 0;
+  bool done = false;
+  while (!done && ros::WallTime::now() < end)
+  {
+    pollfd p{pipefd[0], POLLIN, 0};
+    if (poll(&p, 1, 50) > 0)
+    {
+      const ssize_t n = read(pipefd[0], buf, sizeof(buf));
+      if (n > 0)
+        output->append(buf, static_cast<std::size_t>(n));
+    }
+    done = waitpid(pid, &status, WNOHANG) == pid;
+  }
+  if (!done)
+  {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+    close(pipefd[0]);
+    return -1;
+  }
+  ssize_t n = 0;
+  while ((n = read(pipefd[0], buf, sizeof(buf))) > 0)
+    output->append(buf, static_cast<std::size_t>(n));
+  close(pipefd[0]);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+transport::Endpoint loopback(const char* address, std::uint16_t port)
+{
+  transport::Endpoint e;
+  EXPECT_EQ(transport::resolveIPv4(address, port, &e), "");
+  return e;
+}
+
+}  // namespace
+
+TEST_F(BridgeTest, IdleRateIsFiveHertz)
+{
+  // No cmd_vel has been published yet: the bridge sends zero packets at ~rate.
+  ros::WallDuration(3.2).sleep();
+  const auto recs = readRecords();
+  ASSERT_GE(recs.size(), 10u);
+  const double t_end = recs.back().t;
+  std::vector<double> ts;
+  for (const auto& r : recs)
+    if (r.t > t_end - 3.0)
+    {
+      EXPECT_TRUE(r.isZero());
+      ts.push_back(r.t);
+    }
+  ASSERT_GE(ts.size(), 10u);
+  const double rate = (ts.size() - 1) / (ts.back() - ts.front());
+  EXPECT_NEAR(rate, 5.0, 0.5) << ts.size() << " packets";
+}
+
+TEST_F(BridgeTest, TwistBecomesAxisValues)
+{
+  const double t0 = ros::WallTime::now().toSec();
+  Record r;
+  publish(0.3, 0.5);  // forward and left: both axes negative
+  ASSERT_GT(waitForAxes(t0, -12000, -21607, 2.0, &r), 0.0);
+  for (int i = 2; i < 16; ++i)
+    EXPECT_EQ(r.axes[i], 0) << "axis " << i;
+  for (int i = 0; i < 16; ++i)
+    EXPECT_EQ(r.buttons[i], 0) << "button " << i;
+  publish(-0.05, 0.0);  // below the 0.2 m/s floor: raised, sign kept
+  EXPECT_GT(waitForAxes(t0, 0, 14404, 2.0), 0.0);
+  publish(0.0, -0.1);  // right turn below the floor
+  EXPECT_GT(waitForAxes(t0, 4800, 0, 2.0), 0.0);
+  publish(2.0, 0.0);  // saturates
+  EXPECT_GT(waitForAxes(t0, 0, -32767, 2.0), 0.0);
+  publish(std::nan(""), 0.3);  // non-finite: stop
+  const double t1 = ros::WallTime::now().toSec();
+  EXPECT_GT(waitForAxes(t1, 0, 0, 2.0), 0.0);
+  EXPECT_TRUE(waitFor([&] { return diagValue("non-finite commands") >= 1; }, 3.0));
+  publish(0.25, 0.0);  // and it keeps working
+  EXPECT_GT(waitForAxes(t1, 0, -18005, 2.0), 0.0);
+}
+
+TEST_F(BridgeTest, NewCommandReachesRobotWithin20ms)
+{
+  std::vector<double> latencies;
+  for (int i = 0; i < 10; ++i)
+  {
+    const double v = 0.21 + 0.01 * i;  // distinct values, above the floor
+    const int units = static_cast<int>(std::lround(v * 72021.73913));
+    ros::WallDuration(0.07).sleep();  // land at different phases of the 5 Hz schedule
+    const double t0 = ros::WallTime::now().toSec();
+    publish(v, 0.0);
+    const double t = waitForAxes(t0, 0, -units, 2.0);
+    ASSERT_GT(t, 0.0) << "command " << v << " never arrived";
+    latencies.push_back(t - t0);
+  }
+  for (double l : latencies)
+    EXPECT_LT(l, 0.020) << "latency " << l * 1000 << " ms";
+  std::sort(latencies.begin(), latencies.end());
+  std::printf("command-to-mock latency: median %.2f ms, max %.2f ms\n", latencies[5] * 1000,
+              latencies.back() * 1000);
+}
+
+TEST_F(BridgeTest, WatchdogStopsAfterCmdTimeout)
+{
+  publish(0.3, 0.0);
+  const double t0 = ros::WallTime::now().toSec();
+  const double t_cmd = waitForAxes(t0 - 0.01, 0, -21607, 2.0);
+  ASSERT_GT(t_cmd, 0.0);
+  // cmd_timeout is 0.5 s: the first zero packet must come right after it, not at
+  // the next 5 Hz tick.
+  const double t_zero = waitForAxes(t_cmd + 0.001, 0, 0, 2.0);
+  ASSERT_GT(t_zero, 0.0);
+  EXPECT_GT(t_zero - t0, 0.45);
+  EXPECT_LT(t_zero - t0, 0.60);
+  EXPECT_TRUE(waitFor(
+      [&] {
+        std::lock_guard<std::mutex> l(mutex_);
+        return diag_["watchdog"] == "stopped (no recent cmd_vel)";
+      },
+      3.0));
+}
+
+TEST_F(BridgeTest, TelemetryAndJointStates)
+{
+  publish(0.3, 0.0);
+  // The mock's telemetry reports the track speeds it was commanded (end to end).
+  const bool got = waitFor(
+      [&] {
+        publish(0.3, 0.0);
+        std::lock_guard<std::mutex> l(mutex_);
+        for (const auto& t : telemetry_)
+          for (const auto& m : t.motors)
+            if (m.device_id == 8 && m.speed_command == 21607)
+              return true;
+        return false;
+      },
+      5.0);
+  EXPECT_TRUE(got) << "no telemetry with right_track speed_command 21607";
+  publish(0.0, 0.0);
+  std::lock_guard<std::mutex> l(mutex_);
+  ASSERT_FALSE(telemetry_.empty());
+  const auto& t = telemetry_.back();
+  EXPECT_EQ(t.frame_type, 2);
+  EXPECT_EQ(t.motors.size(), 10u);
+  EXPECT_GT(t.tick, 0u);
+  ASSERT_GT(joint_states_, 0);
+  const std::vector<std::string> expected{"gripper", "gripper_rotation", "elbow", "neck", "shoulder",
+                                          "waist", "right_track", "left_track", "flippers"};
+  EXPECT_EQ(joint_state_.name, expected);
+  ASSERT_EQ(joint_state_.position.size(), 9u);
+  EXPECT_DOUBLE_EQ(joint_state_.position[2], 63000.0);  // elbow at the mock's start position, raw counts
+  EXPECT_EQ(diag_level_, 0) << "link should be up";
+  EXPECT_EQ(diag_["link"], "up");
+}
+
+TEST_F(BridgeTest, GarbageAndForeignDatagramsAreCountedAndDropped)
+{
+  ASSERT_TRUE(waitFor([&] { return diagValue("malformed") >= 0; }, 5.0));
+  const long malformed0 = diagValue("malformed");
+  const long rejected0 = diagValue("rejected (foreign source)");
+  transport::UdpSocket same_host, foreign;
+  ASSERT_EQ(same_host.open(loopback("127.0.0.1", 0)), "");
+  ASSERT_EQ(foreign.open(loopback("127.0.0.2", 0)), "");
+  const auto bridge = loopback("127.0.0.1", static_cast<std::uint16_t>(bridge_port_));
+
+  protocol::TelemetryPacket p;
+  p.motor_count = 1;
+  p.motors[0].device_id = 4;
+  p.tick = 777777777;
+  auto good = protocol::encodeTelemetry(p);
+  const std::uint8_t junk[5] = {2, 0, 0, 0, 1};
+  auto wrong_type = good;
+  wrong_type[0] = 1;
+  auto too_many = good;
+  too_many[9] = 11;
+  std::vector<std::uint8_t> too_long(good.begin(), good.end());
+  too_long.resize(4000, 0xAB);  // longer than the bridge's receive buffer
+  ASSERT_EQ(same_host.sendTo(bridge, junk, sizeof(junk)), "");
+  ASSERT_EQ(same_host.sendTo(bridge, wrong_type.data(), wrong_type.size()), "");
+  ASSERT_EQ(same_host.sendTo(bridge, too_many.data(), too_many.size()), "");
+  ASSERT_EQ(same_host.sendTo(bridge, too_long.data(), too_long.size()), "");
+  ASSERT_EQ(same_host.sendTo(bridge, nullptr, 0), "");
+  // A valid packet from a foreign address is dropped...
+  p.tick = 888888888;
+  good = protocol::encodeTelemetry(p);
+  ASSERT_EQ(foreign.sendTo(bridge, good.data(), good.size()), "");
+  EXPECT_TRUE(waitFor([&] { return diagValue("malformed") >= malformed0 + 5; }, 3.0))
+      << "malformed " << diagValue("malformed") << ", was " << malformed0;
+  EXPECT_TRUE(waitFor([&] { return diagValue("rejected (foreign source)") >= rejected0 + 1; }, 3.0));
+  // ... and one from the robot's address is accepted (the check is by address).
+  p.tick = 777777777;
+  good = protocol::encodeTelemetry(p);
+  ASSERT_EQ(same_host.sendTo(bridge, good.data(), good.size()), "");
+  EXPECT_TRUE(waitFor(
+      [&] {
+        std::lock_guard<std::mutex> l(mutex_);
+        return std::any_of(telemetry_.begin(), telemetry_.end(),
+                           [](const servosila_engineer::Telemetry& t) { return t.tick == 777777777u; });
+      },
+      3.0));
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    for (const auto& t : telemetry_)
+      EXPECT_NE(t.tick, 888888888u) << "a foreign packet was published";
+    EXPECT_NE(diag_["last error"].find("telemetry packet"), std::string::npos) << diag_["last error"];
+  }
+  // The bridge keeps working: commands still reach the robot, telemetry still flows.
+  const double t0 = ros::WallTime::now().toSec();
+  publish(0.22, 0.0);
+  EXPECT_GT(waitForAxes(t0, 0, -15845, 2.0), 0.0);
+  const std::size_t n = telemetry_.size();
+  EXPECT_TRUE(waitFor(
+      [&] {
+        std::lock_guard<std::mutex> l(mutex_);
+        return telemetry_.size() > n + 1;
+      },
+      3.0));
+}
+
+TEST_F(BridgeTest, BadParameterStopsStartupNamingIt)
+{
+  struct Case
+  {
+    std::string param, value;
+  };
+  const std::vector<Case> cases{{"rate", "500"}, {"robot_port", "70000"}, {"linear_scale", "-1"},
+                                {"axis_angular", "1"}, {"cmd_timeout", "'soon'"}};
+  for (const Case& c : cases)
+  {
+    std::string out;
+    int rc = 0;
+    if (mode_ == "node")
+    {
+      rc = runProcess({SERVOSILA_BRIDGE_EXE, "__name:=bad_bridge", "_local_port:=15999", "_" + c.param + ":=" + c.value},
+                      15.0, &out);
+      EXPECT_EQ(rc, 1) << out;
+      EXPECT_NE(out.find("~" + c.param), std::string::npos) << out;
+    }
+    else
+    {
+      // The manager refuses to load it, and says why on /rosout.
+      std::vector<std::string> logs;
+      std::mutex logs_mutex;
+      ros::NodeHandle nh;
+      ros::Subscriber rosout = nh.subscribe<rosgraph_msgs::Log>(
+          "/rosout_agg", 100, [&](const rosgraph_msgs::Log::ConstPtr& m) {
+            std::lock_guard<std::mutex> l(logs_mutex);
+            logs.push_back(m->msg);
+          });
+      ros::param::set("/bad_bridge/local_port", 15999);
+      XmlRpc::XmlRpcValue value;
+      if (c.value == "'soon'")
+        value = std::string("soon");
+      else
+        value = std::atoi(c.value.c_str());
+      ros::param::set("/bad_bridge/" + c.param, value);
+      ros::ServiceClient load = nh.serviceClient<nodelet::NodeletLoad>(manager_ + "/load_nodelet");
+      nodelet::NodeletLoad srv;
+      srv.request.name = "/bad_bridge";
+      srv.request.type = "servosila_engineer/TeleopBridge";
+      ASSERT_TRUE(load.waitForExistence(ros::Duration(10.0)));
+      ASSERT_TRUE(load.call(srv));
+      EXPECT_FALSE(srv.response.success);
+      EXPECT_TRUE(waitFor(
+          [&] {
+            std::lock_guard<std::mutex> l(logs_mutex);
+            return std::any_of(logs.begin(), logs.end(),
+                               [&](const std::string& s) { return s.find("~" + c.param) != std::string::npos; });
+          },
+          5.0))
+          << "no /rosout message naming ~" << c.param;
+      ros::param::del("/bad_bridge");
+    }
+  }
+  // The bridge under test was not disturbed.
+  const double t0 = ros::WallTime::now().toSec();
+  publish(0.23, 0.0);
+  EXPECT_GT(waitForAxes(t0, 0, -16565, 2.0), 0.0);
+}
+
+TEST_F(BridgeTest, SigintSendsStopPackets)
+{
+  if (mode_ != "node")
+  {
+    SUCCEED() << "SIGINT is a property of the node process; covered in node mode";
+    return;
+  }
+  // A second bridge, pointed at a socket of this test instead of the mock.
+  transport::UdpSocket robot;
+  ASSERT_EQ(robot.open(loopback("127.0.0.1", static_cast<std::uint16_t>(sigint_port_))), "");
+  const std::vector<std::string> argv{SERVOSILA_BRIDGE_EXE, "__name:=sigint_bridge", "cmd_vel:=sigint_cmd_vel",
+                                      "_robot_address:=127.0.0.1", "_robot_port:=" + std::to_string(sigint_port_),
+                                      "_local_port:=" + std::to_string(sigint_port_ + 1), "_cmd_timeout:=5.0"};
+  std::vector<char*> args;
+  for (const auto& a : argv)
+    args.push_back(const_cast<char*>(a.c_str()));
+  args.push_back(nullptr);
+  pid_t pid = 0;
+  ASSERT_EQ(posix_spawn(&pid, args[0], nullptr, nullptr, args.data(), environ), 0);
+  ros::NodeHandle nh;
+  ros::Publisher pub = nh.advertise<geometry_msgs::Twist>("sigint_cmd_vel", 1);
+  ASSERT_TRUE(waitFor([&] { return pub.getNumSubscribers() > 0; }, 15.0));
+  geometry_msgs::Twist t;
+  t.linear.x = 0.3;
+  pub.publish(t);
+  std::uint8_t buf[512];
+  std::size_t len = 0;
+  transport::Endpoint from;
+  std::string err;
+  bool driving = false;
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(5.0);
+  while (!driving && ros::WallTime::now() < end)
+  {
+    if (robot.receive(buf, sizeof(buf), &len, &from, 100, &err) == transport::UdpSocket::RecvStatus::kData)
+    {
+      const auto d = protocol::decodeControl(buf, len);
+      driving = d.ok() && d.value.axes[1] == -21607;
+    }
+  }
+  ASSERT_TRUE(driving);
+  ASSERT_EQ(kill(pid, SIGINT), 0);
+  int status = 0;
+  int zeros_in_a_row = 0;
+  bool exited = false;
+  const ros::WallTime end2 = ros::WallTime::now() + ros::WallDuration(10.0);
+  while (ros::WallTime::now() < end2)
+  {
+    const auto st = robot.receive(buf, sizeof(buf), &len, &from, 50, &err);
+    if (st == transport::UdpSocket::RecvStatus::kData)
+    {
+      const auto d = protocol::decodeControl(buf, len);
+      ASSERT_TRUE(d.ok()) << d.reason;
+      zeros_in_a_row = (d.value.axes[1] == 0 && d.value.axes[0] == 0) ? zeros_in_a_row + 1 : 0;
+    }
+    else if (exited)
+    {
+      break;  // exited and nothing more queued
+    }
+    if (!exited && waitpid(pid, &status, WNOHANG) == pid)
+      exited = true;
+  }
+  if (!exited)
+  {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+  }
+  EXPECT_TRUE(exited);
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  EXPECT_GE(zeros_in_a_row, 3) << "the last packets before exit must be zero-speed";
+}
+
+// Last: kills the bridge under test (rosnode kill in node mode, unload in nodelet
+// mode) while it is driving; the robot must see >= 3 zero packets and then silence.
+TEST_F(BridgeTest, ZzStopOnShutdown)
+{
+  const double t0 = ros::WallTime::now().toSec();
+  publish(0.3, 0.0);
+  ASSERT_GT(waitForAxes(t0, 0, -21607, 2.0), 0.0);
+  const double t_kill = ros::WallTime::now().toSec();
+  if (mode_ == "node")
+  {
+    XmlRpc::XmlRpcValue args, result, payload;
+    args[0] = ros::this_node::getName();
+    args[1] = bridge_;
+    ASSERT_TRUE(ros::master::execute("lookupNode", args, result, payload, true));
+    const std::string uri = payload;
+    const std::size_t a = uri.find("://") + 3, b = uri.rfind(':');
+    const std::string host = uri.substr(a, b - a);
+    const int port = std::atoi(uri.substr(b + 1).c_str());
+    XmlRpc::XmlRpcClient client(host.c_str(), port, "/");
+    XmlRpc::XmlRpcValue kargs, kresult;
+    kargs[0] = ros::this_node::getName();
+    kargs[1] = std::string("rostest: rosnode kill");
+    ASSERT_TRUE(client.execute("shutdown", kargs, kresult));
+  }
+  else
+  {
+    ros::NodeHandle nh;
+    ros::ServiceClient unload = nh.serviceClient<nodelet::NodeletUnload>(manager_ + "/unload_nodelet");
+    nodelet::NodeletUnload srv;
+    srv.request.name = bridge_;
+    ASSERT_TRUE(unload.call(srv));
+    EXPECT_TRUE(srv.response.success);
+  }
+  // Wait until the mock has been silent for a second.
+  ASSERT_TRUE(waitFor(
+      [&] {
+        const auto recs = readRecords();
+        return ros::WallTime::now().toSec() - recs.back().t > 1.0;
+      },
+      10.0));
+  const auto recs = readRecords();
+  std::vector<Record> after;
+  for (const auto& r : recs)
+    if (r.t >= t_kill)
+      after.push_back(r);
+  ASSERT_GE(after.size(), 3u);
+  int trailing_zeros = 0;
+  for (auto it = after.rbegin(); it != after.rend() && it->isZero(); ++it)
+    ++trailing_zeros;
+  EXPECT_GE(trailing_zeros, 3);
+  EXPECT_LT(after.back().t - t_kill, 2.0) << "the stop came late";
+}
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "teleop_bridge_test");
+  ros::NodeHandle nh;
+  return RUN_ALL_TESTS();
+}

@@ -100,16 +100,16 @@ if(CATKIN_ENABLE_TESTING)
   # Tier 1: ROS-free gtests, no roscore.
   catkin_add_gtest(protocol_test test/unit/protocol_test.cpp)
   target_compile_definitions(protocol_test PRIVATE SERVOSILA_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/test/data")
-  target_link_libraries(protocol_test servosila_engineer_core)
+  target_link_libraries(protocol_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
   catkin_add_gtest(si_conversion_test test/unit/si_conversion_test.cpp)
-  target_link_libraries(si_conversion_test servosila_engineer_core)
+  target_link_libraries(si_conversion_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
   catkin_add_gtest(drive_controller_test test/unit/drive_controller_test.cpp)
-  target_link_libraries(drive_controller_test servosila_engineer_core)
+  target_link_libraries(drive_controller_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
   catkin_add_gtest(udp_mock_robot_test test/unit/udp_mock_robot_test.cpp)
-  target_link_libraries(udp_mock_robot_test servosila_engineer_core)
+  target_link_libraries(udp_mock_robot_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
   foreach(t protocol_test si_conversion_test drive_controller_test udp_mock_robot_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})

@@ -368,6 +368,13 @@ TEST_F(BridgeTest, TelemetryAndJointStates)
       5.0);
   EXPECT_TRUE(got) << "no telemetry with right_track speed_command 21607";
   publish(0.0, 0.0);
+  EXPECT_TRUE(waitFor(
+      [&] {
+        std::lock_guard<std::mutex> l(mutex_);
+        return diag_count_ > 0;
+      },
+      5.0))
+      << "no diagnostics from the bridge";
   std::lock_guard<std::mutex> l(mutex_);
   ASSERT_FALSE(telemetry_.empty());
   const auto& t = telemetry_.back();
@@ -462,10 +469,12 @@ TEST_F(BridgeTest, BadParameterStopsStartupNamingIt)
     int rc = 0;
     if (mode_ == "node")
     {
-      rc = runProcess({SERVOSILA_BRIDGE_EXE, "__name:=bad_bridge", "_local_port:=15999", "_" + c.param + ":=" + c.value},
+      // A node name per case: private parameters stay on the parameter server.
+      rc = runProcess({SERVOSILA_BRIDGE_EXE, "__name:=bad_bridge_" + c.param, "_local_port:=15999",
+                       "_" + c.param + ":=" + c.value},
                       15.0, &out);
-      EXPECT_EQ(rc, 1) << out;
-      EXPECT_NE(out.find("~" + c.param), std::string::npos) << out;
+      EXPECT_EQ(rc, 1) << c.param << ": " << out;
+      EXPECT_NE(out.find("~" + c.param), std::string::npos) << c.param << ": " << out;
     }
     else
     {
@@ -474,24 +483,27 @@ TEST_F(BridgeTest, BadParameterStopsStartupNamingIt)
       std::mutex logs_mutex;
       ros::NodeHandle nh;
       ros::Subscriber rosout = nh.subscribe<rosgraph_msgs::Log>(
-          "/rosout_agg", 100, [&](const rosgraph_msgs::Log::ConstPtr& m) {
+          "/rosout", 100, [&](const rosgraph_msgs::Log::ConstPtr& m) {
             std::lock_guard<std::mutex> l(logs_mutex);
             logs.push_back(m->msg);
           });
-      ros::param::set("/bad_bridge/local_port", 15999);
+      // Every node publishes /rosout; wait for the manager's connection (and more).
+      ASSERT_TRUE(waitFor([&] { return rosout.getNumPublishers() >= 2; }, 10.0)) << rosout.getNumPublishers();
+      const std::string name = "/bad_bridge_" + c.param;
+      ros::param::set(name + "/local_port", 15999);
       XmlRpc::XmlRpcValue value;
       if (c.value == "'soon'")
         value = std::string("soon");
       else
         value = std::atoi(c.value.c_str());
-      ros::param::set("/bad_bridge/" + c.param, value);
+      ros::param::set(name + "/" + c.param, value);
       ros::ServiceClient load = nh.serviceClient<nodelet::NodeletLoad>(manager_ + "/load_nodelet");
       nodelet::NodeletLoad srv;
-      srv.request.name = "/bad_bridge";
+      srv.request.name = name;
       srv.request.type = "servosila_engineer/TeleopBridge";
       ASSERT_TRUE(load.waitForExistence(ros::Duration(10.0)));
-      ASSERT_TRUE(load.call(srv));
-      EXPECT_FALSE(srv.response.success);
+      // The manager answers a failed load with a failed service call.
+      EXPECT_FALSE(load.call(srv) && srv.response.success) << c.param << " was accepted";
       EXPECT_TRUE(waitFor(
           [&] {
             std::lock_guard<std::mutex> l(logs_mutex);
@@ -500,7 +512,7 @@ TEST_F(BridgeTest, BadParameterStopsStartupNamingIt)
           },
           5.0))
           << "no /rosout message naming ~" << c.param;
-      ros::param::del("/bad_bridge");
+      ros::param::del(name);
     }
   }
   // The bridge under test was not disturbed.

@@ -99,7 +99,9 @@ TEST(MockRobot, DriveForwardAndTurn)
   {
     robot.step(0.01 * i);
     if (i % 50 == 0)
+    {
       ASSERT_TRUE(robot.handleDatagram(bytes.data(), bytes.size(), 0.01 * i, &err));
+    }
   }
   // ~0.3 m in 1 s less the acceleration ramp; straight ahead.
   EXPECT_GT(robot.x(), 0.25);

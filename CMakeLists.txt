@@ -1,5 +1,7 @@
 cmake_minimum_required(VERSION 3.10)
 project(servosila_engineer)
+# scripts/ holds the developer commands (setup, test, demo), not ROS executables:
+#catkin_lint: ignore uninstalled_script
 
 if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)
@@ -42,11 +44,11 @@ include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
 
 # --- ROS-free core: protocol, transport, teleop logic, mock robot -------------------
 add_library(servosila_engineer_core
+  src/mock/mock_robot.cpp
   src/protocol/packets.cpp
   src/protocol/si_conversion.cpp
-  src/transport/udp_socket.cpp
   src/teleop/drive_controller.cpp
-  src/mock/mock_robot.cpp
+  src/transport/udp_socket.cpp
 )
 target_compile_options(servosila_engineer_core PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_core Threads::Threads)
@@ -85,11 +87,11 @@ install(TARGETS servosila_engineer_core servosila_engineer_ros servosila_enginee
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS teleop_bridge_node square_drive_node mock_robot
+install(TARGETS mock_robot square_drive_node teleop_bridge_node
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
-install(DIRECTORY launch config DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
 # --- tests ----------------------------------------------------------------------------

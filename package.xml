@@ -3,7 +3,7 @@
   <name>servosila_engineer</name>
   <version>0.1.0</version>
   <description>
-    ROS 1 stack for the Servosila Engineer crawler robot: the UDP control and telemetry
+    Drivers and tools for the Servosila Engineer crawler robot: the UDP control and telemetry
     protocol, a cmd_vel teleop bridge with watchdog and dead-reckoned odometry, and a
     mock robot that speaks the same protocol.
   </description>

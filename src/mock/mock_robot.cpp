@@ -11,8 +11,8 @@ namespace mock
 namespace
 {
 constexpr double kAxisFull = 32767.0;
-constexpr std::uint8_t kGripper = 2, kElbow = 4, kNeck = 5, kShoulder = 6, kWaist = 7, kRightTrack = 8,
-                       kLeftTrack = 9, kFlippers = 10;
+constexpr std::uint8_t kGripper = 2, kElbow = 4, kNeck = 5, kShoulder = 6, kWaist = 7, kRightTrack = 8, kLeftTrack = 9,
+                       kFlippers = 10;
 
 bool isTrack(std::uint8_t id)
 {
@@ -39,9 +39,10 @@ std::string checkPositive(const char* name, double v)
 
 std::string validate(const MockConfig& c)
 {
-  for (const auto& f : {std::make_pair("linear_scale", c.linear_scale), std::make_pair("angular_scale", c.angular_scale),
-                        std::make_pair("track_width", c.track_width), std::make_pair("watchdog", c.watchdog),
-                        std::make_pair("track_accel", c.track_accel), std::make_pair("joint_speed", c.joint_speed)})
+  for (const auto& f :
+       {std::make_pair("linear_scale", c.linear_scale), std::make_pair("angular_scale", c.angular_scale),
+        std::make_pair("track_width", c.track_width), std::make_pair("watchdog", c.watchdog),
+        std::make_pair("track_accel", c.track_accel), std::make_pair("joint_speed", c.joint_speed)})
   {
     const std::string e = checkPositive(f.first, f.second);
     if (!e.empty())

@@ -191,8 +191,8 @@ int main(int argc, char** argv)
   }
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
-  std::printf("mock_robot: listening on %s, telemetry every %.3f s, watchdog %.3f s\n",
-              local.toString().c_str(), period, config.watchdog);
+  std::printf("mock_robot: listening on %s, telemetry every %.3f s, watchdog %.3f s\n", local.toString().c_str(),
+              period, config.watchdog);
   std::fflush(stdout);
 
   MockRobot robot(config);
@@ -286,10 +286,11 @@ int main(int argc, char** argv)
   {
     std::fclose(record);
   }
-  std::printf("mock_robot: %llu control packets, %llu malformed, %llu telemetry packets sent; pose x=%.3f m "
-              "y=%.3f m yaw=%.1f deg\n",
-              static_cast<unsigned long long>(robot.controlPackets()),
-              static_cast<unsigned long long>(robot.malformedPackets()),
-              static_cast<unsigned long long>(telemetry_sent), robot.x(), robot.y(), robot.yaw() * 180.0 / M_PI);
+  std::printf(
+      "mock_robot: %llu control packets, %llu malformed, %llu telemetry packets sent; pose x=%.3f m "
+      "y=%.3f m yaw=%.1f deg\n",
+      static_cast<unsigned long long>(robot.controlPackets()),
+      static_cast<unsigned long long>(robot.malformedPackets()), static_cast<unsigned long long>(telemetry_sent),
+      robot.x(), robot.y(), robot.yaw() * 180.0 / M_PI);
   return 0;
 }

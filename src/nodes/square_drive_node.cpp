@@ -3,6 +3,7 @@
 // arrives and the bridge's dead-reckoned pose after every leg, then stops and exits.
 #include <ros/ros.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <mutex>
@@ -70,17 +71,27 @@ void onOdom(const nav_msgs::Odometry::ConstPtr& o)
   g_have_odom = true;
 }
 
+// Publishes (v, w) at rate for exactly `seconds`: the last wait is cut short, so a
+// leg is not stretched to the next publish tick.
 bool drive(ros::Publisher& pub, double v, double w, double seconds, double rate)
 {
   geometry_msgs::Twist t;
   t.linear.x = v;
   t.angular.z = w;
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
-  ros::WallRate r(rate);
-  while (ros::ok() && ros::WallTime::now() < end)
+  while (ros::ok())
   {
     pub.publish(t);
-    r.sleep();
+    const double left = (end - ros::WallTime::now()).toSec();
+    if (left <= 0.0)
+    {
+      break;
+    }
+    ros::WallDuration(std::min(left, 1.0 / rate)).sleep();
+    if (ros::WallTime::now() >= end)
+    {
+      break;
+    }
   }
   return ros::ok();
 }

@@ -33,6 +33,7 @@ public:
     std::memcpy(&bits, &v, sizeof(bits));
     putUnsigned(bits);
   }
+
 private:
   std::uint8_t* out_;
   std::size_t pos_ = 0;
@@ -146,10 +147,10 @@ bool ControlPacket::operator==(const ControlPacket& o) const
 
 bool MotorState::operator==(const MotorState& o) const
 {
-  return device_id == o.device_id && state == o.state && mode == o.mode && position == o.position &&
-         speed == o.speed && amps == o.amps && status_bits == o.status_bits &&
-         position_command == o.position_command && speed_command == o.speed_command &&
-         amps_command == o.amps_command && fault_detected == o.fault_detected && faults_counter == o.faults_counter;
+  return device_id == o.device_id && state == o.state && mode == o.mode && position == o.position && speed == o.speed &&
+         amps == o.amps && status_bits == o.status_bits && position_command == o.position_command &&
+         speed_command == o.speed_command && amps_command == o.amps_command && fault_detected == o.fault_detected &&
+         faults_counter == o.faults_counter;
 }
 
 bool TelemetryPacket::operator==(const TelemetryPacket& o) const
@@ -212,8 +213,7 @@ Decoded<ControlPacket> decodeControl(const std::uint8_t* data, std::size_t len, 
   return d;
 }
 
-Decoded<TelemetryPacket> decodeTelemetry(const std::uint8_t* data, std::size_t len,
-                                         std::uint8_t expected_frame_type)
+Decoded<TelemetryPacket> decodeTelemetry(const std::uint8_t* data, std::size_t len, std::uint8_t expected_frame_type)
 {
   bool ok = false;
   Decoded<TelemetryPacket> d =

@@ -37,8 +37,8 @@ void readParam(const ros::NodeHandle& pnh, const std::string& name, T* value, co
   }
 }
 
-void requireRange(const ros::NodeHandle& pnh, const std::string& name, double v, double lo, double hi,
-                  bool lo_open, const char* unit)
+void requireRange(const ros::NodeHandle& pnh, const std::string& name, double v, double lo, double hi, bool lo_open,
+                  const char* unit)
 {
   const bool ok = std::isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi;
   if (!ok)
@@ -51,9 +51,7 @@ void requireRange(const ros::NodeHandle& pnh, const std::string& name, double v,
 
 }  // namespace
 
-TeleopBridge::TeleopBridge(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), private_nh_(private_nh)
-{
-}
+TeleopBridge::TeleopBridge(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), private_nh_(private_nh) {}
 
 TeleopBridge::~TeleopBridge()
 {
@@ -142,8 +140,8 @@ void TeleopBridge::start()
     return;
   }
   params_ = readParams();
-  std::string err = transport::resolveIPv4(params_.robot_address, static_cast<std::uint16_t>(params_.robot_port),
-                                           &robot_);
+  std::string err =
+      transport::resolveIPv4(params_.robot_address, static_cast<std::uint16_t>(params_.robot_port), &robot_);
   if (!err.empty())
   {
     badParam(private_nh_, "robot_address", err);
@@ -157,17 +155,15 @@ void TeleopBridge::start()
   }
   const auto& s = params_.drive.scaling;
   const auto& m = params_.drive.mapping;
-  ROS_INFO_STREAM("teleop_bridge: robot " << robot_.toString() << " from local port " << params_.local_port
-                                          << ", rate " << params_.rate << " Hz, cmd_timeout "
-                                          << params_.drive.cmd_timeout << " s, link_timeout " << params_.link_timeout
-                                          << " s, linear_scale " << s.linear_scale << " /(m/s), angular_scale "
-                                          << s.angular_scale << " /(rad/s), min_linear " << s.min_linear
-                                          << " m/s, min_angular " << s.min_angular << " rad/s, AXIS["
-                                          << m.axis_linear << "] = " << (m.invert_linear ? "-" : "+") << "v, AXIS["
-                                          << m.axis_angular << "] = " << (m.invert_angular ? "-" : "+")
-                                          << "w, frame types control " << static_cast<int>(m.frame_type)
-                                          << " telemetry " << params_.telemetry_frame_type << ", calibrated joints "
-                                          << params_.calibration.size());
+  ROS_INFO_STREAM("teleop_bridge: robot "
+                  << robot_.toString() << " from local port " << params_.local_port << ", rate " << params_.rate
+                  << " Hz, cmd_timeout " << params_.drive.cmd_timeout << " s, link_timeout " << params_.link_timeout
+                  << " s, linear_scale " << s.linear_scale << " /(m/s), angular_scale " << s.angular_scale
+                  << " /(rad/s), min_linear " << s.min_linear << " m/s, min_angular " << s.min_angular
+                  << " rad/s, AXIS[" << m.axis_linear << "] = " << (m.invert_linear ? "-" : "+") << "v, AXIS["
+                  << m.axis_angular << "] = " << (m.invert_angular ? "-" : "+") << "w, frame types control "
+                  << static_cast<int>(m.frame_type) << " telemetry " << params_.telemetry_frame_type
+                  << ", calibrated joints " << params_.calibration.size());
 
   controller_.reset(new teleop::DriveController(params_.drive));
   telemetry_pub_ = nh_.advertise<servosila_engineer::Telemetry>("telemetry", 10);
@@ -180,10 +176,12 @@ void TeleopBridge::start()
   updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_));
   updater_->setHardwareID("servosila_engineer@" + robot_.toString());
   updater_->add("link", this, &TeleopBridge::diagnose);
-  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1), [this](const ros::WallTimerEvent&) {
-    if (updater_)
-      updater_->update();
-  });
+  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
+                                           [this](const ros::WallTimerEvent&)
+                                           {
+                                             if (updater_)
+                                               updater_->update();
+                                           });
 
   start_time_ = steadyNow();
   {
@@ -195,8 +193,7 @@ void TeleopBridge::start()
   sender_ = std::thread(&TeleopBridge::sendLoop, this);
   receiver_ = std::thread(&TeleopBridge::receiveLoop, this);
   // Subscribe last: a callback may run as soon as this returns.
-  cmd_vel_sub_ = nh_.subscribe("cmd_vel", 10, &TeleopBridge::cmdVelCallback, this,
-                               ros::TransportHints().tcpNoDelay());
+  cmd_vel_sub_ = nh_.subscribe("cmd_vel", 10, &TeleopBridge::cmdVelCallback, this, ros::TransportHints().tcpNoDelay());
 }
 
 void TeleopBridge::stop()
@@ -332,12 +329,12 @@ void TeleopBridge::sendLocked(double now, bool publish)
   const double sxy = 0.05 * odometry_.distance() + 0.01;
   const double syaw = 0.05 * odometry_.turned() + 0.02 * odometry_.distance() + 0.01;
   const double unknown = 1e6;
-  odom.pose.covariance = {sxy * sxy, 0, 0, 0, 0, 0, 0, sxy * sxy, 0, 0, 0, 0, 0, 0, unknown, 0, 0, 0,
-                          0, 0, 0, unknown, 0, 0, 0, 0, 0, 0, unknown, 0, 0, 0, 0, 0, 0, syaw * syaw};
+  odom.pose.covariance = {sxy * sxy, 0, 0, 0, 0, 0, 0, sxy * sxy, 0, 0, 0, 0, 0, 0, unknown,    0, 0, 0, 0, 0, 0,
+                          unknown,   0, 0, 0, 0, 0, 0, unknown,   0, 0, 0, 0, 0, 0, syaw * syaw};
   const double sv = 0.05 * std::fabs(odometry_.v()) + 0.01;
   const double sw = 0.1 * std::fabs(odometry_.w()) + 0.01;
-  odom.twist.covariance = {sv * sv, 0, 0, 0, 0, 0, 0, 1e-4, 0, 0, 0, 0, 0, 0, unknown, 0, 0, 0,
-                           0, 0, 0, unknown, 0, 0, 0, 0, 0, 0, unknown, 0, 0, 0, 0, 0, 0, sw * sw};
+  odom.twist.covariance = {sv * sv, 0, 0, 0,       0, 0, 0, 1e-4, 0, 0, 0,       0, 0, 0, unknown, 0, 0, 0,
+                           0,       0, 0, unknown, 0, 0, 0, 0,    0, 0, unknown, 0, 0, 0, 0,       0, 0, sw * sw};
   odom_pub_.publish(odom);
   if (tf_)
   {

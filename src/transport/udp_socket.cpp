@@ -157,8 +157,8 @@ std::string UdpSocket::sendTo(const Endpoint& to, const std::uint8_t* data, std:
   return std::string();
 }
 
-UdpSocket::RecvStatus UdpSocket::receive(std::uint8_t* buffer, std::size_t capacity, std::size_t* len,
-                                         Endpoint* from, int timeout_ms, std::string* error)
+UdpSocket::RecvStatus UdpSocket::receive(std::uint8_t* buffer, std::size_t capacity, std::size_t* len, Endpoint* from,
+                                         int timeout_ms, std::string* error)
 {
   if (fd_ < 0)
   {

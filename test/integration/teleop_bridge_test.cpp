@@ -79,8 +79,8 @@ protected:
     spinner_.reset(new ros::AsyncSpinner(2));
     spinner_->start();
     ASSERT_TRUE(waitFor([&] { return cmd_pub_.getNumSubscribers() > 0; }, 15.0)) << "the bridge never subscribed";
-    ASSERT_TRUE(waitFor([&] { return !readRecords().empty(); }, 10.0)) << "mock_robot recorded no packet in "
-                                                                        << record_file_;
+    ASSERT_TRUE(waitFor([&] { return !readRecords().empty(); }, 10.0))
+        << "mock_robot recorded no packet in " << record_file_;
   }
 
   void TearDown() override { spinner_->stop(); }
@@ -130,7 +130,8 @@ protected:
   {
     double when = -1.0;
     waitFor(
-        [&] {
+        [&]
+        {
           for (const Record& r : readRecords())
             if (r.t >= t0 && r.axes[0] == axis0 && r.axes[1] == axis1)
             {
@@ -327,8 +328,7 @@ TEST_F(BridgeTest, NewCommandReachesRobotWithin20ms)
   for (double l : latencies)
     EXPECT_LT(l, 0.020) << "latency " << l * 1000 << " ms";
   std::sort(latencies.begin(), latencies.end());
-  std::printf("command-to-mock latency: median %.2f ms, max %.2f ms\n", latencies[5] * 1000,
-              latencies.back() * 1000);
+  std::printf("command-to-mock latency: median %.2f ms, max %.2f ms\n", latencies[5] * 1000, latencies.back() * 1000);
 }
 
 TEST_F(BridgeTest, WatchdogStopsAfterCmdTimeout)
@@ -344,7 +344,8 @@ TEST_F(BridgeTest, WatchdogStopsAfterCmdTimeout)
   EXPECT_GT(t_zero - t0, 0.45);
   EXPECT_LT(t_zero - t0, 0.60);
   EXPECT_TRUE(waitFor(
-      [&] {
+      [&]
+      {
         std::lock_guard<std::mutex> l(mutex_);
         return diag_["watchdog"] == "stopped (no recent cmd_vel)";
       },
@@ -356,7 +357,8 @@ TEST_F(BridgeTest, TelemetryAndJointStates)
   publish(0.3, 0.0);
   // The mock's telemetry reports the track speeds it was commanded (end to end).
   const bool got = waitFor(
-      [&] {
+      [&]
+      {
         publish(0.3, 0.0);
         std::lock_guard<std::mutex> l(mutex_);
         for (const auto& t : telemetry_)
@@ -369,7 +371,8 @@ TEST_F(BridgeTest, TelemetryAndJointStates)
   EXPECT_TRUE(got) << "no telemetry with right_track speed_command 21607";
   publish(0.0, 0.0);
   EXPECT_TRUE(waitFor(
-      [&] {
+      [&]
+      {
         std::lock_guard<std::mutex> l(mutex_);
         return diag_count_ > 0;
       },
@@ -382,8 +385,8 @@ TEST_F(BridgeTest, TelemetryAndJointStates)
   EXPECT_EQ(t.motors.size(), 10u);
   EXPECT_GT(t.tick, 0u);
   ASSERT_GT(joint_states_, 0);
-  const std::vector<std::string> expected{"gripper", "gripper_rotation", "elbow", "neck", "shoulder",
-                                          "waist", "right_track", "left_track", "flippers"};
+  const std::vector<std::string> expected{"gripper", "gripper_rotation", "elbow",      "neck",    "shoulder",
+                                          "waist",   "right_track",      "left_track", "flippers"};
   EXPECT_EQ(joint_state_.name, expected);
   ASSERT_EQ(joint_state_.position.size(), 9u);
   EXPECT_DOUBLE_EQ(joint_state_.position[2], 63000.0);  // elbow at the mock's start position, raw counts
@@ -430,7 +433,8 @@ TEST_F(BridgeTest, GarbageAndForeignDatagramsAreCountedAndDropped)
   good = protocol::encodeTelemetry(p);
   ASSERT_EQ(same_host.sendTo(bridge, good.data(), good.size()), "");
   EXPECT_TRUE(waitFor(
-      [&] {
+      [&]
+      {
         std::lock_guard<std::mutex> l(mutex_);
         return std::any_of(telemetry_.begin(), telemetry_.end(),
                            [](const servosila_engineer::Telemetry& t) { return t.tick == 777777777u; });
@@ -448,7 +452,8 @@ TEST_F(BridgeTest, GarbageAndForeignDatagramsAreCountedAndDropped)
   EXPECT_GT(waitForAxes(t0, 0, -15845, 2.0), 0.0);
   const std::size_t n = telemetry_.size();
   EXPECT_TRUE(waitFor(
-      [&] {
+      [&]
+      {
         std::lock_guard<std::mutex> l(mutex_);
         return telemetry_.size() > n + 1;
       },
@@ -461,8 +466,11 @@ TEST_F(BridgeTest, BadParameterStopsStartupNamingIt)
   {
     std::string param, value;
   };
-  const std::vector<Case> cases{{"rate", "500"}, {"robot_port", "70000"}, {"linear_scale", "-1"},
-                                {"axis_angular", "1"}, {"cmd_timeout", "'soon'"}};
+  const std::vector<Case> cases{{"rate", "500"},
+                                {"robot_port", "70000"},
+                                {"linear_scale", "-1"},
+                                {"axis_angular", "1"},
+                                {"cmd_timeout", "'soon'"}};
   for (const Case& c : cases)
   {
     std::string out;
@@ -470,9 +478,9 @@ TEST_F(BridgeTest, BadParameterStopsStartupNamingIt)
     if (mode_ == "node")
     {
       // A node name per case: private parameters stay on the parameter server.
-      rc = runProcess({SERVOSILA_BRIDGE_EXE, "__name:=bad_bridge_" + c.param, "_local_port:=15999",
-                       "_" + c.param + ":=" + c.value},
-                      15.0, &out);
+      rc = runProcess(
+          {SERVOSILA_BRIDGE_EXE, "__name:=bad_bridge_" + c.param, "_local_port:=15999", "_" + c.param + ":=" + c.value},
+          15.0, &out);
       EXPECT_EQ(rc, 1) << c.param << ": " << out;
       EXPECT_NE(out.find("~" + c.param), std::string::npos) << c.param << ": " << out;
     }
@@ -482,11 +490,12 @@ TEST_F(BridgeTest, BadParameterStopsStartupNamingIt)
       std::vector<std::string> logs;
       std::mutex logs_mutex;
       ros::NodeHandle nh;
-      ros::Subscriber rosout = nh.subscribe<rosgraph_msgs::Log>(
-          "/rosout", 100, [&](const rosgraph_msgs::Log::ConstPtr& m) {
-            std::lock_guard<std::mutex> l(logs_mutex);
-            logs.push_back(m->msg);
-          });
+      ros::Subscriber rosout = nh.subscribe<rosgraph_msgs::Log>("/rosout", 100,
+                                                                [&](const rosgraph_msgs::Log::ConstPtr& m)
+                                                                {
+                                                                  std::lock_guard<std::mutex> l(logs_mutex);
+                                                                  logs.push_back(m->msg);
+                                                                });
       // Every node publishes /rosout; wait for the manager's connection (and more).
       ASSERT_TRUE(waitFor([&] { return rosout.getNumPublishers() >= 2; }, 10.0)) << rosout.getNumPublishers();
       const std::string name = "/bad_bridge_" + c.param;
@@ -505,7 +514,8 @@ TEST_F(BridgeTest, BadParameterStopsStartupNamingIt)
       // The manager answers a failed load with a failed service call.
       EXPECT_FALSE(load.call(srv) && srv.response.success) << c.param << " was accepted";
       EXPECT_TRUE(waitFor(
-          [&] {
+          [&]
+          {
             std::lock_guard<std::mutex> l(logs_mutex);
             return std::any_of(logs.begin(), logs.end(),
                                [&](const std::string& s) { return s.find("~" + c.param) != std::string::npos; });
@@ -531,9 +541,13 @@ TEST_F(BridgeTest, SigintSendsStopPackets)
   // A second bridge, pointed at a socket of this test instead of the mock.
   transport::UdpSocket robot;
   ASSERT_EQ(robot.open(loopback("127.0.0.1", static_cast<std::uint16_t>(sigint_port_))), "");
-  const std::vector<std::string> argv{SERVOSILA_BRIDGE_EXE, "__name:=sigint_bridge", "cmd_vel:=sigint_cmd_vel",
-                                      "_robot_address:=127.0.0.1", "_robot_port:=" + std::to_string(sigint_port_),
-                                      "_local_port:=" + std::to_string(sigint_port_ + 1), "_cmd_timeout:=5.0"};
+  const std::vector<std::string> argv{SERVOSILA_BRIDGE_EXE,
+                                      "__name:=sigint_bridge",
+                                      "cmd_vel:=sigint_cmd_vel",
+                                      "_robot_address:=127.0.0.1",
+                                      "_robot_port:=" + std::to_string(sigint_port_),
+                                      "_local_port:=" + std::to_string(sigint_port_ + 1),
+                                      "_cmd_timeout:=5.0"};
   std::vector<char*> args;
   for (const auto& a : argv)
     args.push_back(const_cast<char*>(a.c_str()));
@@ -627,7 +641,8 @@ TEST_F(BridgeTest, ZzStopOnShutdown)
   }
   // Wait until the mock has been silent for a second.
   ASSERT_TRUE(waitFor(
-      [&] {
+      [&]
+      {
         const auto recs = readRecords();
         return ros::WallTime::now().toSec() - recs.back().t > 1.0;
       },

@@ -36,9 +36,9 @@ struct MockConfig
   /// m; the default makes a pure turn of angular_scale units move each track at
   /// angular_scale units, i.e. 2 * angular_scale / linear_scale = 0.666 m.
   double track_width = 2.0 * 24000.0 / 72021.73913;
-  double watchdog = 1.0;             ///< s
-  double track_accel = 150000.0;     ///< API units per s^2 (0 to full in ~0.2 s)
-  double joint_speed = 6000.0;       ///< encoder counts per s at full stick (~33 deg/s)
+  double watchdog = 1.0;          ///< s
+  double track_accel = 150000.0;  ///< API units per s^2 (0 to full in ~0.2 s)
+  double joint_speed = 6000.0;    ///< encoder counts per s at full stick (~33 deg/s)
 };
 
 /// Returns an empty string if valid, else the first bad field and why.

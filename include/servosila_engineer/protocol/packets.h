@@ -35,9 +35,9 @@ constexpr std::uint8_t kDefaultTelemetryFrameType = 2;
 struct ControlPacket
 {
   std::uint8_t frame_type = kDefaultControlFrameType;
-  std::array<std::int16_t, kNumAxes> axes{};       ///< game-pad stick values
+  std::array<std::int16_t, kNumAxes> axes{};        ///< game-pad stick values
   std::array<std::uint8_t, kNumButtons> buttons{};  ///< game-pad buttons, 0 or 1
-  double video_bitrate = 0.0;  ///< "video bit rate / telemetry"; the clients send 0.0
+  double video_bitrate = 0.0;                       ///< "video bit rate / telemetry"; the clients send 0.0
 
   bool operator==(const ControlPacket& o) const;
   bool operator!=(const ControlPacket& o) const { return !(*this == o); }

@@ -32,7 +32,7 @@ struct TeleopBridgeParams
   std::string robot_address = "10.42.0.1";
   int robot_port = 10000;
   int local_port = 10001;
-  double rate = 5.0;  // Hz
+  double rate = 5.0;          // Hz
   double link_timeout = 2.5;  // s
   int telemetry_frame_type = protocol::kDefaultTelemetryFrameType;
   std::string odom_frame = "odom";

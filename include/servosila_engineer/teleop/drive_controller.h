@@ -19,11 +19,11 @@ public:
   /// (v, w) the speeds in effect from t on. The first call only sets the time.
   void update(double t, double v, double w);
 
-  double x() const { return x_; }    ///< m, odom frame
-  double y() const { return y_; }    ///< m
-  double yaw() const { return yaw_; }  ///< rad, wrapped to (-pi, pi]
-  double v() const { return v_; }    ///< m/s, in effect now
-  double w() const { return w_; }    ///< rad/s
+  double x() const { return x_; }                ///< m, odom frame
+  double y() const { return y_; }                ///< m
+  double yaw() const { return yaw_; }            ///< rad, wrapped to (-pi, pi]
+  double v() const { return v_; }                ///< m/s, in effect now
+  double w() const { return w_; }                ///< rad/s
   double distance() const { return distance_; }  ///< m travelled, |ds| summed
   double turned() const { return turned_; }      ///< rad turned, |dyaw| summed
 

@@ -77,7 +77,11 @@ target_link_libraries(square_drive_node ${catkin_LIBRARIES})
 add_executable(mock_robot src/nodes/mock_robot_main.cpp)
 target_link_libraries(mock_robot servosila_engineer_core)
 
-foreach(t teleop_bridge_node square_drive_node mock_robot)
+# Benchmark (bench/run): plays the robot and measures the bridge.
+add_executable(teleop_bench bench/teleop_bench.cpp)
+target_link_libraries(teleop_bench servosila_engineer_core ${catkin_LIBRARIES})
+
+foreach(t mock_robot square_drive_node teleop_bench teleop_bridge_node)
   target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
 endforeach()
 

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 #include <stdexcept>
 
@@ -155,15 +156,16 @@ void TeleopBridge::start()
   }
   const auto& s = params_.drive.scaling;
   const auto& m = params_.drive.mapping;
-  ROS_INFO_STREAM("teleop_bridge: robot "
-                  << robot_.toString() << " from local port " << params_.local_port << ", rate " << params_.rate
-                  << " Hz, cmd_timeout " << params_.drive.cmd_timeout << " s, link_timeout " << params_.link_timeout
-                  << " s, linear_scale " << s.linear_scale << " /(m/s), angular_scale " << s.angular_scale
-                  << " /(rad/s), min_linear " << s.min_linear << " m/s, min_angular " << s.min_angular
-                  << " rad/s, AXIS[" << m.axis_linear << "] = " << (m.invert_linear ? "-" : "+") << "v, AXIS["
-                  << m.axis_angular << "] = " << (m.invert_angular ? "-" : "+") << "w, frame types control "
-                  << static_cast<int>(m.frame_type) << " telemetry " << params_.telemetry_frame_type
-                  << ", calibrated joints " << params_.calibration.size());
+  ROS_INFO_STREAM(
+      std::setprecision(10) << "teleop_bridge: robot " << robot_.toString() << " from local port " << params_.local_port
+                            << ", rate " << params_.rate << " Hz, cmd_timeout " << params_.drive.cmd_timeout
+                            << " s, link_timeout " << params_.link_timeout << " s, linear_scale " << s.linear_scale
+                            << " /(m/s), angular_scale " << s.angular_scale << " /(rad/s), min_linear " << s.min_linear
+                            << " m/s, min_angular " << s.min_angular << " rad/s, AXIS[" << m.axis_linear
+                            << "] = " << (m.invert_linear ? "-" : "+") << "v, AXIS[" << m.axis_angular
+                            << "] = " << (m.invert_angular ? "-" : "+") << "w, frame types control "
+                            << static_cast<int>(m.frame_type) << " telemetry " << params_.telemetry_frame_type
+                            << ", calibrated joints " << params_.calibration.size());
 
   controller_.reset(new teleop::DriveController(params_.drive));
   telemetry_pub_ = nh_.advertise<servosila_engineer::Telemetry>("telemetry", 10);

@@ -91,7 +91,7 @@ install(TARGETS servosila_engineer_core servosila_engineer_ros servosila_enginee
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS mock_robot square_drive_node teleop_bridge_node
+install(TARGETS mock_robot square_drive_node teleop_bench teleop_bridge_node
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})

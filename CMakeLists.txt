@@ -100,8 +100,10 @@ install(FILES nodelet_plugins.xml DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION
 
 # --- tests ----------------------------------------------------------------------------
 if(CATKIN_ENABLE_TESTING)
-  find_package(rostest REQUIRED)
   find_package(roslaunch REQUIRED)
+  find_package(rosgraph_msgs REQUIRED)
+  find_package(rostest REQUIRED)
+  include_directories(SYSTEM ${rosgraph_msgs_INCLUDE_DIRS})
 
   # Tier 1: ROS-free gtests, no roscore.
   catkin_add_gtest(protocol_test test/unit/protocol_test.cpp)

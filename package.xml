@@ -26,6 +26,7 @@
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
 
+  <test_depend>rosgraph_msgs</test_depend>
   <test_depend>rostest</test_depend>
   <test_depend>roslaunch</test_depend>
   <test_depend>gtest</test_depend>

@@ -101,6 +101,9 @@ void serve(transport::UdpSocket& sock, double seconds, ros::Publisher* pub, doub
   {
     if (pub && now() >= next_cmd)
     {
+      // Alternating values: every message is a new command, so every one is sent
+      // (the worst case; a repeated command only refreshes the watchdog).
+      t.linear.x = t.linear.x == 0.3 ? 0.31 : 0.3;
       pub->publish(t);
       next_cmd += 1.0 / cmd_rate;
     }
@@ -216,8 +219,8 @@ int main(int argc, char** argv)
     w0 = now();
     serve(sock, cpu_seconds, &pub, 100.0);
     busy.push_back(100.0 * (cpuSeconds(pid) - c0) / (now() - w0));
-    std::printf("  run %d: idle (5 Hz packets) %.2f %%   cmd_vel at 100 Hz %.2f %%\n", run + 1, idle.back(),
-                busy.back());
+    std::printf("  run %d: idle (5 Hz packets) %.2f %%   cmd_vel at 100 Hz, each one new %.2f %%\n", run + 1,
+                idle.back(), busy.back());
     std::fflush(stdout);
   }
   std::printf("  median of %zu runs: idle %.2f %%   cmd_vel at 100 Hz %.2f %%\n", idle.size(), median(idle),

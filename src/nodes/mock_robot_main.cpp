@@ -63,7 +63,7 @@ bool parseNumber(const std::string& name, const char* text, double* out)
 bool parseFrameType(const std::string& name, const char* text, std::uint8_t* out)
 {
   double v = 0;
-  if (!parseNumber(name, text, &v) || v < 0 || v > 255 || v != static_cast<int>(v))
+  if (!parseNumber(name, text, &v) || !(v >= 0 && v <= 255) || v != std::floor(v))
   {
     std::cerr << "mock_robot: " << name << " must be an integer in 0..255\n";
     return false;
@@ -145,7 +145,7 @@ int main(int argc, char** argv)
   {
     config.track_width = 2.0 * config.angular_scale / config.linear_scale;
   }
-  if (port < 1 || port > 65535 || port != static_cast<int>(port))
+  if (!(port >= 1 && port <= 65535) || port != std::floor(port))
   {
     std::cerr << "mock_robot: --port " << port << " must be an integer in 1..65535\n";
     return 2;

@@ -1,11 +1,16 @@
 // teleop_bridge as a stand-alone node; the work is in TeleopBridge.
 #include <ros/ros.h>
 
+#include <csignal>
+
 #include "servosila_engineer/ros/teleop_bridge.h"
 
 int main(int argc, char** argv)
 {
   ros::init(argc, argv, "teleop_bridge");
+  // SIGINT is roscpp's; SIGTERM (systemd, docker, roslaunch's escalation) too gets
+  // the orderly shutdown with its zero-speed packets.
+  std::signal(SIGTERM, [](int) { ros::requestShutdown(); });
   servosila_engineer::TeleopBridge bridge(ros::NodeHandle(), ros::NodeHandle("~"));
   try
   {

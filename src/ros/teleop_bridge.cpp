@@ -175,7 +175,8 @@ void TeleopBridge::start()
   {
     tf_.reset(new tf2_ros::TransformBroadcaster());
   }
-  updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_));
+  // Named after this bridge, not the process: as a nodelet the process is the manager.
+  updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));
   updater_->setHardwareID("servosila_engineer@" + robot_.toString());
   updater_->add("link", this, &TeleopBridge::diagnose);
   diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
@@ -206,7 +207,12 @@ void TeleopBridge::stop()
   }
   cmd_vel_sub_.shutdown();
   diagnostics_timer_.stop();
-  running_ = false;
+  {
+    // Under the mutex, so the sender cannot miss the wake-up between its check of
+    // running_ and its wait.
+    std::lock_guard<std::mutex> lock(mutex_);
+    running_ = false;
+  }
   wake_.notify_all();
   if (sender_.joinable())
   {
@@ -248,7 +254,14 @@ void TeleopBridge::cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg)
     {
       last_error_ = "non-finite cmd_vel: stopped";
     }
-    sendLocked(now, true);
+    // A changed command goes out at once; a repeated one only refreshes the
+    // watchdog and rides the ~rate schedule, so a 100 Hz cmd_vel stream does not
+    // become a 100 Hz packet stream unless the command really changes that fast.
+    if (controller_->packet() != last_sent_)
+    {
+      sendLocked(now, true);
+      next_send_ = now + 1.0 / params_.rate;
+    }
   }
   wake_.notify_all();  // the watchdog deadline moved
   if (out.rejected)
@@ -270,16 +283,18 @@ void TeleopBridge::sendLoop()
     {
       ROS_WARN("teleop_bridge: no cmd_vel for %.3f s: stopping", params_.drive.cmd_timeout);
       sendLocked(now, true);
+      next_send_ = now + period;
     }
     else if (now >= next_send_)
     {
       sendLocked(now, true);
-    }
-    // Keep a fixed schedule unless a command was sent in between (sendLocked
-    // re-arms next_send_ one period after every send).
-    if (next_send_ <= now)
-    {
-      next_send_ = now + period;
+      // A fixed schedule, so wake-up latency does not accumulate; after a stall
+      // (more than a period behind) it restarts from now instead of bursting.
+      next_send_ += period;
+      if (next_send_ <= now)
+      {
+        next_send_ = now + period;
+      }
     }
     double deadline = next_send_;
     if (!controller_->timedOut())
@@ -298,14 +313,16 @@ void TeleopBridge::sendLocked(double now, bool publish)
   if (err.empty())
   {
     ++packets_sent_;
+    last_sent_ = controller_->packet();
+    odometry_.update(now, controller_->sentLinear(), controller_->sentAngular());
   }
   else
   {
+    // The robot keeps executing what it last received.
     last_error_ = err;
+    odometry_.update(now, odometry_.v(), odometry_.w());
     ROS_WARN_THROTTLE(5.0, "teleop_bridge: %s", err.c_str());
   }
-  next_send_ = now + 1.0 / params_.rate;
-  odometry_.update(now, controller_->sentLinear(), controller_->sentAngular());
   if (!publish)
   {
     return;

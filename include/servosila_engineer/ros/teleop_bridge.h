@@ -80,11 +80,12 @@ private:
   transport::Endpoint robot_;
   transport::UdpSocket socket_;
 
-  std::mutex mutex_;  // guards controller_, odometry_, next_send_, last_error_, socket_ sends
+  std::mutex mutex_;  // guards controller_, odometry_, next_send_, last_sent_, last_error_, sends
   std::condition_variable wake_;
   std::unique_ptr<teleop::DriveController> controller_;
   teleop::DeadReckoning odometry_;
   double next_send_ = 0.0;
+  protocol::ControlPacket last_sent_;  // the last packet that went out
   std::string last_error_;
 
   std::atomic<bool> running_{false};

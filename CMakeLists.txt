@@ -31,7 +31,7 @@ generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES servosila_engineer_core servosila_engineer_ros
+  LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_ros
   CATKIN_DEPENDS
     diagnostic_msgs diagnostic_updater geometry_msgs message_runtime nav_msgs nodelet pluginlib
     roscpp sensor_msgs std_msgs tf2 tf2_ros
@@ -52,6 +52,16 @@ add_library(servosila_engineer_core
 )
 target_compile_options(servosila_engineer_core PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_core Threads::Threads)
+
+# --- ROS-free camera core: V4L2 capture, replay, V4L2 output (the test producer) ---
+add_library(servosila_engineer_camera
+  src/camera/pixel_format.cpp
+  src/camera/replay_source.cpp
+  src/camera/v4l2_capture.cpp
+  src/camera/v4l2_output.cpp
+)
+target_compile_options(servosila_engineer_camera PRIVATE ${SERVOSILA_WARNINGS})
+target_link_libraries(servosila_engineer_camera Threads::Threads)
 
 # --- ROS adapters ---------------------------------------------------------------------
 add_library(servosila_engineer_ros src/ros/teleop_bridge.cpp)
@@ -86,7 +96,7 @@ foreach(t mock_robot square_drive_node teleop_bench teleop_bridge_node)
 endforeach()
 
 # --- install --------------------------------------------------------------------------
-install(TARGETS servosila_engineer_core servosila_engineer_ros servosila_engineer_nodelets
+install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engineer_nodelets servosila_engineer_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
@@ -119,7 +129,16 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(udp_mock_robot_test test/unit/udp_mock_robot_test.cpp)
   target_link_libraries(udp_mock_robot_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
-  foreach(t protocol_test si_conversion_test drive_controller_test udp_mock_robot_test)
+  catkin_add_gtest(camera_test test/unit/camera_test.cpp)
+  target_link_libraries(camera_test servosila_engineer_camera ${GTEST_MAIN_LIBRARIES})
+
+  # Tier 3: on real V4L2 devices, run inside scripts/v4l2-guest (skips elsewhere).
+  catkin_add_executable_with_gtest(v4l2_capture_test test/v4l2/v4l2_capture_test.cpp EXCLUDE_FROM_ALL)
+  target_link_libraries(v4l2_capture_test servosila_engineer_camera ${GTEST_MAIN_LIBRARIES})
+  add_dependencies(tests v4l2_capture_test)
+
+  foreach(t camera_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+      v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()
 

@@ -1,0 +1,68 @@
+// FrameSource over a V4L2 capture device with mmap'd buffers. ROS-free; one
+// instance per device, no global state.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "servosila_engineer/camera/frame_source.h"
+
+namespace servosila_engineer
+{
+namespace camera
+{
+class V4L2Capture : public FrameSource
+{
+public:
+  explicit V4L2Capture(const CaptureConfig& config);
+  ~V4L2Capture() override;
+  V4L2Capture(const V4L2Capture&) = delete;
+  V4L2Capture& operator=(const V4L2Capture&) = delete;
+
+  /// QUERYCAP (capture + streaming required), S_FMT (an adjusted format is an error
+  /// listing what the device offers), S_PARM for fps, REQBUFS + mmap.
+  std::string open() override;
+  void close() override;
+  bool isOpen() const override { return fd_ >= 0; }
+  std::string start() override;
+  std::string stop() override;
+  bool streaming() const override { return streaming_; }
+  GrabResult grab(int timeout_ms, const FrameCallback& callback, std::string* error) override;
+  FrameFormat format() const override { return format_; }
+  CaptureStats stats() const override { return stats_; }
+  std::string notes() const override { return notes_; }
+
+  /// The device's formats and frame sizes, e.g. "YUYV 640x480 1280x720; GREY 640x480".
+  std::string describeFormats() const;
+
+  /// A control by its name as the driver reports it (VIDIOC_QUERY_EXT_CTRL), in
+  /// lower case with non-alphanumerics as '_' ("Brightness" -> brightness,
+  /// "White Balance Automatic" -> white_balance_automatic). "" on success.
+  std::string setControl(const std::string& name, std::int64_t value);
+  /// Names and current values of the device's integer, boolean and menu controls.
+  std::vector<std::pair<std::string, std::int64_t>> listControls() const;
+
+private:
+  struct Buffer
+  {
+    void* start = nullptr;
+    std::size_t length = 0;
+  };
+  std::string fail(const std::string& what);
+  int xioctl(unsigned long request, void* arg) const;
+  void unmapBuffers();
+
+  CaptureConfig config_;
+  int fd_ = -1;
+  bool streaming_ = false;
+  std::vector<Buffer> buffers_;
+  FrameFormat format_;
+  CaptureStats stats_;
+  std::string notes_;
+  bool have_sequence_ = false;
+  std::uint32_t last_sequence_ = 0;
+};
+
+}  // namespace camera
+}  // namespace servosila_engineer

@@ -1,0 +1,499 @@
+#include "servosila_engineer/camera/v4l2_capture.h"
+
+#include <fcntl.h>
+#include <linux/videodev2.h>
+#include <poll.h>
+#include <sys/ioctl.h>
+#include <sys/mman.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <ctime>
+#include <sstream>
+
+#include "servosila_engineer/camera/pixel_format.h"
+
+namespace servosila_engineer
+{
+namespace camera
+{
+namespace
+{
+double seconds(clockid_t id)
+{
+  timespec ts{};
+  clock_gettime(id, &ts);
+  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
+}
+
+std::string controlKey(const char* name)
+{
+  std::string k;
+  for (const char* p = name; *p != '\0'; ++p)
+  {
+    const char c = *p;
+    if ((c >= 'a' && c <= 'z') || (c >= '0' && c <= '9'))
+      k += c;
+    else if (c >= 'A' && c <= 'Z')
+      k += static_cast<char>(c - 'A' + 'a');
+    else if (!k.empty() && k.back() != '_')
+      k += '_';
+  }
+  while (!k.empty() && k.back() == '_')
+    k.pop_back();
+  return k;
+}
+
+}  // namespace
+
+double MonotonicToRealtime::monotonicNow()
+{
+  return seconds(CLOCK_MONOTONIC);
+}
+
+double MonotonicToRealtime::realtimeNow()
+{
+  return seconds(CLOCK_REALTIME);
+}
+
+double MonotonicToRealtime::offsetNow()
+{
+  // The realtime read sits between two monotonic reads; the pair with the smallest
+  // gap bounds the error best (a preemption between reads widens the gap).
+  double best_gap = 1e9, best = 0.0;
+  for (int i = 0; i < 3; ++i)
+  {
+    const double m1 = seconds(CLOCK_MONOTONIC);
+    const double r = seconds(CLOCK_REALTIME);
+    const double m2 = seconds(CLOCK_MONOTONIC);
+    if (m2 - m1 < best_gap)
+    {
+      best_gap = m2 - m1;
+      best = r - 0.5 * (m1 + m2);
+    }
+  }
+  return best;
+}
+
+V4L2Capture::V4L2Capture(const CaptureConfig& config) : config_(config) {}
+
+V4L2Capture::~V4L2Capture()
+{
+  close();
+}
+
+int V4L2Capture::xioctl(unsigned long request, void* arg) const
+{
+  int r = 0;
+  do
+  {
+    r = ::ioctl(fd_, request, arg);
+  } while (r == -1 && errno == EINTR);
+  return r;
+}
+
+std::string V4L2Capture::fail(const std::string& what)
+{
+  const std::string e = config_.device + ": " + what;
+  close();
+  return e;
+}
+
+std::string V4L2Capture::describeFormats() const
+{
+  std::ostringstream s;
+  v4l2_fmtdesc fd{};
+  fd.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  for (fd.index = 0; xioctl(VIDIOC_ENUM_FMT, &fd) == 0; ++fd.index)
+  {
+    s << (fd.index ? "; " : "") << fourccToString(fd.pixelformat);
+    v4l2_frmsizeenum fs{};
+    fs.pixel_format = fd.pixelformat;
+    for (fs.index = 0; xioctl(VIDIOC_ENUM_FRAMESIZES, &fs) == 0; ++fs.index)
+    {
+      if (fs.type == V4L2_FRMSIZE_TYPE_DISCRETE)
+      {
+        s << ' ' << fs.discrete.width << 'x' << fs.discrete.height;
+      }
+      else
+      {
+        s << ' ' << fs.stepwise.min_width << 'x' << fs.stepwise.min_height << ".." << fs.stepwise.max_width << 'x'
+          << fs.stepwise.max_height;
+        break;
+      }
+      if (fs.index >= 16)
+      {
+        s << " ...";
+        break;
+      }
+    }
+  }
+  const std::string r = s.str();
+  return r.empty() ? "no capture formats" : r;
+}
+
+std::string V4L2Capture::open()
+{
+  close();
+  notes_.clear();
+  PixelFormatInfo info;
+  if (!lookupPixelFormat(config_.fourcc, &info))
+  {
+    return config_.device + ": pixel format " + fourccToString(config_.fourcc) +
+           " is not supported (supported: " + supportedPixelFormats() + ")";
+  }
+  if (config_.width == 0 || config_.height == 0 || !(config_.fps > 0.0) || config_.buffers < 2 || config_.buffers > 32)
+  {
+    return config_.device + ": invalid configuration (width, height and fps > 0, 2..32 buffers)";
+  }
+  fd_ = ::open(config_.device.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
+  if (fd_ < 0)
+  {
+    const std::string e = config_.device + ": cannot open: " + std::strerror(errno);
+    fd_ = -1;
+    return e;
+  }
+  v4l2_capability cap{};
+  if (xioctl(VIDIOC_QUERYCAP, &cap) != 0)
+  {
+    return fail(std::string("VIDIOC_QUERYCAP failed (not a V4L2 device?): ") + std::strerror(errno));
+  }
+  const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+  if (!(caps & V4L2_CAP_VIDEO_CAPTURE) || !(caps & V4L2_CAP_STREAMING))
+  {
+    std::ostringstream s;
+    s << "not a video capture device with streaming I/O (driver " << cap.driver << ", card '" << cap.card
+      << "', capabilities 0x" << std::hex << caps << ")";
+    return fail(s.str());
+  }
+
+  v4l2_format fmt{};
+  fmt.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  fmt.fmt.pix.width = config_.width;
+  fmt.fmt.pix.height = config_.height;
+  fmt.fmt.pix.pixelformat = config_.fourcc;
+  fmt.fmt.pix.field = V4L2_FIELD_ANY;
+  if (xioctl(VIDIOC_S_FMT, &fmt) != 0)
+  {
+    return fail(std::string("VIDIOC_S_FMT failed: ") + std::strerror(errno) + "; the device offers " +
+                describeFormats());
+  }
+  if (fmt.fmt.pix.width != config_.width || fmt.fmt.pix.height != config_.height ||
+      fmt.fmt.pix.pixelformat != config_.fourcc)
+  {
+    std::ostringstream s;
+    s << "requested " << fourccToString(config_.fourcc) << ' ' << config_.width << 'x' << config_.height
+      << ", the driver chose " << fourccToString(fmt.fmt.pix.pixelformat) << ' ' << fmt.fmt.pix.width << 'x'
+      << fmt.fmt.pix.height << "; the device offers " << describeFormats();
+    return fail(s.str());
+  }
+  format_.width = fmt.fmt.pix.width;
+  format_.height = fmt.fmt.pix.height;
+  format_.fourcc = fmt.fmt.pix.pixelformat;
+  format_.bytes_per_line =
+      std::max<std::uint32_t>(fmt.fmt.pix.bytesperline, packedBytesPerLine(config_.fourcc, config_.width));
+  format_.size_image = std::max<std::uint32_t>(fmt.fmt.pix.sizeimage, format_.bytes_per_line * format_.height);
+
+  v4l2_streamparm parm{};
+  parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  parm.parm.capture.timeperframe.numerator = 1000;
+  parm.parm.capture.timeperframe.denominator = static_cast<std::uint32_t>(std::lround(config_.fps * 1000.0));
+  format_.fps = 0.0;
+  if (xioctl(VIDIOC_S_PARM, &parm) == 0 && parm.parm.capture.timeperframe.numerator != 0)
+  {
+    format_.fps =
+        static_cast<double>(parm.parm.capture.timeperframe.denominator) / parm.parm.capture.timeperframe.numerator;
+    if (std::fabs(format_.fps - config_.fps) > 0.01 * config_.fps)
+    {
+      std::ostringstream s;
+      s << "requested " << config_.fps << " fps, the driver runs at " << format_.fps << " fps";
+      notes_ = s.str();
+    }
+  }
+  else
+  {
+    notes_ = "the driver does not take a frame rate (VIDIOC_S_PARM); it delivers what its source gives";
+  }
+
+  v4l2_requestbuffers req{};
+  req.count = config_.buffers;
+  req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  req.memory = V4L2_MEMORY_MMAP;
+  if (xioctl(VIDIOC_REQBUFS, &req) != 0)
+  {
+    return fail(std::string("VIDIOC_REQBUFS (mmap) failed: ") + std::strerror(errno));
+  }
+  if (req.count < 2)
+  {
+    return fail("the driver granted " + std::to_string(req.count) + " buffers, at least 2 are needed");
+  }
+  buffers_.resize(req.count);
+  for (unsigned i = 0; i < req.count; ++i)
+  {
+    v4l2_buffer b{};
+    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    b.memory = V4L2_MEMORY_MMAP;
+    b.index = i;
+    if (xioctl(VIDIOC_QUERYBUF, &b) != 0)
+    {
+      return fail(std::string("VIDIOC_QUERYBUF failed: ") + std::strerror(errno));
+    }
+    void* p = ::mmap(nullptr, b.length, PROT_READ | PROT_WRITE, MAP_SHARED, fd_, b.m.offset);
+    if (p == MAP_FAILED)
+    {
+      return fail(std::string("mmap of buffer ") + std::to_string(i) + " failed: " + std::strerror(errno));
+    }
+    buffers_[i].start = p;
+    buffers_[i].length = b.length;
+  }
+  return std::string();
+}
+
+void V4L2Capture::unmapBuffers()
+{
+  for (Buffer& b : buffers_)
+  {
+    if (b.start != nullptr)
+    {
+      ::munmap(b.start, b.length);
+    }
+  }
+  buffers_.clear();
+}
+
+void V4L2Capture::close()
+{
+  if (fd_ >= 0)
+  {
+    if (streaming_)
+    {
+      int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+      xioctl(VIDIOC_STREAMOFF, &type);
+    }
+    unmapBuffers();
+    ::close(fd_);
+  }
+  fd_ = -1;
+  streaming_ = false;
+  have_sequence_ = false;
+}
+
+std::string V4L2Capture::start()
+{
+  if (fd_ < 0)
+  {
+    return config_.device + ": start: the device is not open";
+  }
+  if (streaming_)
+  {
+    return std::string();
+  }
+  // STREAMOFF (or a fresh REQBUFS) left every buffer dequeued: queue them all, so
+  // nothing captured before this call is ever delivered.
+  for (unsigned i = 0; i < buffers_.size(); ++i)
+  {
+    v4l2_buffer b{};
+    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    b.memory = V4L2_MEMORY_MMAP;
+    b.index = i;
+    if (xioctl(VIDIOC_QBUF, &b) != 0)
+    {
+      return config_.device + ": VIDIOC_QBUF failed: " + std::strerror(errno);
+    }
+  }
+  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (xioctl(VIDIOC_STREAMON, &type) != 0)
+  {
+    return config_.device + ": VIDIOC_STREAMON failed: " + std::strerror(errno);
+  }
+  streaming_ = true;
+  have_sequence_ = false;
+  return std::string();
+}
+
+std::string V4L2Capture::stop()
+{
+  if (fd_ < 0 || !streaming_)
+  {
+    streaming_ = false;
+    return std::string();
+  }
+  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  streaming_ = false;
+  if (xioctl(VIDIOC_STREAMOFF, &type) != 0)
+  {
+    return config_.device + ": VIDIOC_STREAMOFF failed: " + std::strerror(errno);
+  }
+  return std::string();
+}
+
+FrameSource::GrabResult V4L2Capture::grab(int timeout_ms, const FrameCallback& callback, std::string* error)
+{
+  if (fd_ < 0 || !streaming_)
+  {
+    *error = config_.device + ": not streaming";
+    return GrabResult::kError;
+  }
+  pollfd p{};
+  p.fd = fd_;
+  p.events = POLLIN;
+  int r = 0;
+  do
+  {
+    r = ::poll(&p, 1, timeout_ms);
+  } while (r < 0 && errno == EINTR);
+  if (r < 0)
+  {
+    *error = config_.device + ": poll failed: " + std::strerror(errno);
+    return GrabResult::kError;
+  }
+  if (r == 0)
+  {
+    ++stats_.timeouts;
+    return GrabResult::kTimeout;
+  }
+  if (p.revents & (POLLERR | POLLHUP | POLLNVAL))
+  {
+    if (!(p.revents & POLLIN))
+    {
+      *error = config_.device + ": the device reported an error or hang-up (unplugged?)";
+      return GrabResult::kGone;
+    }
+  }
+  v4l2_buffer b{};
+  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  b.memory = V4L2_MEMORY_MMAP;
+  if (xioctl(VIDIOC_DQBUF, &b) != 0)
+  {
+    if (errno == EAGAIN)
+    {
+      return GrabResult::kTimeout;
+    }
+    *error = config_.device + ": VIDIOC_DQBUF failed: " + std::strerror(errno);
+    return (errno == ENODEV || errno == EIO || errno == ENXIO) ? GrabResult::kGone : GrabResult::kError;
+  }
+  // Everything about the frame is read from the dequeued buffer now, before it is
+  // queued again (re-queueing first gives the next frame's time).
+  const double offset = MonotonicToRealtime::offsetNow();
+  FrameInfo info;
+  info.sequence = b.sequence;
+  info.bytes_used = b.bytesused;
+  const double buffer_time = static_cast<double>(b.timestamp.tv_sec) + 1e-6 * static_cast<double>(b.timestamp.tv_usec);
+  const bool monotonic = (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
+  info.monotonic = (monotonic && buffer_time > 0.0) ? buffer_time : MonotonicToRealtime::monotonicNow();
+  info.stamp = info.monotonic + offset + config_.time_offset;
+
+  if (have_sequence_ && b.sequence > last_sequence_ + 1)
+  {
+    stats_.dropped += b.sequence - last_sequence_ - 1;
+  }
+  have_sequence_ = true;
+  last_sequence_ = b.sequence;
+
+  GrabResult result = GrabResult::kFrame;
+  if (b.flags & V4L2_BUF_FLAG_ERROR)
+  {
+    ++stats_.error_buffers;
+    result = GrabResult::kSkipped;
+  }
+  else if (b.index >= buffers_.size() || b.bytesused < format_.size_image)
+  {
+    ++stats_.short_buffers;
+    result = GrabResult::kSkipped;
+  }
+  else
+  {
+    ++stats_.frames;
+    callback(static_cast<const std::uint8_t*>(buffers_[b.index].start), format_.size_image, info);
+  }
+  if (xioctl(VIDIOC_QBUF, &b) != 0)
+  {
+    *error = config_.device + ": VIDIOC_QBUF failed: " + std::strerror(errno);
+    return (errno == ENODEV || errno == EIO) ? GrabResult::kGone : GrabResult::kError;
+  }
+  return result;
+}
+
+std::string V4L2Capture::setControl(const std::string& name, std::int64_t value)
+{
+  if (fd_ < 0)
+  {
+    return config_.device + ": set control " + name + ": the device is not open";
+  }
+  v4l2_query_ext_ctrl q{};
+  q.id = V4L2_CTRL_FLAG_NEXT_CTRL | V4L2_CTRL_FLAG_NEXT_COMPOUND;
+  std::string known;
+  while (xioctl(VIDIOC_QUERY_EXT_CTRL, &q) == 0)
+  {
+    const std::string key = controlKey(q.name);
+    if (!(q.flags & V4L2_CTRL_FLAG_DISABLED) && q.type != V4L2_CTRL_TYPE_CTRL_CLASS)
+    {
+      if (key == name)
+      {
+        if (value < q.minimum || value > q.maximum)
+        {
+          std::ostringstream s;
+          s << config_.device << ": control " << name << " = " << value << " is outside " << q.minimum << ".."
+            << q.maximum;
+          return s.str();
+        }
+        v4l2_ext_control c{};
+        c.id = q.id;
+        if (q.type == V4L2_CTRL_TYPE_INTEGER64)
+          c.value64 = value;
+        else
+          c.value = static_cast<std::int32_t>(value);
+        v4l2_ext_controls cs{};
+        cs.which = V4L2_CTRL_WHICH_CUR_VAL;
+        cs.count = 1;
+        cs.controls = &c;
+        if (xioctl(VIDIOC_S_EXT_CTRLS, &cs) != 0)
+        {
+          return config_.device + ": VIDIOC_S_EXT_CTRLS " + name + " = " + std::to_string(value) +
+                 " failed: " + std::strerror(errno);
+        }
+        return std::string();
+      }
+      known += (known.empty() ? "" : ", ") + key;
+    }
+    q.id |= V4L2_CTRL_FLAG_NEXT_CTRL | V4L2_CTRL_FLAG_NEXT_COMPOUND;
+  }
+  return config_.device + ": no control named " + name + " (the device has: " + (known.empty() ? "none" : known) + ")";
+}
+
+std::vector<std::pair<std::string, std::int64_t>> V4L2Capture::listControls() const
+{
+  std::vector<std::pair<std::string, std::int64_t>> out;
+  if (fd_ < 0)
+  {
+    return out;
+  }
+  v4l2_query_ext_ctrl q{};
+  q.id = V4L2_CTRL_FLAG_NEXT_CTRL;
+  while (xioctl(VIDIOC_QUERY_EXT_CTRL, &q) == 0)
+  {
+    if (!(q.flags & V4L2_CTRL_FLAG_DISABLED) &&
+        (q.type == V4L2_CTRL_TYPE_INTEGER || q.type == V4L2_CTRL_TYPE_BOOLEAN || q.type == V4L2_CTRL_TYPE_MENU ||
+         q.type == V4L2_CTRL_TYPE_INTEGER_MENU || q.type == V4L2_CTRL_TYPE_INTEGER64))
+    {
+      v4l2_ext_control c{};
+      c.id = q.id;
+      v4l2_ext_controls cs{};
+      cs.which = V4L2_CTRL_WHICH_CUR_VAL;
+      cs.count = 1;
+      cs.controls = &c;
+      if (xioctl(VIDIOC_G_EXT_CTRLS, &cs) == 0)
+      {
+        out.emplace_back(controlKey(q.name), q.type == V4L2_CTRL_TYPE_INTEGER64 ? c.value64 : c.value);
+      }
+    }
+    q.id |= V4L2_CTRL_FLAG_NEXT_CTRL;
+  }
+  return out;
+}
+
+}  // namespace camera
+}  // namespace servosila_engineer

@@ -1,0 +1,271 @@
+// V4L2Capture on real kernel devices, run inside the V4L2 test machine
+// (scripts/v4l2-guest): v4l2loopback devices /dev/video0..3 fed by V4L2Output, and
+// vivid at /dev/video4. No ROS. Skips itself (reported as skipped) when the devices
+// are not there, i.e. when run on a host without V4L2.
+#include <gtest/gtest.h>
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <thread>
+#include <vector>
+
+#include "servosila_engineer/camera/pixel_format.h"
+#include "servosila_engineer/camera/v4l2_capture.h"
+#include "servosila_engineer/camera/v4l2_output.h"
+
+using namespace servosila_engineer::camera;
+
+namespace
+{
+bool exists(const char* path)
+{
+  struct stat st;
+  return ::stat(path, &st) == 0;
+}
+
+#define REQUIRE_DEVICE(path)                                 \
+  if (!exists(path))                                         \
+  {                                                          \
+    GTEST_SKIP() << path << " is missing: run in the guest"; \
+  }
+
+// Writes test frames into a loopback device at fps on its own thread.
+class Producer
+{
+public:
+  Producer(const std::string& device, std::uint32_t w, std::uint32_t h, std::uint32_t fourcc, double fps)
+  {
+    error_ = out_.open(device, w, h, fourcc, fps);
+    if (!error_.empty())
+      return;
+    // Write one frame before any reader opens: with exclusive_caps the loopback
+    // device offers CAPTURE only once its writer has started.
+    const auto f = makeTestFrame(out_.frameSize(), 0);
+    error_ = out_.write(f.data(), f.size());
+    thread_ = std::thread(
+        [this, fps]
+        {
+          std::uint32_t n = 1;
+          auto next = std::chrono::steady_clock::now();
+          while (running_)
+          {
+            next += std::chrono::microseconds(static_cast<long>(1e6 / fps));
+            std::this_thread::sleep_until(next);
+            const auto frame = makeTestFrame(out_.frameSize(), n++);
+            if (!out_.write(frame.data(), frame.size()).empty())
+              break;
+            written_ = n;
+          }
+        });
+  }
+  ~Producer() { stop(); }
+  void stop()
+  {
+    running_ = false;
+    if (thread_.joinable())
+      thread_.join();
+    out_.close();
+  }
+  const std::string& error() const { return error_; }
+  std::uint32_t written() const { return written_; }
+
+private:
+  V4L2Output out_;
+  std::string error_;
+  std::atomic<bool> running_{true};
+  std::atomic<std::uint32_t> written_{0};
+  std::thread thread_;
+};
+
+CaptureConfig config(const char* device, std::uint32_t w, std::uint32_t h, const char* fourcc, double fps)
+{
+  CaptureConfig c;
+  c.device = device;
+  c.width = w;
+  c.height = h;
+  c.fourcc = fourccFromString(fourcc);
+  c.fps = fps;
+  return c;
+}
+
+struct Grabbed
+{
+  std::vector<std::int64_t> counters;
+  std::vector<double> stamps, delays;
+  int bad_content = 0;
+};
+
+Grabbed grabFrames(V4L2Capture& cap, int n, int timeout_ms = 2000)
+{
+  Grabbed g;
+  std::string err;
+  for (int i = 0; i < n; ++i)
+  {
+    const auto r = cap.grab(
+        timeout_ms,
+        [&](const std::uint8_t* d, std::size_t size, const FrameInfo& info)
+        {
+          const std::int64_t c = checkTestFrame(d, size);
+          if (c < 0)
+            ++g.bad_content;
+          g.counters.push_back(c);
+          g.stamps.push_back(info.stamp);
+          g.delays.push_back(MonotonicToRealtime::realtimeNow() - info.stamp);
+        },
+        &err);
+    if (r != FrameSource::GrabResult::kFrame)
+    {
+      ADD_FAILURE() << "grab " << i << ": result " << static_cast<int>(r) << " " << err;
+      break;
+    }
+  }
+  return g;
+}
+
+}  // namespace
+
+TEST(V4L2Loopback, PixelExactFramesWithCaptureStamps)
+{
+  REQUIRE_DEVICE("/dev/video0");
+  Producer producer("/dev/video0", 744, 480, fourccFromString("GRBG"), 30.0);
+  ASSERT_EQ(producer.error(), "");
+  V4L2Capture cap(config("/dev/video0", 744, 480, "GRBG", 30.0));
+  ASSERT_EQ(cap.open(), "");
+  EXPECT_EQ(cap.format().size_image, 744u * 480u);
+  ASSERT_EQ(cap.start(), "");
+  const Grabbed g = grabFrames(cap, 60);
+  ASSERT_EQ(g.counters.size(), 60u);
+  EXPECT_EQ(g.bad_content, 0);
+  for (std::size_t i = 1; i < g.counters.size(); ++i)
+  {
+    EXPECT_GT(g.counters[i], g.counters[i - 1]) << "frame order at " << i;
+    EXPECT_GT(g.stamps[i], g.stamps[i - 1]) << "stamps must increase";
+  }
+  for (double d : g.delays)
+  {
+    EXPECT_GE(d, 0.0) << "a stamp in the future";
+    EXPECT_LT(d, 0.5) << "a stamp long before the frame was dequeued";
+  }
+  // The producer paces at 30 fps: so must the stamps (±20 % over 2 s).
+  const double rate = (g.stamps.size() - 1) / (g.stamps.back() - g.stamps.front());
+  EXPECT_NEAR(rate, 30.0, 6.0);
+  std::printf("loopback GRBG 744x480@30: %zu frames, rate %.2f fps, dropped %llu, median delay %.2f ms\n",
+              g.counters.size(), rate, static_cast<unsigned long long>(cap.stats().dropped),
+              [&]
+              {
+                auto d = g.delays;
+                std::sort(d.begin(), d.end());
+                return d[d.size() / 2] * 1000.0;
+              }());
+}
+
+TEST(V4L2Loopback, RestartDiscardsOldFrames)
+{
+  REQUIRE_DEVICE("/dev/video1");
+  Producer producer("/dev/video1", 1280, 720, fourccFromString("YUYV"), 50.0);
+  ASSERT_EQ(producer.error(), "");
+  V4L2Capture cap(config("/dev/video1", 1280, 720, "YUYV", 50.0));
+  ASSERT_EQ(cap.open(), "");
+  ASSERT_EQ(cap.start(), "");
+  Grabbed g = grabFrames(cap, 5);
+  ASSERT_EQ(g.counters.size(), 5u);
+  EXPECT_EQ(g.bad_content, 0);
+  ASSERT_EQ(cap.stop(), "");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  const double t_start = MonotonicToRealtime::realtimeNow();
+  ASSERT_EQ(cap.start(), "");
+  g = grabFrames(cap, 3);
+  ASSERT_EQ(g.counters.size(), 3u);
+  // No frame from before the restart: its stamp is after start() (one frame period
+  // of slack for a frame already being filled).
+  EXPECT_GT(g.stamps[0], t_start - 0.02);
+}
+
+TEST(V4L2Loopback, WrongSizeListsWhatTheDeviceOffers)
+{
+  REQUIRE_DEVICE("/dev/video2");
+  Producer producer("/dev/video2", 744, 480, fourccFromString("GRBG"), 30.0);
+  ASSERT_EQ(producer.error(), "");
+  V4L2Capture cap(config("/dev/video2", 640, 360, "GRBG", 30.0));
+  const std::string e = cap.open();
+  EXPECT_NE(e.find("/dev/video2: requested GRBG 640x360, the driver chose GRBG 744x480"), std::string::npos) << e;
+  EXPECT_NE(e.find("the device offers GRBG"), std::string::npos) << e;
+  EXPECT_FALSE(cap.isOpen());
+}
+
+TEST(V4L2Loopback, OutputOnlyDeviceIsNotACamera)
+{
+  REQUIRE_DEVICE("/dev/video3");
+  // No writer: with exclusive_caps the device is output-only, not a capture device.
+  V4L2Capture cap(config("/dev/video3", 744, 480, "GRBG", 30.0));
+  const std::string e = cap.open();
+  EXPECT_NE(e.find("not a video capture device"), std::string::npos) << e;
+}
+
+TEST(Vivid, FormatErrorAndControls)
+{
+  REQUIRE_DEVICE("/dev/video4");
+  V4L2Capture bad(config("/dev/video4", 744, 480, "Y16 ", 30.0));
+  const std::string e = bad.open();
+  EXPECT_NE(e.find("the device offers"), std::string::npos) << e;
+  V4L2Capture cap(config("/dev/video4", 640, 480, "YUYV", 30.0));
+  ASSERT_EQ(cap.open(), "");
+  EXPECT_EQ(cap.setControl("brightness", 100), "");
+  bool found = false;
+  for (const auto& c : cap.listControls())
+    if (c.first == "brightness")
+    {
+      found = true;
+      EXPECT_EQ(c.second, 100);
+    }
+  EXPECT_TRUE(found);
+  const std::string unknown = cap.setControl("no_such_control", 1);
+  EXPECT_NE(unknown.find("no control named no_such_control"), std::string::npos) << unknown;
+  EXPECT_NE(unknown.find("brightness"), std::string::npos) << unknown;
+  EXPECT_NE(cap.setControl("brightness", 100000).find("outside"), std::string::npos);
+}
+
+TEST(Vivid, CapturesWithMonotonicStamps)
+{
+  REQUIRE_DEVICE("/dev/video4");
+  V4L2Capture cap(config("/dev/video4", 640, 480, "YUYV", 30.0));
+  ASSERT_EQ(cap.open(), "");
+  ASSERT_EQ(cap.start(), "");
+  std::vector<double> stamps;
+  std::string err;
+  for (int i = 0; i < 20; ++i)
+  {
+    ASSERT_EQ(cap.grab(
+                  3000, [&](const std::uint8_t*, std::size_t, const FrameInfo& f) { stamps.push_back(f.stamp); }, &err),
+              FrameSource::GrabResult::kFrame)
+        << err;
+  }
+  for (std::size_t i = 1; i < stamps.size(); ++i)
+    EXPECT_GT(stamps[i], stamps[i - 1]);
+  EXPECT_LT(MonotonicToRealtime::realtimeNow() - stamps.back(), 0.5);
+}
+
+TEST(Vivid, ZzDisconnectIsReportedAsGone)
+{
+  REQUIRE_DEVICE("/dev/video4");
+  V4L2Capture cap(config("/dev/video4", 640, 480, "YUYV", 30.0));
+  ASSERT_EQ(cap.open(), "");
+  ASSERT_EQ(cap.start(), "");
+  std::string err;
+  ASSERT_EQ(cap.grab(
+                3000, [](const std::uint8_t*, std::size_t, const FrameInfo&) {}, &err),
+            FrameSource::GrabResult::kFrame)
+      << err;
+  // vivid's "Disconnect" button control emulates unplugging the device.
+  ASSERT_EQ(cap.setControl("disconnect", 0), "");
+  FrameSource::GrabResult r = FrameSource::GrabResult::kFrame;
+  for (int i = 0; i < 10 && r != FrameSource::GrabResult::kGone; ++i)
+    r = cap.grab(
+        500, [](const std::uint8_t*, std::size_t, const FrameInfo&) {}, &err);
+  EXPECT_EQ(r, FrameSource::GrabResult::kGone) << err;
+  cap.close();
+}

@@ -11,9 +11,11 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 
 find_package(catkin REQUIRED COMPONENTS
+  camera_info_manager
   diagnostic_msgs
   diagnostic_updater
   geometry_msgs
+  image_transport
   message_generation
   nav_msgs
   nodelet
@@ -33,7 +35,8 @@ catkin_package(
   INCLUDE_DIRS include
   LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_ros
   CATKIN_DEPENDS
-    diagnostic_msgs diagnostic_updater geometry_msgs message_runtime nav_msgs nodelet pluginlib
+    camera_info_manager diagnostic_msgs diagnostic_updater geometry_msgs image_transport message_runtime nav_msgs
+    nodelet pluginlib
     roscpp sensor_msgs std_msgs tf2 tf2_ros
 )
 
@@ -64,12 +67,12 @@ target_compile_options(servosila_engineer_camera PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_camera Threads::Threads)
 
 # --- ROS adapters ---------------------------------------------------------------------
-add_library(servosila_engineer_ros src/ros/teleop_bridge.cpp)
+add_library(servosila_engineer_ros src/ros/camera_driver.cpp src/ros/teleop_bridge.cpp)
 target_compile_options(servosila_engineer_ros PRIVATE ${SERVOSILA_WARNINGS})
 add_dependencies(servosila_engineer_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
-target_link_libraries(servosila_engineer_ros servosila_engineer_core ${catkin_LIBRARIES})
+target_link_libraries(servosila_engineer_ros servosila_engineer_camera servosila_engineer_core ${catkin_LIBRARIES})
 
-add_library(servosila_engineer_nodelets src/ros/teleop_bridge_nodelet.cpp)
+add_library(servosila_engineer_nodelets src/ros/camera_nodelet.cpp src/ros/teleop_bridge_nodelet.cpp)
 target_compile_options(servosila_engineer_nodelets PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_nodelets servosila_engineer_ros ${catkin_LIBRARIES})
 
@@ -83,6 +86,13 @@ set_target_properties(square_drive_node PROPERTIES OUTPUT_NAME square_drive)
 add_dependencies(square_drive_node ${PROJECT_NAME}_generate_messages_cpp)
 target_link_libraries(square_drive_node ${catkin_LIBRARIES})
 
+add_executable(camera_node src/nodes/camera_node.cpp)
+target_link_libraries(camera_node servosila_engineer_ros ${catkin_LIBRARIES})
+
+# ROS-free: the V4L2 test machine's frame producer.
+add_executable(v4l2_test_producer src/nodes/v4l2_test_producer_main.cpp)
+target_link_libraries(v4l2_test_producer servosila_engineer_camera)
+
 # ROS-free: links the core only.
 add_executable(mock_robot src/nodes/mock_robot_main.cpp)
 target_link_libraries(mock_robot servosila_engineer_core)
@@ -91,7 +101,7 @@ target_link_libraries(mock_robot servosila_engineer_core)
 add_executable(teleop_bench bench/teleop_bench.cpp)
 target_link_libraries(teleop_bench servosila_engineer_core ${catkin_LIBRARIES})
 
-foreach(t mock_robot square_drive_node teleop_bench teleop_bridge_node)
+foreach(t camera_node mock_robot square_drive_node teleop_bench teleop_bridge_node v4l2_test_producer)
   target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
 endforeach()
 
@@ -101,7 +111,7 @@ install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engi
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS mock_robot square_drive_node teleop_bench teleop_bridge_node
+install(TARGETS camera_node mock_robot square_drive_node teleop_bench teleop_bridge_node v4l2_test_producer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
 install(DIRECTORY include/${PROJECT_NAME}/ DESTINATION ${CATKIN_PACKAGE_INCLUDE_DESTINATION})
@@ -136,8 +146,14 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_executable_with_gtest(v4l2_capture_test test/v4l2/v4l2_capture_test.cpp EXCLUDE_FROM_ALL)
   target_link_libraries(v4l2_capture_test servosila_engineer_camera ${GTEST_MAIN_LIBRARIES})
   add_dependencies(tests v4l2_capture_test)
+  # The camera rostests (test/v4l2/camera_*.test), run by scripts/test in the guest.
+  catkin_add_executable_with_gtest(camera_rostest test/v4l2/camera_rostest.cpp EXCLUDE_FROM_ALL)
+  target_compile_definitions(camera_rostest PRIVATE SERVOSILA_PRODUCER_EXE="$<TARGET_FILE:v4l2_test_producer>")
+  target_link_libraries(camera_rostest servosila_engineer_camera ${catkin_LIBRARIES})
+  add_dependencies(camera_rostest camera_node servosila_engineer_nodelets v4l2_test_producer)
+  add_dependencies(tests camera_rostest)
 
-  foreach(t camera_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t camera_rostest camera_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

@@ -3,4 +3,7 @@
          base_class_type="nodelet::Nodelet">
     <description>cmd_vel to Servosila Engineer UDP control packets; telemetry, joint_states, odom.</description>
   </class>
+  <class name="servosila_engineer/Camera" type="servosila_engineer::CameraNodelet" base_class_type="nodelet::Nodelet">
+    <description>A V4L2 camera (mmap capture, capture timestamps, lazy): image_raw + camera_info.</description>
+  </class>
 </library>

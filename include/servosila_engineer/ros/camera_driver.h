@@ -1,0 +1,93 @@
+// ROS adapter of one camera: parameters -> CaptureConfig, a capture thread blocked
+// in poll() on its FrameSource, an image_transport CameraPublisher (image_raw +
+// camera_info), camera_info_manager, lazy streaming, reconnects and diagnostics.
+// The capture itself is the ROS-free camera core (camera/).
+#pragma once
+
+#include <ros/ros.h>
+
+#include <atomic>
+#include <condition_variable>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+#include <thread>
+
+#include <camera_info_manager/camera_info_manager.h>
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <diagnostic_updater/update_functions.h>
+#include <image_transport/image_transport.h>
+
+#include "servosila_engineer/camera/frame_source.h"
+
+namespace servosila_engineer
+{
+struct CameraParams
+{
+  camera::CaptureConfig capture;
+  std::string pixel_format = "YUYV";
+  std::string encoding;  // derived from pixel_format unless set
+  std::string frame_id = "camera";
+  std::string camera_name = "camera";
+  std::string camera_info_url;
+  std::string replay_file;  // if set, replay raw frames from this file instead of V4L2
+  bool lazy = true;
+  double reconnect_interval = 1.0;  // s
+  std::map<std::string, int> controls;
+};
+
+class CameraDriver
+{
+public:
+  CameraDriver(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  ~CameraDriver();
+  CameraDriver(const CameraDriver&) = delete;
+  CameraDriver& operator=(const CameraDriver&) = delete;
+
+  /// Reads and validates the parameters and starts the capture thread. A device
+  /// that cannot be opened is not an error here: the thread keeps retrying and
+  /// diagnostics say why. Throws std::runtime_error naming a bad parameter.
+  void start();
+  void stop();
+
+private:
+  enum class State
+  {
+    kDisconnected,
+    kIdle,
+    kStreaming
+  };
+  CameraParams readParams() const;
+  void captureLoop();
+  void connectionChanged();
+  bool wanted() const;
+  void publish(const std::uint8_t* data, std::size_t size, const camera::FrameInfo& info);
+  void setState(State s, const std::string& why);
+  void applyControls();
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+  static const char* stateName(State s);
+
+  ros::NodeHandle nh_, private_nh_;
+  CameraParams params_;
+  std::unique_ptr<camera::FrameSource> source_;
+  std::unique_ptr<image_transport::ImageTransport> it_;
+  image_transport::CameraPublisher pub_;
+  std::unique_ptr<camera_info_manager::CameraInfoManager> info_manager_;
+  std::unique_ptr<diagnostic_updater::Updater> updater_;
+  std::unique_ptr<diagnostic_updater::FrequencyStatus> frequency_;
+  double min_freq_ = 0.0, max_freq_ = 0.0;
+  ros::WallTimer diagnostics_timer_;
+
+  std::thread thread_;
+  std::atomic<bool> running_{false};
+  std::mutex mutex_;  // guards state_, last_error_, wake_ waits
+  std::condition_variable wake_;
+  State state_ = State::kDisconnected;
+  std::string last_error_;
+  std::atomic<std::uint64_t> reconnects_{0}, published_{0};
+  std::atomic<double> last_stamp_{0.0};
+  std::atomic<std::uint64_t> dropped_{0}, error_buffers_{0}, short_buffers_{0};
+};
+
+}  // namespace servosila_engineer

@@ -1,0 +1,96 @@
+// v4l2_test_producer: writes test frames (makeTestFrame: a counter and a
+// position-dependent pattern) into a V4L2 output device such as v4l2loopback, at a
+// fixed rate. ROS-free; ignores ROS's name:=value arguments.
+//   v4l2_test_producer --device /dev/video0 --format GRBG --width 744 --height 480
+//                      --fps 30 [--duration S]
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <cstdlib>
+#include <string>
+#include <thread>
+
+#include "servosila_engineer/camera/pixel_format.h"
+#include "servosila_engineer/camera/v4l2_output.h"
+
+namespace
+{
+volatile std::sig_atomic_t g_stop = 0;
+void onSignal(int)
+{
+  g_stop = 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  std::string device = "/dev/video0", format = "YUYV";
+  double width = 640, height = 480, fps = 30, duration = 0;
+  for (int i = 1; i < argc; ++i)
+  {
+    const std::string a = argv[i];
+    if (a.find(":=") != std::string::npos)
+      continue;
+    if (i + 1 >= argc)
+    {
+      std::fprintf(stderr, "v4l2_test_producer: missing value for %s\n", a.c_str());
+      return 2;
+    }
+    const char* v = argv[++i];
+    if (a == "--device")
+      device = v;
+    else if (a == "--format")
+      format = v;
+    else if (a == "--width")
+      width = std::atof(v);
+    else if (a == "--height")
+      height = std::atof(v);
+    else if (a == "--fps")
+      fps = std::atof(v);
+    else if (a == "--duration")
+      duration = std::atof(v);
+    else
+    {
+      std::fprintf(stderr, "v4l2_test_producer: unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  if (!(width >= 1 && height >= 1 && fps > 0 && fps <= 1000 && duration >= 0))
+  {
+    std::fprintf(stderr, "v4l2_test_producer: width, height >= 1, fps in (0, 1000], duration >= 0\n");
+    return 2;
+  }
+  using namespace servosila_engineer::camera;
+  V4L2Output out;
+  const std::string e = out.open(device, static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(height),
+                                 pixelFormatFromName(format), fps);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "v4l2_test_producer: %s\n", e.c_str());
+    return 1;
+  }
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  std::printf("v4l2_test_producer: %s %s %.0fx%.0f@%g\n", device.c_str(), format.c_str(), width, height, fps);
+  std::fflush(stdout);
+  const auto start = std::chrono::steady_clock::now();
+  auto next = start;
+  std::uint32_t n = 0;
+  while (!g_stop)
+  {
+    if (duration > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(duration))
+      break;
+    const auto frame = makeTestFrame(out.frameSize(), n++);
+    const std::string we = out.write(frame.data(), frame.size());
+    if (!we.empty())
+    {
+      std::fprintf(stderr, "v4l2_test_producer: %s\n", we.c_str());
+      return 1;
+    }
+    next += std::chrono::microseconds(static_cast<long>(1e6 / fps));
+    std::this_thread::sleep_until(next);
+  }
+  std::printf("v4l2_test_producer: %u frames written to %s\n", n, device.c_str());
+  return 0;
+}

@@ -1,0 +1,379 @@
+#include "servosila_engineer/ros/camera_driver.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+
+#include "servosila_engineer/camera/pixel_format.h"
+#include "servosila_engineer/camera/replay_source.h"
+#include "servosila_engineer/camera/v4l2_capture.h"
+
+namespace servosila_engineer
+{
+namespace
+{
+[[noreturn]] void badParam(const ros::NodeHandle& pnh, const std::string& name, const std::string& why)
+{
+  throw std::runtime_error("invalid parameter " + pnh.resolveName(name) + " (~" + name + "): " + why);
+}
+
+template <typename T>
+void readParam(const ros::NodeHandle& pnh, const std::string& name, T* value, const char* type_name)
+{
+  if (pnh.hasParam(name) && !pnh.getParam(name, *value))
+  {
+    badParam(pnh, name, std::string("must be ") + type_name);
+  }
+}
+
+}  // namespace
+
+CameraDriver::CameraDriver(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), private_nh_(private_nh) {}
+
+CameraDriver::~CameraDriver()
+{
+  stop();
+}
+
+CameraParams CameraDriver::readParams() const
+{
+  const ros::NodeHandle& p = private_nh_;
+  CameraParams r;
+  int width = static_cast<int>(r.capture.width), height = static_cast<int>(r.capture.height);
+  int buffers = static_cast<int>(r.capture.buffers);
+  readParam(p, "device", &r.capture.device, "a string (/dev/videoN or a /dev/v4l link)");
+  readParam(p, "width", &width, "an integer (px)");
+  readParam(p, "height", &height, "an integer (px)");
+  readParam(p, "fps", &r.capture.fps, "a number (Hz)");
+  readParam(p, "pixel_format", &r.pixel_format, "a FourCC string (YUYV, GRBG, ...)");
+  readParam(p, "encoding", &r.encoding, "a string");
+  readParam(p, "frame_id", &r.frame_id, "a string");
+  readParam(p, "camera_name", &r.camera_name, "a string");
+  readParam(p, "camera_info_url", &r.camera_info_url, "a string (file:// or package:// URL)");
+  readParam(p, "replay_file", &r.replay_file, "a string (path)");
+  readParam(p, "buffers", &buffers, "an integer");
+  readParam(p, "lazy", &r.lazy, "a boolean");
+  readParam(p, "time_offset", &r.capture.time_offset, "a number (s)");
+  readParam(p, "reconnect_interval", &r.reconnect_interval, "a number (s)");
+  if (width < 1 || width > 16384)
+    badParam(p, "width", std::to_string(width) + " is out of range 1..16384");
+  if (height < 1 || height > 16384)
+    badParam(p, "height", std::to_string(height) + " is out of range 1..16384");
+  if (!(r.capture.fps > 0.0 && r.capture.fps <= 1000.0))
+    badParam(p, "fps", std::to_string(r.capture.fps) + " is out of range (0, 1000]");
+  if (buffers < 2 || buffers > 32)
+    badParam(p, "buffers", std::to_string(buffers) + " is out of range 2..32");
+  if (!std::isfinite(r.capture.time_offset) || std::fabs(r.capture.time_offset) > 10.0)
+    badParam(p, "time_offset", "must be within [-10, 10] s");
+  if (!(r.reconnect_interval > 0.0 && r.reconnect_interval <= 3600.0))
+    badParam(p, "reconnect_interval", "must be in (0, 3600] s");
+  r.capture.width = static_cast<std::uint32_t>(width);
+  r.capture.height = static_cast<std::uint32_t>(height);
+  r.capture.buffers = static_cast<unsigned>(buffers);
+  r.capture.fourcc = camera::pixelFormatFromName(r.pixel_format);
+  camera::PixelFormatInfo info;
+  if (!camera::lookupPixelFormat(r.capture.fourcc, &info))
+  {
+    badParam(p, "pixel_format",
+             "'" + r.pixel_format + "' is not supported (supported: " + camera::supportedPixelFormats() + ")");
+  }
+  if (r.encoding.empty())
+  {
+    r.encoding = info.encoding;
+  }
+  XmlRpc::XmlRpcValue controls;
+  if (p.getParam("controls", controls))
+  {
+    if (controls.getType() != XmlRpc::XmlRpcValue::TypeStruct)
+      badParam(p, "controls", "must be a map of control name to integer value");
+    for (auto& kv : controls)
+    {
+      if (kv.second.getType() == XmlRpc::XmlRpcValue::TypeInt)
+        r.controls[kv.first] = static_cast<int>(kv.second);
+      else if (kv.second.getType() == XmlRpc::XmlRpcValue::TypeBoolean)
+        r.controls[kv.first] = static_cast<bool>(kv.second) ? 1 : 0;
+      else
+        badParam(p, "controls/" + kv.first, "must be an integer or a boolean");
+    }
+  }
+  return r;
+}
+
+void CameraDriver::start()
+{
+  params_ = readParams();
+  const auto& c = params_.capture;
+  if (params_.replay_file.empty())
+  {
+    source_.reset(new camera::V4L2Capture(c));
+  }
+  else
+  {
+    camera::CaptureConfig rc = c;
+    rc.device = params_.replay_file;
+    source_.reset(new camera::ReplaySource(rc));
+  }
+  ROS_INFO_STREAM("camera " << params_.camera_name << ": "
+                            << (params_.replay_file.empty() ? c.device : "replay " + params_.replay_file) << ", "
+                            << camera::fourccToString(c.fourcc) << " " << c.width << "x" << c.height << "@" << c.fps
+                            << " -> " << params_.encoding << ", frame " << params_.frame_id << ", " << c.buffers
+                            << " buffers, lazy " << (params_.lazy ? "yes" : "no") << ", time_offset " << c.time_offset
+                            << " s, reconnect every " << params_.reconnect_interval << " s, " << params_.controls.size()
+                            << " controls");
+
+  info_manager_.reset(new camera_info_manager::CameraInfoManager(private_nh_, params_.camera_name));
+  if (!params_.camera_info_url.empty() && !info_manager_->validateURL(params_.camera_info_url))
+  {
+    badParam(private_nh_, "camera_info_url", "'" + params_.camera_info_url + "' is not a valid URL");
+  }
+  if (!params_.camera_info_url.empty())
+  {
+    info_manager_->loadCameraInfo(params_.camera_info_url);
+  }
+
+  updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));
+  updater_->setHardwareID(c.device);
+  min_freq_ = max_freq_ = c.fps;
+  frequency_.reset(new diagnostic_updater::FrequencyStatus(
+      diagnostic_updater::FrequencyStatusParam(&min_freq_, &max_freq_, 0.1, 5)));
+  updater_->add(*frequency_);
+  updater_->add("capture", this, &CameraDriver::diagnose);
+  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
+                                           [this](const ros::WallTimerEvent&)
+                                           {
+                                             if (updater_)
+                                               updater_->update();
+                                           });
+
+  it_.reset(new image_transport::ImageTransport(nh_));
+  auto cb = [this](const image_transport::SingleSubscriberPublisher&) { connectionChanged(); };
+  auto info_cb = [this](const ros::SingleSubscriberPublisher&) { connectionChanged(); };
+  running_ = true;
+  // A short queue: a slow subscriber loses frames rather than getting old ones.
+  pub_ = it_->advertiseCamera("image_raw", 5, cb, cb, info_cb, info_cb);
+  thread_ = std::thread(&CameraDriver::captureLoop, this);
+}
+
+void CameraDriver::stop()
+{
+  if (!running_.exchange(false))
+  {
+    return;
+  }
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+  }
+  wake_.notify_all();
+  if (thread_.joinable())
+  {
+    thread_.join();
+  }
+  diagnostics_timer_.stop();
+  if (source_)
+  {
+    source_->close();
+  }
+  pub_.shutdown();
+}
+
+bool CameraDriver::wanted() const
+{
+  return !params_.lazy || pub_.getNumSubscribers() > 0;
+}
+
+void CameraDriver::connectionChanged()
+{
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+  }
+  wake_.notify_all();
+}
+
+const char* CameraDriver::stateName(State s)
+{
+  switch (s)
+  {
+    case State::kDisconnected:
+      return "disconnected";
+    case State::kIdle:
+      return "idle";
+    case State::kStreaming:
+      return "streaming";
+  }
+  return "?";
+}
+
+void CameraDriver::setState(State s, const std::string& why)
+{
+  std::lock_guard<std::mutex> l(mutex_);
+  if (s == state_ && why == last_error_)
+  {
+    return;
+  }
+  // Logged once per change, not per retry.
+  if (s == State::kDisconnected)
+    ROS_WARN("camera %s: %s%s%s", params_.camera_name.c_str(), stateName(s), why.empty() ? "" : ": ", why.c_str());
+  else
+    ROS_INFO("camera %s: %s", params_.camera_name.c_str(), stateName(s));
+  state_ = s;
+  if (!why.empty())
+    last_error_ = why;
+}
+
+void CameraDriver::applyControls()
+{
+  auto* v4l2 = dynamic_cast<camera::V4L2Capture*>(source_.get());
+  if (v4l2 == nullptr)
+  {
+    return;
+  }
+  for (const auto& kv : params_.controls)
+  {
+    const std::string e = v4l2->setControl(kv.first, kv.second);
+    if (!e.empty())
+    {
+      ROS_WARN("camera %s: %s", params_.camera_name.c_str(), e.c_str());
+    }
+  }
+}
+
+void CameraDriver::captureLoop()
+{
+  const int timeout_ms = std::max(100, static_cast<int>(std::ceil(4000.0 / params_.capture.fps)));
+  bool ever_opened = false;
+  while (running_)
+  {
+    if (!source_->isOpen())
+    {
+      const std::string e = source_->open();
+      if (!e.empty())
+      {
+        setState(State::kDisconnected, e);
+        std::unique_lock<std::mutex> l(mutex_);
+        wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
+        continue;
+      }
+      if (ever_opened)
+      {
+        ++reconnects_;
+      }
+      ever_opened = true;
+      if (!source_->notes().empty())
+      {
+        ROS_WARN("camera %s: %s", params_.camera_name.c_str(), source_->notes().c_str());
+      }
+      applyControls();
+      setState(State::kIdle, "");
+    }
+    if (!wanted())
+    {
+      if (source_->streaming())
+      {
+        const std::string e = source_->stop();
+        if (!e.empty())
+          ROS_WARN("camera %s: %s", params_.camera_name.c_str(), e.c_str());
+      }
+      setState(State::kIdle, "");
+      // Nobody listens: sleep until a subscriber comes (no polling, no CPU).
+      std::unique_lock<std::mutex> l(mutex_);
+      wake_.wait_for(l, std::chrono::seconds(1), [this] { return !running_ || wanted(); });
+      continue;
+    }
+    if (!source_->streaming())
+    {
+      const std::string e = source_->start();
+      if (!e.empty())
+      {
+        source_->close();
+        setState(State::kDisconnected, e);
+        continue;
+      }
+      setState(State::kStreaming, "");
+    }
+    std::string err;
+    const auto r = source_->grab(
+        timeout_ms,
+        [this](const std::uint8_t* d, std::size_t n, const camera::FrameInfo& info) { publish(d, n, info); }, &err);
+    const camera::CaptureStats st = source_->stats();
+    dropped_ = st.dropped;
+    error_buffers_ = st.error_buffers;
+    short_buffers_ = st.short_buffers;
+    if (r == camera::FrameSource::GrabResult::kTimeout)
+    {
+      err = "no frame for " + std::to_string(timeout_ms) + " ms";
+    }
+    if (r == camera::FrameSource::GrabResult::kGone || r == camera::FrameSource::GrabResult::kTimeout ||
+        r == camera::FrameSource::GrabResult::kError)
+    {
+      // Close and reopen: the device may have been unplugged and come back.
+      source_->close();
+      setState(State::kDisconnected, err);
+      std::unique_lock<std::mutex> l(mutex_);
+      wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
+    }
+  }
+}
+
+void CameraDriver::publish(const std::uint8_t* data, std::size_t size, const camera::FrameInfo& info)
+{
+  const camera::FrameFormat f = source_->format();
+  sensor_msgs::ImagePtr img(new sensor_msgs::Image);
+  img->header.stamp = ros::Time(info.stamp);
+  img->header.frame_id = params_.frame_id;
+  img->width = f.width;
+  img->height = f.height;
+  img->encoding = params_.encoding;
+  img->is_bigendian = 0;
+  img->step = f.bytes_per_line;
+  const std::size_t n = std::min<std::size_t>(size, static_cast<std::size_t>(f.bytes_per_line) * f.height);
+  img->data.resize(n);
+  std::memcpy(img->data.data(), data, n);  // the one copy: mmap buffer -> message
+
+  sensor_msgs::CameraInfoPtr ci(new sensor_msgs::CameraInfo(info_manager_->getCameraInfo()));
+  ci->header = img->header;
+  if (ci->width == 0 || ci->height == 0)
+  {
+    ci->width = f.width;
+    ci->height = f.height;
+  }
+  pub_.publish(img, ci);
+  ++published_;
+  last_stamp_ = info.stamp;
+  frequency_->tick();
+}
+
+void CameraDriver::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
+{
+  State s;
+  std::string err;
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    s = state_;
+    err = last_error_;
+  }
+  const double last = last_stamp_;
+  const double age = last > 0.0 ? ros::Time::now().toSec() - last : -1.0;
+  if (s == State::kDisconnected)
+    status.summaryf(diagnostic_msgs::DiagnosticStatus::ERROR, "disconnected: %s", err.c_str());
+  else if (s == State::kIdle)
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "idle (no subscribers)");
+  else
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "streaming");
+  status.add("state", stateName(s));
+  status.add("device", params_.capture.device);
+  status.add("format", camera::fourccToString(params_.capture.fourcc) + " " + std::to_string(params_.capture.width) +
+                           "x" + std::to_string(params_.capture.height) + " -> " + params_.encoding);
+  status.add("frames published", published_.load());
+  status.add("dropped frames", dropped_.load());
+  status.add("error buffers", error_buffers_.load());
+  status.add("short buffers", short_buffers_.load());
+  status.add("reconnects", reconnects_.load());
+  status.addf("frame age (s)", "%.3f", age);
+  status.add("last error", err.empty() ? std::string("none") : err);
+}
+
+}  // namespace servosila_engineer

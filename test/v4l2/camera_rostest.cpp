@@ -1,0 +1,304 @@
+// rostest on real V4L2 devices (inside scripts/v4l2-guest): the camera driver (node
+// or nodelet) captures from a v4l2loopback device that this test feeds with its
+// own producer (v4l2_test_producer, a child process, so it can be "unplugged").
+//
+// Private parameters: producer (path of v4l2_test_producer), device, pixel_format,
+// width, height, fps, camera_ns (namespace of the camera under test, with
+// image_raw), camera_diag and bad_camera_diag (diagnostic status names of the
+// camera and of a camera given a bad device path).
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+
+#include <signal.h>
+#include <spawn.h>
+#include <sys/stat.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <map>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
+
+#include "servosila_engineer/camera/v4l2_output.h"
+
+extern char** environ;
+
+namespace
+{
+struct Diag
+{
+  int level = -1;
+  std::string message;
+  std::map<std::string, std::string> values;
+};
+
+class CameraTest : public ::testing::Test
+{
+protected:
+  static void SetUpTestCase()
+  {
+    ros::NodeHandle p("~");
+    p.param<std::string>("producer", producer_, SERVOSILA_PRODUCER_EXE);
+    p.param<std::string>("device", device_, "/dev/video0");
+    p.param<std::string>("pixel_format", format_, "GRBG");
+    p.param<std::string>("encoding", encoding_, "bayer_grbg8");
+    p.param("width", width_, 744);
+    p.param("height", height_, 480);
+    p.param("fps", fps_, 30.0);
+    p.param<std::string>("camera_ns", camera_ns_, "/camera");
+    p.param<std::string>("camera_diag", camera_diag_, "camera/driver: capture");
+    p.param<std::string>("bad_camera_diag", bad_camera_, "bad/driver: capture");
+    startProducer();
+  }
+  static void TearDownTestCase() { stopProducer(); }
+
+  static void startProducer()
+  {
+    const std::vector<std::string> argv{producer_,
+                                        "--device",
+                                        device_,
+                                        "--format",
+                                        format_,
+                                        "--width",
+                                        std::to_string(width_),
+                                        "--height",
+                                        std::to_string(height_),
+                                        "--fps",
+                                        std::to_string(fps_)};
+    std::vector<char*> args;
+    for (const auto& a : argv)
+      args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    ASSERT_EQ(posix_spawn(&producer_pid_, args[0], nullptr, nullptr, args.data(), environ), 0);
+  }
+  static void stopProducer()
+  {
+    if (producer_pid_ > 0)
+    {
+      kill(producer_pid_, SIGTERM);
+      waitpid(producer_pid_, nullptr, 0);
+      producer_pid_ = 0;
+    }
+  }
+
+  void SetUp() override
+  {
+    ros::NodeHandle nh;
+    diag_sub_ = nh.subscribe("/diagnostics", 50, &CameraTest::onDiagnostics, this);
+    spinner_.reset(new ros::AsyncSpinner(2));
+    spinner_->start();
+  }
+  void TearDown() override { spinner_->stop(); }
+
+  template <typename F>
+  static bool waitFor(F cond, double seconds)
+  {
+    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
+    while (ros::WallTime::now() < end)
+    {
+      if (cond())
+        return true;
+      ros::WallDuration(0.005).sleep();
+    }
+    return cond();
+  }
+
+  void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& m)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    for (const auto& s : m->status)
+    {
+      Diag d;
+      d.level = s.level;
+      d.message = s.message;
+      for (const auto& kv : s.values)
+        d.values[kv.key] = kv.value;
+      diag_[s.name] = d;
+    }
+  }
+  Diag diag(const std::string& name)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    return diag_[name];
+  }
+
+  static std::string producer_, device_, format_, encoding_, camera_ns_, camera_diag_, bad_camera_;
+  static int width_, height_;
+  static double fps_;
+  static pid_t producer_pid_;
+
+  ros::Subscriber diag_sub_;
+  std::unique_ptr<ros::AsyncSpinner> spinner_;
+  std::mutex mutex_;
+  std::map<std::string, Diag> diag_;
+};
+
+std::string CameraTest::producer_, CameraTest::device_, CameraTest::format_, CameraTest::encoding_,
+    CameraTest::camera_ns_, CameraTest::camera_diag_, CameraTest::bad_camera_;
+int CameraTest::width_ = 0, CameraTest::height_ = 0;
+double CameraTest::fps_ = 0;
+pid_t CameraTest::producer_pid_ = 0;
+
+struct Received
+{
+  std::mutex mutex;
+  std::vector<sensor_msgs::ImageConstPtr> images;
+  std::vector<double> receipt;  // wall time
+  int infos = 0;
+};
+
+}  // namespace
+
+TEST_F(CameraTest, LazyIdleThenFirstFrameFast)
+{
+  const std::string name = camera_diag_;
+  ASSERT_TRUE(waitFor([&] { return diag(name).values["state"] == "idle"; }, 60.0))
+      << "state " << diag(name).values["state"] << ": " << diag(name).message;
+  const std::string published_before = diag(name).values["frames published"];
+  EXPECT_EQ(published_before, "0") << "frames were captured while nobody subscribed";
+  Received rx;
+  ros::NodeHandle nh;
+  const ros::WallTime t_sub = ros::WallTime::now();
+  ros::Subscriber sub = nh.subscribe<sensor_msgs::Image>(camera_ns_ + "/image_raw", 5,
+                                                         [&](const sensor_msgs::ImageConstPtr& m)
+                                                         {
+                                                           std::lock_guard<std::mutex> l(rx.mutex);
+                                                           rx.images.push_back(m);
+                                                           rx.receipt.push_back(ros::WallTime::now().toSec());
+                                                         });
+  ASSERT_TRUE(waitFor([&] { return sub.getNumPublishers() > 0; }, 10.0));
+  const ros::WallTime t_connected = ros::WallTime::now();
+  ASSERT_TRUE(waitFor(
+      [&]
+      {
+        std::lock_guard<std::mutex> l(rx.mutex);
+        return !rx.images.empty();
+      },
+      10.0));
+  const double first = rx.receipt.front() - t_connected.toSec();
+  std::printf("first frame %.1f ms after the subscription connected (%.1f ms after subscribe())\n", first * 1000,
+              (rx.receipt.front() - t_sub.toSec()) * 1000);
+  EXPECT_LT(first, 0.2);
+  EXPECT_TRUE(waitFor([&] { return diag(name).values["state"] == "streaming"; }, 5.0));
+  sub.shutdown();
+  EXPECT_TRUE(waitFor([&] { return diag(name).values["state"] == "idle"; }, 10.0)) << "no STREAMOFF after the "
+                                                                                      "last subscriber left";
+}
+
+TEST_F(CameraTest, PixelExactFramesEncodingAndStamps)
+{
+  Received rx;
+  ros::NodeHandle nh;
+  ros::Subscriber sub = nh.subscribe<sensor_msgs::Image>(camera_ns_ + "/image_raw", 100,
+                                                         [&](const sensor_msgs::ImageConstPtr& m)
+                                                         {
+                                                           std::lock_guard<std::mutex> l(rx.mutex);
+                                                           rx.images.push_back(m);
+                                                           rx.receipt.push_back(ros::WallTime::now().toSec());
+                                                         });
+  ros::Subscriber info = nh.subscribe<sensor_msgs::CameraInfo>(camera_ns_ + "/camera_info", 100,
+                                                               [&](const sensor_msgs::CameraInfoConstPtr&)
+                                                               {
+                                                                 std::lock_guard<std::mutex> l(rx.mutex);
+                                                                 ++rx.infos;
+                                                               });
+  const int n = static_cast<int>(2 * fps_);
+  ASSERT_TRUE(waitFor(
+      [&]
+      {
+        std::lock_guard<std::mutex> l(rx.mutex);
+        return static_cast<int>(rx.images.size()) >= n;
+      },
+      30.0));
+  std::lock_guard<std::mutex> l(rx.mutex);
+  std::vector<std::int64_t> counters;
+  for (std::size_t i = 0; i < rx.images.size(); ++i)
+  {
+    const auto& m = *rx.images[i];
+    ASSERT_EQ(m.encoding, encoding_);
+    ASSERT_EQ(static_cast<int>(m.width), width_);
+    ASSERT_EQ(static_cast<int>(m.height), height_);
+    ASSERT_EQ(m.data.size(), static_cast<std::size_t>(m.step) * m.height);
+    const std::int64_t c = servosila_engineer::camera::checkTestFrame(m.data.data(), m.data.size());
+    EXPECT_GE(c, 0) << "frame " << i << " is not pixel-exact";
+    counters.push_back(c);
+    const double delay = rx.receipt[i] - m.header.stamp.toSec();
+    EXPECT_GE(delay, 0.0) << "stamp in the future";
+    EXPECT_LT(delay, 0.5) << "stamp is not the capture time";
+    if (i > 0)
+    {
+      EXPECT_GT(m.header.stamp, rx.images[i - 1]->header.stamp);
+      EXPECT_GT(c, counters[i - 1]);
+    }
+  }
+  EXPECT_GT(rx.infos, n / 2);
+  const double span = (rx.images.back()->header.stamp - rx.images.front()->header.stamp).toSec();
+  const double rate = (rx.images.size() - 1) / span;
+  EXPECT_NEAR(rate, fps_, 0.2 * fps_);
+  const std::int64_t gaps = counters.back() - counters.front() + 1 - static_cast<std::int64_t>(counters.size());
+  std::printf("%zu frames at %.2f fps, %lld missing from the producer's sequence (driver: %s dropped in capture)\n",
+              counters.size(), rate, static_cast<long long>(gaps), diag(camera_diag_).values["dropped frames"].c_str());
+  EXPECT_EQ(gaps, 0);
+}
+
+TEST_F(CameraTest, UnplugAndReplugRecovers)
+{
+  const std::string name = camera_diag_;
+  Received rx;
+  ros::NodeHandle nh;
+  ros::Subscriber sub = nh.subscribe<sensor_msgs::Image>(camera_ns_ + "/image_raw", 5,
+                                                         [&](const sensor_msgs::ImageConstPtr& m)
+                                                         {
+                                                           std::lock_guard<std::mutex> l(rx.mutex);
+                                                           rx.images.push_back(m);
+                                                         });
+  ASSERT_TRUE(waitFor([&] { return diag(name).values["state"] == "streaming"; }, 20.0));
+  const long reconnects0 = std::atol(diag(name).values["reconnects"].c_str());
+  stopProducer();  // the loopback device loses its writer: no more frames
+  EXPECT_TRUE(waitFor([&] { return diag(name).values["state"] == "disconnected"; }, 20.0)) << diag(name).message;
+  EXPECT_EQ(diag(name).level, 2);
+  startProducer();
+  ASSERT_TRUE(waitFor([&] { return diag(name).values["state"] == "streaming"; }, 30.0)) << diag(name).message;
+  EXPECT_GT(std::atol(diag(name).values["reconnects"].c_str()), reconnects0);
+  std::size_t before = 0;
+  {
+    std::lock_guard<std::mutex> l(rx.mutex);
+    before = rx.images.size();
+  }
+  EXPECT_TRUE(waitFor(
+      [&]
+      {
+        std::lock_guard<std::mutex> l(rx.mutex);
+        return rx.images.size() > before + 5;
+      },
+      20.0))
+      << "capture did not resume";
+}
+
+TEST_F(CameraTest, BadDevicePathIsReportedAndRetried)
+{
+  const std::string name = bad_camera_;
+  ASSERT_TRUE(waitFor([&] { return diag(name).level == 2; }, 60.0)) << "no error diagnostics from " << name;
+  const Diag d = diag(name);
+  EXPECT_NE(d.message.find("/dev/video_missing"), std::string::npos) << d.message;
+  EXPECT_NE(d.message.find("No such file"), std::string::npos) << d.message;
+  // Still alive: its diagnostics keep coming.
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    diag_.erase(name);
+  }
+  EXPECT_TRUE(waitFor([&] { return diag(name).level == 2; }, 10.0)) << "the node stopped publishing";
+}
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "camera_rostest");
+  ros::NodeHandle nh;
+  return RUN_ALL_TESTS();
+}

@@ -11,27 +11,10 @@
 #include "servosila_engineer/camera/pixel_format.h"
 #include "servosila_engineer/camera/replay_source.h"
 #include "servosila_engineer/camera/v4l2_capture.h"
+#include "servosila_engineer/ros/params.h"
 
 namespace servosila_engineer
 {
-namespace
-{
-[[noreturn]] void badParam(const ros::NodeHandle& pnh, const std::string& name, const std::string& why)
-{
-  throw std::runtime_error("invalid parameter " + pnh.resolveName(name) + " (~" + name + "): " + why);
-}
-
-template <typename T>
-void readParam(const ros::NodeHandle& pnh, const std::string& name, T* value, const char* type_name)
-{
-  if (pnh.hasParam(name) && !pnh.getParam(name, *value))
-  {
-    badParam(pnh, name, std::string("must be ") + type_name);
-  }
-}
-
-}  // namespace
-
 CameraDriver::CameraDriver(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), private_nh_(private_nh) {}
 
 CameraDriver::~CameraDriver()

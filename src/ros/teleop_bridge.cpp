@@ -12,6 +12,7 @@
 #include <tf2/LinearMath/Quaternion.h>
 
 #include "servosila_engineer/Telemetry.h"
+#include "servosila_engineer/ros/params.h"
 
 namespace servosila_engineer
 {
@@ -20,22 +21,6 @@ namespace
 double steadyNow()
 {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
-
-[[noreturn]] void badParam(const ros::NodeHandle& pnh, const std::string& name, const std::string& why)
-{
-  throw std::runtime_error("invalid parameter " + pnh.resolveName(name) + " (~" + name + "): " + why);
-}
-
-// Reads ~name into *value if set; a value of the wrong type is an error, not a
-// silent default.
-template <typename T>
-void readParam(const ros::NodeHandle& pnh, const std::string& name, T* value, const char* type_name)
-{
-  if (pnh.hasParam(name) && !pnh.getParam(name, *value))
-  {
-    badParam(pnh, name, std::string("must be ") + type_name);
-  }
 }
 
 void requireRange(const ros::NodeHandle& pnh, const std::string& name, double v, double lo, double hi, bool lo_open,

@@ -4,7 +4,8 @@
 //
 // Private parameters: producer (path of v4l2_test_producer), device, pixel_format,
 // width, height, fps, camera_ns (namespace of the camera under test, with
-// image_raw), camera_diag and bad_camera_diag (diagnostic status names of the
+// image_raw), replay_file (replay mode: no device, the camera replays a file this
+// test writes), camera_diag and bad_camera_diag (diagnostic status names of the
 // camera and of a camera given a bad device path).
 #include <gtest/gtest.h>
 #include <ros/ros.h>
@@ -15,6 +16,8 @@
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <fstream>
 #include <map>
 #include <mutex>
 #include <string>
@@ -53,9 +56,39 @@ protected:
     p.param<std::string>("camera_ns", camera_ns_, "/camera");
     p.param<std::string>("camera_diag", camera_diag_, "camera/driver: capture");
     p.param<std::string>("bad_camera_diag", bad_camera_, "bad/driver: capture");
-    startProducer();
+    p.getParam("replay_file", replay_file_);
+    if (replay_file_.empty())
+    {
+      startProducer();
+    }
+    else
+    {
+      writeReplayFile();
+    }
   }
-  static void TearDownTestCase() { stopProducer(); }
+
+  // Replay mode (no devices): the camera replays this file, written here; the
+  // driver retries until it appears. Enough distinct frames that no test wraps.
+  static void writeReplayFile()
+  {
+    const std::string tmp = replay_file_ + ".part";
+    {
+      std::ofstream f(tmp, std::ios::binary);
+      const std::size_t size = static_cast<std::size_t>(width_) * height_;  // 8-bit Bayer
+      for (std::uint32_t i = 0; i < 600; ++i)
+      {
+        const auto frame = servosila_engineer::camera::makeTestFrame(size, i);
+        f.write(reinterpret_cast<const char*>(frame.data()), static_cast<std::streamsize>(frame.size()));
+      }
+    }
+    ASSERT_EQ(std::rename(tmp.c_str(), replay_file_.c_str()), 0);
+  }
+  static void TearDownTestCase()
+  {
+    stopProducer();
+    if (!replay_file_.empty())
+      std::remove(replay_file_.c_str());
+  }
 
   static void startProducer()
   {
@@ -127,7 +160,7 @@ protected:
     return diag_[name];
   }
 
-  static std::string producer_, device_, format_, encoding_, camera_ns_, camera_diag_, bad_camera_;
+  static std::string producer_, device_, format_, encoding_, camera_ns_, camera_diag_, bad_camera_, replay_file_;
   static int width_, height_;
   static double fps_;
   static pid_t producer_pid_;
@@ -139,7 +172,7 @@ protected:
 };
 
 std::string CameraTest::producer_, CameraTest::device_, CameraTest::format_, CameraTest::encoding_,
-    CameraTest::camera_ns_, CameraTest::camera_diag_, CameraTest::bad_camera_;
+    CameraTest::camera_ns_, CameraTest::camera_diag_, CameraTest::bad_camera_, CameraTest::replay_file_;
 int CameraTest::width_ = 0, CameraTest::height_ = 0;
 double CameraTest::fps_ = 0;
 pid_t CameraTest::producer_pid_ = 0;
@@ -248,6 +281,10 @@ TEST_F(CameraTest, PixelExactFramesEncodingAndStamps)
 
 TEST_F(CameraTest, UnplugAndReplugRecovers)
 {
+  if (!replay_file_.empty())
+  {
+    GTEST_SKIP() << "replay mode: there is no device to unplug (the V4L2 tier covers it)";
+  }
   const std::string name = camera_diag_;
   Received rx;
   ros::NodeHandle nh;

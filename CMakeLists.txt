@@ -124,6 +124,7 @@ if(CATKIN_ENABLE_TESTING)
   find_package(rosgraph_msgs REQUIRED)
   find_package(rostest REQUIRED)
   include_directories(SYSTEM ${rosgraph_msgs_INCLUDE_DIRS})
+  include_directories(test/include)
 
   # Tier 1: ROS-free gtests, no roscore.
   catkin_add_gtest(protocol_test test/unit/protocol_test.cpp)

@@ -35,10 +35,13 @@
 #include "servosila_engineer/Telemetry.h"
 #include "servosila_engineer/protocol/packets.h"
 #include "servosila_engineer/transport/udp_socket.h"
+#include "servosila_test/wait_for.h"
 
 extern char** environ;
 
 using namespace servosila_engineer;
+
+using servosila_test::waitFor;
 
 namespace
 {
@@ -84,19 +87,6 @@ protected:
   }
 
   void TearDown() override { spinner_->stop(); }
-
-  template <typename F>
-  static bool waitFor(F cond, double seconds)
-  {
-    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
-    while (ros::WallTime::now() < end)
-    {
-      if (cond())
-        return true;
-      ros::WallDuration(0.005).sleep();
-    }
-    return cond();
-  }
 
   // The mock's records so far. Reads only what was appended since the last call.
   const std::vector<Record>& readRecords() const

@@ -28,8 +28,11 @@
 #include <sensor_msgs/Image.h>
 
 #include "servosila_engineer/camera/v4l2_output.h"
+#include "servosila_test/wait_for.h"
 
 extern char** environ;
+
+using servosila_test::waitFor;
 
 namespace
 {
@@ -127,19 +130,6 @@ protected:
     spinner_->start();
   }
   void TearDown() override { spinner_->stop(); }
-
-  template <typename F>
-  static bool waitFor(F cond, double seconds)
-  {
-    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
-    while (ros::WallTime::now() < end)
-    {
-      if (cond())
-        return true;
-      ros::WallDuration(0.005).sleep();
-    }
-    return cond();
-  }
 
   void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& m)
   {

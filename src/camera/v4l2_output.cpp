@@ -93,17 +93,46 @@ std::string V4L2Output::write(const std::uint8_t* data, std::size_t size)
   return std::string();
 }
 
+namespace
+{
+std::uint8_t patternByte(std::size_t i, std::uint32_t counter)
+{
+  return static_cast<std::uint8_t>((i * 7u + (i >> 8) * 13u + (counter % kTestFramePhases) * 31u) & 0xFFu);
+}
+
+void writeHeader(std::vector<std::uint8_t>* f, std::uint32_t counter)
+{
+  for (std::size_t k = 0; k < 8 && k < f->size(); ++k)
+  {
+    (*f)[k] = static_cast<std::uint8_t>((counter >> (8 * (k % 4))) & 0xFFu);
+  }
+}
+
+}  // namespace
+
 std::vector<std::uint8_t> makeTestFrame(std::size_t size, std::uint32_t counter)
 {
   std::vector<std::uint8_t> f(size);
   for (std::size_t i = 0; i < size; ++i)
   {
-    f[i] = static_cast<std::uint8_t>((i * 7u + (i >> 8) * 13u + counter * 31u) & 0xFFu);
+    f[i] = patternByte(i, counter);
   }
-  for (std::size_t k = 0; k < 8 && k < size; ++k)
+  writeHeader(&f, counter);
+  return f;
+}
+
+TestFrameGenerator::TestFrameGenerator(std::size_t size)
+{
+  for (std::uint32_t phase = 0; phase < kTestFramePhases; ++phase)
   {
-    f[k] = static_cast<std::uint8_t>((counter >> (8 * (k % 4))) & 0xFFu);
+    bodies_.push_back(makeTestFrame(size, phase));
   }
+}
+
+const std::vector<std::uint8_t>& TestFrameGenerator::frame(std::uint32_t counter)
+{
+  std::vector<std::uint8_t>& f = bodies_[counter % kTestFramePhases];
+  writeHeader(&f, counter);
   return f;
 }
 
@@ -125,7 +154,7 @@ std::int64_t checkTestFrame(const std::uint8_t* data, std::size_t size)
   }
   for (std::size_t i = 8; i < size; ++i)
   {
-    if (data[i] != static_cast<std::uint8_t>((i * 7u + (i >> 8) * 13u + a * 31u) & 0xFFu))
+    if (data[i] != patternByte(i, a))
     {
       return -1;
     }

@@ -77,11 +77,12 @@ int main(int argc, char** argv)
   const auto start = std::chrono::steady_clock::now();
   auto next = start;
   std::uint32_t n = 0;
+  TestFrameGenerator frames(out.frameSize());
   while (!g_stop)
   {
     if (duration > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(duration))
       break;
-    const auto frame = makeTestFrame(out.frameSize(), n++);
+    const auto& frame = frames.frame(n++);
     const std::string we = out.write(frame.data(), frame.size());
     if (!we.empty())
     {

@@ -61,6 +61,21 @@ TEST(TestFrame, DetectsCounterAndCorruption)
   EXPECT_EQ(checkTestFrame(f.data(), f.size()), -1);
   auto g = makeTestFrame(100, 7);
   EXPECT_NE(g, makeTestFrame(100, 8));
+  // A frame with the header of another counter is rejected.
+  auto h = makeTestFrame(1000, 3);
+  h[0] = 4;
+  h[4] = 4;
+  EXPECT_EQ(checkTestFrame(h.data(), h.size()), -1);
+}
+
+TEST(TestFrame, GeneratorMatchesMakeTestFrame)
+{
+  TestFrameGenerator gen(5000);
+  for (std::uint32_t c : {0u, 1u, 15u, 16u, 17u, 1000u, 4000000000u})
+  {
+    EXPECT_EQ(gen.frame(c), makeTestFrame(5000, c)) << c;
+    EXPECT_EQ(checkTestFrame(gen.frame(c).data(), 5000), static_cast<std::int64_t>(c));
+  }
 }
 
 TEST(Clock, OffsetMatchesClocks)

@@ -49,13 +49,14 @@ public:
     thread_ = std::thread(
         [this, fps]
         {
+          TestFrameGenerator frames(out_.frameSize());
           std::uint32_t n = 1;
           auto next = std::chrono::steady_clock::now();
           while (running_)
           {
             next += std::chrono::microseconds(static_cast<long>(1e6 / fps));
             std::this_thread::sleep_until(next);
-            const auto frame = makeTestFrame(out_.frameSize(), n++);
+            const auto& frame = frames.frame(n++);
             if (!out_.write(frame.data(), frame.size()).empty())
               break;
             written_ = n;

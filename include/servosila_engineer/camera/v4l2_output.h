@@ -37,9 +37,24 @@ private:
 };
 
 /// A deterministic test frame: every byte is a function of its position and of
-/// counter, and the first 8 bytes hold counter (little-endian uint32, twice), so a
-/// checker can tell which frame it got and whether every byte is right.
+/// counter % kTestFramePhases, and the first 8 bytes hold counter (little-endian
+/// uint32, twice), so a checker can tell which frame it got and whether every byte
+/// is right.
+constexpr std::uint32_t kTestFramePhases = 16;
 std::vector<std::uint8_t> makeTestFrame(std::size_t size, std::uint32_t counter);
+
+/// makeTestFrame() without recomputing: the kTestFramePhases bodies are made once
+/// and only the 8 header bytes change per frame, so a producer costs a write().
+class TestFrameGenerator
+{
+public:
+  explicit TestFrameGenerator(std::size_t size);
+  /// The frame for counter; valid until the next call with the same phase.
+  const std::vector<std::uint8_t>& frame(std::uint32_t counter);
+
+private:
+  std::vector<std::vector<std::uint8_t>> bodies_;
+};
 /// The counter of a test frame, or -1 if the frame is not a valid test frame.
 std::int64_t checkTestFrame(const std::uint8_t* data, std::size_t size);
 

@@ -301,17 +301,29 @@ std::string V4L2Capture::start()
     b.index = i;
     if (xioctl(VIDIOC_QBUF, &b) != 0)
     {
-      return config_.device + ": VIDIOC_QBUF failed: " + std::strerror(errno);
+      const std::string e = config_.device + ": VIDIOC_QBUF failed: " + std::strerror(errno);
+      releaseQueued();
+      return e;
     }
   }
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   if (xioctl(VIDIOC_STREAMON, &type) != 0)
   {
-    return config_.device + ": VIDIOC_STREAMON failed: " + std::strerror(errno);
+    const std::string e = config_.device + ": VIDIOC_STREAMON failed: " + std::strerror(errno);
+    releaseQueued();
+    return e;
   }
   streaming_ = true;
   have_sequence_ = false;
   return std::string();
+}
+
+void V4L2Capture::releaseQueued()
+{
+  // STREAMOFF returns every queued buffer, streaming or not, so a failed start()
+  // can be retried.
+  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  xioctl(VIDIOC_STREAMOFF, &type);
 }
 
 std::string V4L2Capture::stop()
@@ -322,11 +334,14 @@ std::string V4L2Capture::stop()
     return std::string();
   }
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  streaming_ = false;
   if (xioctl(VIDIOC_STREAMOFF, &type) != 0)
   {
-    return config_.device + ": VIDIOC_STREAMOFF failed: " + std::strerror(errno);
+    // The queues are in an unknown state: close, so the next open starts clean.
+    const std::string e = config_.device + ": VIDIOC_STREAMOFF failed: " + std::strerror(errno);
+    close();
+    return e;
   }
+  streaming_ = false;
   return std::string();
 }
 

@@ -108,7 +108,8 @@ void CameraDriver::start()
                             << " s, reconnect every " << params_.reconnect_interval << " s, " << params_.controls.size()
                             << " controls");
 
-  info_manager_.reset(new camera_info_manager::CameraInfoManager(private_nh_, params_.camera_name));
+  // In the camera's namespace, beside image_raw: cameracalibrator calls <ns>/set_camera_info.
+  info_manager_.reset(new camera_info_manager::CameraInfoManager(nh_, params_.camera_name));
   if (!params_.camera_info_url.empty() && !info_manager_->validateURL(params_.camera_info_url))
   {
     badParam(private_nh_, "camera_info_url", "'" + params_.camera_info_url + "' is not a valid URL");
@@ -123,7 +124,25 @@ void CameraDriver::start()
   min_freq_ = max_freq_ = c.fps;
   frequency_.reset(new diagnostic_updater::FrequencyStatus(
       diagnostic_updater::FrequencyStatusParam(&min_freq_, &max_freq_, 0.1, 5)));
-  updater_->add(*frequency_);
+  updater_->add("frequency",
+                [this](diagnostic_updater::DiagnosticStatusWrapper& status)
+                {
+                  bool streaming = false;
+                  {
+                    std::lock_guard<std::mutex> l(mutex_);
+                    streaming = state_ == State::kStreaming;
+                  }
+                  if (streaming)
+                  {
+                    frequency_->run(status);
+                  }
+                  else
+                  {
+                    // Lazy and idle (or disconnected, reported by "capture"): no rate to judge.
+                    frequency_->clear();
+                    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "not streaming");
+                  }
+                });
   updater_->add("capture", this, &CameraDriver::diagnose);
   diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
                                            [this](const ros::WallTimerEvent&)
@@ -193,7 +212,8 @@ const char* CameraDriver::stateName(State s)
 void CameraDriver::setState(State s, const std::string& why)
 {
   std::lock_guard<std::mutex> l(mutex_);
-  if (s == state_ && why == last_error_)
+  // Only a change of state, or a new reason for being disconnected, is logged.
+  if (s == state_ && (s != State::kDisconnected || why == last_error_))
   {
     return;
   }
@@ -226,7 +246,11 @@ void CameraDriver::applyControls()
 
 void CameraDriver::captureLoop()
 {
-  const int timeout_ms = std::max(100, static_cast<int>(std::ceil(4000.0 / params_.capture.fps)));
+  // A stall is 4 frame periods (at least 100 ms) without a frame; the first frame
+  // after STREAMON gets 2 s, as many cameras take a few hundred ms to start.
+  const int stall_ms = std::max(100, static_cast<int>(std::ceil(4000.0 / params_.capture.fps)));
+  const int first_frame_ms = std::max(stall_ms, 2000);
+  bool first_frame = true;
   bool ever_opened = false;
   while (running_)
   {
@@ -273,11 +297,15 @@ void CameraDriver::captureLoop()
       {
         source_->close();
         setState(State::kDisconnected, e);
+        std::unique_lock<std::mutex> l(mutex_);
+        wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
         continue;
       }
       setState(State::kStreaming, "");
+      first_frame = true;
     }
     std::string err;
+    const int timeout_ms = first_frame ? first_frame_ms : stall_ms;
     const auto r = source_->grab(
         timeout_ms,
         [this](const std::uint8_t* d, std::size_t n, const camera::FrameInfo& info) { publish(d, n, info); }, &err);
@@ -285,6 +313,10 @@ void CameraDriver::captureLoop()
     dropped_ = st.dropped;
     error_buffers_ = st.error_buffers;
     short_buffers_ = st.short_buffers;
+    if (r == camera::FrameSource::GrabResult::kFrame || r == camera::FrameSource::GrabResult::kSkipped)
+    {
+      first_frame = false;
+    }
     if (r == camera::FrameSource::GrabResult::kTimeout)
     {
       err = "no frame for " + std::to_string(timeout_ms) + " ms";

@@ -178,11 +178,14 @@ TEST(V4L2Loopback, RestartDiscardsOldFrames)
   ASSERT_EQ(cap.stop(), "");
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const double t_start = MonotonicToRealtime::realtimeNow();
+  const std::int64_t written_at_start = producer.written();
   ASSERT_EQ(cap.start(), "");
   g = grabFrames(cap, 3);
   ASSERT_EQ(g.counters.size(), 3u);
-  // No frame from before the restart: its stamp is after start() (one frame period
-  // of slack for a frame already being filled).
+  // No frame from before the restart: the first one delivered was written after
+  // start() (one frame of slack for the frame being written at that moment), and
+  // its stamp is after start().
+  EXPECT_GE(g.counters[0], written_at_start - 1) << "a frame from before the restart was delivered";
   EXPECT_GT(g.stamps[0], t_start - 0.02);
 }
 
@@ -247,7 +250,12 @@ TEST(Vivid, CapturesWithMonotonicStamps)
   }
   for (std::size_t i = 1; i < stamps.size(); ++i)
     EXPECT_GT(stamps[i], stamps[i - 1]);
-  EXPECT_LT(MonotonicToRealtime::realtimeNow() - stamps.back(), 0.5);
+  // vivid stamps each frame with its own model of the frame's time, which under
+  // emulation was seen up to one frame period (33 ms) ahead of the dequeue: allow
+  // 0.1 s. A wrong sign or a missing offset would be off by years.
+  const double age = MonotonicToRealtime::realtimeNow() - stamps.back();
+  EXPECT_GT(age, -0.1) << "a stamp in the future";
+  EXPECT_LT(age, 0.5);
 }
 
 TEST(Vivid, ZzDisconnectIsReportedAsGone)

@@ -52,6 +52,7 @@ private:
   std::string fail(const std::string& what);
   int xioctl(unsigned long request, void* arg) const;
   void unmapBuffers();
+  void releaseQueued();
 
   CaptureConfig config_;
   int fd_ = -1;

@@ -12,8 +12,10 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 
 find_package(catkin REQUIRED COMPONENTS
   camera_info_manager
+  cv_bridge
   diagnostic_msgs
   diagnostic_updater
+  dynamic_reconfigure
   geometry_msgs
   image_transport
   message_generation
@@ -27,6 +29,7 @@ find_package(catkin REQUIRED COMPONENTS
   tf2_ros
 )
 find_package(Threads REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
 
 add_message_files(FILES MotorState.msg Telemetry.msg)
 generate_messages(DEPENDENCIES std_msgs)
@@ -35,7 +38,7 @@ catkin_package(
   INCLUDE_DIRS include
   LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_ros
   CATKIN_DEPENDS
-    camera_info_manager diagnostic_msgs diagnostic_updater geometry_msgs image_transport message_runtime nav_msgs
+    camera_info_manager cv_bridge diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs image_transport message_runtime nav_msgs
     nodelet pluginlib
     roscpp sensor_msgs std_msgs tf2 tf2_ros
 )
@@ -67,12 +70,21 @@ target_compile_options(servosila_engineer_camera PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_camera Threads::Threads)
 
 # --- ROS adapters ---------------------------------------------------------------------
-add_library(servosila_engineer_ros src/ros/camera_driver.cpp src/ros/teleop_bridge.cpp)
+add_library(servosila_engineer_ros
+  src/ros/camera_controls.cpp
+  src/ros/camera_driver.cpp
+  src/ros/stamp_board.cpp
+  src/ros/teleop_bridge.cpp
+)
 target_compile_options(servosila_engineer_ros PRIVATE ${SERVOSILA_WARNINGS})
 add_dependencies(servosila_engineer_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
 target_link_libraries(servosila_engineer_ros servosila_engineer_camera servosila_engineer_core ${catkin_LIBRARIES})
 
-add_library(servosila_engineer_nodelets src/ros/camera_nodelet.cpp src/ros/teleop_bridge_nodelet.cpp)
+add_library(servosila_engineer_nodelets
+  src/ros/camera_nodelet.cpp
+  src/ros/image_stats_nodelet.cpp
+  src/ros/teleop_bridge_nodelet.cpp
+)
 target_compile_options(servosila_engineer_nodelets PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_nodelets servosila_engineer_ros ${catkin_LIBRARIES})
 
@@ -98,6 +110,12 @@ add_executable(mock_robot src/nodes/mock_robot_main.cpp)
 target_link_libraries(mock_robot servosila_engineer_core)
 
 # Benchmark (bench/run): plays the robot and measures the bridge.
+# The camera benchmark's OpenCV baseline (bench/camera_bench).
+add_executable(opencv_camera_baseline bench/opencv_camera_baseline.cpp)
+target_compile_options(opencv_camera_baseline PRIVATE ${SERVOSILA_WARNINGS})
+target_include_directories(opencv_camera_baseline SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(opencv_camera_baseline servosila_engineer_camera ${OpenCV_LIBRARIES} ${catkin_LIBRARIES})
+
 add_executable(teleop_bench bench/teleop_bench.cpp)
 target_link_libraries(teleop_bench servosila_engineer_core ${catkin_LIBRARIES})
 
@@ -140,6 +158,9 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(udp_mock_robot_test test/unit/udp_mock_robot_test.cpp)
   target_link_libraries(udp_mock_robot_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
+  catkin_add_gtest(camera_adapter_test test/unit/camera_adapter_test.cpp)
+  target_link_libraries(camera_adapter_test servosila_engineer_ros ${catkin_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
+
   catkin_add_gtest(camera_test test/unit/camera_test.cpp)
   target_link_libraries(camera_test servosila_engineer_camera ${GTEST_MAIN_LIBRARIES})
 
@@ -154,7 +175,18 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(camera_rostest camera_node servosila_engineer_nodelets v4l2_test_producer)
   add_dependencies(tests camera_rostest)
 
-  foreach(t camera_rostest camera_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  catkin_add_executable_with_gtest(cameras_four_rostest test/v4l2/cameras_four_rostest.cpp EXCLUDE_FROM_ALL)
+  target_compile_definitions(cameras_four_rostest PRIVATE SERVOSILA_PRODUCER_EXE="$<TARGET_FILE:v4l2_test_producer>")
+  target_link_libraries(cameras_four_rostest servosila_engineer_camera ${catkin_LIBRARIES})
+  add_dependencies(cameras_four_rostest servosila_engineer_nodelets v4l2_test_producer)
+  add_dependencies(tests cameras_four_rostest)
+
+  catkin_add_executable_with_gtest(camera_vivid_rostest test/v4l2/camera_vivid_rostest.cpp EXCLUDE_FROM_ALL)
+  target_link_libraries(camera_vivid_rostest servosila_engineer_camera ${catkin_LIBRARIES})
+  add_dependencies(camera_vivid_rostest camera_node servosila_engineer_nodelets)
+  add_dependencies(tests camera_vivid_rostest)
+
+  foreach(t camera_adapter_test camera_rostest camera_test camera_vivid_rostest cameras_four_rostest drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

@@ -15,6 +15,7 @@
   <exec_depend>message_runtime</exec_depend>
 
   <depend>camera_info_manager</depend>
+  <depend>cv_bridge</depend>
   <depend>image_transport</depend>
   <depend>roscpp</depend>
   <depend>nodelet</depend>
@@ -25,6 +26,7 @@
   <depend>nav_msgs</depend>
   <depend>diagnostic_msgs</depend>
   <depend>diagnostic_updater</depend>
+  <depend>dynamic_reconfigure</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
 

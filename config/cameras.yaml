@@ -30,6 +30,7 @@ stereo:
     driver:
       camera_name: stereo_right
       frame_id: stereo_right_optical_frame
+      stereo_peer: left           # "stereo skew" diagnostics against /stereo/left (same nodelet manager)
       pixel_format: GRBG
       width: 744
       height: 480

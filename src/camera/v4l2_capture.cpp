@@ -29,6 +29,8 @@ double seconds(clockid_t id)
   return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
 }
 
+}  // namespace
+
 std::string controlKey(const char* name)
 {
   std::string k;
@@ -46,8 +48,6 @@ std::string controlKey(const char* name)
     k.pop_back();
   return k;
 }
-
-}  // namespace
 
 double MonotonicToRealtime::monotonicNow()
 {
@@ -482,6 +482,35 @@ std::string V4L2Capture::setControl(const std::string& name, std::int64_t value)
 std::vector<std::pair<std::string, std::int64_t>> V4L2Capture::listControls() const
 {
   std::vector<std::pair<std::string, std::int64_t>> out;
+  for (const auto& c : queryControls())
+  {
+    out.emplace_back(c.name, c.value);
+  }
+  return out;
+}
+
+std::string V4L2Capture::probe()
+{
+  if (fd_ < 0)
+  {
+    return config_.device + ": not open";
+  }
+  v4l2_capability cap{};
+  if (xioctl(VIDIOC_QUERYCAP, &cap) != 0)
+  {
+    return config_.device + ": VIDIOC_QUERYCAP failed while idle: " + std::strerror(errno);
+  }
+  const std::uint32_t caps = (cap.capabilities & V4L2_CAP_DEVICE_CAPS) ? cap.device_caps : cap.capabilities;
+  if (!(caps & V4L2_CAP_VIDEO_CAPTURE))
+  {
+    return config_.device + ": no longer offers video capture (a loopback device whose producer left?)";
+  }
+  return std::string();
+}
+
+std::vector<ControlInfo> V4L2Capture::queryControls() const
+{
+  std::vector<ControlInfo> out;
   if (fd_ < 0)
   {
     return out;
@@ -490,10 +519,21 @@ std::vector<std::pair<std::string, std::int64_t>> V4L2Capture::listControls() co
   q.id = V4L2_CTRL_FLAG_NEXT_CTRL;
   while (xioctl(VIDIOC_QUERY_EXT_CTRL, &q) == 0)
   {
-    if (!(q.flags & V4L2_CTRL_FLAG_DISABLED) &&
-        (q.type == V4L2_CTRL_TYPE_INTEGER || q.type == V4L2_CTRL_TYPE_BOOLEAN || q.type == V4L2_CTRL_TYPE_MENU ||
-         q.type == V4L2_CTRL_TYPE_INTEGER_MENU || q.type == V4L2_CTRL_TYPE_INTEGER64))
+    const bool menu = q.type == V4L2_CTRL_TYPE_MENU || q.type == V4L2_CTRL_TYPE_INTEGER_MENU;
+    if (!(q.flags & V4L2_CTRL_FLAG_DISABLED) && (q.type == V4L2_CTRL_TYPE_INTEGER || q.type == V4L2_CTRL_TYPE_BOOLEAN ||
+                                                 menu || q.type == V4L2_CTRL_TYPE_INTEGER64))
     {
+      ControlInfo info;
+      info.name = controlKey(q.name);
+      info.label = q.name;
+      info.type = q.type == V4L2_CTRL_TYPE_BOOLEAN ? ControlInfo::Type::kBoolean
+                  : menu                           ? ControlInfo::Type::kMenu
+                                                   : ControlInfo::Type::kInteger;
+      info.minimum = q.minimum;
+      info.maximum = q.maximum;
+      info.step = q.step == 0 ? 1 : static_cast<std::int64_t>(q.step);
+      info.default_value = q.default_value;
+      info.read_only = (q.flags & (V4L2_CTRL_FLAG_READ_ONLY | V4L2_CTRL_FLAG_GRABBED)) != 0;
       v4l2_ext_control c{};
       c.id = q.id;
       v4l2_ext_controls cs{};
@@ -502,8 +542,27 @@ std::vector<std::pair<std::string, std::int64_t>> V4L2Capture::listControls() co
       cs.controls = &c;
       if (xioctl(VIDIOC_G_EXT_CTRLS, &cs) == 0)
       {
-        out.emplace_back(controlKey(q.name), q.type == V4L2_CTRL_TYPE_INTEGER64 ? c.value64 : c.value);
+        info.value = q.type == V4L2_CTRL_TYPE_INTEGER64 ? c.value64 : c.value;
       }
+      else
+      {
+        info.value = q.default_value;  // write-only (e.g. a button-like control)
+      }
+      if (menu)
+      {
+        for (std::int64_t i = q.minimum; i <= q.maximum && i - q.minimum < 256; ++i)
+        {
+          v4l2_querymenu m{};
+          m.id = q.id;
+          m.index = static_cast<std::uint32_t>(i);
+          if (xioctl(VIDIOC_QUERYMENU, &m) == 0)
+          {
+            info.menu.emplace_back(i, q.type == V4L2_CTRL_TYPE_MENU ? std::string(reinterpret_cast<char*>(m.name))
+                                                                    : std::to_string(m.value));
+          }
+        }
+      }
+      out.push_back(info);
     }
     q.id |= V4L2_CTRL_FLAG_NEXT_CTRL;
   }

@@ -2,11 +2,19 @@
 // position-dependent pattern) into a V4L2 output device such as v4l2loopback, at a
 // fixed rate. ROS-free; ignores ROS's name:=value arguments.
 //   v4l2_test_producer --device /dev/video0 --format GRBG --width 744 --height 480
-//                      --fps 30 [--duration S]
+//                      --fps 30 [--duration S] [--priority N]
+// Frames are written at whole multiples of 1/fps on CLOCK_MONOTONIC. --priority
+// runs the producer at SCHED_FIFO priority N, as a camera's own clock is not
+// delayed by a busy CPU.
+#include <sched.h>
+
+#include <cerrno>
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <string>
 #include <thread>
 
@@ -26,7 +34,7 @@ void onSignal(int)
 int main(int argc, char** argv)
 {
   std::string device = "/dev/video0", format = "YUYV";
-  double width = 640, height = 480, fps = 30, duration = 0;
+  double width = 640, height = 480, fps = 30, duration = 0, priority = 0;
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
@@ -50,6 +58,8 @@ int main(int argc, char** argv)
       fps = std::atof(v);
     else if (a == "--duration")
       duration = std::atof(v);
+    else if (a == "--priority")
+      priority = std::atof(v);
     else
     {
       std::fprintf(stderr, "v4l2_test_producer: unknown option %s\n", a.c_str());
@@ -70,12 +80,25 @@ int main(int argc, char** argv)
     std::fprintf(stderr, "v4l2_test_producer: %s\n", e.c_str());
     return 1;
   }
+  if (priority > 0)
+  {
+    sched_param sp{};
+    sp.sched_priority = static_cast<int>(priority);
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
+      std::fprintf(stderr, "v4l2_test_producer: SCHED_FIFO %d: %s\n", sp.sched_priority, std::strerror(errno));
+  }
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
   std::printf("v4l2_test_producer: %s %s %.0fx%.0f@%g\n", device.c_str(), format.c_str(), width, height, fps);
   std::fflush(stdout);
   const auto start = std::chrono::steady_clock::now();
-  auto next = start;
+  // Frames go out at whole multiples of the period on CLOCK_MONOTONIC, so producers
+  // at the same rate (a stereo pair) write within a scheduling jitter of each other.
+  const std::chrono::duration<double> period(1.0 / fps);
+  const double t0 = std::ceil(std::chrono::duration<double>(start.time_since_epoch()).count() * fps) / fps;
+  const auto origin = std::chrono::steady_clock::time_point(
+      std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(t0)));
+  std::this_thread::sleep_until(origin);
   std::uint32_t n = 0;
   TestFrameGenerator frames(out.frameSize());
   while (!g_stop)
@@ -89,8 +112,7 @@ int main(int argc, char** argv)
       std::fprintf(stderr, "v4l2_test_producer: %s\n", we.c_str());
       return 1;
     }
-    next += std::chrono::microseconds(static_cast<long>(1e6 / fps));
-    std::this_thread::sleep_until(next);
+    std::this_thread::sleep_until(origin + std::chrono::duration_cast<std::chrono::steady_clock::duration>(n * period));
   }
   std::printf("v4l2_test_producer: %u frames written to %s\n", n, device.c_str());
   return 0;

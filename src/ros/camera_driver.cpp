@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+
+#include <pthread.h>
+#include <sched.h>
 #include <stdexcept>
 
 #include <sensor_msgs/CameraInfo.h>
@@ -12,6 +15,9 @@
 #include "servosila_engineer/camera/replay_source.h"
 #include "servosila_engineer/camera/v4l2_capture.h"
 #include "servosila_engineer/ros/params.h"
+#include "servosila_engineer/ros/stamp_board.h"
+
+#include <ros/names.h>
 
 namespace servosila_engineer
 {
@@ -42,6 +48,10 @@ CameraParams CameraDriver::readParams() const
   readParam(p, "lazy", &r.lazy, "a boolean");
   readParam(p, "time_offset", &r.capture.time_offset, "a number (s)");
   readParam(p, "reconnect_interval", &r.reconnect_interval, "a number (s)");
+  readParam(p, "realtime_priority", &r.realtime_priority, "an integer (0, or 1..99)");
+  readParam(p, "stall_timeout", &r.stall_timeout, "a number (s)");
+  readParam(p, "stereo_peer", &r.stereo_peer, "a string (camera namespace)");
+  readParam(p, "max_stereo_skew", &r.max_stereo_skew, "a number (s)");
   if (width < 1 || width > 16384)
     badParam(p, "width", std::to_string(width) + " is out of range 1..16384");
   if (height < 1 || height > 16384)
@@ -54,6 +64,16 @@ CameraParams CameraDriver::readParams() const
     badParam(p, "time_offset", "must be within [-10, 10] s");
   if (!(r.reconnect_interval > 0.0 && r.reconnect_interval <= 3600.0))
     badParam(p, "reconnect_interval", "must be in (0, 3600] s");
+  if (r.realtime_priority < 0 || r.realtime_priority > 99)
+    badParam(p, "realtime_priority", std::to_string(r.realtime_priority) + " is out of range 0..99");
+  if (!std::isfinite(r.stall_timeout) || r.stall_timeout < 0.0 || r.stall_timeout > 60.0)
+    badParam(p, "stall_timeout", "must be within [0, 60] s (0: four frame periods, at least 0.1 s)");
+  if (r.stall_timeout == 0.0)
+    r.stall_timeout = std::max(0.1, 4.0 / r.capture.fps);
+  if (!std::isfinite(r.max_stereo_skew) || r.max_stereo_skew < 0.0 || r.max_stereo_skew > 10.0)
+    badParam(p, "max_stereo_skew", "must be within [0, 10] s (0: half a frame period)");
+  if (r.max_stereo_skew == 0.0)
+    r.max_stereo_skew = 0.5 / r.capture.fps;
   r.capture.width = static_cast<std::uint32_t>(width);
   r.capture.height = static_cast<std::uint32_t>(height);
   r.capture.buffers = static_cast<unsigned>(buffers);
@@ -144,6 +164,17 @@ void CameraDriver::start()
                   }
                 });
   updater_->add("capture", this, &CameraDriver::diagnose);
+  board_key_ = nh_.getNamespace();
+  if (!params_.stereo_peer.empty())
+  {
+    peer_key_ = params_.stereo_peer[0] == '/'
+                    ? params_.stereo_peer
+                    : ros::names::clean(ros::names::parentNamespace(board_key_) + "/" + params_.stereo_peer);
+    updater_->add("stereo skew", this, &CameraDriver::diagnoseSkew);
+  }
+  controls_.reset(new CameraControlServer(
+      private_nh_, [this](const std::string& n, std::int64_t v) { return setControl(n, v); },
+      [this] { return queryControls(); }));
   diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
                                            [this](const ros::WallTimerEvent&)
                                            {
@@ -175,10 +206,14 @@ void CameraDriver::stop()
     thread_.join();
   }
   diagnostics_timer_.stop();
-  if (source_)
   {
-    source_->close();
+    std::lock_guard<std::mutex> l(device_mutex_);
+    if (source_)
+    {
+      source_->close();
+    }
   }
+  StampBoard::instance().forget(board_key_);
   pub_.shutdown();
 }
 
@@ -246,9 +281,20 @@ void CameraDriver::applyControls()
 
 void CameraDriver::captureLoop()
 {
-  // A stall is 4 frame periods (at least 100 ms) without a frame; the first frame
+  if (params_.realtime_priority > 0)
+  {
+    // The thread only waits in poll() and copies a frame: real-time priority keeps
+    // it from queueing behind processing when the CPU is busy.
+    sched_param sp{};
+    sp.sched_priority = params_.realtime_priority;
+    const int e = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    if (e != 0)
+      ROS_WARN("camera %s: cannot use SCHED_FIFO priority %d (%s); normal scheduling", params_.camera_name.c_str(),
+               params_.realtime_priority, std::strerror(e));
+  }
+  // A stall is stall_timeout (default 4 frame periods, at least 100 ms) without a frame; the first frame
   // after STREAMON gets 2 s, as many cameras take a few hundred ms to start.
-  const int stall_ms = std::max(100, static_cast<int>(std::ceil(4000.0 / params_.capture.fps)));
+  const int stall_ms = static_cast<int>(std::ceil(1000.0 * params_.stall_timeout));
   const int first_frame_ms = std::max(stall_ms, 2000);
   bool first_frame = true;
   bool ever_opened = false;
@@ -256,7 +302,13 @@ void CameraDriver::captureLoop()
   {
     if (!source_->isOpen())
     {
-      const std::string e = source_->open();
+      std::string e;
+      {
+        std::lock_guard<std::mutex> l(device_mutex_);
+        e = source_->open();
+        if (e.empty())
+          applyControls();
+      }
       if (!e.empty())
       {
         setState(State::kDisconnected, e);
@@ -273,7 +325,7 @@ void CameraDriver::captureLoop()
       {
         ROS_WARN("camera %s: %s", params_.camera_name.c_str(), source_->notes().c_str());
       }
-      applyControls();
+      controls_->refresh();
       setState(State::kIdle, "");
     }
     if (!wanted())
@@ -286,8 +338,17 @@ void CameraDriver::captureLoop()
       }
       setState(State::kIdle, "");
       // Nobody listens: sleep until a subscriber comes (no polling, no CPU).
-      std::unique_lock<std::mutex> l(mutex_);
-      wake_.wait_for(l, std::chrono::seconds(1), [this] { return !running_ || wanted(); });
+      {
+        std::unique_lock<std::mutex> l(mutex_);
+        wake_.wait_for(l, std::chrono::seconds(1), [this] { return !running_ || wanted(); });
+      }
+      // Idle is not blind: a device unplugged while nobody watches is noticed here.
+      const std::string gone = source_->probe();
+      if (!gone.empty())
+      {
+        closeSource();
+        setState(State::kDisconnected, gone);
+      }
       continue;
     }
     if (!source_->streaming())
@@ -295,7 +356,7 @@ void CameraDriver::captureLoop()
       const std::string e = source_->start();
       if (!e.empty())
       {
-        source_->close();
+        closeSource();
         setState(State::kDisconnected, e);
         std::unique_lock<std::mutex> l(mutex_);
         wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
@@ -325,7 +386,7 @@ void CameraDriver::captureLoop()
         r == camera::FrameSource::GrabResult::kError)
     {
       // Close and reopen: the device may have been unplugged and come back.
-      source_->close();
+      closeSource();
       setState(State::kDisconnected, err);
       std::unique_lock<std::mutex> l(mutex_);
       wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
@@ -359,6 +420,104 @@ void CameraDriver::publish(const std::uint8_t* data, std::size_t size, const cam
   ++published_;
   last_stamp_ = info.stamp;
   frequency_->tick();
+  StampBoard::instance().post(board_key_, info.stamp);
+  if (!peer_key_.empty())
+  {
+    measureSkew(info.stamp);
+  }
+}
+
+void CameraDriver::measureSkew(double stamp)
+{
+  // The previous frame is paired, not this one: the peer's frame nearest to it has
+  // been posted by now even if the peer's thread runs a little behind ours.
+  const double t = previous_stamp_;
+  previous_stamp_ = stamp;
+  double peer = 0.0;
+  if (t <= 0.0 || !StampBoard::instance().nearest(peer_key_, t, 1.0 / params_.capture.fps, &peer))
+  {
+    return;
+  }
+  const double skew = t - peer;
+  std::lock_guard<std::mutex> l(skew_mutex_);
+  ++skew_.pairs;
+  skew_.sum_abs += std::fabs(skew);
+  skew_.max_abs = std::max(skew_.max_abs, std::fabs(skew));
+  skew_.last = skew;
+}
+
+void CameraDriver::diagnoseSkew(diagnostic_updater::DiagnosticStatusWrapper& status)
+{
+  SkewWindow w;
+  {
+    std::lock_guard<std::mutex> l(skew_mutex_);
+    w = skew_;
+    skew_ = SkewWindow();  // each report covers the frames since the last one
+  }
+  bool streaming = false;
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    streaming = state_ == State::kStreaming;
+  }
+  status.add("peer", peer_key_);
+  status.add("pairs", w.pairs);
+  status.addf("mean |skew| (ms)", "%.3f", w.pairs ? 1e3 * w.sum_abs / static_cast<double>(w.pairs) : 0.0);
+  status.addf("max |skew| (ms)", "%.3f", 1e3 * w.max_abs);
+  status.addf("last skew (ms)", "%.3f", 1e3 * w.last);
+  status.addf("limit (ms)", "%.3f", 1e3 * params_.max_stereo_skew);
+  if (!streaming)
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "not streaming");
+  else if (w.pairs == 0)
+    status.summaryf(diagnostic_msgs::DiagnosticStatus::OK, "no pairs: %s is not streaming (in this process)",
+                    peer_key_.c_str());
+  else if (w.max_abs > params_.max_stereo_skew)
+    status.summaryf(diagnostic_msgs::DiagnosticStatus::WARN, "skew up to %.1f ms against %s", 1e3 * w.max_abs,
+                    peer_key_.c_str());
+  else
+    status.summaryf(diagnostic_msgs::DiagnosticStatus::OK, "skew %.1f ms mean against %s",
+                    1e3 * w.sum_abs / static_cast<double>(w.pairs), peer_key_.c_str());
+}
+
+void CameraDriver::closeSource()
+{
+  std::lock_guard<std::mutex> l(device_mutex_);
+  source_->close();
+}
+
+std::string CameraDriver::setControl(const std::string& name, std::int64_t value)
+{
+  std::lock_guard<std::mutex> l(device_mutex_);
+  auto* v4l2 = dynamic_cast<camera::V4L2Capture*>(source_.get());
+  if (v4l2 == nullptr)
+  {
+    return "control " + name + ": a replayed camera has no controls";
+  }
+  if (!v4l2->isOpen())
+  {
+    // Kept, and set (with a check of its name and range) when the device opens.
+    params_.controls[name] = static_cast<int>(value);
+    ROS_INFO("camera %s: control %s = %lld will be set when %s opens", params_.camera_name.c_str(), name.c_str(),
+             static_cast<long long>(value), params_.capture.device.c_str());
+    return std::string();
+  }
+  const std::string e = v4l2->setControl(name, value);
+  if (e.empty())
+  {
+    params_.controls[name] = static_cast<int>(value);  // re-applied after a reconnect
+    private_nh_.setParam("controls/" + name, static_cast<int>(value));
+  }
+  return e;
+}
+
+std::vector<camera::ControlInfo> CameraDriver::queryControls()
+{
+  std::lock_guard<std::mutex> l(device_mutex_);
+  auto* v4l2 = dynamic_cast<camera::V4L2Capture*>(source_.get());
+  if (v4l2 == nullptr || !v4l2->isOpen())
+  {
+    return {};
+  }
+  return v4l2->queryControls();
 }
 
 void CameraDriver::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)

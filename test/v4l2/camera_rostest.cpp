@@ -10,10 +10,7 @@
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
-#include <signal.h>
-#include <spawn.h>
 #include <sys/stat.h>
-#include <sys/wait.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -23,33 +20,27 @@
 #include <string>
 #include <vector>
 
-#include <diagnostic_msgs/DiagnosticArray.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 
 #include "servosila_engineer/camera/v4l2_output.h"
+#include "servosila_test/camera_helpers.h"
 #include "servosila_test/wait_for.h"
 
-extern char** environ;
-
+using servosila_test::Diag;
+using servosila_test::DiagnosticsWatch;
+using servosila_test::Producer;
 using servosila_test::waitFor;
 
 namespace
 {
-struct Diag
-{
-  int level = -1;
-  std::string message;
-  std::map<std::string, std::string> values;
-};
-
 class CameraTest : public ::testing::Test
 {
 protected:
   static void SetUpTestCase()
   {
     ros::NodeHandle p("~");
-    p.param<std::string>("producer", producer_, SERVOSILA_PRODUCER_EXE);
+    p.param<std::string>("producer", producer_exe_, SERVOSILA_PRODUCER_EXE);
     p.param<std::string>("device", device_, "/dev/video0");
     p.param<std::string>("pixel_format", format_, "GRBG");
     p.param<std::string>("encoding", encoding_, "bayer_grbg8");
@@ -95,77 +86,41 @@ protected:
 
   static void startProducer()
   {
-    const std::vector<std::string> argv{producer_,
-                                        "--device",
-                                        device_,
-                                        "--format",
-                                        format_,
-                                        "--width",
-                                        std::to_string(width_),
-                                        "--height",
-                                        std::to_string(height_),
-                                        "--fps",
-                                        std::to_string(fps_)};
-    std::vector<char*> args;
-    for (const auto& a : argv)
-      args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    ASSERT_EQ(posix_spawn(&producer_pid_, args[0], nullptr, nullptr, args.data(), environ), 0);
+    if (!producer_)
+      producer_.reset(new Producer(producer_exe_, device_, format_, width_, height_, fps_));
+    ASSERT_TRUE(producer_->start());
   }
   static void stopProducer()
   {
-    if (producer_pid_ > 0)
-    {
-      kill(producer_pid_, SIGTERM);
-      waitpid(producer_pid_, nullptr, 0);
-      producer_pid_ = 0;
-    }
+    if (producer_)
+      producer_->stop();
   }
 
   void SetUp() override
   {
     ros::NodeHandle nh;
-    diag_sub_ = nh.subscribe("/diagnostics", 50, &CameraTest::onDiagnostics, this);
+    watch_.reset(new DiagnosticsWatch(nh));
     spinner_.reset(new ros::AsyncSpinner(2));
     spinner_->start();
   }
   void TearDown() override { spinner_->stop(); }
 
-  void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& m)
-  {
-    std::lock_guard<std::mutex> l(mutex_);
-    for (const auto& s : m->status)
-    {
-      Diag d;
-      d.level = s.level;
-      d.message = s.message;
-      for (const auto& kv : s.values)
-        d.values[kv.key] = kv.value;
-      diag_[s.name] = d;
-    }
-  }
-  Diag diag(const std::string& name)
-  {
-    std::lock_guard<std::mutex> l(mutex_);
-    return diag_[name];
-  }
+  Diag diag(const std::string& name) { return watch_->get(name); }
 
-  static std::string producer_, device_, format_, encoding_, camera_ns_, camera_diag_, bad_camera_, replay_file_;
+  static std::string producer_exe_, device_, format_, encoding_, camera_ns_, camera_diag_, bad_camera_, replay_file_;
   static int width_, height_;
   static double fps_;
-  static pid_t producer_pid_;
+  static std::unique_ptr<Producer> producer_;
 
-  ros::Subscriber diag_sub_;
+  std::unique_ptr<DiagnosticsWatch> watch_;
   std::unique_ptr<ros::AsyncSpinner> spinner_;
-  std::mutex mutex_;
-  std::map<std::string, Diag> diag_;
 };
 
-std::string CameraTest::producer_, CameraTest::device_, CameraTest::format_, CameraTest::encoding_,
+std::string CameraTest::producer_exe_, CameraTest::device_, CameraTest::format_, CameraTest::encoding_,
     CameraTest::camera_ns_, CameraTest::camera_diag_, CameraTest::bad_camera_, CameraTest::replay_file_;
 int CameraTest::width_ = 0, CameraTest::height_ = 0;
 double CameraTest::fps_ = 0;
-pid_t CameraTest::producer_pid_ = 0;
+std::unique_ptr<Producer> CameraTest::producer_;
 
 struct Received
 {
@@ -315,10 +270,7 @@ TEST_F(CameraTest, BadDevicePathIsReportedAndRetried)
   EXPECT_NE(d.message.find("/dev/video_missing"), std::string::npos) << d.message;
   EXPECT_NE(d.message.find("No such file"), std::string::npos) << d.message;
   // Still alive: its diagnostics keep coming.
-  {
-    std::lock_guard<std::mutex> l(mutex_);
-    diag_.erase(name);
-  }
+  watch_->forget(name);
   EXPECT_TRUE(waitFor([&] { return diag(name).level == 2; }, 10.0)) << "the node stopped publishing";
 }
 

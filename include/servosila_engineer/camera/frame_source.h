@@ -83,6 +83,9 @@ public:
 
   virtual FrameFormat format() const = 0;
   virtual CaptureStats stats() const = 0;
+  /// Checks, without streaming, that an open device is still there (an unplug is
+  /// otherwise noticed only at the next STREAMON). "" if fine, else why.
+  virtual std::string probe() { return std::string(); }
   /// Human-readable notes from open() (e.g. the driver chose another frame rate).
   virtual std::string notes() const { return std::string(); }
 };

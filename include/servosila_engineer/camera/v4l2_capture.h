@@ -12,6 +12,27 @@ namespace servosila_engineer
 {
 namespace camera
 {
+/// One of a device's user controls, as VIDIOC_QUERY_EXT_CTRL reports it.
+struct ControlInfo
+{
+  enum class Type
+  {
+    kInteger,
+    kBoolean,
+    kMenu
+  };
+  std::string name;   ///< controlKey() of the driver's name, e.g. "brightness"
+  std::string label;  ///< the driver's own name, e.g. "Brightness"
+  Type type = Type::kInteger;
+  std::int64_t minimum = 0, maximum = 0, step = 1, default_value = 0, value = 0;
+  std::vector<std::pair<std::int64_t, std::string>> menu;  ///< index -> item, for kMenu
+  bool read_only = false;
+};
+
+/// A driver's control name as a parameter name: lower case, non-alphanumerics as
+/// '_' ("White Balance Automatic" -> white_balance_automatic).
+std::string controlKey(const char* name);
+
 class V4L2Capture : public FrameSource
 {
 public:
@@ -32,6 +53,9 @@ public:
   FrameFormat format() const override { return format_; }
   CaptureStats stats() const override { return stats_; }
   std::string notes() const override { return notes_; }
+  /// VIDIOC_QUERYCAP on the open fd: fails once the device is gone (ENODEV) or no
+  /// longer offers capture (a v4l2loopback whose producer left).
+  std::string probe() override;
 
   /// The device's formats and frame sizes, e.g. "YUYV 640x480 1280x720; GREY 640x480".
   std::string describeFormats() const;
@@ -42,6 +66,8 @@ public:
   std::string setControl(const std::string& name, std::int64_t value);
   /// Names and current values of the device's integer, boolean and menu controls.
   std::vector<std::pair<std::string, std::int64_t>> listControls() const;
+  /// The device's integer, boolean and menu controls with their ranges and values.
+  std::vector<ControlInfo> queryControls() const;
 
 private:
   struct Buffer

@@ -20,6 +20,7 @@
 #include <image_transport/image_transport.h>
 
 #include "servosila_engineer/camera/frame_source.h"
+#include "servosila_engineer/ros/camera_controls.h"
 
 namespace servosila_engineer
 {
@@ -34,7 +35,11 @@ struct CameraParams
   std::string replay_file;  // if set, replay raw frames from this file instead of V4L2
   bool lazy = true;
   double reconnect_interval = 1.0;  // s
+  int realtime_priority = 0;        // SCHED_FIFO priority of the capture thread, 1..99; 0: normal scheduling
+  double stall_timeout = 0.0;       // s without a frame while streaming before a reopen; 0: 4 periods, >= 0.1 s
   std::map<std::string, int> controls;
+  std::string stereo_peer;       // camera namespace of the other stereo camera ("left" or "/stereo/left")
+  double max_stereo_skew = 0.0;  // s; 0: half a frame period
 };
 
 class CameraDriver
@@ -66,6 +71,11 @@ private:
   void setState(State s, const std::string& why);
   void applyControls();
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+  void diagnoseSkew(diagnostic_updater::DiagnosticStatusWrapper& status);
+  void measureSkew(double stamp);
+  void closeSource();
+  std::string setControl(const std::string& name, std::int64_t value);
+  std::vector<camera::ControlInfo> queryControls();
   static const char* stateName(State s);
 
   ros::NodeHandle nh_, private_nh_;
@@ -78,6 +88,11 @@ private:
   std::unique_ptr<diagnostic_updater::FrequencyStatus> frequency_;
   double min_freq_ = 0.0, max_freq_ = 0.0;
   ros::WallTimer diagnostics_timer_;
+  std::unique_ptr<CameraControlServer> controls_;
+  // Held by the capture thread while it opens or closes the device and by control
+  // calls from ROS callbacks, so a control never goes to a closed (or reused) fd.
+  std::mutex device_mutex_;
+  std::string board_key_, peer_key_;
 
   std::thread thread_;
   std::atomic<bool> running_{false};
@@ -88,6 +103,15 @@ private:
   std::atomic<std::uint64_t> reconnects_{0}, published_{0};
   std::atomic<double> last_stamp_{0.0};
   std::atomic<std::uint64_t> dropped_{0}, error_buffers_{0}, short_buffers_{0};
+
+  struct SkewWindow
+  {
+    std::uint64_t pairs = 0;
+    double sum_abs = 0.0, max_abs = 0.0, last = 0.0;
+  };
+  std::mutex skew_mutex_;
+  SkewWindow skew_;
+  double previous_stamp_ = 0.0;  // capture thread only
 };
 
 }  // namespace servosila_engineer

@@ -22,6 +22,7 @@ BIN = os.path.join(WS, "devel/lib/servosila_engineer")
 ROOT = os.environ["SERVOSILA_ROOT"]
 SECONDS = float(os.environ.get("SERVOSILA_BENCH_SECONDS", "8"))
 HZ = os.sysconf("SC_CLK_TCK")
+NODELET = "/usr/lib/nodelet/nodelet"
 
 # name, device, FourCC, width, height, fps: config/cameras.yaml
 CAMERAS = [
@@ -57,6 +58,20 @@ def cpu_percent(pids, seconds):
     return 100.0 * (cpu_seconds(pids) - c0) / (time.monotonic() - t0)
 
 
+def wait_for(cond, seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        if cond():
+            return True
+        time.sleep(0.1)
+    print("bench: timed out waiting", flush=True)
+    return False
+
+
+def diag_name(camera):
+    return camera + "/driver: capture"
+
+
 def spawn(args, log):
     return subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT)
 
@@ -79,8 +94,10 @@ def num(d, k):
         return float("nan")
 
 
-def run_case(label, impl, cameras, log):
-    """impl: ours | opencv_raw | opencv_bgr"""
+def run_case(label, impl, cameras, log, in_manager=False):
+    """impl: ours | opencv_raw | opencv_bgr; in_manager: the subscriber is a nodelet
+    in the cameras' manager (ours, 4 cameras) rather than a process of its own."""
+    diag.clear()  # nothing from the previous case
     procs = []
     if impl == "ours":
         if len(cameras) == 1:
@@ -89,25 +106,42 @@ def run_case(label, impl, cameras, log):
                                 "_device:=" + dev, "_pixel_format:=" + fmt, "_width:=%d" % w, "_height:=%d" % h,
                                 "_fps:=%d" % fps], log))
         else:
-            procs.append(spawn(["roslaunch", os.path.join(ROOT, "launch/cameras.launch")], log))
+            procs.append(spawn(["roslaunch", os.path.join(ROOT, "bench/cameras_bench.launch")], log))
     else:
         for name, dev, fmt, w, h, fps in cameras:
             procs.append(spawn([os.path.join(BIN, "opencv_camera_baseline"), "__name:=driver", "__ns:=/" + name,
                                 "_device:=" + dev, "_pixel_format:=" + fmt, "_width:=%d" % w, "_height:=%d" % h,
                                 "_fps:=%d" % fps, "_convert_rgb:=%s" % ("true" if impl == "opencv_bgr" else "false")],
                                log))
-    time.sleep(6.0)  # start-up
-    pids = [p.pid for p in procs]
+    if impl == "ours":
+        # Up when every camera reports (roslaunch under emulation takes a while).
+        wait_for(lambda: all(diag_name(c[0]) in diag for c in cameras), 120.0)
+        time.sleep(2.0)
+    else:
+        # Started when each baseline has either advertised its topic or given up.
+        def settled():
+            advertised = [t for t, _ in rospy.get_published_topics()]
+            return all(p.poll() is not None or "/%s/image_raw" % c[0] in advertised for c, p in zip(cameras, procs))
+        wait_for(settled, 120.0)
+        time.sleep(2.0)
+    failed = [c[0] for c, p in zip(cameras, procs) if p.poll() is not None] if impl != "ours" else []
+    pids = [p.pid for p in procs if p.poll() is None]
     if impl == "ours" and len(cameras) > 1:
         # roslaunch's children: the nodelet manager and the loaders.
         out = subprocess.run(["pgrep", "-f", "__name:=camera_manager"], capture_output=True, text=True).stdout
         pids = [int(x) for x in out.split()]
     idle = cpu_percent(pids, SECONDS)
     topics = ["/%s/image_raw" % c[0] for c in cameras]
-    stats = spawn(["rosrun", "nodelet", "nodelet", "standalone", "servosila_engineer/ImageStats",
-                   "__name:=bench_stats", "_topics:=[%s]" % ", ".join(topics),
-                   "_test_pattern:=%s" % ("false" if impl == "opencv_bgr" else "true"), "_check_every:=0"], log)
-    time.sleep(6.0)
+    # (roscpp reads _name:=value arguments as scalars only: the list goes in first)
+    rospy.set_param("/bench_stats/topics", topics)
+    stats = spawn([NODELET] + (["load", "servosila_engineer/ImageStats", "/camera_manager"] if in_manager else
+                               ["standalone", "servosila_engineer/ImageStats"]) + [
+                   "__name:=bench_stats", "_test_pattern:=%s" % ("false" if impl == "opencv_bgr" else "true"),
+                   "_check_every:=0"], log)
+    # Measured from when every topic has frames (the subscriber has connected).
+    live = ["/%s/image_raw" % c[0] for c in cameras if c[0] not in failed]
+    wait_for(lambda: all(num(diag.get("bench_stats: " + t, {}), "frames") > 10 for t in live), 120.0)
+    time.sleep(2.0)
     before = dict((t, dict(diag.get("bench_stats: " + t, {}))) for t in topics)
     busy = cpu_percent(pids, SECONDS)
     time.sleep(0.5)
@@ -117,6 +151,7 @@ def run_case(label, impl, cameras, log):
         frames = num(b, "frames") - num(a, "frames")
         span = num(b, "last stamp") - num(a, "last stamp")
         rows.append({
+            "opened": name not in failed,
             "camera": name, "format": "%s %dx%d@%d" % (fmt, w, h, fps),
             "rate": frames / span if span > 0 else 0.0,
             "p50": num(b, "latency p50 (ms)"), "p99": num(b, "latency p99 (ms)"),
@@ -127,49 +162,67 @@ def run_case(label, impl, cameras, log):
     stop([stats])
     stop(procs)
     time.sleep(2.0)
-    return {"label": label, "impl": impl, "idle": idle, "busy": busy, "rows": rows}
+    return {"label": label, "impl": impl, "idle": idle, "busy": busy, "rows": rows, "failed": failed,
+            "subscriber": "in the manager" if in_manager else "own process"}
 
 
 def main():
     rospy.init_node("camera_bench", anonymous=True, disable_signals=True)
     rospy.Subscriber("/diagnostics", DiagnosticArray, on_diag)
     log = open(os.path.join(os.environ.get("SERVOSILA_GUEST_OUT", "/tmp"), "camera_bench.log"), "w")
+    results = []
+    # 1: one camera in a format both take (OpenCV's V4L2 backend did not open GRBG).
+    one = [("front_zoom", "/dev/video0", "YUYV", 640, 480, 30)]
+    producers = [spawn([os.path.join(BIN, "v4l2_test_producer"), "--device", dev, "--format", fmt, "--width", str(w),
+                        "--height", str(h), "--fps", str(fps)], log) for _, dev, fmt, w, h, fps in one]
+    time.sleep(2.0)
+    try:
+        for impl in ("ours", "opencv_raw", "opencv_bgr"):
+            print("bench: 1 camera, %s ..." % impl, flush=True)
+            results.append(run_case("1 camera, YUYV 640x480@30", impl, one, log))
+    finally:
+        stop(producers)
+    time.sleep(2.0)
+    # 2: the four cameras at their configured formats.
     producers = [spawn([os.path.join(BIN, "v4l2_test_producer"), "--device", dev, "--format", fmt, "--width", str(w),
                         "--height", str(h), "--fps", str(fps)], log) for _, dev, fmt, w, h, fps in CAMERAS]
     time.sleep(2.0)
-    results = []
     try:
-        one = [CAMERAS[1]]
-        for impl in ("ours", "opencv_raw", "opencv_bgr"):
-            print("bench: 1 camera, %s ..." % impl, flush=True)
-            results.append(run_case("1 camera", impl, one, log))
-        for impl in ("ours", "opencv_raw", "opencv_bgr"):
-            print("bench: 4 cameras, %s ..." % impl, flush=True)
-            results.append(run_case("4 cameras", impl, CAMERAS, log))
+        print("bench: 4 cameras, ours ...", flush=True)
+        results.append(run_case("4 cameras, configured", "ours", CAMERAS, log, in_manager=True))
+        print("bench: 4 cameras, opencv_bgr ...", flush=True)
+        results.append(run_case("4 cameras, configured", "opencv_bgr", CAMERAS, log))
     finally:
         stop(producers)
-    names = {"ours": "servosila_engineer", "opencv_raw": "OpenCV baseline (raw)", "opencv_bgr": "OpenCV baseline (bgr8)"}
+    names = {"ours": "servosila_engineer", "opencv_raw": "OpenCV baseline, raw",
+             "opencv_bgr": "OpenCV baseline, bgr8"}
     print()
-    print("| case | driver | CPU, 0 subscribers | CPU, 1 subscriber | rate (fps) | latency p50 / p99 (ms) | missing | repeated |")
-    print("|---|---|---|---|---|---|---|---|")
+    print("| case | driver | subscriber | CPU, 0 subscribers | CPU, 1 subscriber | camera | rate (fps) "
+          "| latency p50 / p99 (ms) | missing | repeated |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for r in results:
-        rate = " / ".join("%.1f" % x["rate"] for x in r["rows"])
-        lat = " / ".join("%.1f / %.1f" % (x["p50"], x["p99"]) for x in r["rows"][:1])
-        miss = sum(x["missing"] for x in r["rows"])
-        rep = sum(x["repeated"] for x in r["rows"])
-        frames = sum(x["frames"] for x in r["rows"])
-        fmt = lambda v: "n/a" if v != v else "%d of %d" % (v, frames + (0 if v != v else v))
-        print("| %s | %s | %.1f %% | %.1f %% | %s | %s | %s | %s |" % (
-            r["label"], names[r["impl"]], r["idle"], r["busy"], rate, lat, fmt(miss),
-            "n/a" if rep != rep else "%d" % rep))
+        for i, x in enumerate(r["rows"]):
+            head = ("| %s | %s | %s | %.1f %% | %.1f %% " % (r["label"], names[r["impl"]], r["subscriber"], r["idle"],
+                                                           r["busy"]) if i == 0 else "| | | | | ")
+            if not x["opened"]:
+                print(head + "| %s | did not open | | | |" % x["camera"])
+                continue
+            miss = "n/a" if x["missing"] != x["missing"] else "%d of %d" % (x["missing"], x["missing"] + x["frames"])
+            rep = "n/a" if x["repeated"] != x["repeated"] else "%d" % x["repeated"]
+            print(head + "| %s | %.1f | %.1f / %.1f | %s | %s |" % (x["camera"], x["rate"], x["p50"], x["p99"], miss,
+                                                                    rep))
     print()
     by = dict(((r["label"], r["impl"]), r) for r in results)
-    for label in ("1 camera", "4 cameras"):
-        o, b = by[(label, "ours")], by[(label, "opencv_bgr")]
-        print("ratio ours/baseline(bgr8), %s: CPU 0 subscribers %.3f, 1 subscriber %.2f" % (
-            label, o["idle"] / b["idle"] if b["idle"] > 0 else float("nan"),
-            o["busy"] / b["busy"] if b["busy"] > 0 else float("nan")))
-    print("(latency: stamp to receipt; the baseline stamps at publish, ours at capture.)")
+    label = "1 camera, YUYV 640x480@30"
+    o = by[(label, "ours")]
+    for impl in ("opencv_raw", "opencv_bgr"):
+        b = by[(label, impl)]
+        print("ratio ours / %s, %s: CPU with 0 subscribers %s, with 1 subscriber %s" % (
+            names[impl], label, "%.3f" % (o["idle"] / b["idle"]) if b["idle"] > 0 else "n/a",
+            "%.2f" % (o["busy"] / b["busy"]) if b["busy"] > 0 else "n/a"))
+    print("CPU: %% of one core (user + system) of the driver's processes over %.0f s windows." % SECONDS)
+    print("latency: header stamp to receipt by a subscriber process; ours stamps at capture,")
+    print("the baseline at publish, so its figure leaves out the time a frame waits in it.")
 
 
 if __name__ == "__main__":

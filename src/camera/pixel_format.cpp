@@ -39,7 +39,14 @@ std::uint32_t fourccFromString(const std::string& text)
 
 std::uint32_t pixelFormatFromName(const std::string& name)
 {
-  return name == "BGGR" ? static_cast<std::uint32_t>(V4L2_PIX_FMT_SBGGR8) : fourccFromString(name);
+  if (name == "BGGR")
+  {
+    return V4L2_PIX_FMT_SBGGR8;
+  }
+  // FourCCs shorter than 4 characters are padded with spaces ("Y16" is 'Y16 '), so
+  // YAML needs no quotes around them.
+  return name.size() >= 1 && name.size() < 4 ? fourccFromString(name + std::string(4 - name.size(), ' '))
+                                             : fourccFromString(name);
 }
 
 std::string fourccToString(std::uint32_t fourcc)

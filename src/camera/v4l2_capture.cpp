@@ -178,7 +178,8 @@ std::string V4L2Capture::open()
   fmt.fmt.pix.field = V4L2_FIELD_ANY;
   if (xioctl(VIDIOC_S_FMT, &fmt) != 0)
   {
-    return fail(std::string("VIDIOC_S_FMT failed: ") + std::strerror(errno) + "; the device offers " +
+    return fail("VIDIOC_S_FMT " + fourccToString(config_.fourcc) + " " + std::to_string(config_.width) + "x" +
+                std::to_string(config_.height) + " failed: " + std::strerror(errno) + "; the device offers " +
                 describeFormats());
   }
   if (fmt.fmt.pix.width != config_.width || fmt.fmt.pix.height != config_.height ||

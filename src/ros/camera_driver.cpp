@@ -197,6 +197,7 @@ void CameraDriver::stop()
   {
     return;
   }
+  controls_.reset();  // no control calls from here on
   {
     std::lock_guard<std::mutex> l(mutex_);
   }
@@ -486,24 +487,31 @@ void CameraDriver::closeSource()
 
 std::string CameraDriver::setControl(const std::string& name, std::int64_t value)
 {
-  std::lock_guard<std::mutex> l(device_mutex_);
-  auto* v4l2 = dynamic_cast<camera::V4L2Capture*>(source_.get());
-  if (v4l2 == nullptr)
+  std::string e;
   {
-    return "control " + name + ": a replayed camera has no controls";
+    std::lock_guard<std::mutex> l(device_mutex_);
+    auto* v4l2 = dynamic_cast<camera::V4L2Capture*>(source_.get());
+    if (v4l2 == nullptr)
+    {
+      return "control " + name + ": a replayed camera has no controls";
+    }
+    if (!v4l2->isOpen())
+    {
+      // Kept, and set (with a check of its name and range) when the device opens.
+      params_.controls[name] = static_cast<int>(value);
+      ROS_INFO("camera %s: control %s = %lld will be set when %s opens", params_.camera_name.c_str(), name.c_str(),
+               static_cast<long long>(value), params_.capture.device.c_str());
+      return std::string();
+    }
+    e = v4l2->setControl(name, value);
+    if (e.empty())
+    {
+      params_.controls[name] = static_cast<int>(value);  // re-applied after a reconnect
+    }
   }
-  if (!v4l2->isOpen())
-  {
-    // Kept, and set (with a check of its name and range) when the device opens.
-    params_.controls[name] = static_cast<int>(value);
-    ROS_INFO("camera %s: control %s = %lld will be set when %s opens", params_.camera_name.c_str(), name.c_str(),
-             static_cast<long long>(value), params_.capture.device.c_str());
-    return std::string();
-  }
-  const std::string e = v4l2->setControl(name, value);
   if (e.empty())
   {
-    params_.controls[name] = static_cast<int>(value);  // re-applied after a reconnect
+    // Outside the device lock: a call to the master.
     private_nh_.setParam("controls/" + name, static_cast<int>(value));
   }
   return e;

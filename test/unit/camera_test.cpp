@@ -24,6 +24,8 @@ TEST(PixelFormat, FourccRoundTrip)
   EXPECT_EQ(fourccToString(V4L2_PIX_FMT_SGRBG8), "GRBG");
   EXPECT_EQ(pixelFormatFromName("BGGR"), static_cast<std::uint32_t>(V4L2_PIX_FMT_SBGGR8));
   EXPECT_EQ(pixelFormatFromName("GBRG"), static_cast<std::uint32_t>(V4L2_PIX_FMT_SGBRG8));
+  EXPECT_EQ(pixelFormatFromName("Y16"), static_cast<std::uint32_t>(V4L2_PIX_FMT_Y16))
+      << "short FourCCs are space-padded";
   EXPECT_EQ(fourccFromString("YUY"), 0u);
   EXPECT_EQ(fourccFromString(std::string("YU\x01V", 4)), 0u);
 }

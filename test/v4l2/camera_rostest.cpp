@@ -5,8 +5,9 @@
 // Private parameters: producer (path of v4l2_test_producer), device, pixel_format,
 // width, height, fps, camera_ns (namespace of the camera under test, with
 // image_raw), replay_file (replay mode: no device, the camera replays a file this
-// test writes), camera_diag and bad_camera_diag (diagnostic status names of the
-// camera and of a camera given a bad device path).
+// test writes), camera_diag, bad_camera_diag and format_camera_diag (diagnostic
+// status names of the camera, of a camera given a bad device path and of one asking
+// its device for a format it does not offer).
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
@@ -51,6 +52,7 @@ protected:
     p.param<std::string>("camera_diag", camera_diag_, "camera/driver: capture");
     p.param<std::string>("bad_camera_diag", bad_camera_, "bad/driver: capture");
     p.getParam("replay_file", replay_file_);
+    p.getParam("format_camera_diag", format_camera_);
     if (replay_file_.empty())
     {
       startProducer();
@@ -107,7 +109,8 @@ protected:
 
   Diag diag(const std::string& name) { return watch_->get(name); }
 
-  static std::string producer_exe_, device_, format_, encoding_, camera_ns_, camera_diag_, bad_camera_, replay_file_;
+  static std::string producer_exe_, device_, format_, encoding_, camera_ns_, camera_diag_, bad_camera_, replay_file_,
+      format_camera_;
   static int width_, height_;
   static double fps_;
   static std::unique_ptr<Producer> producer_;
@@ -117,7 +120,8 @@ protected:
 };
 
 std::string CameraTest::producer_exe_, CameraTest::device_, CameraTest::format_, CameraTest::encoding_,
-    CameraTest::camera_ns_, CameraTest::camera_diag_, CameraTest::bad_camera_, CameraTest::replay_file_;
+    CameraTest::camera_ns_, CameraTest::camera_diag_, CameraTest::bad_camera_, CameraTest::replay_file_,
+    CameraTest::format_camera_;
 int CameraTest::width_ = 0, CameraTest::height_ = 0;
 double CameraTest::fps_ = 0;
 std::unique_ptr<Producer> CameraTest::producer_;
@@ -272,6 +276,21 @@ TEST_F(CameraTest, BadDevicePathIsReportedAndRetried)
   // Still alive: its diagnostics keep coming.
   watch_->forget(name);
   EXPECT_TRUE(waitFor([&] { return diag(name).level == 2; }, 10.0)) << "the node stopped publishing";
+}
+
+TEST_F(CameraTest, UnsupportedFormatIsReportedAndRetried)
+{
+  if (format_camera_.empty())
+  {
+    GTEST_SKIP() << "no camera with a format its device does not offer in this launch (replay mode)";
+  }
+  const std::string name = format_camera_;
+  ASSERT_TRUE(waitFor([&] { return diag(name).level == 2; }, 60.0)) << "no error diagnostics from " << name;
+  const Diag d = diag(name);
+  EXPECT_NE(d.message.find("Y16"), std::string::npos) << "the request is not named: " << d.message;
+  EXPECT_NE(d.message.find("the device offers YUYV"), std::string::npos) << d.message;
+  watch_->forget(name);
+  EXPECT_TRUE(waitFor([&] { return diag(name).level == 2; }, 10.0)) << "the camera stopped reporting";
 }
 
 int main(int argc, char** argv)

@@ -30,13 +30,16 @@ find_package(catkin REQUIRED COMPONENTS
 )
 find_package(Threads REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
+find_package(Eigen3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+include_directories(SYSTEM ${EIGEN3_INCLUDE_DIRS})
 
 add_message_files(FILES MotorState.msg Telemetry.msg)
 generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_ros
+  LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_ros
   CATKIN_DEPENDS
     camera_info_manager cv_bridge diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs image_transport message_runtime nav_msgs
     nodelet pluginlib
@@ -70,6 +73,26 @@ target_compile_options(servosila_engineer_camera PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_camera Threads::Threads)
 
 # --- ROS adapters ---------------------------------------------------------------------
+# ROS-free: the grasp experiment's vision and learning.
+add_library(servosila_engineer_grasp
+  src/grasp/mlp.cpp
+  src/grasp/model_file.cpp
+  src/grasp/vision.cpp
+)
+target_compile_options(servosila_engineer_grasp PRIVATE ${SERVOSILA_WARNINGS})
+target_link_libraries(servosila_engineer_grasp ${YAML_CPP_LIBRARIES} Threads::Threads)
+# Eigen's products use the CPU's vector units only when told which CPU it is: LM's
+# J'J runs about 3x faster. PUBLIC, because Eigen's alignment and kernels must be the
+# same in every file that includes its headers (a mix crashes). SERVOSILA_NATIVE=OFF
+# for binaries that move to other CPUs.
+option(SERVOSILA_NATIVE "build the grasp learning code for this machine's CPU (-march=native)" ON)
+include(CheckCXXCompilerFlag)
+check_cxx_compiler_flag(-march=native SERVOSILA_HAVE_MARCH_NATIVE)
+if(SERVOSILA_NATIVE AND SERVOSILA_HAVE_MARCH_NATIVE)
+  # (GCC 12 warns inside its own AVX-512 intrinsics as Eigen uses them: a known false positive)
+  target_compile_options(servosila_engineer_grasp PUBLIC -march=native -Wno-maybe-uninitialized)
+endif()
+
 add_library(servosila_engineer_ros
   src/ros/camera_controls.cpp
   src/ros/camera_driver.cpp
@@ -124,7 +147,8 @@ foreach(t camera_node mock_robot square_drive_node teleop_bench teleop_bridge_no
 endforeach()
 
 # --- install --------------------------------------------------------------------------
-install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engineer_nodelets servosila_engineer_ros
+install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_nodelets
+  servosila_engineer_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
@@ -162,6 +186,12 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(camera_adapter_test test/unit/camera_adapter_test.cpp)
   target_link_libraries(camera_adapter_test servosila_engineer_ros ${catkin_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
 
+  catkin_add_gtest(grasp_vision_test test/unit/grasp_vision_test.cpp)
+  target_link_libraries(grasp_vision_test servosila_engineer_grasp ${GTEST_MAIN_LIBRARIES})
+
+  catkin_add_gtest(grasp_learning_test test/unit/grasp_learning_test.cpp)
+  target_link_libraries(grasp_learning_test servosila_engineer_grasp ${GTEST_MAIN_LIBRARIES})
+
   catkin_add_gtest(camera_test test/unit/camera_test.cpp)
   target_link_libraries(camera_test servosila_engineer_camera ${GTEST_MAIN_LIBRARIES})
 
@@ -187,7 +217,7 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(camera_vivid_rostest camera_node servosila_engineer_nodelets)
   add_dependencies(tests camera_vivid_rostest)
 
-  foreach(t camera_adapter_test camera_rostest camera_test camera_vivid_rostest cameras_four_rostest drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t camera_adapter_test camera_rostest grasp_learning_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

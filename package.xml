@@ -16,6 +16,8 @@
 
   <depend>camera_info_manager</depend>
   <depend>cv_bridge</depend>
+  <depend>eigen</depend>
+  <depend>yaml-cpp</depend>
   <depend>image_transport</depend>
   <depend>roscpp</depend>
   <depend>nodelet</depend>

@@ -66,6 +66,10 @@ TEST(FourCameras, AllStreamAtTheirRatesWithoutDrops)
   // v4l2loopback lets a reader fall behind (test/v4l2/cameras_four.test).
   double max_missing = 0.0;
   p.getParam("max_missing_fraction", max_missing);
+  // The rate is the producer's as much as the driver's: under emulation the zoom
+  // camera's producer (92 MB/s of writes) has been seen to manage only 35 of its 50 fps.
+  double rate_tolerance = 0.1;
+  p.getParam("rate_tolerance", rate_tolerance);
   DiagnosticsWatch watch(nh);
   ros::AsyncSpinner spinner(2);
   spinner.start();
@@ -120,7 +124,7 @@ TEST(FourCameras, AllStreamAtTheirRatesWithoutDrops)
     std::printf("%-14s %-5s %4dx%-4d %8.2f %8.0f %7.0f %7.0f %5.0f %6.2f ms %6.2f ms\n", c.ns.c_str(), c.format.c_str(),
                 c.width, c.height, rate, frames, missing, dropped, bad, num(s1, "latency p50 (ms)"),
                 num(s1, "latency p99 (ms)"));
-    EXPECT_NEAR(rate, c.fps, 0.1 * c.fps) << c.ns;
+    EXPECT_NEAR(rate, c.fps, rate_tolerance * c.fps) << c.ns;
     EXPECT_LE(missing, max_missing * (frames + missing)) << c.ns << ": frames missing from the producer's sequence";
     EXPECT_EQ(bad, 0) << c.ns << ": frames that are not pixel-exact";
     EXPECT_LE(dropped, max_missing * (frames + missing)) << c.ns << ": the driver counted dropped frames";

@@ -1,0 +1,433 @@
+#include "servosila_engineer/grasp/mlp.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <stdexcept>
+#include <thread>
+
+namespace servosila_engineer
+{
+namespace grasp
+{
+namespace
+{
+unsigned workers()
+{
+  const unsigned hw = std::thread::hardware_concurrency();
+  return std::max(1u, std::min(hw, 8u));
+}
+
+// fn(0..n-1), spread over the machine's cores.
+void parallelFor(int n, const std::function<void(int)>& fn)
+{
+  const int t = std::min(static_cast<int>(workers()), n);
+  std::vector<std::thread> pool;
+  for (int w = 1; w < t; ++w)
+    pool.emplace_back(
+        [&, w]
+        {
+          for (int i = w; i < n; i += t)
+            fn(i);
+        });
+  for (int i = 0; i < n; i += t)
+    fn(i);
+  for (auto& th : pool)
+    th.join();
+}
+
+// The lower triangle of jt * jt' as symmetric rank updates over column blocks, one
+// block per core, summed.
+void gramLower(const Eigen::MatrixXd& jt, Eigen::MatrixXd* jj)
+{
+  const int parts = static_cast<int>(std::min<Eigen::Index>(workers(), std::max<Eigen::Index>(1, jt.cols() / 256)));
+  std::vector<Eigen::MatrixXd> partial(static_cast<std::size_t>(parts));
+  const Eigen::Index per = (jt.cols() + parts - 1) / parts;
+  parallelFor(parts,
+              [&](int p)
+              {
+                const Eigen::Index c0 = p * per, c1 = std::min<Eigen::Index>(jt.cols(), c0 + per);
+                Eigen::MatrixXd& m = partial[static_cast<std::size_t>(p)];
+                m.setZero(jt.rows(), jt.rows());
+                if (c1 > c0)
+                  m.selfadjointView<Eigen::Lower>().rankUpdate(jt.middleCols(c0, c1 - c0));
+              });
+  *jj = partial[0];
+  for (std::size_t p = 1; p < partial.size(); ++p)
+    jj->triangularView<Eigen::Lower>() += partial[p];
+}
+
+}  // namespace
+
+MinMax MinMax::fit(const Eigen::MatrixXd& x)
+{
+  MinMax m;
+  m.min = x.rowwise().minCoeff();
+  m.max = x.rowwise().maxCoeff();
+  return m;
+}
+
+Eigen::MatrixXd MinMax::apply(const Eigen::MatrixXd& x) const
+{
+  Eigen::MatrixXd y = x;
+  for (Eigen::Index r = 0; r < x.rows(); ++r)
+  {
+    const double range = max(r) - min(r);
+    if (range > 0.0)
+      y.row(r) = (2.0 / range) * (x.row(r).array() - min(r)) - 1.0;
+  }
+  return y;
+}
+
+Eigen::MatrixXd MinMax::reverse(const Eigen::MatrixXd& y) const
+{
+  Eigen::MatrixXd x = y;
+  for (Eigen::Index r = 0; r < y.rows(); ++r)
+  {
+    const double range = max(r) - min(r);
+    if (range > 0.0)
+      x.row(r) = (y.row(r).array() + 1.0) * (range / 2.0) + min(r);
+  }
+  return x;
+}
+
+Mlp::Mlp(std::vector<int> sizes) : sizes_(std::move(sizes))
+{
+  if (sizes_.size() < 2)
+    throw std::invalid_argument("Mlp: at least an input and an output layer");
+  for (std::size_t l = 0; l + 1 < sizes_.size(); ++l)
+  {
+    if (sizes_[l] < 1 || sizes_[l + 1] < 1)
+      throw std::invalid_argument("Mlp: layer sizes must be >= 1");
+    w_.push_back(Eigen::MatrixXd::Zero(sizes_[l + 1], sizes_[l]));
+    b_.push_back(Eigen::VectorXd::Zero(sizes_[l + 1]));
+  }
+}
+
+int Mlp::numParams() const
+{
+  int n = 0;
+  for (std::size_t l = 0; l < w_.size(); ++l)
+    n += static_cast<int>(w_[l].size() + b_[l].size());
+  return n;
+}
+
+Eigen::VectorXd Mlp::params() const
+{
+  Eigen::VectorXd p(numParams());
+  Eigen::Index o = 0;
+  for (std::size_t l = 0; l < w_.size(); ++l)
+  {
+    p.segment(o, w_[l].size()) = Eigen::Map<const Eigen::VectorXd>(w_[l].data(), w_[l].size());
+    o += w_[l].size();
+    p.segment(o, b_[l].size()) = b_[l];
+    o += b_[l].size();
+  }
+  return p;
+}
+
+void Mlp::setParams(const Eigen::VectorXd& p)
+{
+  if (p.size() != numParams())
+    throw std::invalid_argument("Mlp::setParams: wrong number of parameters");
+  Eigen::Index o = 0;
+  for (std::size_t l = 0; l < w_.size(); ++l)
+  {
+    Eigen::Map<Eigen::VectorXd>(w_[l].data(), w_[l].size()) = p.segment(o, w_[l].size());
+    o += w_[l].size();
+    b_[l] = p.segment(o, b_[l].size());
+    o += b_[l].size();
+  }
+}
+
+void Mlp::setLayer(int layer, const Eigen::MatrixXd& w, const Eigen::VectorXd& b)
+{
+  const auto l = static_cast<std::size_t>(layer);
+  if (l >= w_.size() || w.rows() != w_[l].rows() || w.cols() != w_[l].cols() || b.size() != b_[l].size())
+    throw std::invalid_argument("Mlp::setLayer: wrong shape");
+  w_[l] = w;
+  b_[l] = b;
+}
+
+void Mlp::initNguyenWidrow(std::mt19937_64& rng)
+{
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (std::size_t l = 0; l < w_.size(); ++l)
+  {
+    Eigen::MatrixXd& w = w_[l];
+    Eigen::VectorXd& b = b_[l];
+    for (Eigen::Index i = 0; i < w.size(); ++i)
+      w.data()[i] = u(rng);
+    for (Eigen::Index i = 0; i < b.size(); ++i)
+      b(i) = u(rng);
+    if (l + 1 == w_.size())
+      continue;  // linear output: uniform [-1, 1]
+    // tanh's active input range is [-2, 2]; inputs (normalised, or a tanh's output)
+    // lie in [-1, 1]: magnitude 0.7 S^(1/R) per row, biases spread across the range.
+    const double s = static_cast<double>(w.rows()), r = static_cast<double>(w.cols());
+    const double mag = 0.7 * std::pow(s, 1.0 / r);
+    for (Eigen::Index i = 0; i < w.rows(); ++i)
+    {
+      const double norm = w.row(i).norm();
+      if (norm > 0.0)
+        w.row(i) *= mag / norm;
+      const double spread = w.rows() == 1 ? 0.0 : -1.0 + 2.0 * static_cast<double>(i) / (s - 1.0);
+      b(i) = mag * spread * (w(i, 0) >= 0.0 ? 1.0 : -1.0);
+    }
+    w *= 2.0;
+    b *= 2.0;
+  }
+}
+
+Eigen::MatrixXd Mlp::forward(const Eigen::MatrixXd& x) const
+{
+  Eigen::MatrixXd a = x;
+  for (std::size_t l = 0; l < w_.size(); ++l)
+  {
+    Eigen::MatrixXd z = (w_[l] * a).colwise() + b_[l];
+    if (l + 1 < w_.size())
+      a = z.array().tanh();
+    else
+      a = std::move(z);
+  }
+  return a;
+}
+
+void Mlp::jacobian(const Eigen::MatrixXd& x, Eigen::MatrixXd* jac, Eigen::MatrixXd* y) const
+{
+  Eigen::MatrixXd jt;
+  jacobianTransposed(x, &jt, y);
+  *jac = jt.transpose();
+}
+
+void Mlp::jacobianTransposed(const Eigen::MatrixXd& x, Eigen::MatrixXd* jac_t, Eigen::MatrixXd* y) const
+{
+  const std::size_t L = w_.size();
+  const Eigen::Index n = x.cols();
+  const int outputs = sizes_.back();
+  // Forward, keeping every layer's activations.
+  std::vector<Eigen::MatrixXd> a(L + 1);
+  a[0] = x;
+  for (std::size_t l = 0; l < L; ++l)
+  {
+    Eigen::MatrixXd z = (w_[l] * a[l]).colwise() + b_[l];
+    a[l + 1] = l + 1 < L ? Eigen::MatrixXd(z.array().tanh()) : z;
+  }
+  *y = a[L];
+  // Column s * outputs + k is d y_k(sample s) / d params: contiguous in memory.
+  Eigen::MatrixXd& jt = *jac_t;
+  jt.resize(numParams(), n * outputs);
+  std::vector<Eigen::Index> offset(L);
+  Eigen::Index o = 0;
+  for (std::size_t l = 0; l < L; ++l)
+  {
+    offset[l] = o;
+    o += w_[l].size() + b_[l].size();
+  }
+  // Back-propagate a unit sensitivity of each output through every sample at once;
+  // the outputs are independent, so they are shared out between threads.
+  auto output_k = [&](int k)
+  {
+    Eigen::MatrixXd delta = Eigen::MatrixXd::Zero(outputs, n);
+    delta.row(k).setOnes();
+    for (std::size_t li = L; li-- > 0;)
+    {
+      const Eigen::MatrixXd& in = a[li];
+      const Eigen::Index rows = w_[li].rows(), cols = w_[li].cols();
+      // d y / d W(i, j) = delta(i) in(j), stored column-major (i fastest); then d b(i) = delta(i).
+      for (Eigen::Index s = 0; s < n; ++s)
+      {
+        double* col = jt.col(s * outputs + k).data() + offset[li];
+        const double* d = delta.col(s).data();
+        for (Eigen::Index j = 0; j < cols; ++j)
+        {
+          const double v = in(j, s);
+          for (Eigen::Index i = 0; i < rows; ++i)
+            col[j * rows + i] = d[i] * v;
+        }
+        for (Eigen::Index i = 0; i < rows; ++i)
+          col[rows * cols + i] = d[i];
+      }
+      if (li > 0)
+        delta = (w_[li].transpose() * delta).array() * (1.0 - a[li].array().square());
+    }
+  };
+  parallelFor(outputs, output_k);
+}
+
+Eigen::VectorXd Model::predict(const Eigen::VectorXd& features) const
+{
+  return predict(Eigen::MatrixXd(features)).col(0);
+}
+
+Eigen::MatrixXd Model::predict(const Eigen::MatrixXd& features) const
+{
+  return output.reverse(net.forward(input.apply(features)));
+}
+
+namespace
+{
+Eigen::MatrixXd columns(const Eigen::MatrixXd& m, const std::vector<int>& idx)
+{
+  Eigen::MatrixXd r(m.rows(), static_cast<Eigen::Index>(idx.size()));
+  for (std::size_t i = 0; i < idx.size(); ++i)
+    r.col(static_cast<Eigen::Index>(i)) = m.col(idx[i]);
+  return r;
+}
+
+double mse(const Mlp& net, const Eigen::MatrixXd& x, const Eigen::MatrixXd& t)
+{
+  if (x.cols() == 0)
+    return 0.0;
+  return (t - net.forward(x)).squaredNorm() / static_cast<double>(t.size());
+}
+
+}  // namespace
+
+TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd& tn, const std::vector<int>& train,
+                               const std::vector<int>& val, const std::vector<int>& test, const TrainOptions& opt,
+                               Mlp* net, const std::function<void(const EpochRecord&)>& on_epoch)
+{
+  using Clock = std::chrono::steady_clock;
+  TrainResult r;
+  r.train_index = train;
+  r.val_index = val;
+  r.test_index = test;
+  const Eigen::MatrixXd xt = columns(xn, train), tt = columns(tn, train);
+  const Eigen::MatrixXd xv = columns(xn, val), tv = columns(tn, val);
+  const Eigen::MatrixXd xs = columns(xn, test), ts = columns(tn, test);
+  const double q = static_cast<double>(tt.size());
+  const int np = net->numParams();
+  Eigen::MatrixXd jt, y, jj(np, np);
+  Eigen::VectorXd x = net->params();
+  double mu = opt.mu;
+  double perf = mse(*net, xt, tt);
+  double best_val = val.empty() ? perf : mse(*net, xv, tv);
+  Eigen::VectorXd best = x;
+  int fails = 0;
+  r.best_epoch = 0;
+  for (int epoch = 0;; ++epoch)
+  {
+    const auto t0 = Clock::now();
+    net->setParams(x);
+    net->jacobianTransposed(xt, &jt, &y);
+    // Column s * outputs + k of J' goes with e(k, s): column-major e is that order.
+    const Eigen::MatrixXd e = tt - y;
+    const Eigen::Map<const Eigen::VectorXd> ev(e.data(), e.size());
+    // J'J as symmetric rank updates (half the products of a plain J'J), one block of
+    // samples per core.
+    gramLower(jt, &jj);
+    const Eigen::VectorXd je = jt * ev;
+    const double gradient = 2.0 * je.norm() / q;
+    EpochRecord rec;
+    rec.epoch = epoch;
+    rec.train_mse = perf;
+    rec.val_mse = val.empty() ? perf : mse(*net, xv, tv);
+    rec.test_mse = mse(*net, xs, ts);
+    rec.mu = mu;
+    rec.gradient = gradient;
+    // Validation: the best network so far is kept; max_fail rises in a row stop.
+    if (epoch > 0 && !val.empty())
+    {
+      if (rec.val_mse < best_val)
+      {
+        best_val = rec.val_mse;
+        best = x;
+        r.best_epoch = epoch;
+        fails = 0;
+      }
+      else
+      {
+        ++fails;
+      }
+    }
+    else if (val.empty())
+    {
+      best = x;
+      best_val = perf;
+      r.best_epoch = epoch;
+    }
+    std::string stop;
+    if (perf <= opt.goal)
+      stop = "performance goal met";
+    else if (gradient < opt.min_grad)
+      stop = "minimum gradient reached";
+    else if (mu > opt.mu_max)
+      stop = "mu reached its maximum";
+    else if (fails >= opt.max_fail)
+      stop = "validation stop (" + std::to_string(opt.max_fail) + " failures in a row)";
+    else if (epoch >= opt.epochs)
+      stop = "maximum epochs reached";
+    if (!stop.empty())
+    {
+      rec.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+      r.history.push_back(rec);
+      if (on_epoch)
+        on_epoch(rec);
+      r.stop_reason = stop;
+      break;
+    }
+    // The step: (J'J + mu I) d = J'e, mu up by mu_inc until the error drops.
+    Eigen::MatrixXd a(np, np);
+    while (mu <= opt.mu_max)
+    {
+      a = jj.selfadjointView<Eigen::Lower>();
+      a.diagonal().array() += mu;
+      // J'J + mu I is symmetric positive definite for mu > 0: Cholesky, with LDLT as
+      // the fallback when rounding makes it fail.
+      const Eigen::LLT<Eigen::MatrixXd> llt(a);
+      const Eigen::VectorXd d = llt.info() == Eigen::Success
+                                    ? Eigen::VectorXd(llt.solve(je))
+                                    : Eigen::VectorXd(Eigen::LDLT<Eigen::MatrixXd>(a).solve(je));
+      const Eigen::VectorXd x2 = x + d;
+      net->setParams(x2);
+      const double perf2 = d.allFinite() ? mse(*net, xt, tt) : std::numeric_limits<double>::infinity();
+      if (perf2 < perf)
+      {
+        x = x2;
+        perf = perf2;
+        mu = std::max(mu * opt.mu_dec, 1e-20);
+        break;
+      }
+      mu *= opt.mu_inc;
+    }
+    net->setParams(x);
+    rec.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+    r.history.push_back(rec);
+    if (on_epoch)
+      on_epoch(rec);
+  }
+  net->setParams(best);
+  r.best_val_mse = best_val;
+  return r;
+}
+
+TrainResult trainLevenbergMarquardt(const Eigen::MatrixXd& x, const Eigen::MatrixXd& t, const TrainOptions& opt,
+                                    Model* model, const std::function<void(const EpochRecord&)>& on_epoch)
+{
+  const auto& sizes = model->net.sizes();
+  if (x.rows() != sizes.front() || t.rows() != sizes.back() || x.cols() != t.cols() || x.cols() < 3)
+    throw std::invalid_argument("trainLevenbergMarquardt: the data do not fit the network (inputs " +
+                                std::to_string(x.rows()) + ", targets " + std::to_string(t.rows()) + ", samples " +
+                                std::to_string(x.cols()) + ")");
+  model->input = MinMax::fit(x);
+  model->output = MinMax::fit(t);
+  std::mt19937_64 rng(opt.seed);
+  model->net.initNguyenWidrow(rng);
+  // dividerand: a seeded random permutation, cut 70/15/15.
+  std::vector<int> idx(static_cast<std::size_t>(x.cols()));
+  std::iota(idx.begin(), idx.end(), 0);
+  std::shuffle(idx.begin(), idx.end(), rng);
+  const auto n = idx.size();
+  const auto n_train = static_cast<std::size_t>(std::llround(opt.train_ratio * static_cast<double>(n)));
+  const auto n_val = static_cast<std::size_t>(std::llround(opt.val_ratio * static_cast<double>(n)));
+  std::vector<int> train(idx.begin(), idx.begin() + static_cast<long>(n_train));
+  std::vector<int> val(idx.begin() + static_cast<long>(n_train), idx.begin() + static_cast<long>(n_train + n_val));
+  std::vector<int> test(idx.begin() + static_cast<long>(n_train + n_val), idx.end());
+  return levenbergMarquardt(model->input.apply(x), model->output.apply(t), train, val, test, opt, &model->net,
+                            on_epoch);
+}
+
+}  // namespace grasp
+}  // namespace servosila_engineer

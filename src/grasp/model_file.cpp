@@ -1,0 +1,226 @@
+// Model files (YAML): see README, "grasp model file".
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "servosila_engineer/grasp/mlp.h"
+
+namespace servosila_engineer
+{
+namespace grasp
+{
+namespace
+{
+constexpr const char* kFormat = "servosila_engineer/grasp_mlp";
+
+std::string num(double v)
+{
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+std::string list(const Eigen::VectorXd& v)
+{
+  std::string s = "[";
+  for (Eigen::Index i = 0; i < v.size(); ++i)
+    s += (i ? ", " : "") + num(v(i));
+  return s + "]";
+}
+
+// Field readers: every failure names the field.
+struct Reader
+{
+  std::string path;
+  std::string error;
+
+  YAML::Node need(const YAML::Node& parent, const std::string& key, const std::string& name)
+  {
+    if (!error.empty())
+      return YAML::Node();
+    if (!parent.IsMap() || !parent[key])
+    {
+      error = path + ": missing field '" + name + "'";
+      return YAML::Node();
+    }
+    return parent[key];
+  }
+  bool vector(const YAML::Node& n, const std::string& name, Eigen::Index size, Eigen::VectorXd* out)
+  {
+    if (!error.empty())
+      return false;
+    if (!n.IsSequence())
+    {
+      error = path + ": '" + name + "' must be a list of numbers";
+      return false;
+    }
+    if (static_cast<Eigen::Index>(n.size()) != size)
+    {
+      error = path + ": '" + name + "' has " + std::to_string(n.size()) + " values, expected " + std::to_string(size);
+      return false;
+    }
+    out->resize(size);
+    for (std::size_t i = 0; i < n.size(); ++i)
+    {
+      double v = 0.0;
+      try
+      {
+        v = n[i].as<double>();
+      }
+      catch (const YAML::Exception&)
+      {
+        error = path + ": '" + name + "[" + std::to_string(i) + "]' is not a number";
+        return false;
+      }
+      if (!std::isfinite(v))
+      {
+        error = path + ": '" + name + "[" + std::to_string(i) + "]' is not finite (" + n[i].as<std::string>() + ")";
+        return false;
+      }
+      (*out)(static_cast<Eigen::Index>(i)) = v;
+    }
+    return true;
+  }
+  bool matrix(const YAML::Node& n, const std::string& name, Eigen::Index rows, Eigen::Index cols, Eigen::MatrixXd* out)
+  {
+    if (!error.empty())
+      return false;
+    if (!n.IsSequence() || static_cast<Eigen::Index>(n.size()) != rows)
+    {
+      error = path + ": '" + name + "' must be a list of " + std::to_string(rows) + " rows" +
+              (n.IsSequence() ? " (it has " + std::to_string(n.size()) + ")" : "");
+      return false;
+    }
+    out->resize(rows, cols);
+    for (Eigen::Index r = 0; r < rows; ++r)
+    {
+      Eigen::VectorXd row;
+      if (!vector(n[static_cast<std::size_t>(r)], name + "[" + std::to_string(r) + "]", cols, &row))
+        return false;
+      out->row(r) = row.transpose();
+    }
+    return true;
+  }
+};
+
+}  // namespace
+
+std::string saveModel(const Model& model, const std::string& path, const std::string& provenance)
+{
+  const auto& sizes = model.net.sizes();
+  std::ostringstream s;
+  s << "# A grasp network of servosila_engineer (README: \"grasp model file\").\n";
+  s << "format: " << kFormat << "\nversion: 1\n";
+  YAML::Emitter quoted;
+  quoted << YAML::DoubleQuoted << provenance;
+  s << "provenance: " << quoted.c_str() << "\n";
+  s << "layers: [";
+  for (std::size_t i = 0; i < sizes.size(); ++i)
+    s << (i ? ", " : "") << sizes[i];
+  s << "]\nactivations: [";
+  for (std::size_t i = 0; i + 1 < sizes.size(); ++i)
+    s << (i ? ", " : "") << (i + 2 < sizes.size() ? "tanh" : "linear");
+  s << "]\n";
+  s << "input_normalization:  # mapminmax to [-1, 1] per feature; min == max passes through\n";
+  s << "  min: " << list(model.input.min) << "\n  max: " << list(model.input.max) << "\n";
+  s << "output_normalization:\n";
+  s << "  min: " << list(model.output.min) << "\n  max: " << list(model.output.max) << "\n";
+  s << "weights:  # per layer: w (one list per neuron, one weight per input), b\n";
+  for (std::size_t l = 0; l + 1 < sizes.size(); ++l)
+  {
+    const Eigen::MatrixXd& w = model.net.weights(static_cast<int>(l));
+    s << "  - w:\n";
+    for (Eigen::Index r = 0; r < w.rows(); ++r)
+      s << "      - " << list(w.row(r).transpose()) << "\n";
+    s << "    b: " << list(model.net.bias(static_cast<int>(l))) << "\n";
+  }
+  std::ofstream f(path);
+  if (!f)
+    return path + ": cannot write";
+  f << s.str();
+  f.close();
+  return f ? std::string() : path + ": write failed";
+}
+
+std::string loadModel(const std::string& path, Model* model)
+{
+  YAML::Node root;
+  try
+  {
+    root = YAML::LoadFile(path);
+  }
+  catch (const YAML::BadFile&)
+  {
+    return path + ": cannot read the model file";
+  }
+  catch (const YAML::Exception& e)
+  {
+    return path + ": not valid YAML: " + e.what();
+  }
+  Reader rd{path, ""};
+  const YAML::Node format = rd.need(root, "format", "format");
+  if (!rd.error.empty())
+    return rd.error;
+  if (!format.IsScalar() || format.as<std::string>() != kFormat)
+    return path + ": 'format' is not " + kFormat;
+  const YAML::Node layers = rd.need(root, "layers", "layers");
+  if (!rd.error.empty())
+    return rd.error;
+  std::vector<int> sizes;
+  if (!layers.IsSequence() || layers.size() < 2)
+    return path + ": 'layers' must list at least 2 layer sizes";
+  for (std::size_t i = 0; i < layers.size(); ++i)
+  {
+    int v = 0;
+    try
+    {
+      v = layers[i].as<int>();
+    }
+    catch (const YAML::Exception&)
+    {
+      return path + ": 'layers[" + std::to_string(i) + "]' is not an integer";
+    }
+    if (v < 1 || v > 10000)
+      return path + ": 'layers[" + std::to_string(i) + "]' = " + std::to_string(v) + " is out of range 1..10000";
+    sizes.push_back(v);
+  }
+  Model m{Mlp(sizes), {}, {}};
+  const YAML::Node in = rd.need(root, "input_normalization", "input_normalization");
+  rd.vector(rd.need(in, "min", "input_normalization.min"), "input_normalization.min", sizes.front(), &m.input.min);
+  rd.vector(rd.need(in, "max", "input_normalization.max"), "input_normalization.max", sizes.front(), &m.input.max);
+  const YAML::Node out = rd.need(root, "output_normalization", "output_normalization");
+  rd.vector(rd.need(out, "min", "output_normalization.min"), "output_normalization.min", sizes.back(), &m.output.min);
+  rd.vector(rd.need(out, "max", "output_normalization.max"), "output_normalization.max", sizes.back(), &m.output.max);
+  const YAML::Node weights = rd.need(root, "weights", "weights");
+  if (!rd.error.empty())
+    return rd.error;
+  if (!weights.IsSequence() || weights.size() + 1 != sizes.size())
+    return path + ": 'weights' must hold " + std::to_string(sizes.size() - 1) + " layers";
+  for (std::size_t l = 0; l + 1 < sizes.size(); ++l)
+  {
+    const std::string name = "weights[" + std::to_string(l) + "]";
+    Eigen::MatrixXd w;
+    Eigen::VectorXd b;
+    rd.matrix(rd.need(weights[l], "w", name + ".w"), name + ".w", sizes[l + 1], sizes[l], &w);
+    rd.vector(rd.need(weights[l], "b", name + ".b"), name + ".b", sizes[l + 1], &b);
+    if (!rd.error.empty())
+      return rd.error;
+    m.net.setLayer(static_cast<int>(l), w, b);
+  }
+  if (!rd.error.empty())
+    return rd.error;
+  for (Eigen::Index i = 0; i < m.input.min.size(); ++i)
+    if (m.input.min(i) > m.input.max(i))
+      return path + ": input_normalization.min[" + std::to_string(i) + "] is above max";
+  for (Eigen::Index i = 0; i < m.output.min.size(); ++i)
+    if (m.output.min(i) > m.output.max(i))
+      return path + ": output_normalization.min[" + std::to_string(i) + "] is above max";
+  *model = std::move(m);
+  return std::string();
+}
+
+}  // namespace grasp
+}  // namespace servosila_engineer

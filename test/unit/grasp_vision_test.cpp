@@ -1,0 +1,166 @@
+// The thesis's segmentation and descriptors against analytic shapes and Octave's
+// regionprops test vectors (no ROS).
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "servosila_engineer/grasp/vision.h"
+
+using namespace servosila_engineer::grasp;
+
+namespace
+{
+std::vector<int> labelsOf(const std::vector<std::uint8_t>& mask, int w, int h)
+{
+  std::vector<int> labels;
+  std::vector<std::size_t> areas;
+  labelComponents(mask, w, h, &labels, &areas);
+  return labels;
+}
+
+// An RGB image of one colour with rectangles of another.
+struct Canvas
+{
+  int w, h;
+  std::vector<std::uint8_t> rgb;
+  Canvas(int width, int height) : w(width), h(height), rgb(static_cast<std::size_t>(3 * width * height), 40) {}
+  void fill(int x0, int y0, int x1, int y1, std::uint8_t r, std::uint8_t g, std::uint8_t b)
+  {
+    for (int y = y0; y < y1; ++y)
+      for (int x = x0; x < x1; ++x)
+      {
+        std::uint8_t* p = &rgb[static_cast<std::size_t>(3 * (y * w + x))];
+        p[0] = r;
+        p[1] = g;
+        p[2] = b;
+      }
+  }
+};
+
+}  // namespace
+
+TEST(Hue, MatchesTheThesisRgb2hsl)
+{
+  EXPECT_NEAR(hue(255, 237, 0), 0.93 / 6.0, 0.002) << "the object's yellow (1, 0.93, 0)";
+  EXPECT_DOUBLE_EQ(hue(255, 0, 0), 0.0);
+  EXPECT_DOUBLE_EQ(hue(0, 255, 0), 1.0 / 3.0);
+  EXPECT_DOUBLE_EQ(hue(0, 0, 255), 2.0 / 3.0);
+  EXPECT_DOUBLE_EQ(hue(255, 0, 255), 5.0 / 6.0) << "blue wins the tie, as rgb2hsl assigns it last";
+  EXPECT_DOUBLE_EQ(hue(255, 0, 128), 1.0 - (128.0 / 255.0) / 6.0) << "negative hues wrap";
+  EXPECT_DOUBLE_EQ(hue(90, 90, 90), 0.0);
+}
+
+TEST(Regionprops, OctaveEye4)
+{
+  std::vector<std::uint8_t> mask(16, 0);
+  for (int i = 0; i < 4; ++i)
+    mask[static_cast<std::size_t>(i * 4 + i)] = 1;
+  const auto labels = labelsOf(mask, 4, 4);
+  Descriptors d;
+  ASSERT_TRUE(regionDescriptors(labels, 4, 4, 1, &d)) << "the diagonal is one 8-connected region";
+  EXPECT_NEAR(d.major_axis, 6.4291, 1e-4);
+  EXPECT_NEAR(d.minor_axis, 1.1547, 1e-4);
+  EXPECT_NEAR(d.eccentricity, 0.98374, 1e-5);
+  EXPECT_NEAR(d.orientation, 135.0, 1e-9) << "regionprops' -45, shifted by 180";
+  EXPECT_DOUBLE_EQ(d.centroid_x, 2.5);
+  EXPECT_DOUBLE_EQ(d.centroid_y, 2.5);
+  EXPECT_EQ(d.area, 4u);
+}
+
+TEST(Regionprops, OctaveOnes5)
+{
+  const std::vector<std::uint8_t> mask(25, 1);
+  Descriptors d;
+  ASSERT_TRUE(regionDescriptors(labelsOf(mask, 5, 5), 5, 5, 1, &d));
+  EXPECT_NEAR(d.major_axis, 5.7735, 1e-4);
+  EXPECT_NEAR(d.minor_axis, 5.7735, 1e-4);
+  EXPECT_NEAR(d.eccentricity, 0.0, 1e-7);
+  EXPECT_DOUBLE_EQ(d.orientation, 0.0);
+  EXPECT_DOUBLE_EQ(d.axis_ratio, 1.0);
+}
+
+TEST(Regionprops, AnalyticRectanglesAndLines)
+{
+  // A solid w x h rectangle: the variance of 1..w is (w^2 - 1)/12, plus 1/12, so
+  // the axes are exactly 2 w / sqrt(3) and 2 h / sqrt(3).
+  const int W = 60, H = 50;
+  std::vector<std::uint8_t> mask(static_cast<std::size_t>(W * H), 0);
+  for (int y = 10; y < 20; ++y)
+    for (int x = 5; x < 45; ++x)
+      mask[static_cast<std::size_t>(y * W + x)] = 1;
+  Descriptors d;
+  ASSERT_TRUE(regionDescriptors(labelsOf(mask, W, H), W, H, 1, &d));
+  EXPECT_NEAR(d.major_axis, 2.0 * 40 / std::sqrt(3.0), 1e-9);
+  EXPECT_NEAR(d.minor_axis, 2.0 * 10 / std::sqrt(3.0), 1e-9);
+  EXPECT_NEAR(d.axis_ratio, 4.0, 1e-9);
+  EXPECT_NEAR(d.eccentricity, std::sqrt(1.0 - 1.0 / 16.0), 1e-9);
+  EXPECT_NEAR(d.orientation, 0.0, 1e-9);
+  EXPECT_DOUBLE_EQ(d.centroid_x, 25.5);  // columns 6..45, 1-based
+  EXPECT_DOUBLE_EQ(d.centroid_y, 15.5);  // rows 11..20, from the top
+  // Upright: 90 degrees.
+  std::vector<std::uint8_t> upright(static_cast<std::size_t>(W * H), 0);
+  for (int y = 5; y < 45; ++y)
+    for (int x = 10; x < 20; ++x)
+      upright[static_cast<std::size_t>(y * W + x)] = 1;
+  ASSERT_TRUE(regionDescriptors(labelsOf(upright, W, H), W, H, 1, &d));
+  EXPECT_NEAR(d.orientation, 90.0, 1e-9);
+  // Rising to the right on screen (rows decreasing): +45, regionprops' y points up.
+  std::vector<std::uint8_t> rising(static_cast<std::size_t>(W * H), 0);
+  for (int i = 0; i < 30; ++i)
+    rising[static_cast<std::size_t>((40 - i) * W + 5 + i)] = 1;
+  ASSERT_TRUE(regionDescriptors(labelsOf(rising, W, H), W, H, 1, &d));
+  EXPECT_NEAR(d.orientation, 45.0, 1e-9);
+}
+
+TEST(Components, EightConnectedRasterOrderWithMerges)
+{
+  // A "U": its arms get different provisional labels, merged by the bottom row;
+  // a separate blob and a diagonal neighbour (8-connected).
+  const int W = 10, H = 6;
+  const char* rows[H] = {"1..1...1..", "1..1....1.", "1..1......", "1111......", "..........", ".......11."};
+  std::vector<std::uint8_t> mask;
+  for (const char* r : rows)
+    for (int x = 0; x < W; ++x)
+      mask.push_back(r[x] == '1');
+  std::vector<int> labels;
+  std::vector<std::size_t> areas;
+  ASSERT_EQ(labelComponents(mask, W, H, &labels, &areas), 3);
+  EXPECT_EQ(labels[0], 1);
+  EXPECT_EQ(labels[3], 1) << "the U's arms are one region";
+  EXPECT_EQ(areas[1], 10u);
+  EXPECT_EQ(labels[7], 2);
+  EXPECT_EQ(labels[18], 2) << "diagonal neighbours are connected";
+  EXPECT_EQ(areas[2], 2u);
+  EXPECT_EQ(labels[57], 3);
+  EXPECT_EQ(areas[3], 2u);
+  EXPECT_EQ(labels[4], 0);
+}
+
+TEST(Segmentation, LargestYellowRegionOver500Pixels)
+{
+  Canvas c(200, 120);
+  c.fill(20, 20, 80, 40, 255, 237, 0);    // 1200 px of yellow
+  c.fill(120, 20, 150, 40, 255, 237, 0);  // 600 px
+  c.fill(120, 60, 190, 110, 255, 0, 0);   // red: not in the band
+  c.fill(10, 90, 20, 100, 255, 237, 0);   // 100 px: too small
+  Descriptors d;
+  std::string why;
+  std::vector<std::uint8_t> mask;
+  ASSERT_TRUE(describeLargestRegion(c.rgb.data(), c.w, c.h, 3 * c.w, SegmentParams(), &d, &why, &mask)) << why;
+  EXPECT_EQ(d.area, 1200u);
+  EXPECT_DOUBLE_EQ(d.centroid_x, 50.5);
+  EXPECT_DOUBLE_EQ(d.centroid_y, 30.5);
+  std::size_t on = 0;
+  for (auto m : mask)
+    on += m;
+  EXPECT_EQ(on, 1900u);
+
+  Canvas small(100, 100);
+  small.fill(10, 10, 30, 30, 255, 237, 0);  // 400 px
+  EXPECT_FALSE(describeLargestRegion(small.rgb.data(), small.w, small.h, 3 * small.w, SegmentParams(), &d, &why));
+  EXPECT_NE(why.find("largest 400 px"), std::string::npos) << why;
+  // A region of exactly 500 px is not "over 500".
+  Canvas edge(100, 100);
+  edge.fill(0, 0, 25, 20, 255, 237, 0);
+  EXPECT_FALSE(describeLargestRegion(edge.rgb.data(), edge.w, edge.h, 3 * edge.w, SegmentParams(), &d, &why));
+}

@@ -33,6 +33,13 @@ find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 include_directories(SYSTEM ${EIGEN3_INCLUDE_DIRS})
+# OSMesa (off-screen Mesa) and GLU for the grasp scene renderer.
+find_path(OSMESA_INCLUDE_DIR GL/osmesa.h)
+find_library(OSMESA_LIBRARY OSMesa)
+find_library(GLU_LIBRARY GLU)
+if(NOT OSMESA_INCLUDE_DIR OR NOT OSMESA_LIBRARY OR NOT GLU_LIBRARY)
+  message(FATAL_ERROR "OSMesa and GLU are needed (Debian: libosmesa6-dev libglu1-mesa-dev; scripts/setup installs them)")
+endif()
 
 add_message_files(FILES MotorState.msg Telemetry.msg)
 generate_messages(DEPENDENCIES std_msgs)
@@ -77,10 +84,12 @@ target_link_libraries(servosila_engineer_camera Threads::Threads)
 add_library(servosila_engineer_grasp
   src/grasp/mlp.cpp
   src/grasp/model_file.cpp
+  src/grasp/renderer.cpp
+  src/grasp/scene.cpp
   src/grasp/vision.cpp
 )
 target_compile_options(servosila_engineer_grasp PRIVATE ${SERVOSILA_WARNINGS})
-target_link_libraries(servosila_engineer_grasp ${YAML_CPP_LIBRARIES} Threads::Threads)
+target_link_libraries(servosila_engineer_grasp ${YAML_CPP_LIBRARIES} ${OSMESA_LIBRARY} ${GLU_LIBRARY} Threads::Threads)
 # Eigen's products use the CPU's vector units only when told which CPU it is: LM's
 # J'J runs about 3x faster. PUBLIC, because Eigen's alignment and kernels must be the
 # same in every file that includes its headers (a mix crashes). SERVOSILA_NATIVE=OFF
@@ -192,6 +201,9 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(grasp_learning_test test/unit/grasp_learning_test.cpp)
   target_link_libraries(grasp_learning_test servosila_engineer_grasp ${GTEST_MAIN_LIBRARIES})
 
+  catkin_add_gtest(grasp_scene_test test/unit/grasp_scene_test.cpp)
+  target_link_libraries(grasp_scene_test servosila_engineer_grasp ${GTEST_MAIN_LIBRARIES})
+
   catkin_add_gtest(camera_test test/unit/camera_test.cpp)
   target_link_libraries(camera_test servosila_engineer_camera ${GTEST_MAIN_LIBRARIES})
 
@@ -217,7 +229,7 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(camera_vivid_rostest camera_node servosila_engineer_nodelets)
   add_dependencies(tests camera_vivid_rostest)
 
-  foreach(t camera_adapter_test camera_rostest grasp_learning_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t camera_adapter_test camera_rostest grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

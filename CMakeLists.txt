@@ -29,7 +29,7 @@ find_package(catkin REQUIRED COMPONENTS
   tf2_ros
 )
 find_package(Threads REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgproc videoio)
+find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc videoio)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 include_directories(SYSTEM ${EIGEN3_INCLUDE_DIRS})
@@ -82,6 +82,7 @@ target_link_libraries(servosila_engineer_camera Threads::Threads)
 # --- ROS adapters ---------------------------------------------------------------------
 # ROS-free: the grasp experiment's vision and learning.
 add_library(servosila_engineer_grasp
+  src/grasp/datasets.cpp
   src/grasp/mlp.cpp
   src/grasp/model_file.cpp
   src/grasp/renderer.cpp
@@ -142,6 +143,12 @@ add_executable(mock_robot src/nodes/mock_robot_main.cpp)
 target_link_libraries(mock_robot servosila_engineer_core)
 
 # Benchmark (bench/run): plays the robot and measures the bridge.
+# ROS-free: the grasp experiment's command-line tool.
+add_executable(grasp_sim src/tools/grasp_sim_main.cpp)
+target_compile_options(grasp_sim PRIVATE ${SERVOSILA_WARNINGS})
+target_include_directories(grasp_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(grasp_sim servosila_engineer_grasp ${OpenCV_LIBRARIES})
+
 # The camera benchmark's OpenCV baseline (bench/camera_bench).
 add_executable(opencv_camera_baseline bench/opencv_camera_baseline.cpp)
 target_compile_options(opencv_camera_baseline PRIVATE ${SERVOSILA_WARNINGS})
@@ -162,7 +169,7 @@ install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engi
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS camera_node mock_robot opencv_camera_baseline square_drive_node teleop_bench teleop_bridge_node
+install(TARGETS camera_node grasp_sim mock_robot opencv_camera_baseline square_drive_node teleop_bench teleop_bridge_node
   v4l2_test_producer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )

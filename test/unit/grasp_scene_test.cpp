@@ -1,9 +1,14 @@
 // The grasp scene: the thesis's ground-truth rule, and the OSMesa renderer (real
-// off-screen Mesa, no display) with the segmentation on what it draws. No ROS.
+// off-screen Mesa, no display) with the segmentation on what it draws, and the
+// thesis's object sets and data files. No ROS.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
 
+#include "servosila_engineer/grasp/datasets.h"
 #include "servosila_engineer/grasp/renderer.h"
 #include "servosila_engineer/grasp/vision.h"
 
@@ -115,4 +120,54 @@ TEST(Renderer, BadSizeIsAnError)
   EXPECT_NE(r.error().find("out of range"), std::string::npos) << r.error();
   std::vector<std::uint8_t> rgb;
   EXPECT_FALSE(r.render(SceneObject(), nullptr, &rgb).empty());
+}
+
+TEST(Datasets, TheThesisSetsAndDataFiles)
+{
+  std::vector<SceneObject> objects;
+  std::string e;
+  ASSERT_TRUE(datasetObjects("train", 1, 5, &objects, &e)) << e;
+  EXPECT_EQ(objects.size(), 1225u) << "49 boxes on the 5 x 5 grid";
+  EXPECT_DOUBLE_EQ(objects[0].x, 0.25);
+  EXPECT_DOUBLE_EQ(objects[24].x, 0.73);
+  EXPECT_DOUBLE_EQ(objects[24].z, 0.7);
+  ASSERT_TRUE(datasetObjects("test1", 1, 5, &objects, &e));
+  EXPECT_EQ(objects.size(), 42u * 5u);
+  for (const auto& o : objects)
+  {
+    EXPECT_GE(o.x, 0.25);
+    EXPECT_LE(o.x, 0.73);
+    EXPECT_GE(o.z, 0.3);
+    EXPECT_LE(o.z, 0.7);
+  }
+  std::vector<SceneObject> again;
+  ASSERT_TRUE(datasetObjects("test1", 1, 5, &again, &e));
+  EXPECT_DOUBLE_EQ(again[17].x, objects[17].x) << "the seed fixes the positions";
+  ASSERT_TRUE(datasetObjects("test2", 1, 5, &objects, &e));
+  EXPECT_EQ(objects.size(), 30u * 5u);
+  ASSERT_TRUE(datasetObjects("test3", 1, 5, &objects, &e));
+  EXPECT_EQ(objects.size(), 50u);
+  EXPECT_EQ(objects.front().type, ObjectType::kCylinder);
+  EXPECT_EQ(objects.back().type, ObjectType::kGlass);
+  ASSERT_TRUE(datasetObjects("mixed", 1, 5, &objects, &e));
+  EXPECT_EQ(objects.size(), 1225u + 50u);
+  EXPECT_FALSE(datasetObjects("test4", 1, 5, &objects, &e));
+  EXPECT_NE(e.find("unknown set 'test4'"), std::string::npos) << e;
+
+  const char* dir = std::getenv("TMPDIR");
+  const std::string path = std::string(dir ? dir : "/tmp") + "/servosila_grasp_data.txt";
+  std::vector<DataRow> rows(2);
+  rows[0].features = {1, 2, 3, 4, 5, 6, 7};
+  rows[0].pose = GripperPose{0.1, 0.2, 0.3, -90, 0, 0};
+  rows[1].features = {1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 0.75};
+  ASSERT_EQ(writeDataFile(path, rows, "test"), "");
+  std::vector<DataRow> back;
+  ASSERT_EQ(readDataFile(path, &back), "");
+  ASSERT_EQ(back.size(), 2u);
+  EXPECT_DOUBLE_EQ(back[0].pose.roll, -90);
+  EXPECT_DOUBLE_EQ(back[1].features[6], 0.75);
+  std::ofstream(path, std::ios::app) << "1 2 3\n";
+  e = readDataFile(path, &back);
+  EXPECT_NE(e.find(":5: expected 13 numbers"), std::string::npos) << e;
+  std::remove(path.c_str());
 }

@@ -1,0 +1,40 @@
+// The thesis's object sets (../shared/spec/grasp-thesis.md, Tables 5-7) as lists of
+// scene objects, and the data files' rows. ROS-free.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "servosila_engineer/grasp/scene.h"
+
+namespace servosila_engineer
+{
+namespace grasp
+{
+/// train: the 49 training boxes (Table 5) on the 5 x 5 grid (1225 samples).
+/// test1: Table 6's boxes (known heights, new lengths), test2: Table 7's (new
+/// heights and lengths), each at per_object random positions on the table area of
+/// the grid. test3: cylinders and glasses at random positions (2 x 25 x
+/// per_object / 5). mixed: train plus cylinders and glasses on the grid.
+/// Random positions come from the seed.
+bool datasetObjects(const std::string& set, std::uint64_t seed, int per_object, std::vector<SceneObject>* objects,
+                    std::string* error);
+/// "train, test1, test2, test3, mixed".
+std::string datasetNames();
+
+/// One row of a data file: the 7 descriptors, then x y z roll yaw pitch.
+struct DataRow
+{
+  std::array<double, 7> features{};
+  GripperPose pose;
+};
+
+/// Tab-separated, 13 numbers a row, '#' lines are comments. "" on success, else the
+/// file and the line that is wrong.
+std::string writeDataFile(const std::string& path, const std::vector<DataRow>& rows, const std::string& comment);
+std::string readDataFile(const std::string& path, std::vector<DataRow>* rows);
+
+}  // namespace grasp
+}  // namespace servosila_engineer

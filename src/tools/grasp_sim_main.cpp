@@ -1,0 +1,396 @@
+// grasp_sim: the thesis's grasp experiment from the command line, ROS-free.
+//   grasp_sim dataset  --set train|test1|test2|test3|mixed --out FILE [--seed N] [--per-object N]
+//                      [--snapshots DIR] [--gripper]
+//   grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]
+//   grasp_sim evaluate --model M --data FILE
+//   grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z] [--yaw DEG]
+//                      [--gripper] --out IMG.png
+//   grasp_sim predict  --model M --image IMG.png
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "servosila_engineer/grasp/datasets.h"
+#include "servosila_engineer/grasp/mlp.h"
+#include "servosila_engineer/grasp/renderer.h"
+#include "servosila_engineer/grasp/vision.h"
+
+using namespace servosila_engineer::grasp;
+
+namespace
+{
+int usage(const char* why)
+{
+  if (why)
+    std::fprintf(stderr, "grasp_sim: %s\n", why);
+  std::fprintf(stderr,
+               "usage:\n"
+               "  grasp_sim dataset  --set train|test1|test2|test3|mixed --out FILE [--seed N] [--per-object N]\n"
+               "                     [--snapshots DIR] [--gripper]\n"
+               "  grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]\n"
+               "  grasp_sim evaluate --model M --data FILE\n"
+               "  grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z]\n"
+               "                     [--yaw DEG] [--gripper] --out IMG.png\n"
+               "  grasp_sim predict  --model M --image IMG.png\n");
+  return 2;
+}
+
+struct Args
+{
+  std::map<std::string, std::string> values;
+  std::map<std::string, bool> flags;
+  std::string error;
+  bool has(const std::string& k) const { return values.count(k) > 0; }
+  std::string get(const std::string& k, const std::string& d = "") const
+  {
+    const auto it = values.find(k);
+    return it == values.end() ? d : it->second;
+  }
+  double number(const std::string& k, double d)
+  {
+    if (!has(k))
+      return d;
+    char* end = nullptr;
+    const std::string v = get(k);
+    const double x = std::strtod(v.c_str(), &end);
+    if (end == v.c_str() || *end != '\0' || !std::isfinite(x))
+      error = "--" + k + " needs a number, not '" + v + "'";
+    return x;
+  }
+};
+
+Args parse(int argc, char** argv, const std::vector<std::string>& flags)
+{
+  Args a;
+  for (int i = 2; i < argc; ++i)
+  {
+    std::string k = argv[i];
+    if (k.rfind("--", 0) != 0)
+    {
+      a.error = "unexpected '" + k + "'";
+      break;
+    }
+    k = k.substr(2);
+    bool is_flag = false;
+    for (const auto& f : flags)
+      is_flag = is_flag || f == k;
+    if (is_flag)
+    {
+      a.flags[k] = true;
+      continue;
+    }
+    if (i + 1 >= argc)
+    {
+      a.error = "--" + k + " needs a value";
+      break;
+    }
+    a.values[k] = argv[++i];
+  }
+  return a;
+}
+
+void progress(std::size_t done, std::size_t total, double seconds)
+{
+  const int width = 30;
+  const int fill = total ? static_cast<int>(width * done / total) : width;
+  std::fprintf(stderr, "\r[%s%s] %zu/%zu  %.0f samples/s ", std::string(static_cast<std::size_t>(fill), '#').c_str(),
+               std::string(static_cast<std::size_t>(width - fill), ' ').c_str(), done, total,
+               seconds > 0 ? static_cast<double>(done) / seconds : 0.0);
+  if (done == total)
+    std::fprintf(stderr, "\n");
+}
+
+bool savePng(const std::string& path, const std::vector<std::uint8_t>& rgb, int w, int h)
+{
+  cv::Mat m(h, w, CV_8UC3, const_cast<std::uint8_t*>(rgb.data()));
+  cv::Mat bgr;
+  cv::cvtColor(m, bgr, cv::COLOR_RGB2BGR);
+  return cv::imwrite(path, bgr);
+}
+
+int dataset(Args& a)
+{
+  if (!a.has("set") || !a.has("out"))
+    return usage("dataset needs --set and --out");
+  const auto seed = static_cast<std::uint64_t>(a.number("seed", 1));
+  const int per_object = static_cast<int>(a.number("per-object", 5));
+  if (!a.error.empty())
+    return usage(a.error.c_str());
+  std::vector<SceneObject> objects;
+  std::string e;
+  if (!datasetObjects(a.get("set"), seed, per_object, &objects, &e))
+    return usage(e.c_str());
+  SceneRenderer r;
+  if (!r.ok())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", r.error().c_str());
+    return 1;
+  }
+  const bool with_gripper = a.flags["gripper"];
+  const std::string snapshots = a.get("snapshots");
+  std::vector<DataRow> rows;
+  std::vector<std::uint8_t> rgb;
+  std::size_t missing = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < objects.size(); ++i)
+  {
+    const SceneObject& o = objects[i];
+    const GripperPose truth = groundTruthGrasp(o);
+    e = r.render(o, with_gripper ? &truth : nullptr, &rgb);
+    if (!e.empty())
+    {
+      std::fprintf(stderr, "\ngrasp_sim: %s\n", e.c_str());
+      return 1;
+    }
+    Descriptors d;
+    std::string why;
+    if (!describeLargestRegion(rgb.data(), r.width(), r.height(), 3 * static_cast<std::size_t>(r.width()),
+                               SegmentParams(), &d, &why))
+    {
+      ++missing;
+      std::fprintf(stderr, "\ngrasp_sim: sample %zu (%s h %.3f l %.3f at x %.3f z %.3f): %s\n", i, objectName(o.type),
+                   o.height, o.length, o.x, o.z, why.c_str());
+    }
+    else
+    {
+      rows.push_back(DataRow{d.features(), truth});
+    }
+    if (!snapshots.empty())
+    {
+      char name[64];
+      std::snprintf(name, sizeof name, "/%05zu.png", i);
+      savePng(snapshots + name, rgb, r.width(), r.height());
+    }
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (i + 1 == objects.size() || i % 25 == 0)
+      progress(i + 1, objects.size(), s);
+  }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  e = writeDataFile(a.get("out"), rows,
+                    "grasp_sim dataset --set " + a.get("set") + " --seed " + std::to_string(seed) + " --per-object " +
+                        std::to_string(per_object) + (with_gripper ? " --gripper" : ""));
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  std::printf("%s: %zu samples of %zu objects (%zu without a region) in %.2f s, %.0f samples/s\n", a.get("out").c_str(),
+              rows.size(), objects.size(), missing, s, static_cast<double>(objects.size()) / s);
+  return 0;
+}
+
+void toMatrices(const std::vector<DataRow>& rows, Eigen::MatrixXd* x, Eigen::MatrixXd* t)
+{
+  x->resize(7, static_cast<Eigen::Index>(rows.size()));
+  t->resize(4, static_cast<Eigen::Index>(rows.size()));
+  for (std::size_t i = 0; i < rows.size(); ++i)
+  {
+    const auto c = static_cast<Eigen::Index>(i);
+    for (int k = 0; k < 7; ++k)
+      (*x)(k, c) = rows[i].features[static_cast<std::size_t>(k)];
+    (*t)(0, c) = rows[i].pose.x;
+    (*t)(1, c) = rows[i].pose.y;
+    (*t)(2, c) = rows[i].pose.z;
+    (*t)(3, c) = rows[i].pose.roll;
+  }
+}
+
+int train(Args& a)
+{
+  if (!a.has("data") || !a.has("model"))
+    return usage("train needs --data and --model");
+  TrainOptions o;
+  o.seed = static_cast<std::uint64_t>(a.number("seed", 1));
+  o.epochs = static_cast<int>(a.number("epochs", 1000));
+  if (!a.error.empty())
+    return usage(a.error.c_str());
+  std::vector<DataRow> rows;
+  std::string e = readDataFile(a.get("data"), &rows);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  Eigen::MatrixXd x, t;
+  toMatrices(rows, &x, &t);
+  FILE* log = a.has("log") ? std::fopen(a.get("log").c_str(), "w") : nullptr;
+  if (a.has("log") && !log)
+  {
+    std::fprintf(stderr, "grasp_sim: %s: cannot write\n", a.get("log").c_str());
+    return 1;
+  }
+  if (log)
+    std::fprintf(log, "epoch,train_mse,val_mse,test_mse,mu,gradient,seconds\n");
+  Model model;
+  std::printf("training 7-15-10-4 on %zu samples (70/15/15, seed %llu)\n", rows.size(),
+              static_cast<unsigned long long>(o.seed));
+  std::printf("%6s %12s %12s %10s %10s %8s\n", "epoch", "train MSE", "val MSE", "mu", "gradient", "ms");
+  const TrainResult r =
+      trainLevenbergMarquardt(x, t, o, &model,
+                              [&](const EpochRecord& h)
+                              {
+                                if (log)
+                                  std::fprintf(log, "%d,%.9g,%.9g,%.9g,%.3g,%.6g,%.6f\n", h.epoch, h.train_mse,
+                                               h.val_mse, h.test_mse, h.mu, h.gradient, h.seconds);
+                                if (h.epoch % 10 == 0)
+                                  std::printf("%6d %12.4e %12.4e %10.1e %10.3e %8.2f\n", h.epoch, h.train_mse,
+                                              h.val_mse, h.mu, h.gradient, 1e3 * h.seconds);
+                              });
+  if (log)
+    std::fclose(log);
+  double total = 0;
+  for (const auto& h : r.history)
+    total += h.seconds;
+  std::printf("stopped after %zu epochs: %s; best validation MSE %.4e at epoch %d; %.2f ms per epoch\n",
+              r.history.size() - 1, r.stop_reason.c_str(), r.best_val_mse, r.best_epoch,
+              1e3 * total / static_cast<double>(r.history.size()));
+  e = saveModel(model, a.get("model"),
+                "grasp_sim train --data " + a.get("data") + " --seed " + std::to_string(o.seed) +
+                    ": best validation MSE " + std::to_string(r.best_val_mse) + " at epoch " +
+                    std::to_string(r.best_epoch));
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  std::printf("model: %s\n", a.get("model").c_str());
+  return 0;
+}
+
+int evaluate(Args& a)
+{
+  if (!a.has("data") || !a.has("model"))
+    return usage("evaluate needs --model and --data");
+  Model model;
+  std::string e = loadModel(a.get("model"), &model);
+  std::vector<DataRow> rows;
+  if (e.empty())
+    e = readDataFile(a.get("data"), &rows);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  Eigen::MatrixXd x, t;
+  toMatrices(rows, &x, &t);
+  const Eigen::MatrixXd y = model.predict(x);
+  const Eigen::MatrixXd err = (y - t).cwiseAbs();
+  int ok = 0;
+  for (Eigen::Index s = 0; s < err.cols(); ++s)
+    ok += err(0, s) < 0.01 && err(1, s) < 0.01 && err(2, s) < 0.01 && err(3, s) < 4.0;
+  const char* names[4] = {"x (m)", "y (m)", "z (m)", "roll (deg)"};
+  std::printf("%s: %d of %lld grasps succeed (%.1f %%): |error| < 0.01 m on x, y, z and < 4 deg on roll\n",
+              a.get("data").c_str(), ok, static_cast<long long>(err.cols()), 100.0 * ok / err.cols());
+  std::printf("%-11s %10s %10s %10s\n", "", "mean |e|", "max |e|", "rms");
+  for (int k = 0; k < 4; ++k)
+    std::printf("%-11s %10.4f %10.4f %10.4f\n", names[k], err.row(k).mean(), err.row(k).maxCoeff(),
+                std::sqrt(err.row(k).squaredNorm() / err.cols()));
+  std::printf(
+      "thesis: every box of test parts 1 and 2 grasped (100 %%); the cylinders and glasses of part 3 "
+      "failed\n");
+  return 0;
+}
+
+bool sceneFromArgs(Args& a, SceneObject* o)
+{
+  if (!parseObjectType(a.get("object", "box"), &o->type))
+  {
+    a.error = "--object is box, cylinder or glass";
+    return false;
+  }
+  o->height = a.number("height", 0.05);
+  o->length = a.number("length", 0.05);
+  o->x = a.number("x", 0.49);
+  o->z = a.number("z", 0.5);
+  o->yaw = a.number("yaw", 0.0);
+  return a.error.empty();
+}
+
+int render(Args& a)
+{
+  SceneObject o;
+  if (!sceneFromArgs(a, &o) || !a.has("out"))
+    return usage(a.error.empty() ? "render needs --out" : a.error.c_str());
+  SceneRenderer r;
+  std::vector<std::uint8_t> rgb;
+  const GripperPose g = groundTruthGrasp(o);
+  const std::string e = r.ok() ? r.render(o, a.flags["gripper"] ? &g : nullptr, &rgb) : r.error();
+  if (!e.empty() || !savePng(a.get("out"), rgb, r.width(), r.height()))
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.empty() ? ("cannot write " + a.get("out")).c_str() : e.c_str());
+    return 1;
+  }
+  std::printf("%s: %s h %.3f l %.3f at x %.3f z %.3f yaw %.1f; grasp x %.4f y %.4f z %.4f roll %.1f\n",
+              a.get("out").c_str(), objectName(o.type), o.height, o.length, o.x, o.z, o.yaw, g.x, g.y, g.z, g.roll);
+  return 0;
+}
+
+int predict(Args& a)
+{
+  if (!a.has("model") || !a.has("image"))
+    return usage("predict needs --model and --image");
+  Model model;
+  std::string e = loadModel(a.get("model"), &model);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  cv::Mat bgr = cv::imread(a.get("image"), cv::IMREAD_COLOR);
+  if (bgr.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s: cannot read the image\n", a.get("image").c_str());
+    return 1;
+  }
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  Descriptors d;
+  std::string why;
+  if (!describeLargestRegion(rgb.data, rgb.cols, rgb.rows, rgb.step, SegmentParams(), &d, &why))
+  {
+    std::printf("{\"error\": \"%s\"}\n", why.c_str());
+    return 1;
+  }
+  const auto f = d.features();
+  Eigen::VectorXd in(7);
+  for (int k = 0; k < 7; ++k)
+    in(k) = f[static_cast<std::size_t>(k)];
+  const Eigen::VectorXd out = model.predict(in);
+  std::printf(
+      "{\"x\": %.6f, \"y\": %.6f, \"z\": %.6f, \"roll\": %.3f, \"descriptors\": {\"centroid_x\": %.4f, "
+      "\"centroid_y\": %.4f, \"orientation\": %.4f, \"major_axis\": %.4f, \"minor_axis\": %.4f, "
+      "\"axis_ratio\": %.6f, \"eccentricity\": %.6f, \"area\": %zu}}\n",
+      out(0), out(1), out(2), out(3), f[0], f[1], f[2], f[3], f[4], f[5], f[6], d.area);
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  if (argc < 2)
+    return usage(nullptr);
+  const std::string cmd = argv[1];
+  Args a = parse(argc, argv, {"gripper"});
+  if (!a.error.empty())
+    return usage(a.error.c_str());
+  if (cmd == "dataset")
+    return dataset(a);
+  if (cmd == "train")
+    return train(a);
+  if (cmd == "evaluate")
+    return evaluate(a);
+  if (cmd == "render")
+    return render(a);
+  if (cmd == "predict")
+    return predict(a);
+  return usage(("unknown command '" + cmd + "'").c_str());
+}

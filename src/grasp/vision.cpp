@@ -127,32 +127,42 @@ int labelComponents(const std::vector<std::uint8_t>& mask, int width, int height
 
 bool regionDescriptors(const std::vector<int>& labels, int width, int height, int label, Descriptors* d)
 {
-  double n = 0, sx = 0, sy = 0;
+  // One pass of raw moments about the region's first pixel (small offsets: no
+  // cancellation worth the name at image sizes), then central ones.
+  double n = 0, sx = 0, sy = 0, sxx = 0, syy = 0, sxy = 0;
+  int x0 = -1, y0 = -1;
   for (int y = 0; y < height; ++y)
+  {
+    const int* row = labels.data() + static_cast<std::size_t>(y) * width;
     for (int x = 0; x < width; ++x)
-      if (labels[static_cast<std::size_t>(y) * width + x] == label)
+    {
+      if (row[x] != label)
+        continue;
+      if (x0 < 0)
       {
-        n += 1;
-        sx += x + 1;
-        sy += y + 1;
+        x0 = x;
+        y0 = y;
       }
+      const double dx = x - x0, dy = y - y0;
+      n += 1;
+      sx += dx;
+      sy += dy;
+      sxx += dx * dx;
+      syy += dy * dy;
+      sxy += dx * dy;
+    }
+  }
   if (n == 0)
   {
     return false;
   }
-  const double xbar = sx / n, ybar = sy / n;
-  // Second central moments about the centroid (two passes: no cancellation), with y
-  // pointing up as regionprops has it, plus 1/12 for a pixel's own extent.
-  double sxx = 0, syy = 0, sxy = 0;
-  for (int y = 0; y < height; ++y)
-    for (int x = 0; x < width; ++x)
-      if (labels[static_cast<std::size_t>(y) * width + x] == label)
-      {
-        const double dx = (x + 1) - xbar, dy = -((y + 1) - ybar);
-        sxx += dx * dx;
-        syy += dy * dy;
-        sxy += dx * dy;
-      }
+  const double mx = sx / n, my = sy / n;
+  const double xbar = x0 + 1 + mx, ybar = y0 + 1 + my;
+  // Second central moments, with y pointing up as regionprops has it (so uxy changes
+  // sign), plus 1/12 for a pixel's own extent.
+  sxx = sxx - n * mx * mx;
+  syy = syy - n * my * my;
+  sxy = -(sxy - n * mx * my);
   const double uxx = sxx / n + 1.0 / 12.0, uyy = syy / n + 1.0 / 12.0, uxy = sxy / n;
   const double common = std::sqrt((uxx - uyy) * (uxx - uyy) + 4.0 * uxy * uxy);
   d->major_axis = 2.0 * std::sqrt(2.0) * std::sqrt(uxx + uyy + common);

@@ -144,7 +144,7 @@ target_link_libraries(mock_robot servosila_engineer_core)
 
 # Benchmark (bench/run): plays the robot and measures the bridge.
 # ROS-free: the grasp experiment's command-line tool.
-add_executable(grasp_sim src/tools/grasp_sim_main.cpp)
+add_executable(grasp_sim src/tools/grasp_sim_main.cpp src/tools/grasp_plots.cpp)
 target_compile_options(grasp_sim PRIVATE ${SERVOSILA_WARNINGS})
 target_include_directories(grasp_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(grasp_sim servosila_engineer_grasp ${OpenCV_LIBRARIES})

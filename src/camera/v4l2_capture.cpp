@@ -7,6 +7,7 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -404,10 +405,22 @@ FrameSource::GrabResult V4L2Capture::grab(int timeout_ms, const FrameCallback& c
 
   if (have_sequence_ && b.sequence > last_sequence_ + 1)
   {
-    stats_.dropped += b.sequence - last_sequence_ - 1;
+    // Frames lost between two buffers also take their time: a jump the clock does
+    // not account for is a stale buffer before it (v4l2loopback can hand out a slot
+    // it has not written since REQBUFS, with sequence 0), not a loss.
+    const double fps = format_.fps > 0.0 ? format_.fps : config_.fps;
+    const double by_time = std::floor((info.monotonic - last_monotonic_) * fps + 0.5) - 1.0;
+    const std::uint64_t by_sequence = b.sequence - last_sequence_ - 1;
+    const std::uint64_t lost =
+        by_time <= 0.0 ? 0 : std::min<std::uint64_t>(by_sequence, static_cast<std::uint64_t>(by_time) + 1);
+    stats_.dropped += lost;
+    ++stats_.gaps;
+    stats_.last_gap_from = last_sequence_;
+    stats_.last_gap_to = b.sequence;
   }
   have_sequence_ = true;
   last_sequence_ = b.sequence;
+  last_monotonic_ = info.monotonic;
 
   GrabResult result = GrabResult::kFrame;
   if (b.flags & V4L2_BUF_FLAG_ERROR)

@@ -3,10 +3,12 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <stdexcept>
 
 #include <pthread.h>
 #include <sched.h>
-#include <stdexcept>
+
+#include <ros/names.h>
 
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
@@ -16,8 +18,6 @@
 #include "servosila_engineer/camera/v4l2_capture.h"
 #include "servosila_engineer/ros/params.h"
 #include "servosila_engineer/ros/stamp_board.h"
-
-#include <ros/names.h>
 
 namespace servosila_engineer
 {
@@ -197,7 +197,6 @@ void CameraDriver::stop()
   {
     return;
   }
-  controls_.reset();  // no control calls from here on
   {
     std::lock_guard<std::mutex> l(mutex_);
   }
@@ -207,6 +206,8 @@ void CameraDriver::stop()
     thread_.join();
   }
   diagnostics_timer_.stop();
+  // After the capture thread (which refreshes it) and before the device closes.
+  controls_.reset();
   {
     std::lock_guard<std::mutex> l(device_mutex_);
     if (source_)
@@ -375,6 +376,8 @@ void CameraDriver::captureLoop()
     dropped_ = st.dropped;
     error_buffers_ = st.error_buffers;
     short_buffers_ = st.short_buffers;
+    gaps_ = st.gaps;
+    last_gap_ = (static_cast<std::uint64_t>(st.last_gap_from) << 32) | st.last_gap_to;
     if (r == camera::FrameSource::GrabResult::kFrame || r == camera::FrameSource::GrabResult::kSkipped)
     {
       first_frame = false;
@@ -551,6 +554,10 @@ void CameraDriver::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
                            "x" + std::to_string(params_.capture.height) + " -> " + params_.encoding);
   status.add("frames published", published_.load());
   status.add("dropped frames", dropped_.load());
+  const std::uint64_t gap = last_gap_.load();
+  status.add("sequence gaps", gaps_.load());
+  status.add("last sequence gap", gaps_.load() ? std::to_string(gap >> 32) + " -> " + std::to_string(gap & 0xffffffffu)
+                                               : std::string("none"));
   status.add("error buffers", error_buffers_.load());
   status.add("short buffers", short_buffers_.load());
   status.add("reconnects", reconnects_.load());

@@ -6,6 +6,8 @@
 //   grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z] [--yaw DEG]
 //                      [--gripper] --out IMG.png
 //   grasp_sim predict  --model M --image IMG.png
+//   grasp_sim plot-mse --log CSV --out PNG [--title T]
+//   grasp_sim plot-fit --model M --data FILE --out PNG [--title T]
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -18,6 +20,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "grasp_plots.h"
 #include "servosila_engineer/grasp/datasets.h"
 #include "servosila_engineer/grasp/mlp.h"
 #include "servosila_engineer/grasp/renderer.h"
@@ -39,7 +42,9 @@ int usage(const char* why)
                "  grasp_sim evaluate --model M --data FILE\n"
                "  grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z]\n"
                "                     [--yaw DEG] [--gripper] --out IMG.png\n"
-               "  grasp_sim predict  --model M --image IMG.png\n");
+               "  grasp_sim predict  --model M --image IMG.png\n"
+               "  grasp_sim plot-mse --log CSV --out PNG [--title T]\n"
+               "  grasp_sim plot-fit --model M --data FILE --out PNG [--title T]\n");
   return 2;
 }
 
@@ -372,6 +377,80 @@ int predict(Args& a)
   return 0;
 }
 
+int plotMse(Args& a)
+{
+  if (!a.has("log") || !a.has("out"))
+    return usage("plot-mse needs --log and --out");
+  FILE* f = std::fopen(a.get("log").c_str(), "r");
+  if (!f)
+  {
+    std::fprintf(stderr, "grasp_sim: %s: cannot read\n", a.get("log").c_str());
+    return 1;
+  }
+  Series train{"train", {}, {}, 200, 80, 0}, val{"validation", {}, {}, 0, 150, 0}, test{"test", {}, {}, 0, 0, 200};
+  char line[512];
+  if (!std::fgets(line, sizeof line, f))
+    line[0] = '\0';  // the header
+  while (std::fgets(line, sizeof line, f))
+  {
+    double e, tr, va, te, mu, g, sec;
+    if (std::sscanf(line, "%lf,%lf,%lf,%lf,%lf,%lf,%lf", &e, &tr, &va, &te, &mu, &g, &sec) != 7)
+      continue;
+    for (Series* s : {&train, &val, &test})
+      s->x.push_back(e);
+    train.y.push_back(tr);
+    val.y.push_back(va);
+    test.y.push_back(te);
+  }
+  std::fclose(f);
+  const std::string e = plotLogLines(a.get("out"), a.get("title", "Mean squared error per epoch (normalised targets)"),
+                                     "epoch", "MSE", {train, val, test}, 5e-7, "goal 5e-7");
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  std::printf("%s: %zu epochs\n", a.get("out").c_str(), train.x.size());
+  return 0;
+}
+
+int plotFit(Args& a)
+{
+  if (!a.has("model") || !a.has("data") || !a.has("out"))
+    return usage("plot-fit needs --model, --data and --out");
+  Model model;
+  std::string e = loadModel(a.get("model"), &model);
+  std::vector<DataRow> rows;
+  if (e.empty())
+    e = readDataFile(a.get("data"), &rows);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  Eigen::MatrixXd x, t;
+  toMatrices(rows, &x, &t);
+  const Eigen::MatrixXd y = model.predict(x);
+  std::vector<Series> panels = {{"x (m)", {}, {}, 200, 80, 0},
+                                {"y (m)", {}, {}, 0, 150, 0},
+                                {"z (m)", {}, {}, 0, 0, 200},
+                                {"roll (deg)", {}, {}, 150, 0, 150}};
+  for (Eigen::Index s = 0; s < t.cols(); ++s)
+    for (int k = 0; k < 4; ++k)
+    {
+      panels[static_cast<std::size_t>(k)].x.push_back(t(k, s));
+      panels[static_cast<std::size_t>(k)].y.push_back(y(k, s));
+    }
+  e = plotScatterPanels(a.get("out"), a.get("title", "Network output against target: " + a.get("data")), panels);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  std::printf("%s: %lld samples\n", a.get("out").c_str(), static_cast<long long>(t.cols()));
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv)
@@ -392,5 +471,9 @@ int main(int argc, char** argv)
     return render(a);
   if (cmd == "predict")
     return predict(a);
+  if (cmd == "plot-mse")
+    return plotMse(a);
+  if (cmd == "plot-fit")
+    return plotFit(a);
   return usage(("unknown command '" + cmd + "'").c_str());
 }

@@ -127,7 +127,10 @@ TEST(FourCameras, AllStreamAtTheirRatesWithoutDrops)
     EXPECT_NEAR(rate, c.fps, rate_tolerance * c.fps) << c.ns;
     EXPECT_LE(missing, max_missing * (frames + missing)) << c.ns << ": frames missing from the producer's sequence";
     EXPECT_EQ(bad, 0) << c.ns << ": frames that are not pixel-exact";
-    EXPECT_LE(dropped, max_missing * (frames + missing)) << c.ns << ": the driver counted dropped frames";
+    EXPECT_LE(dropped, max_missing * (frames + missing))
+        << c.ns << ": the driver counted dropped frames ("
+        << num(c1, "sequence gaps") - num(capture0[i], "sequence gaps") << " gaps, the last "
+        << (c1.values.count("last sequence gap") ? c1.values.at("last sequence gap") : "?") << ")";
   }
   std::printf("stereo skew (right - left): %.0f pairs, mean |skew| %.3f ms, max %.3f ms, limit %.3f ms: %s\n",
               num(skew, "pairs"), num(skew, "mean |skew| (ms)"), num(skew, "max |skew| (ms)"), num(skew, "limit (ms)"),

@@ -89,6 +89,7 @@ private:
   std::string notes_;
   bool have_sequence_ = false;
   std::uint32_t last_sequence_ = 0;
+  double last_monotonic_ = 0.0;
 };
 
 }  // namespace camera

@@ -270,10 +270,9 @@ int train(Args& a)
   return 0;
 }
 
-int evaluate(Args& a)
+// The model's outputs (y) for a data file's samples, with their targets (t).
+bool predictData(Args& a, Eigen::MatrixXd* t, Eigen::MatrixXd* y)
 {
-  if (!a.has("data") || !a.has("model"))
-    return usage("evaluate needs --model and --data");
   Model model;
   std::string e = loadModel(a.get("model"), &model);
   std::vector<DataRow> rows;
@@ -282,11 +281,21 @@ int evaluate(Args& a)
   if (!e.empty())
   {
     std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
+    return false;
   }
-  Eigen::MatrixXd x, t;
-  toMatrices(rows, &x, &t);
-  const Eigen::MatrixXd y = model.predict(x);
+  Eigen::MatrixXd x;
+  toMatrices(rows, &x, t);
+  *y = model.predict(x);
+  return true;
+}
+
+int evaluate(Args& a)
+{
+  if (!a.has("data") || !a.has("model"))
+    return usage("evaluate needs --model and --data");
+  Eigen::MatrixXd t, y;
+  if (!predictData(a, &t, &y))
+    return 1;
   const Eigen::MatrixXd err = (y - t).cwiseAbs();
   int ok = 0;
   for (Eigen::Index s = 0; s < err.cols(); ++s)
@@ -418,19 +427,9 @@ int plotFit(Args& a)
 {
   if (!a.has("model") || !a.has("data") || !a.has("out"))
     return usage("plot-fit needs --model, --data and --out");
-  Model model;
-  std::string e = loadModel(a.get("model"), &model);
-  std::vector<DataRow> rows;
-  if (e.empty())
-    e = readDataFile(a.get("data"), &rows);
-  if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+  Eigen::MatrixXd t, y;
+  if (!predictData(a, &t, &y))
     return 1;
-  }
-  Eigen::MatrixXd x, t;
-  toMatrices(rows, &x, &t);
-  const Eigen::MatrixXd y = model.predict(x);
   std::vector<Series> panels = {{"x (m)", {}, {}, 200, 80, 0},
                                 {"y (m)", {}, {}, 0, 150, 0},
                                 {"z (m)", {}, {}, 0, 0, 200},
@@ -441,7 +440,8 @@ int plotFit(Args& a)
       panels[static_cast<std::size_t>(k)].x.push_back(t(k, s));
       panels[static_cast<std::size_t>(k)].y.push_back(y(k, s));
     }
-  e = plotScatterPanels(a.get("out"), a.get("title", "Network output against target: " + a.get("data")), panels);
+  const std::string e =
+      plotScatterPanels(a.get("out"), a.get("title", "Network output against target: " + a.get("data")), panels);
   if (!e.empty())
   {
     std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());

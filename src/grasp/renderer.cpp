@@ -4,6 +4,7 @@
 // osmesa.h before glu.h: it brings GL/gl.h.
 #include <GL/glu.h>
 
+#include <algorithm>
 #include <cstring>
 
 namespace servosila_engineer
@@ -25,8 +26,10 @@ public:
   {
     if (!OSMesaMakeCurrent(ctx_, buffer_.data(), GL_UNSIGNED_BYTE, w_, h_))
       return "OSMesaMakeCurrent failed (" + std::to_string(w_) + "x" + std::to_string(h_) + ")";
+    OSMesaPixelStore(OSMESA_Y_UP, 0);  // the buffer's first row is the top one
     return std::string();
   }
+  const std::uint8_t* colourBuffer() const override { return buffer_.data(); }
   std::string describe() const override
   {
     const auto* r = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
@@ -206,6 +209,12 @@ std::string SceneRenderer::setUp()
   glDepthFunc(GL_LESS);
   glEnable(GL_DEPTH_TEST);
   glEnable(GL_NORMALIZE);
+  // The scene's cubes are closed and seen from outside, so their back faces are
+  // hidden, and culling them saves llvmpipe much of its work. (The thesis did not cull. Of the 1225
+  // training images, 19 differ, each by a silhouette pixel where a back face's
+  // fragment showed; no descriptor moves by more than 0.025.) The quadrics are open
+  // tubes whose inside shows, so they are drawn with culling off.
+  glEnable(GL_CULL_FACE);
   glClearColor(0.1f, 0.1f, 0.1f, 0.0f);
   glViewport(0, 0, context_->width(), context_->height());
   glPixelStorei(GL_PACK_ALIGNMENT, 1);
@@ -214,6 +223,53 @@ std::string SceneRenderer::setUp()
 }
 
 std::string SceneRenderer::render(const SceneObject& object, const GripperPose* pose, std::vector<std::uint8_t>* rgb)
+{
+  RgbaFrame f;
+  const std::string e = renderRgba(object, pose, &f);
+  if (!e.empty())
+    return e;
+  rgb->resize(static_cast<std::size_t>(f.width) * f.height * 3);
+  std::uint8_t* out = rgb->data();
+  for (int r = 0; r < f.height; ++r)
+  {
+    const std::uint8_t* in = f.data + static_cast<std::size_t>(r) * f.stride;
+    for (int c = 0; c < f.width; ++c, in += 4, out += 3)
+    {
+      out[0] = in[0];
+      out[1] = in[1];
+      out[2] = in[2];
+    }
+  }
+  return std::string();
+}
+
+std::string SceneRenderer::renderRgba(const SceneObject& object, const GripperPose* pose, RgbaFrame* frame)
+{
+  const std::string e = draw(object, pose);
+  if (!e.empty())
+    return e;
+  const int w = context_->width(), h = context_->height();
+  const std::size_t row = static_cast<std::size_t>(w) * 4;
+  frame->width = w;
+  frame->height = h;
+  frame->stride = row;
+  frame->data = context_->colourBuffer();
+  if (frame->data)
+    return std::string();
+  // Read back and flip: GL's first row is the bottom one.
+  rows_.resize(row * h);
+  glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rows_.data());
+  const GLenum err = glGetError();
+  if (err != GL_NO_ERROR)
+    return "GL error " + std::to_string(err) + " while reading the frame back";
+  for (int r = 0; r < h / 2; ++r)
+    std::swap_ranges(rows_.begin() + static_cast<long>(row * r), rows_.begin() + static_cast<long>(row * (r + 1)),
+                     rows_.begin() + static_cast<long>(row * (h - 1 - r)));
+  frame->data = rows_.data();
+  return std::string();
+}
+
+std::string SceneRenderer::draw(const SceneObject& object, const GripperPose* pose)
 {
   if (!ok())
     return error_.empty() ? std::string("no GL context") : error_;
@@ -255,6 +311,7 @@ std::string SceneRenderer::render(const SceneObject& object, const GripperPose* 
     glTranslated(object.x, kTableTop + height, object.z);
     glRotated(90, 1.0, 0.0, 0.0);
     glScaled(scale, scale, height);
+    glDisable(GL_CULL_FACE);
     GLUquadric* q = gluNewQuadric();
     if (cylinder)
     {
@@ -268,6 +325,7 @@ std::string SceneRenderer::render(const SceneObject& object, const GripperPose* 
       gluDisk(q, 0.0, 0.7, 30, 30);
     }
     gluDeleteQuadric(q);
+    glEnable(GL_CULL_FACE);
   }
   glPopMatrix();
 
@@ -299,16 +357,9 @@ std::string SceneRenderer::render(const SceneObject& object, const GripperPose* 
     glPopMatrix();
   }
   glFinish();
-  // Read back and flip: GL's first row is the bottom one.
-  const std::size_t row = static_cast<std::size_t>(w) * 3;
-  rows_.resize(row * h);
-  glReadPixels(0, 0, w, h, GL_RGB, GL_UNSIGNED_BYTE, rows_.data());
   const GLenum err = glGetError();
   if (err != GL_NO_ERROR)
     return "GL error " + std::to_string(err) + " while rendering";
-  rgb->resize(row * h);
-  for (int r = 0; r < h; ++r)
-    std::memcpy(rgb->data() + row * r, rows_.data() + row * (h - 1 - r), row);
   return std::string();
 }
 

@@ -29,21 +29,97 @@ double hue(std::uint8_t r8, std::uint8_t g8, std::uint8_t b8)
   return h;
 }
 
+namespace
+{
+struct Box
+{
+  int x0, y0, x1, y1;  ///< inclusive; x0 > x1 when empty
+};
+
+// The mask into m (width * height), and the bounding box of its pixels. The pixel
+// size is a constant, so that the candidate loop vectorises without gathers.
+template <int channels>
+Box maskInto(const std::uint8_t* pixels, int width, int height, std::size_t stride, const SegmentParams& params,
+             std::uint8_t* m)
+{
+  Box box{width, height, -1, -1};
+  // A hue in (0, 1/3) is exactly "blue is the strict minimum" (the red and yellow
+  // sixths and the lower half of green's): a band inside it needs no division for
+  // the pixels that fail that test, which are nearly all of them.
+  const bool lower_third = params.hue_min >= 0.0 && params.hue_max <= 1.0 / 3.0;
+  for (int y = 0; y < height; ++y)
+  {
+    const std::uint8_t* p = pixels + static_cast<std::size_t>(y) * stride;
+    std::uint8_t* row = m + static_cast<std::size_t>(y) * width;
+    int first = -1, last = -1;
+    // Candidates first, in a loop without branches the compiler vectorises; the hue
+    // only where there are any.
+    std::uint8_t any = 0;
+    if (lower_third)
+    {
+      for (int x = 0; x < width; ++x)
+      {
+        const std::uint8_t* q = p + static_cast<std::size_t>(x) * channels;
+        row[x] = static_cast<std::uint8_t>((q[2] < q[0]) & (q[2] < q[1]));
+        any |= row[x];
+      }
+    }
+    else
+    {
+      std::fill_n(row, width, std::uint8_t{1});
+      any = 1;
+    }
+    if (!any)
+      continue;
+    const std::uint8_t grey = 0.0 > params.hue_min && 0.0 < params.hue_max ? 1 : 0;  // greys have hue 0
+    for (int x = 0; x < width; ++x)
+    {
+      if (!row[x])
+        continue;
+      const std::uint8_t* q = p + static_cast<std::size_t>(x) * channels;
+      std::uint8_t on;
+      if (q[0] == q[1] && q[1] == q[2])
+      {
+        on = grey;
+      }
+      else
+      {
+        const double h = hue(q[0], q[1], q[2]);
+        on = h > params.hue_min && h < params.hue_max ? 1 : 0;
+      }
+      row[x] = on;
+      if (on)
+      {
+        if (first < 0)
+          first = x;
+        last = x;
+      }
+    }
+    if (first >= 0)
+    {
+      box.x0 = std::min(box.x0, first);
+      box.x1 = std::max(box.x1, last);
+      box.y0 = std::min(box.y0, y);
+      box.y1 = y;
+    }
+  }
+  return box;
+}
+
+Box maskInto(const std::uint8_t* pixels, int width, int height, std::size_t stride, int channels,
+             const SegmentParams& params, std::uint8_t* m)
+{
+  return channels == 4 ? maskInto<4>(pixels, width, height, stride, params, m)
+                       : maskInto<3>(pixels, width, height, stride, params, m);
+}
+
+}  // namespace
+
 std::vector<std::uint8_t> hueMask(const std::uint8_t* rgb, int width, int height, std::size_t stride,
                                   const SegmentParams& params)
 {
   std::vector<std::uint8_t> mask(static_cast<std::size_t>(width) * height, 0);
-  for (int y = 0; y < height; ++y)
-  {
-    const std::uint8_t* p = rgb + static_cast<std::size_t>(y) * stride;
-    std::uint8_t* m = mask.data() + static_cast<std::size_t>(y) * width;
-    for (int x = 0; x < width; ++x, p += 3)
-    {
-      // Greys (most of the scene) have hue 0 without a division.
-      const double h = (p[0] == p[1] && p[1] == p[2]) ? 0.0 : hue(p[0], p[1], p[2]);
-      m[x] = h > params.hue_min && h < params.hue_max ? 1 : 0;
-    }
-  }
+  maskInto(rgb, width, height, stride, 3, params, mask.data());
   return mask;
 }
 
@@ -125,7 +201,10 @@ int labelComponents(const std::vector<std::uint8_t>& mask, int width, int height
   return n;
 }
 
-bool regionDescriptors(const std::vector<int>& labels, int width, int height, int label, Descriptors* d)
+namespace
+{
+// regionDescriptors of a window whose top-left pixel is (ox, oy) of the image.
+bool windowDescriptors(const std::vector<int>& labels, int width, int height, int label, int ox, int oy, Descriptors* d)
 {
   // One pass of raw moments about the region's first pixel (small offsets: no
   // cancellation worth the name at image sizes), then central ones.
@@ -143,7 +222,7 @@ bool regionDescriptors(const std::vector<int>& labels, int width, int height, in
         x0 = x;
         y0 = y;
       }
-      const double dx = x - x0, dy = y - y0;
+      const double dx = x - x0, dy = y - y0;  // the same in the window as in the image
       n += 1;
       sx += dx;
       sy += dy;
@@ -157,7 +236,7 @@ bool regionDescriptors(const std::vector<int>& labels, int width, int height, in
     return false;
   }
   const double mx = sx / n, my = sy / n;
-  const double xbar = x0 + 1 + mx, ybar = y0 + 1 + my;
+  const double xbar = (ox + x0) + 1 + mx, ybar = (oy + y0) + 1 + my;
   // Second central moments, with y pointing up as regionprops has it (so uxy changes
   // sign), plus 1/12 for a pixel's own extent.
   sxx = sxx - n * mx * mx;
@@ -191,34 +270,67 @@ bool regionDescriptors(const std::vector<int>& labels, int width, int height, in
   return true;
 }
 
+}  // namespace
+
+bool regionDescriptors(const std::vector<int>& labels, int width, int height, int label, Descriptors* d)
+{
+  return windowDescriptors(labels, width, height, label, 0, 0, d);
+}
+
 bool describeLargestRegion(const std::uint8_t* rgb, int width, int height, std::size_t stride,
                            const SegmentParams& params, Descriptors* d, std::string* why,
                            std::vector<std::uint8_t>* mask_out)
 {
-  std::vector<std::uint8_t> mask = hueMask(rgb, width, height, stride, params);
-  std::vector<int> labels;
-  std::vector<std::size_t> areas;
-  const int n = labelComponents(mask, width, height, &labels, &areas);
-  int best = 0;
-  for (int k = 1; k <= n; ++k)
-    if (areas[static_cast<std::size_t>(k)] > params.min_area &&
-        (best == 0 || areas[static_cast<std::size_t>(k)] > areas[static_cast<std::size_t>(best)]))
-      best = k;
+  RegionFinder finder(params);
+  const bool found = finder.describe(rgb, width, height, stride, d, why);
   if (mask_out)
-    *mask_out = std::move(mask);
+    *mask_out = finder.mask();
+  return found;
+}
+
+bool RegionFinder::describe(const std::uint8_t* pixels, int width, int height, std::size_t stride, Descriptors* d,
+                            std::string* why, int channels)
+{
+  if (width <= 0 || height <= 0 || (channels != 3 && channels != 4) ||
+      stride < static_cast<std::size_t>(width) * channels)
+  {
+    if (why)
+      *why = "bad image layout (" + std::to_string(width) + "x" + std::to_string(height) + ", " +
+             std::to_string(channels) + " bytes a pixel, stride " + std::to_string(stride) + ")";
+    return false;
+  }
+  mask_.resize(static_cast<std::size_t>(width) * height);
+  const Box box = maskInto(pixels, width, height, stride, channels, params_, mask_.data());
+  int n = 0;
+  int best = 0;
+  const int ww = box.x1 - box.x0 + 1, wh = box.y1 - box.y0 + 1;
+  if (box.x1 >= box.x0)
+  {
+    // Components and moments in the bounding box only: raster order, and so
+    // bwlabel's numbering and the moments' first pixel, are those of the whole image.
+    window_.resize(static_cast<std::size_t>(ww) * wh);
+    for (int y = 0; y < wh; ++y)
+      std::copy_n(mask_.data() + static_cast<std::size_t>(box.y0 + y) * width + box.x0, ww,
+                  window_.data() + static_cast<std::size_t>(y) * ww);
+    n = labelComponents(window_, ww, wh, &labels_, &areas_);
+    for (int k = 1; k <= n; ++k)
+      if (areas_[static_cast<std::size_t>(k)] > params_.min_area &&
+          (best == 0 || areas_[static_cast<std::size_t>(k)] > areas_[static_cast<std::size_t>(best)]))
+        best = k;
+  }
   if (best == 0)
   {
     if (why)
     {
       std::size_t largest = 0;
       for (int k = 1; k <= n; ++k)
-        largest = std::max(largest, areas[static_cast<std::size_t>(k)]);
-      *why = "no region over " + std::to_string(params.min_area) + " px in the hue band (" + std::to_string(n) +
+        largest = std::max(largest, areas_[static_cast<std::size_t>(k)]);
+      *why = "no region over " + std::to_string(params_.min_area) + " px in the hue band (" + std::to_string(n) +
              " regions, the largest " + std::to_string(largest) + " px)";
     }
     return false;
   }
-  return regionDescriptors(labels, width, height, best, d);
+  return windowDescriptors(labels_, ww, wh, best, box.x0, box.y0, d);
 }
 
 }  // namespace grasp

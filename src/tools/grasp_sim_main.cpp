@@ -2,7 +2,7 @@
 //   grasp_sim dataset  --set train|test1|test2|test3|mixed --out FILE [--seed N] [--per-object N]
 //                      [--snapshots DIR] [--gripper]
 //   grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]
-//   grasp_sim evaluate --model M --data FILE
+//   grasp_sim evaluate --model M --data FILE [--failures N]
 //   grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z] [--yaw DEG]
 //                      [--gripper] --out IMG.png
 //   grasp_sim predict  --model M --image IMG.png
@@ -39,7 +39,7 @@ int usage(const char* why)
                "  grasp_sim dataset  --set train|test1|test2|test3|mixed --out FILE [--seed N] [--per-object N]\n"
                "                     [--snapshots DIR] [--gripper]\n"
                "  grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]\n"
-               "  grasp_sim evaluate --model M --data FILE\n"
+               "  grasp_sim evaluate --model M --data FILE [--failures N]\n"
                "  grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z]\n"
                "                     [--yaw DEG] [--gripper] --out IMG.png\n"
                "  grasp_sim predict  --model M --image IMG.png\n"
@@ -113,6 +113,14 @@ void progress(std::size_t done, std::size_t total, double seconds)
     std::fprintf(stderr, "\n");
 }
 
+bool savePng(const std::string& path, const RgbaFrame& f)
+{
+  cv::Mat m(f.height, f.width, CV_8UC4, const_cast<std::uint8_t*>(f.data), f.stride);
+  cv::Mat bgr;
+  cv::cvtColor(m, bgr, cv::COLOR_RGBA2BGR);
+  return cv::imwrite(path, bgr);
+}
+
 bool savePng(const std::string& path, const std::vector<std::uint8_t>& rgb, int w, int h)
 {
   cv::Mat m(h, w, CV_8UC3, const_cast<std::uint8_t*>(rgb.data()));
@@ -143,13 +151,15 @@ int dataset(Args& a)
   const std::string snapshots = a.get("snapshots");
   std::vector<DataRow> rows;
   std::vector<std::uint8_t> rgb;
+  RegionFinder finder;
   std::size_t missing = 0;
   const auto t0 = std::chrono::steady_clock::now();
   for (std::size_t i = 0; i < objects.size(); ++i)
   {
     const SceneObject& o = objects[i];
     const GripperPose truth = groundTruthGrasp(o);
-    e = r.render(o, with_gripper ? &truth : nullptr, &rgb);
+    RgbaFrame frame;
+    e = r.renderRgba(o, with_gripper ? &truth : nullptr, &frame);
     if (!e.empty())
     {
       std::fprintf(stderr, "\ngrasp_sim: %s\n", e.c_str());
@@ -157,8 +167,7 @@ int dataset(Args& a)
     }
     Descriptors d;
     std::string why;
-    if (!describeLargestRegion(rgb.data(), r.width(), r.height(), 3 * static_cast<std::size_t>(r.width()),
-                               SegmentParams(), &d, &why))
+    if (!finder.describe(frame.data, frame.width, frame.height, frame.stride, &d, &why, 4))
     {
       ++missing;
       std::fprintf(stderr, "\ngrasp_sim: sample %zu (%s h %.3f l %.3f at x %.3f z %.3f): %s\n", i, objectName(o.type),
@@ -172,7 +181,7 @@ int dataset(Args& a)
     {
       char name[64];
       std::snprintf(name, sizeof name, "/%05zu.png", i);
-      savePng(snapshots + name, rgb, r.width(), r.height());
+      savePng(snapshots + name, frame);
     }
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (i + 1 == objects.size() || i % 25 == 0)
@@ -310,6 +319,19 @@ int evaluate(Args& a)
   std::printf(
       "thesis: every box of test parts 1 and 2 grasped (100 %%); the cylinders and glasses of part 3 "
       "failed\n");
+  const int show = static_cast<int>(a.number("failures", 0));
+  if (!a.error.empty())
+    return usage(a.error.c_str());
+  int shown = 0;
+  for (Eigen::Index s = 0; s < err.cols() && shown < show; ++s)
+  {
+    if (err(0, s) < 0.01 && err(1, s) < 0.01 && err(2, s) < 0.01 && err(3, s) < 4.0)
+      continue;
+    if (shown++ == 0)
+      std::printf("failed grasps (sample: target x y z roll -> output):\n");
+    std::printf("  %4lld: %7.4f %7.4f %7.4f %7.2f -> %7.4f %7.4f %7.4f %7.2f\n", static_cast<long long>(s + 1), t(0, s),
+                t(1, s), t(2, s), t(3, s), y(0, s), y(1, s), y(2, s), y(3, s));
+  }
   return 0;
 }
 

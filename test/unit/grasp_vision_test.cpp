@@ -2,7 +2,9 @@
 // regionprops test vectors (no ROS).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "servosila_engineer/grasp/vision.h"
 
@@ -163,4 +165,92 @@ TEST(Segmentation, LargestYellowRegionOver500Pixels)
   Canvas edge(100, 100);
   edge.fill(0, 0, 25, 20, 255, 237, 0);
   EXPECT_FALSE(describeLargestRegion(edge.rgb.data(), edge.w, edge.h, 3 * edge.w, SegmentParams(), &d, &why));
+}
+
+namespace
+{
+// The whole step done the plain way: hue() per pixel over the whole image, then
+// labelComponents and regionDescriptors of the largest region over min_area.
+bool referenceDescribe(const std::vector<std::uint8_t>& rgb, int w, int h, const SegmentParams& p, Descriptors* d)
+{
+  std::vector<std::uint8_t> mask(static_cast<std::size_t>(w * h));
+  for (std::size_t i = 0; i < mask.size(); ++i)
+  {
+    const double v = hue(rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2]);
+    mask[i] = v > p.hue_min && v < p.hue_max;
+  }
+  std::vector<int> labels;
+  std::vector<std::size_t> areas;
+  const int n = labelComponents(mask, w, h, &labels, &areas);
+  int best = 0;
+  for (int k = 1; k <= n; ++k)
+    if (areas[static_cast<std::size_t>(k)] > p.min_area && (best == 0 || areas[k] > areas[best]))
+      best = k;
+  return best > 0 && regionDescriptors(labels, w, h, best, d);
+}
+
+}  // namespace
+
+TEST(Segmentation, RegionFinderIsBitExactWithThePlainWay)
+{
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> byte(0, 255), coin(0, 3);
+  const SegmentParams bands[3] = {SegmentParams(), SegmentParams{0.55, 0.75, 500}, SegmentParams{-0.01, 0.05, 200}};
+  RegionFinder finders[3] = {RegionFinder(bands[0]), RegionFinder(bands[1]), RegionFinder(bands[2])};
+  int compared = 0;
+  for (int frame = 0; frame < 30; ++frame)
+  {
+    const int w = 160 + frame, h = 120;
+    Canvas c(w, h);
+    for (auto& v : c.rgb)
+      v = static_cast<std::uint8_t>(byte(rng));
+    // Blobs in colours that fall in each band, ragged with noise; greys now and then.
+    for (int b = 0; b < 4; ++b)
+    {
+      const int x0 = byte(rng) % (w - 40), y0 = byte(rng) % (h - 40);
+      const std::uint8_t colours[4][3] = {{255, 237, 0}, {20, 90, 250}, {90, 90, 90}, {250, 30, 20}};
+      const auto* col = colours[coin(rng)];
+      for (int y = y0; y < y0 + 20 + b * 5; ++y)
+        for (int x = x0; x < x0 + 30; ++x)
+          if (coin(rng) != 0)
+            std::copy_n(col, 3, &c.rgb[static_cast<std::size_t>(3 * (y * w + x))]);
+    }
+    std::vector<std::uint8_t> rgba(static_cast<std::size_t>(4 * w * h));
+    for (int i = 0; i < w * h; ++i)
+    {
+      std::copy_n(&c.rgb[static_cast<std::size_t>(3 * i)], 3, &rgba[static_cast<std::size_t>(4 * i)]);
+      rgba[static_cast<std::size_t>(4 * i + 3)] = static_cast<std::uint8_t>(byte(rng));
+    }
+    for (int k = 0; k < 3; ++k)
+    {
+      Descriptors want, got3, got4;
+      const bool found = referenceDescribe(c.rgb, w, h, bands[k], &want);
+      ASSERT_EQ(finders[k].describe(c.rgb.data(), w, h, 3 * static_cast<std::size_t>(w), &got3), found)
+          << "frame " << frame << " band " << k;
+      ASSERT_EQ(finders[k].describe(rgba.data(), w, h, 4 * static_cast<std::size_t>(w), &got4, nullptr, 4), found);
+      if (!found)
+        continue;
+      ++compared;
+      for (const Descriptors* got : {&got3, &got4})
+      {
+        EXPECT_EQ(got->area, want.area);
+        const auto a = got->features(), b = want.features();
+        for (std::size_t i = 0; i < a.size(); ++i)
+          EXPECT_EQ(a[i], b[i]) << "frame " << frame << " band " << k << " descriptor " << i;
+      }
+    }
+  }
+  EXPECT_GT(compared, 40) << "most frames should have a region in each band";
+}
+
+TEST(Segmentation, RegionFinderRejectsABadLayout)
+{
+  RegionFinder f;
+  std::vector<std::uint8_t> px(100 * 3);
+  Descriptors d;
+  std::string why;
+  EXPECT_FALSE(f.describe(px.data(), 10, 10, 20, &d, &why));
+  EXPECT_NE(why.find("stride 20"), std::string::npos) << why;
+  EXPECT_FALSE(f.describe(px.data(), 10, 10, 30, &d, &why, 2));
+  EXPECT_NE(why.find("2 bytes a pixel"), std::string::npos) << why;
 }

@@ -26,6 +26,19 @@ public:
   virtual std::string makeCurrent() = 0;
   /// What the context's renderer is ("llvmpipe (LLVM 15.0.6, 256 bits)").
   virtual std::string describe() const = 0;
+  /// The colour buffer in memory (R, G, B, A bytes, top row first, width * 4 bytes a
+  /// row), complete after glFinish; nullptr if the context keeps it elsewhere, and the
+  /// renderer then reads it back with glReadPixels.
+  virtual const std::uint8_t* colourBuffer() const { return nullptr; }
+};
+
+/// A rendered frame: 4 bytes a pixel (R, G, B, A), top row first. Valid until the
+/// renderer draws again.
+struct RgbaFrame
+{
+  const std::uint8_t* data = nullptr;
+  int width = 0, height = 0;
+  std::size_t stride = 0;  ///< bytes a row
 };
 
 /// An OSMesa context (OSMesaCreateContextAttribs, RGBA, 24-bit depth, compatibility
@@ -50,8 +63,12 @@ public:
   /// reads it back as packed RGB, top row first (width * height * 3 bytes). "" on
   /// success.
   std::string render(const SceneObject& object, const GripperPose* gripper, std::vector<std::uint8_t>* rgb);
+  /// The same frame without a copy where the context allows it (OSMesa renders into
+  /// memory the renderer owns): what the dataset loop uses.
+  std::string renderRgba(const SceneObject& object, const GripperPose* gripper, RgbaFrame* frame);
 
 private:
+  std::string draw(const SceneObject& object, const GripperPose* gripper);
   std::string setUp();
   std::unique_ptr<GlContext> context_;
   std::string error_;

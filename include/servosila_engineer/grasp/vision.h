@@ -63,5 +63,27 @@ bool describeLargestRegion(const std::uint8_t* rgb, int width, int height, std::
                            const SegmentParams& params, Descriptors* d, std::string* why = nullptr,
                            std::vector<std::uint8_t>* mask = nullptr);
 
+/// describeLargestRegion for a stream of frames: the buffers are kept from frame to
+/// frame, and labelling and moments are confined to the mask's bounding box. The
+/// results are the same, bit for bit.
+class RegionFinder
+{
+public:
+  explicit RegionFinder(const SegmentParams& params = SegmentParams()) : params_(params) {}
+  const SegmentParams& params() const { return params_; }
+  /// pixels: 8-bit R, G, B, then for `channels` 4 one byte ignored (rgb8 or rgba8),
+  /// top row first, `stride` bytes a row.
+  bool describe(const std::uint8_t* pixels, int width, int height, std::size_t stride, Descriptors* d,
+                std::string* why = nullptr, int channels = 3);
+  /// The last frame's hue mask (width x height, 0/1).
+  const std::vector<std::uint8_t>& mask() const { return mask_; }
+
+private:
+  SegmentParams params_;
+  std::vector<std::uint8_t> mask_, window_;
+  std::vector<int> labels_;
+  std::vector<std::size_t> areas_;
+};
+
 }  // namespace grasp
 }  // namespace servosila_engineer

@@ -63,6 +63,33 @@ TEST(Mlp, JacobianMatchesFiniteDifferences)
   EXPECT_LT(worst, 1e-7) << "largest difference between the analytic and the numerical Jacobian";
 }
 
+TEST(Mlp, StructuredGaussNewtonSystemEqualsThePlainOne)
+{
+  std::mt19937_64 rng(11);
+  // The thesis's network with more samples than one block per core, a small one, and
+  // one without a hidden layer.
+  for (const auto& sizes : {std::vector<int>{7, 15, 10, 4}, std::vector<int>{3, 5, 2}, std::vector<int>{3, 2}})
+  {
+    Mlp net(sizes);
+    net.initNguyenWidrow(rng);
+    const int n = sizes.size() == 4 ? 1300 : 40;
+    const Eigen::MatrixXd x = randomMatrix(sizes.front(), n, rng);
+    const Eigen::MatrixXd t = randomMatrix(sizes.back(), n, rng);
+    Eigen::MatrixXd jt, y, jj, y2;
+    Eigen::VectorXd je;
+    net.jacobianTransposed(x, &jt, &y);
+    gaussNewtonSystem(net, x, t, &jj, &je, &y2);
+    const Eigen::MatrixXd e = t - y;
+    const Eigen::MatrixXd want = jt * jt.transpose();
+    const Eigen::VectorXd want_je = jt * Eigen::Map<const Eigen::VectorXd>(e.data(), e.size());
+    ASSERT_EQ(jj.rows(), net.numParams());
+    EXPECT_TRUE(y2.isApprox(y, 1e-14));
+    const Eigen::MatrixXd got = jj.selfadjointView<Eigen::Lower>();
+    EXPECT_LT((got - want).cwiseAbs().maxCoeff(), 1e-10 * want.cwiseAbs().maxCoeff()) << "sizes " << sizes.size();
+    EXPECT_LT((je - want_je).cwiseAbs().maxCoeff(), 1e-10 * want_je.cwiseAbs().maxCoeff());
+  }
+}
+
 TEST(MinMax, MapsRowsToPlusMinusOneAndBack)
 {
   Eigen::MatrixXd x(3, 4);

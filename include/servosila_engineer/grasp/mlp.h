@@ -51,10 +51,17 @@ public:
   /// Jacobian of every output with respect to every parameter: row s * outputs + k
   /// is d y_k(sample s) / d params. Also returns the outputs.
   void jacobian(const Eigen::MatrixXd& x, Eigen::MatrixXd* j, Eigen::MatrixXd* y) const;
-  /// The same, transposed (one contiguous column per sample and output): what LM uses.
+  /// The same, transposed (one contiguous column per sample and output).
   void jacobianTransposed(const Eigen::MatrixXd& x, Eigen::MatrixXd* j_t, Eigen::MatrixXd* y) const;
+  /// Only the rows of jacobianTransposed for the parameters before the (linear) output
+  /// layer, and that layer's inputs (last_in: one column per sample): the output
+  /// layer's rows are those inputs (and 1), each for its own output only. What LM uses.
+  void hiddenJacobianTransposed(const Eigen::MatrixXd& x, Eigen::MatrixXd* jh_t, Eigen::MatrixXd* last_in,
+                                Eigen::MatrixXd* y) const;
 
 private:
+  void backpropagate(const Eigen::MatrixXd& x, bool output_layer, Eigen::MatrixXd* j_t, Eigen::MatrixXd* last_in,
+                     Eigen::MatrixXd* y) const;
   std::vector<int> sizes_;
   std::vector<Eigen::MatrixXd> w_;
   std::vector<Eigen::VectorXd> b_;
@@ -104,6 +111,14 @@ struct Model
 /// the best validation epoch in *model. on_epoch (optional) sees every epoch.
 TrainResult trainLevenbergMarquardt(const Eigen::MatrixXd& x, const Eigen::MatrixXd& t, const TrainOptions& options,
                                     Model* model, const std::function<void(const EpochRecord&)>& on_epoch = {});
+
+/// The Gauss-Newton system of the squared error at the network's weights, for x
+/// (inputs x samples) and t (outputs x samples): the lower triangle of J'J, J'e with
+/// e = t - y, and y. The output layer's blocks come from its structure (an output's
+/// weights touch that output only); the hidden block is formed as symmetric rank
+/// updates, one block of samples per core. Equal to the plain J'J of jacobianTransposed.
+void gaussNewtonSystem(const Mlp& net, const Eigen::MatrixXd& x, const Eigen::MatrixXd& t, Eigen::MatrixXd* jj,
+                       Eigen::VectorXd* je, Eigen::MatrixXd* y);
 
 /// One LM run from the network already in *net on normalised data (the core of
 /// trainLevenbergMarquardt, exposed for tests and benchmarks).

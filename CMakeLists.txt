@@ -142,12 +142,22 @@ target_link_libraries(v4l2_test_producer servosila_engineer_camera)
 add_executable(mock_robot src/nodes/mock_robot_main.cpp)
 target_link_libraries(mock_robot servosila_engineer_core)
 
-# Benchmark (bench/run): plays the robot and measures the bridge.
-# ROS-free: the grasp experiment's command-line tool.
-add_executable(grasp_sim src/tools/grasp_sim_main.cpp src/tools/grasp_plots.cpp)
+# ROS-free: the grasp experiment's command-line tool, and its benchmark (bench/grasp).
+add_library(servosila_engineer_grasp_plots STATIC src/tools/grasp_plots.cpp)
+set_target_properties(servosila_engineer_grasp_plots PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(servosila_engineer_grasp_plots PRIVATE ${SERVOSILA_WARNINGS})
+target_include_directories(servosila_engineer_grasp_plots SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_include_directories(servosila_engineer_grasp_plots INTERFACE src/tools)
+target_link_libraries(servosila_engineer_grasp_plots ${OpenCV_LIBRARIES})
+add_executable(grasp_sim src/tools/grasp_sim_main.cpp)
 target_compile_options(grasp_sim PRIVATE ${SERVOSILA_WARNINGS})
 target_include_directories(grasp_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(grasp_sim servosila_engineer_grasp ${OpenCV_LIBRARIES})
+target_link_libraries(grasp_sim servosila_engineer_grasp servosila_engineer_grasp_plots ${OpenCV_LIBRARIES})
+add_executable(grasp_bench bench/grasp_bench.cpp)
+target_compile_options(grasp_bench PRIVATE ${SERVOSILA_WARNINGS})
+target_link_libraries(grasp_bench servosila_engineer_grasp servosila_engineer_grasp_plots)
+
+# Benchmark (bench/run): plays the robot and measures the bridge.
 
 # The camera benchmark's OpenCV baseline (bench/camera_bench).
 add_executable(opencv_camera_baseline bench/opencv_camera_baseline.cpp)
@@ -169,7 +179,7 @@ install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engi
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS camera_node grasp_sim mock_robot opencv_camera_baseline square_drive_node teleop_bench teleop_bridge_node
+install(TARGETS camera_node grasp_bench grasp_sim mock_robot opencv_camera_baseline square_drive_node teleop_bench teleop_bridge_node
   v4l2_test_producer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )

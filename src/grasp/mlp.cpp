@@ -474,6 +474,13 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
 TrainResult trainLevenbergMarquardt(const Eigen::MatrixXd& x, const Eigen::MatrixXd& t, const TrainOptions& opt,
                                     Model* model, const std::function<void(const EpochRecord&)>& on_epoch)
 {
+  const TrainingProblem p = prepareTraining(x, t, opt, model);
+  return levenbergMarquardt(p.xn, p.tn, p.train, p.val, p.test, opt, &model->net, on_epoch);
+}
+
+TrainingProblem prepareTraining(const Eigen::MatrixXd& x, const Eigen::MatrixXd& t, const TrainOptions& opt,
+                                Model* model)
+{
   const auto& sizes = model->net.sizes();
   if (x.rows() != sizes.front() || t.rows() != sizes.back() || x.cols() != t.cols() || x.cols() < 3)
     throw std::invalid_argument("trainLevenbergMarquardt: the data do not fit the network (inputs " +
@@ -490,11 +497,13 @@ TrainResult trainLevenbergMarquardt(const Eigen::MatrixXd& x, const Eigen::Matri
   const auto n = idx.size();
   const auto n_train = static_cast<std::size_t>(std::llround(opt.train_ratio * static_cast<double>(n)));
   const auto n_val = static_cast<std::size_t>(std::llround(opt.val_ratio * static_cast<double>(n)));
-  std::vector<int> train(idx.begin(), idx.begin() + static_cast<long>(n_train));
-  std::vector<int> val(idx.begin() + static_cast<long>(n_train), idx.begin() + static_cast<long>(n_train + n_val));
-  std::vector<int> test(idx.begin() + static_cast<long>(n_train + n_val), idx.end());
-  return levenbergMarquardt(model->input.apply(x), model->output.apply(t), train, val, test, opt, &model->net,
-                            on_epoch);
+  TrainingProblem p;
+  p.train.assign(idx.begin(), idx.begin() + static_cast<long>(n_train));
+  p.val.assign(idx.begin() + static_cast<long>(n_train), idx.begin() + static_cast<long>(n_train + n_val));
+  p.test.assign(idx.begin() + static_cast<long>(n_train + n_val), idx.end());
+  p.xn = model->input.apply(x);
+  p.tn = model->output.apply(t);
+  return p;
 }
 
 }  // namespace grasp

@@ -2,6 +2,7 @@
 //   grasp_sim dataset  --set train|test1|test2|test3|mixed --out FILE [--seed N] [--per-object N]
 //                      [--snapshots DIR] [--gripper]
 //   grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]
+//                      [--goal MSE] [--max-fail N]
 //   grasp_sim evaluate --model M --data FILE [--failures N]
 //   grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z] [--yaw DEG]
 //                      [--gripper] --out IMG.png
@@ -39,6 +40,7 @@ int usage(const char* why)
                "  grasp_sim dataset  --set train|test1|test2|test3|mixed --out FILE [--seed N] [--per-object N]\n"
                "                     [--snapshots DIR] [--gripper]\n"
                "  grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]\n"
+               "                     [--goal MSE] [--max-fail N]\n"
                "  grasp_sim evaluate --model M --data FILE [--failures N]\n"
                "  grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z]\n"
                "                     [--yaw DEG] [--gripper] --out IMG.png\n"
@@ -224,6 +226,8 @@ int train(Args& a)
   TrainOptions o;
   o.seed = static_cast<std::uint64_t>(a.number("seed", 1));
   o.epochs = static_cast<int>(a.number("epochs", 1000));
+  o.goal = a.number("goal", 5e-7);
+  o.max_fail = static_cast<int>(a.number("max-fail", 6));
   if (!a.error.empty())
     return usage(a.error.c_str());
   std::vector<DataRow> rows;

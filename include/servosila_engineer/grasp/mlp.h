@@ -105,6 +105,17 @@ struct Model
   Eigen::MatrixXd predict(const Eigen::MatrixXd& features) const;  ///< one column per sample
 };
 
+/// What training starts from: normalised data, the split, and *model's network
+/// initialised (the first half of trainLevenbergMarquardt, for benchmarks that train
+/// the same problem another way).
+struct TrainingProblem
+{
+  Eigen::MatrixXd xn, tn;  ///< normalised inputs and targets
+  std::vector<int> train, val, test;
+};
+TrainingProblem prepareTraining(const Eigen::MatrixXd& x, const Eigen::MatrixXd& t, const TrainOptions& options,
+                                Model* model);
+
 /// Trains *model (its sizes must fit x: inputs x samples, t: outputs x samples):
 /// fits the normalisation, Nguyen-Widrow initialisation from the seed, a seeded
 /// random split, Levenberg-Marquardt with early stopping, and leaves the network of

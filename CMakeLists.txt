@@ -83,6 +83,7 @@ target_link_libraries(servosila_engineer_camera Threads::Threads)
 # ROS-free: the grasp experiment's vision and learning.
 add_library(servosila_engineer_grasp
   src/grasp/datasets.cpp
+  src/grasp/image_input.cpp
   src/grasp/mlp.cpp
   src/grasp/model_file.cpp
   src/grasp/renderer.cpp
@@ -90,7 +91,9 @@ add_library(servosila_engineer_grasp
   src/grasp/vision.cpp
 )
 target_compile_options(servosila_engineer_grasp PRIVATE ${SERVOSILA_WARNINGS})
-target_link_libraries(servosila_engineer_grasp ${YAML_CPP_LIBRARIES} ${OSMESA_LIBRARY} ${GLU_LIBRARY} Threads::Threads)
+target_include_directories(servosila_engineer_grasp SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(servosila_engineer_grasp ${YAML_CPP_LIBRARIES} ${OSMESA_LIBRARY} ${GLU_LIBRARY} Threads::Threads
+  opencv_core opencv_imgproc)
 # Eigen's products use the CPU's vector units only when told which CPU it is: LM's
 # J'J runs about 3x faster. PUBLIC, because Eigen's alignment and kernels must be the
 # same in every file that includes its headers (a mix crashes). SERVOSILA_NATIVE=OFF

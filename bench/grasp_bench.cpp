@@ -86,9 +86,10 @@ int speed(const std::map<std::string, std::string>& o)
   RegionFinder finder;
   std::vector<DataRow> rows;
   std::vector<double> rates, render_ms, describe_ms;
-  std::printf("dataset generation, %zu samples of the training set (render + readback + segmentation + "
-              "descriptors):\n",
-              objects.size());
+  std::printf(
+      "dataset generation, %zu samples of the training set (render + readback + segmentation + "
+      "descriptors):\n",
+      objects.size());
   for (int run = 0; run < runs; ++run)
   {
     rows.clear();
@@ -132,8 +133,8 @@ int speed(const std::map<std::string, std::string>& o)
     opt.seed = static_cast<std::uint64_t>(run + 1);
     Model model;
     std::vector<double> epoch_ms;
-    const TrainResult r = trainLevenbergMarquardt(x, t, opt, &model, [&](const EpochRecord& h)
-                                                  { epoch_ms.push_back(1e3 * h.seconds); });
+    const TrainResult r =
+        trainLevenbergMarquardt(x, t, opt, &model, [&](const EpochRecord& h) { epoch_ms.push_back(1e3 * h.seconds); });
     per_epoch.push_back(median(epoch_ms));
     // The epoch's two parts on the final network: the Gauss-Newton system, and one
     // damped solve (an epoch has one or more of those).
@@ -163,10 +164,10 @@ int speed(const std::map<std::string, std::string>& o)
     }
     gn_ms.push_back(median(g));
     solve_ms.push_back(median(sv));
-    std::printf("  seed %d: %zu epochs (%s), %.2f ms per epoch (median); J'J and J'e %.2f ms, one damped step %.2f "
-                "ms\n",
-                run + 1, r.history.size() - 1, r.stop_reason.c_str(), per_epoch.back(), gn_ms.back(),
-                solve_ms.back());
+    std::printf(
+        "  seed %d: %zu epochs (%s), %.2f ms per epoch (median); J'J and J'e %.2f ms, one damped step %.2f "
+        "ms\n",
+        run + 1, r.history.size() - 1, r.stop_reason.c_str(), per_epoch.back(), gn_ms.back(), solve_ms.back());
   }
   std::printf("  median: %.2f ms per epoch (J'J and J'e %.2f ms, damped step %.2f ms); target <= 10\n",
               median(per_epoch), median(gn_ms), median(solve_ms));
@@ -299,7 +300,8 @@ int lmCompare(const std::map<std::string, std::string>& o)
     std::printf("%6d %14s %14s %14s %14s\n", m, at(ours, ours.train).c_str(), at(ref, ref.train).c_str(),
                 at(ours, ours.val).c_str(), at(ref, ref.val).c_str());
   }
-  const double ours_ms = 1e3 * ours.seconds.back() / static_cast<double>(std::max<std::size_t>(1, ours.epoch.size() - 1));
+  const double ours_ms =
+      1e3 * ours.seconds.back() / static_cast<double>(std::max<std::size_t>(1, ours.epoch.size() - 1));
   const double ref_ms = 1e3 * ref.seconds.back() / static_cast<double>(std::max<std::size_t>(1, ref.epoch.size() - 1));
   std::printf("ours: %zu epochs, final training MSE %.4e, %.2f ms per epoch\n", ours.epoch.size() - 1,
               ours.train.back(), ours_ms);
@@ -312,8 +314,8 @@ int lmCompare(const std::map<std::string, std::string>& o)
     Series b{"scipy least_squares lm, training", ref.epoch, ref.train, 0, 110, 230};
     Series c{"ours, validation", ours.epoch, ours.val, 230, 180, 120};
     Series d{"scipy, validation", ref.epoch, ref.val, 120, 190, 250};
-    const std::string err = plotLogLines(o.at("plot"), "Levenberg-Marquardt: ours against scipy (same start)",
-                                         "epoch", "MSE (normalised targets)", {a, b, c, d}, 5e-7, "goal 5e-7");
+    const std::string err = plotLogLines(o.at("plot"), "Levenberg-Marquardt: ours against scipy (same start)", "epoch",
+                                         "MSE (normalised targets)", {a, b, c, d}, 5e-7, "goal 5e-7");
     if (!err.empty())
     {
       std::fprintf(stderr, "grasp_bench: %s\n", err.c_str());

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "servosila_engineer/grasp/image_input.h"
 #include "servosila_engineer/grasp/vision.h"
 
 using namespace servosila_engineer::grasp;
@@ -253,4 +254,119 @@ TEST(Segmentation, RegionFinderRejectsABadLayout)
   EXPECT_NE(why.find("stride 20"), std::string::npos) << why;
   EXPECT_FALSE(f.describe(px.data(), 10, 10, 30, &d, &why, 2));
   EXPECT_NE(why.find("2 bytes a pixel"), std::string::npos) << why;
+}
+
+namespace
+{
+std::uint8_t clamp8(double v)
+{
+  return static_cast<std::uint8_t>(std::max(0.0, std::min(255.0, std::round(v))));
+}
+
+// The canvas as a camera would send it. yuv: BT.601 limited range (what V4L2 cameras
+// send and OpenCV's YUV 4:2:2 decoders take), chroma of each pixel pair averaged; bayer: each pixel keeps the channel
+// its place in the pattern (e.g. "GRBG": first row G R, second B G) sees.
+std::vector<std::uint8_t> encode(const Canvas& c, const std::string& encoding)
+{
+  std::vector<std::uint8_t> out;
+  const auto px = [&](int x, int y) { return &c.rgb[static_cast<std::size_t>(3 * (y * c.w + x))]; };
+  if (encoding == "bgr8" || encoding == "rgba8")
+  {
+    for (int i = 0; i < c.w * c.h; ++i)
+    {
+      const std::uint8_t* p = &c.rgb[static_cast<std::size_t>(3 * i)];
+      if (encoding == "bgr8")
+        out.insert(out.end(), {p[2], p[1], p[0]});
+      else
+        out.insert(out.end(), {p[0], p[1], p[2], 255});
+    }
+  }
+  else if (encoding == "yuv422" || encoding == "yuv422_yuy2")
+  {
+    for (int y = 0; y < c.h; ++y)
+      for (int x = 0; x < c.w; x += 2)
+      {
+        double yy[2], u = 0, v = 0;
+        for (int k = 0; k < 2; ++k)
+        {
+          const std::uint8_t* p = px(x + k, y);
+          yy[k] = 16 + 0.257 * p[0] + 0.504 * p[1] + 0.098 * p[2];
+          u += 0.5 * (128 - 0.148 * p[0] - 0.291 * p[1] + 0.439 * p[2]);
+          v += 0.5 * (128 + 0.439 * p[0] - 0.368 * p[1] - 0.071 * p[2]);
+        }
+        if (encoding == "yuv422")
+          out.insert(out.end(), {clamp8(u), clamp8(yy[0]), clamp8(v), clamp8(yy[1])});
+        else
+          out.insert(out.end(), {clamp8(yy[0]), clamp8(u), clamp8(yy[1]), clamp8(v)});
+      }
+  }
+  else  // bayer_xxxx8
+  {
+    const std::string pattern = encoding.substr(6, 4);
+    for (int y = 0; y < c.h; ++y)
+      for (int x = 0; x < c.w; ++x)
+      {
+        const char ch = static_cast<char>(std::toupper(pattern[static_cast<std::size_t>(2 * (y % 2) + x % 2)]));
+        out.push_back(px(x, y)[ch == 'R' ? 0 : ch == 'G' ? 1 : 2]);
+      }
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST(ImageInput, CameraEncodingsSegmentLikeRgb)
+{
+  Canvas c(320, 240);
+  c.fill(0, 0, 320, 240, 120, 120, 120);
+  c.fill(100, 80, 180, 150, 255, 237, 0);  // 80 x 70 px of the thesis's yellow
+  RegionFinder finder;
+  Descriptors want;
+  ASSERT_TRUE(finder.describe(c.rgb.data(), c.w, c.h, 3 * c.w, &want));
+  ASSERT_EQ(want.area, 80u * 70u);
+  for (const std::string enc :
+       {"bgr8", "rgba8", "yuv422", "yuv422_yuy2", "bayer_grbg8", "bayer_rggb8", "bayer_bggr8", "bayer_gbrg8"})
+  {
+    ASSERT_TRUE(isSupportedEncoding(enc));
+    const std::vector<std::uint8_t> frame = encode(c, enc);
+    const std::size_t step = frame.size() / static_cast<std::size_t>(c.h);
+    std::vector<std::uint8_t> rgb;
+    const std::string e = toRgb(frame.data(), frame.size(), c.w, c.h, step, enc, &rgb);
+    ASSERT_EQ(e, "") << enc;
+    // Inside the rectangle the colour comes back (a wrong Bayer pattern swaps red
+    // and blue: blue would be high).
+    const std::uint8_t* mid = &rgb[static_cast<std::size_t>(3 * (115 * c.w + 140))];
+    EXPECT_NEAR(mid[0], 255, 6) << enc;
+    EXPECT_NEAR(mid[1], 237, 6) << enc;
+    EXPECT_NEAR(mid[2], 0, 6) << enc;
+    const std::uint8_t* bg = &rgb[static_cast<std::size_t>(3 * (20 * c.w + 20))];
+    EXPECT_NEAR(bg[0], 120, 3) << enc;
+    EXPECT_NEAR(bg[2], 120, 3) << enc;
+    Descriptors d;
+    std::string why;
+    ASSERT_TRUE(finder.describe(rgb.data(), c.w, c.h, 3 * c.w, &d, &why)) << enc << ": " << why;
+    // Demosaicing and chroma subsampling may move an edge by a pixel.
+    EXPECT_NEAR(static_cast<double>(d.area), static_cast<double>(want.area), 2.0 * (80 + 70)) << enc;
+    EXPECT_NEAR(d.centroid_x, want.centroid_x, 1.0) << enc;
+    EXPECT_NEAR(d.centroid_y, want.centroid_y, 1.0) << enc;
+    // Orientation lives on [0, 180): 179.9 is next to 0.
+    const double turn = std::fabs(d.orientation - want.orientation);
+    EXPECT_LT(std::min(turn, 180.0 - turn), 1.0) << enc << ": " << d.orientation << " against " << want.orientation;
+  }
+}
+
+TEST(ImageInput, BadFramesGetAReason)
+{
+  std::vector<std::uint8_t> rgb, data(64 * 48 * 2, 0);
+  std::string e = toRgb(data.data(), data.size(), 64, 48, 64, "mono8", &rgb);
+  EXPECT_NE(e.find("'mono8' is not supported"), std::string::npos) << e;
+  EXPECT_NE(e.find("bayer_grbg8"), std::string::npos) << "the message lists what is supported: " << e;
+  e = toRgb(data.data(), data.size(), 64, 48, 100, "yuv422", &rgb);
+  EXPECT_NE(e.find("step 100 is less than 64 pixels of 2 bytes"), std::string::npos) << e;
+  e = toRgb(data.data(), 1000, 64, 48, 128, "yuv422", &rgb);
+  EXPECT_NE(e.find("1000 bytes of data"), std::string::npos) << e;
+  e = toRgb(data.data(), data.size(), 63, 48, 128, "yuv422_yuy2", &rgb);
+  EXPECT_NE(e.find("even sizes"), std::string::npos) << e;
+  EXPECT_EQ(toRgb(data.data(), data.size(), 64, 48, 128, "yuv422", &rgb), "");
+  EXPECT_EQ(rgb.size(), 64u * 48u * 3u);
 }

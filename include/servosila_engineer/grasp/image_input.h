@@ -1,0 +1,30 @@
+// Camera frames into the segmentation's RGB: the encodings the project's cameras
+// publish (yuv422 = UYVY, yuv422_yuy2 = YUYV, bayer_* 8-bit) and the plain ones (rgb8,
+// bgr8, rgba8, bgra8), converted with OpenCV. ROS-free: encodings are sensor_msgs'
+// names as strings.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace servosila_engineer
+{
+namespace grasp
+{
+/// The encodings toRgb takes, for messages ("rgb8, bgr8, ...").
+std::string supportedEncodings();
+
+/// True if toRgb takes `encoding`.
+bool isSupportedEncoding(const std::string& encoding);
+
+/// Converts one frame (width x height, `step` bytes a row) to packed RGB, top row
+/// first, in *rgb (width * height * 3 bytes). rgb8 is copied. "" on success, else what
+/// is wrong: an unsupported encoding (mono8 has no hue), or a step or size that does
+/// not fit the encoding.
+std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
+                  const std::string& encoding, std::vector<std::uint8_t>* rgb);
+
+}  // namespace grasp
+}  // namespace servosila_engineer

@@ -1,0 +1,85 @@
+#include "servosila_engineer/grasp/image_input.h"
+
+#include <opencv2/imgproc.hpp>
+
+namespace servosila_engineer
+{
+namespace grasp
+{
+namespace
+{
+struct Conversion
+{
+  const char* encoding;
+  int type;  ///< the OpenCV element type of the input
+  int code;  ///< cv::cvtColor's code, -1 for a copy
+  int min_width;
+};
+
+// OpenCV names a Bayer pattern by the second row's second and third pixels, so
+// sensor_msgs' GRBG (first row G R) is OpenCV's GB (as cv_bridge maps them).
+const Conversion kConversions[] = {
+    {"rgb8", CV_8UC3, -1, 1},
+    {"bgr8", CV_8UC3, cv::COLOR_BGR2RGB, 1},
+    {"rgba8", CV_8UC4, cv::COLOR_RGBA2RGB, 1},
+    {"bgra8", CV_8UC4, cv::COLOR_BGRA2RGB, 1},
+    {"yuv422", CV_8UC2, cv::COLOR_YUV2RGB_UYVY, 2},
+    {"yuv422_yuy2", CV_8UC2, cv::COLOR_YUV2RGB_YUYV, 2},
+    {"bayer_grbg8", CV_8UC1, cv::COLOR_BayerGB2RGB, 2},
+    {"bayer_rggb8", CV_8UC1, cv::COLOR_BayerBG2RGB, 2},
+    {"bayer_bggr8", CV_8UC1, cv::COLOR_BayerRG2RGB, 2},
+    {"bayer_gbrg8", CV_8UC1, cv::COLOR_BayerGR2RGB, 2},
+};
+
+const Conversion* find(const std::string& encoding)
+{
+  for (const auto& c : kConversions)
+    if (encoding == c.encoding)
+      return &c;
+  return nullptr;
+}
+
+}  // namespace
+
+std::string supportedEncodings()
+{
+  std::string s;
+  for (const auto& c : kConversions)
+    s += (s.empty() ? "" : ", ") + std::string(c.encoding);
+  return s;
+}
+
+bool isSupportedEncoding(const std::string& encoding)
+{
+  return find(encoding) != nullptr;
+}
+
+std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
+                  const std::string& encoding, std::vector<std::uint8_t>* rgb)
+{
+  const Conversion* c = find(encoding);
+  if (!c)
+    return "encoding '" + encoding +
+           "' is not supported (the object is found by its hue; supported: " + supportedEncodings() + ")";
+  const std::size_t pixel = static_cast<std::size_t>(CV_ELEM_SIZE(c->type));
+  if (width < c->min_width || height < c->min_width || (c->min_width == 2 && (width % 2 || height % 2)))
+    return encoding + ": a " + std::to_string(width) + "x" + std::to_string(height) + " image is not possible" +
+           (c->min_width == 2 ? " (even sizes of at least 2x2 needed)" : "");
+  if (step < pixel * static_cast<std::size_t>(width))
+    return encoding + ": step " + std::to_string(step) + " is less than " + std::to_string(width) + " pixels of " +
+           std::to_string(pixel) + " bytes";
+  if (size < step * static_cast<std::size_t>(height))
+    return encoding + ": " + std::to_string(size) + " bytes of data, " + std::to_string(height) + " rows of " +
+           std::to_string(step) + " need " + std::to_string(step * static_cast<std::size_t>(height));
+  const cv::Mat in(height, width, c->type, const_cast<std::uint8_t*>(data), step);
+  rgb->resize(static_cast<std::size_t>(width) * height * 3);
+  cv::Mat out(height, width, CV_8UC3, rgb->data());
+  if (c->code < 0)
+    in.copyTo(out);
+  else
+    cv::cvtColor(in, out, c->code);
+  return std::string();
+}
+
+}  // namespace grasp
+}  // namespace servosila_engineer

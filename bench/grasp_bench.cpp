@@ -307,13 +307,14 @@ int lmCompare(const std::map<std::string, std::string>& o)
               ours.train.back(), ours_ms);
   std::printf("scipy.optimize.least_squares(method='lm'): %zu epochs, final training MSE %.4e, %.2f ms per epoch\n",
               ref.epoch.size() - 1, ref.train.back(), ref_ms);
-  std::printf("time per epoch, ours / scipy: %.3f\n", ours_ms / ref_ms);
+  std::printf("time per epoch, ours / scipy: %.3f; whole run, ours %.2f s / scipy %.2f s: %.3f\n", ours_ms / ref_ms,
+              ours.seconds.back(), ref.seconds.back(), ours.seconds.back() / ref.seconds.back());
   if (o.count("plot"))
   {
-    Series a{"ours (trainlm-style LM), training", ours.epoch, ours.train, 200, 80, 0};
-    Series b{"scipy least_squares lm, training", ref.epoch, ref.train, 0, 110, 230};
+    Series a{"ours, training", ours.epoch, ours.train, 200, 80, 0};
+    Series b{"scipy lm, training", ref.epoch, ref.train, 0, 110, 230};
     Series c{"ours, validation", ours.epoch, ours.val, 230, 180, 120};
-    Series d{"scipy, validation", ref.epoch, ref.val, 120, 190, 250};
+    Series d{"scipy lm, validation", ref.epoch, ref.val, 120, 190, 250};
     const std::string err = plotLogLines(o.at("plot"), "Levenberg-Marquardt: ours against scipy (same start)", "epoch",
                                          "MSE (normalised targets)", {a, b, c, d}, 5e-7, "goal 5e-7");
     if (!err.empty())

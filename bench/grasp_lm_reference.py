@@ -99,16 +99,25 @@ def main():
 
     rows = []
     start = time.perf_counter()
+    last = [None]
+    jac_seconds = [0.0]
 
     def jac(p):
         # lmder asks for the Jacobian once per accepted iterate: that is an epoch.
+        # (least_squares also asks once at x0 to check the shape: not an epoch.)
+        t0 = time.perf_counter()
+        if last[0] is not None and np.array_equal(p, last[0]):
+            return net.jacobian(p, xt)
+        last[0] = p.copy()
         train = mse(p, xt, tt)
         rows.append((len(rows), train, mse(p, xv, tv), time.perf_counter() - start))
         if len(rows) % 25 == 1:
             print(f"  scipy lm epoch {len(rows) - 1:4d}: training MSE {train:.4e}", file=sys.stderr, flush=True)
         if train <= args.goal or len(rows) > args.epochs:
             raise GoalMet()
-        return net.jacobian(p, xt)
+        j = net.jacobian(p, xt)
+        jac_seconds[0] += time.perf_counter() - t0
+        return j
 
     reason = "converged (MINPACK's tolerances)"
     try:
@@ -123,8 +132,11 @@ def main():
         f.write("epoch,train_mse,val_mse,seconds\n")
         for e, a, b, s in rows:
             f.write(f"{e},{a:.10g},{b:.10g},{s:.6f}\n")
-    print(f"scipy {__import__('scipy').__version__} least_squares(method='lm'): {len(rows) - 1} epochs ({reason}), "
-          f"{rows[-1][3]:.2f} s")
+    import scipy
+    epochs = max(1, len(rows) - 1)
+    print(f"scipy {scipy.__version__} least_squares(method='lm'): {len(rows) - 1} epochs ({reason}), "
+          f"{rows[-1][3]:.2f} s, of which {jac_seconds[0]:.2f} s in this script's numpy Jacobian and MSEs "
+          f"({1e3 * (rows[-1][3] - jac_seconds[0]) / epochs:.1f} ms per epoch without them)")
 
 
 if __name__ == "__main__":

@@ -23,6 +23,7 @@ find_package(catkin REQUIRED COMPONENTS
   nodelet
   pluginlib
   roscpp
+  roslib
   sensor_msgs
   std_msgs
   tf2
@@ -41,16 +42,18 @@ if(NOT OSMESA_INCLUDE_DIR OR NOT OSMESA_LIBRARY OR NOT GLU_LIBRARY)
   message(FATAL_ERROR "OSMesa and GLU are needed (Debian: libosmesa6-dev libglu1-mesa-dev; scripts/setup installs them)")
 endif()
 
-add_message_files(FILES MotorState.msg Telemetry.msg)
+add_message_files(FILES GraspDescriptors.msg MotorState.msg Telemetry.msg)
+add_service_files(FILES SetScene.srv)
 generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_ros
+  LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_grasp_ros
+    servosila_engineer_ros
   CATKIN_DEPENDS
     camera_info_manager cv_bridge diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs image_transport message_runtime nav_msgs
     nodelet pluginlib
-    roscpp sensor_msgs std_msgs tf2 tf2_ros
+    roscpp roslib sensor_msgs std_msgs tf2 tf2_ros
 )
 
 # Our own targets are warning-free; ROS headers are included as system headers.
@@ -116,13 +119,24 @@ target_compile_options(servosila_engineer_ros PRIVATE ${SERVOSILA_WARNINGS})
 add_dependencies(servosila_engineer_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
 target_link_libraries(servosila_engineer_ros servosila_engineer_camera servosila_engineer_core ${catkin_LIBRARIES})
 
+# The grasp pipeline's ROS adapters (sim_camera, grasp_estimator).
+add_library(servosila_engineer_grasp_ros
+  src/ros/grasp_estimator.cpp
+  src/ros/grasp_pose.cpp
+  src/ros/sim_camera.cpp
+)
+target_compile_options(servosila_engineer_grasp_ros PRIVATE ${SERVOSILA_WARNINGS})
+add_dependencies(servosila_engineer_grasp_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
+target_link_libraries(servosila_engineer_grasp_ros servosila_engineer_grasp servosila_engineer_camera ${catkin_LIBRARIES})
+
 add_library(servosila_engineer_nodelets
   src/ros/camera_nodelet.cpp
+  src/ros/grasp_nodelets.cpp
   src/ros/image_stats_nodelet.cpp
   src/ros/teleop_bridge_nodelet.cpp
 )
 target_compile_options(servosila_engineer_nodelets PRIVATE ${SERVOSILA_WARNINGS})
-target_link_libraries(servosila_engineer_nodelets servosila_engineer_ros ${catkin_LIBRARIES})
+target_link_libraries(servosila_engineer_nodelets servosila_engineer_ros servosila_engineer_grasp_ros ${catkin_LIBRARIES})
 
 # --- executables ----------------------------------------------------------------------
 add_executable(teleop_bridge_node src/nodes/teleop_bridge_node.cpp)
@@ -133,6 +147,13 @@ add_executable(square_drive_node src/nodes/square_drive_node.cpp)
 set_target_properties(square_drive_node PROPERTIES OUTPUT_NAME square_drive)
 add_dependencies(square_drive_node ${PROJECT_NAME}_generate_messages_cpp)
 target_link_libraries(square_drive_node ${catkin_LIBRARIES})
+
+add_executable(sim_camera_node src/nodes/sim_camera_node.cpp)
+set_target_properties(sim_camera_node PROPERTIES OUTPUT_NAME sim_camera)
+target_link_libraries(sim_camera_node servosila_engineer_grasp_ros ${catkin_LIBRARIES})
+add_executable(grasp_estimator_node src/nodes/grasp_estimator_node.cpp)
+set_target_properties(grasp_estimator_node PROPERTIES OUTPUT_NAME grasp_estimator)
+target_link_libraries(grasp_estimator_node servosila_engineer_grasp_ros ${catkin_LIBRARIES})
 
 add_executable(camera_node src/nodes/camera_node.cpp)
 target_link_libraries(camera_node servosila_engineer_ros ${catkin_LIBRARIES})
@@ -171,18 +192,20 @@ target_link_libraries(opencv_camera_baseline servosila_engineer_camera ${OpenCV_
 add_executable(teleop_bench bench/teleop_bench.cpp)
 target_link_libraries(teleop_bench servosila_engineer_core ${catkin_LIBRARIES})
 
-foreach(t camera_node mock_robot square_drive_node teleop_bench teleop_bridge_node v4l2_test_producer)
+foreach(t camera_node grasp_estimator_node mock_robot sim_camera_node square_drive_node teleop_bench teleop_bridge_node
+    v4l2_test_producer)
   target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
 endforeach()
 
 # --- install --------------------------------------------------------------------------
-install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_nodelets
-  servosila_engineer_ros
+install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_grasp_ros
+  servosila_engineer_nodelets servosila_engineer_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS camera_node grasp_bench grasp_sim mock_robot opencv_camera_baseline square_drive_node teleop_bench teleop_bridge_node
+install(TARGETS camera_node grasp_bench grasp_estimator_node grasp_sim mock_robot opencv_camera_baseline sim_camera_node
+  square_drive_node teleop_bench teleop_bridge_node
   v4l2_test_producer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )

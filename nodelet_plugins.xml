@@ -10,4 +10,12 @@
          base_class_type="nodelet::Nodelet">
     <description>Per image topic: rate, capture-to-receipt latency, missing and corrupt test frames (diagnostics).</description>
   </class>
+  <class name="servosila_engineer/SimCamera" type="servosila_engineer::SimCameraNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>The thesis's grasp scene rendered off-screen (OSMesa): image_raw, camera_info, grasp_truth; ~set_scene; optionally YUYV into a V4L2 output device.</description>
+  </class>
+  <class name="servosila_engineer/GraspEstimator" type="servosila_engineer::GraspEstimatorNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>Gripper poses from camera images: hue segmentation, 7 shape descriptors, the trained MLP (grasp_pose, grasp_descriptors, ~debug_image).</description>
+  </class>
 </library>

@@ -20,6 +20,7 @@
   <depend>yaml-cpp</depend>
   <depend>image_transport</depend>
   <depend>roscpp</depend>
+  <depend>roslib</depend>
   <depend>nodelet</depend>
   <depend>pluginlib</depend>
   <depend>std_msgs</depend>

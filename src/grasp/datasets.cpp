@@ -84,7 +84,7 @@ void boxes(const std::vector<HeightLengths>& table, bool grid, int n, std::mt199
 
 std::string datasetNames()
 {
-  return "train, test1, test2, test3, mixed";
+  return "train, test1, test2, test3, mixed, positions";
 }
 
 bool datasetObjects(const std::string& set, std::uint64_t seed, int per_object, std::vector<SceneObject>* objects,
@@ -117,6 +117,12 @@ bool datasetObjects(const std::string& set, std::uint64_t seed, int per_object, 
     const int n = std::max(1, 25 * per_object / 5);
     atRandom(cylinder, n, rng, objects);
     atRandom(glass, n, rng, objects);
+  }
+  else if (set == "positions")
+  {
+    // Table 5's boxes, known shapes, at random positions: generalisation over the
+    // table alone.
+    boxes(kTrain, false, per_object, rng, objects);
   }
   else if (set == "mixed")
   {

@@ -81,5 +81,33 @@ std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int hei
   return std::string();
 }
 
+std::string rgbToYuyv(const std::uint8_t* pixels, int width, int height, std::size_t stride, int channels,
+                      std::vector<std::uint8_t>* yuyv)
+{
+  if (width < 2 || height < 1 || width % 2 || (channels != 3 && channels != 4) ||
+      stride < static_cast<std::size_t>(width) * channels)
+    return "rgbToYuyv: " + std::to_string(width) + "x" + std::to_string(height) + ", " + std::to_string(channels) +
+           " bytes a pixel, stride " + std::to_string(stride) + " is not possible (an even width is needed)";
+  yuyv->resize(static_cast<std::size_t>(width) * height * 2);
+  std::uint8_t* out = yuyv->data();
+  // Fixed point (x 256) BT.601 limited range: Y 16..235, U and V 16..240.
+  const auto luma = [](const std::uint8_t* p) { return (66 * p[0] + 129 * p[1] + 25 * p[2] + 128) / 256 + 16; };
+  for (int y = 0; y < height; ++y)
+  {
+    const std::uint8_t* p = pixels + static_cast<std::size_t>(y) * stride;
+    for (int x = 0; x < width; x += 2, p += 2 * channels, out += 4)
+    {
+      const std::uint8_t* q = p + channels;
+      const int r = p[0] + q[0], g = p[1] + q[1], b = p[2] + q[2];  // the pair's sums
+      out[0] = static_cast<std::uint8_t>(luma(p));
+      // + 128 * 512 inside keeps the sums positive, so that / rounds as intended.
+      out[1] = static_cast<std::uint8_t>((-38 * r - 74 * g + 112 * b + 128 * 512 + 256) / 512);
+      out[2] = static_cast<std::uint8_t>(luma(q));
+      out[3] = static_cast<std::uint8_t>((112 * r - 94 * g - 18 * b + 128 * 512 + 256) / 512);
+    }
+  }
+  return std::string();
+}
+
 }  // namespace grasp
 }  // namespace servosila_engineer

@@ -41,6 +41,21 @@ bool parseObjectType(const std::string& name, ObjectType* t)
   return true;
 }
 
+std::string checkSceneObject(const SceneObject& o)
+{
+  const auto in = [](double v, double lo, double hi) { return std::isfinite(v) && v >= lo && v <= hi; };
+  const auto size = [](double v) { return std::isfinite(v) && v > 0.0 && v <= 0.3; };
+  if (o.type == ObjectType::kBox && !size(o.height))
+    return "box height " + std::to_string(o.height) + " m is not in (0, 0.3]";
+  if (o.type == ObjectType::kBox && !size(o.length))
+    return "box length " + std::to_string(o.length) + " m is not in (0, 0.3]";
+  if (!in(o.x, 0.2, 1.0) || !in(o.z, 0.2, 1.0))
+    return "position x " + std::to_string(o.x) + ", z " + std::to_string(o.z) + " m is not on the table ([0.2, 1.0])";
+  if (!std::isfinite(o.yaw))
+    return "yaw is not finite";
+  return std::string();
+}
+
 double objectCentreY(const SceneObject& o)
 {
   switch (o.type)

@@ -1,5 +1,5 @@
 // grasp_sim: the thesis's grasp experiment from the command line, ROS-free.
-//   grasp_sim dataset  --set train|test1|test2|test3|mixed --out FILE [--seed N] [--per-object N]
+//   grasp_sim dataset  --set train|test1|test2|test3|mixed|positions --out FILE [--seed N] [--per-object N]
 //                      [--snapshots DIR] [--gripper]
 //   grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]
 //                      [--goal MSE] [--max-fail N]
@@ -37,7 +37,7 @@ int usage(const char* why)
     std::fprintf(stderr, "grasp_sim: %s\n", why);
   std::fprintf(stderr,
                "usage:\n"
-               "  grasp_sim dataset  --set train|test1|test2|test3|mixed --out FILE [--seed N] [--per-object N]\n"
+               "  grasp_sim dataset  --set train|test1|test2|test3|mixed|positions --out FILE [--seed N] [--per-object N]\n"
                "                     [--snapshots DIR] [--gripper]\n"
                "  grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]\n"
                "                     [--goal MSE] [--max-fail N]\n"

@@ -370,3 +370,32 @@ TEST(ImageInput, BadFramesGetAReason)
   EXPECT_EQ(toRgb(data.data(), data.size(), 64, 48, 128, "yuv422", &rgb), "");
   EXPECT_EQ(rgb.size(), 64u * 48u * 3u);
 }
+
+TEST(ImageInput, RgbToYuyvMatchesACameraAndSegmentsTheSame)
+{
+  Canvas c(320, 240);
+  c.fill(0, 0, 320, 240, 120, 120, 120);
+  c.fill(100, 80, 181, 150, 255, 237, 0);  // an odd width: a pair straddles the edge
+  const std::vector<std::uint8_t> want = encode(c, "yuv422_yuy2");
+  std::vector<std::uint8_t> got, rgba(static_cast<std::size_t>(4 * c.w * c.h), 0), got4;
+  ASSERT_EQ(rgbToYuyv(c.rgb.data(), c.w, c.h, 3 * c.w, 3, &got), "");
+  ASSERT_EQ(got.size(), want.size());
+  int worst = 0;
+  for (std::size_t i = 0; i < got.size(); ++i)
+    worst = std::max(worst, std::abs(int(got[i]) - int(want[i])));
+  EXPECT_LE(worst, 1) << "against the floating-point BT.601 encoder";
+  for (int i = 0; i < c.w * c.h; ++i)
+    std::copy_n(&c.rgb[static_cast<std::size_t>(3 * i)], 3, &rgba[static_cast<std::size_t>(4 * i)]);
+  ASSERT_EQ(rgbToYuyv(rgba.data(), c.w, c.h, 4 * c.w, 4, &got4), "");
+  EXPECT_EQ(got4, got);
+  std::vector<std::uint8_t> back;
+  ASSERT_EQ(toRgb(got.data(), got.size(), c.w, c.h, 2 * c.w, "yuv422_yuy2", &back), "");
+  RegionFinder finder;
+  Descriptors a, b;
+  ASSERT_TRUE(finder.describe(c.rgb.data(), c.w, c.h, 3 * c.w, &a));
+  ASSERT_TRUE(finder.describe(back.data(), c.w, c.h, 3 * c.w, &b));
+  EXPECT_NEAR(static_cast<double>(b.area), static_cast<double>(a.area), 2.0 * 70);
+  EXPECT_NEAR(b.centroid_x, a.centroid_x, 0.6);
+  EXPECT_NEAR(b.centroid_y, a.centroid_y, 0.6);
+  EXPECT_NE(rgbToYuyv(c.rgb.data(), 319, c.h, 3 * 319, 3, &got), "") << "odd widths are refused";
+}

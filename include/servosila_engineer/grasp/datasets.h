@@ -17,11 +17,12 @@ namespace grasp
 /// test1: Table 6's boxes (known heights, new lengths), test2: Table 7's (new
 /// heights and lengths), each at per_object random positions on the table area of
 /// the grid. test3: cylinders and glasses at random positions (2 x 25 x
-/// per_object / 5). mixed: train plus cylinders and glasses on the grid.
+/// per_object / 5). mixed: train plus cylinders and glasses on the grid. positions:
+/// Table 5's boxes at per_object random positions each.
 /// Random positions come from the seed.
 bool datasetObjects(const std::string& set, std::uint64_t seed, int per_object, std::vector<SceneObject>* objects,
                     std::string* error);
-/// "train, test1, test2, test3, mixed".
+/// "train, test1, test2, test3, mixed, positions".
 std::string datasetNames();
 
 /// One row of a data file: the 7 descriptors, then x y z roll yaw pitch.

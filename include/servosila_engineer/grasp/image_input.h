@@ -26,5 +26,12 @@ bool isSupportedEncoding(const std::string& encoding);
 std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
                   const std::string& encoding, std::vector<std::uint8_t>* rgb);
 
+/// The other way, for feeding rendered frames to a camera: packed RGB (`channels` 3)
+/// or RGBA (4), top row first, to YUYV (yuv422_yuy2) in *yuyv (width * height * 2
+/// bytes), BT.601 limited range with each pixel pair's chroma averaged, as V4L2
+/// cameras send it. "" on success; width must be even.
+std::string rgbToYuyv(const std::uint8_t* pixels, int width, int height, std::size_t stride, int channels,
+                      std::vector<std::uint8_t>* yuyv);
+
 }  // namespace grasp
 }  // namespace servosila_engineer

@@ -36,6 +36,10 @@ struct GripperPose
   double x = 0, y = 0, z = 0, roll = 0, yaw = 0, pitch = 0;
 };
 
+/// "" if the object fits the scene, else what is wrong: box sizes in (0, 0.3] m,
+/// x and z in [0.2, 1.0] m (on the table, whose top spans 0.15..1.05), finite yaw.
+std::string checkSceneObject(const SceneObject& o);
+
 /// The y of the object's centre: the table top plus half its height.
 double objectCentreY(const SceneObject& o);
 /// The thesis's grasp rule: a top grasp for boxes with length >= height or height

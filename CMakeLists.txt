@@ -288,5 +288,15 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(teleop_bridge_rostest servosila_engineer_core ${catkin_LIBRARIES})
   add_rostest(test/integration/teleop_bridge_nodelet.test DEPENDENCIES teleop_bridge_rostest)
 
+  # The grasp pipeline (launch/grasp_sim.launch) as nodes and as nodelets.
+  add_rostest_gtest(grasp_sim_rostest test/integration/grasp_sim_node.test test/integration/grasp_sim_test.cpp)
+  target_compile_options(grasp_sim_rostest PRIVATE ${SERVOSILA_WARNINGS})
+  target_compile_definitions(grasp_sim_rostest PRIVATE SERVOSILA_ESTIMATOR_EXE="$<TARGET_FILE:grasp_estimator_node>"
+    SERVOSILA_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  add_dependencies(grasp_sim_rostest grasp_estimator_node sim_camera_node servosila_engineer_nodelets
+    ${PROJECT_NAME}_generate_messages_cpp)
+  target_link_libraries(grasp_sim_rostest servosila_engineer_grasp ${catkin_LIBRARIES})
+  add_rostest(test/integration/grasp_sim_nodelet.test DEPENDENCIES grasp_sim_rostest)
+
   roslaunch_add_file_check(launch USE_TEST_DEPENDENCIES)
 endif()

@@ -35,12 +35,14 @@
 #include "servosila_engineer/Telemetry.h"
 #include "servosila_engineer/protocol/packets.h"
 #include "servosila_engineer/transport/udp_socket.h"
+#include "servosila_test/startup_failure.h"
 #include "servosila_test/wait_for.h"
 
 extern char** environ;
 
 using namespace servosila_engineer;
 
+using servosila_test::runProcess;
 using servosila_test::waitFor;
 
 namespace
@@ -200,60 +202,6 @@ protected:
 
 std::string BridgeTest::mode_, BridgeTest::bridge_, BridgeTest::manager_, BridgeTest::record_file_;
 int BridgeTest::bridge_port_ = 0, BridgeTest::sigint_port_ = 0;
-
-// Runs argv, capturing stdout+stderr; returns the exit status, or -1 on timeout
-// (the process is then killed).
-int runProcess(const std::vector<std::string>& argv, double timeout, std::string* output)
-{
-  int pipefd[2];
-  if (pipe(pipefd) != 0)
-    return -2;
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_adddup2(&fa, pipefd[1], 1);
-  posix_spawn_file_actions_adddup2(&fa, pipefd[1], 2);
-  posix_spawn_file_actions_addclose(&fa, pipefd[0]);
-  std::vector<char*> args;
-  for (const auto& a : argv)
-    args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, args[0], &fa, nullptr, args.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  close(pipefd[1]);
-  if (rc != 0)
-  {
-    close(pipefd[0]);
-    return -2;
-  }
-  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(timeout);
-  char buf[4096];
-  int status = 0;
-  bool done = false;
-  while (!done && ros::WallTime::now() < end)
-  {
-    pollfd p{pipefd[0], POLLIN, 0};
-    if (poll(&p, 1, 50) > 0)
-    {
-      const ssize_t n = read(pipefd[0], buf, sizeof(buf));
-      if (n > 0)
-        output->append(buf, static_cast<std::size_t>(n));
-    }
-    done = waitpid(pid, &status, WNOHANG) == pid;
-  }
-  if (!done)
-  {
-    kill(pid, SIGKILL);
-    waitpid(pid, &status, 0);
-    close(pipefd[0]);
-    return -1;
-  }
-  ssize_t n = 0;
-  while ((n = read(pipefd[0], buf, sizeof(buf))) > 0)
-    output->append(buf, static_cast<std::size_t>(n));
-  close(pipefd[0]);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
 
 transport::Endpoint loopback(const char* address, std::uint16_t port)
 {
@@ -493,56 +441,21 @@ TEST_F(BridgeTest, BadParameterStopsStartupNamingIt)
     else
     {
       // The manager refuses to load it, and says why on /rosout.
-      std::vector<std::string> logs;
-      std::mutex logs_mutex;
-      ros::NodeHandle nh;
-      ros::Subscriber rosout = nh.subscribe<rosgraph_msgs::Log>("/rosout", 100,
-                                                                [&](const rosgraph_msgs::Log::ConstPtr& m)
-                                                                {
-                                                                  std::lock_guard<std::mutex> l(logs_mutex);
-                                                                  logs.push_back(m->msg);
-                                                                });
-      // Every node publishes /rosout: wait until this subscriber is connected to all
-      // of them (the manager among them), as the master lists them.
-      XmlRpc::XmlRpcValue sargs, sresult, state;
-      sargs[0] = ros::this_node::getName();
-      ASSERT_TRUE(ros::master::execute("getSystemState", sargs, sresult, state, true));
-      int rosout_publishers = 0;
-      for (int i = 0; i < state[0].size(); ++i)
-        if (std::string(state[0][i][0]) == "/rosout")
-          rosout_publishers = state[0][i][1].size();
-      ASSERT_TRUE(waitFor([&] { return static_cast<int>(rosout.getNumPublishers()) >= rosout_publishers - 1; }, 10.0))
-          << rosout.getNumPublishers() << " of " << rosout_publishers;
-      ros::WallDuration(0.2).sleep();
       const std::string name = "/bad_bridge_" + c.param;
-      ros::param::set(name + "/local_port", 15999);
-      XmlRpc::XmlRpcValue value;
-      if (c.value == "'soon'")
-        value = std::string("soon");
-      else
-        value = std::atoi(c.value.c_str());
-      ros::param::set(name + "/" + c.param, value);
-      ros::ServiceClient load = nh.serviceClient<nodelet::NodeletLoad>(manager_ + "/load_nodelet");
-      nodelet::NodeletLoad srv;
-      srv.request.name = name;
-      srv.request.type = "servosila_engineer/TeleopBridge";
-      ASSERT_TRUE(load.waitForExistence(ros::Duration(10.0)));
-      const auto named = [&]
-      {
-        std::lock_guard<std::mutex> l(logs_mutex);
-        return std::any_of(logs.begin(), logs.end(),
-                           [&](const std::string& s) { return s.find("~" + c.param) != std::string::npos; });
-      };
-      // A failed load has no side effects, so if the log line was missed while the
-      // manager's /rosout connection was still being made, try again.
-      for (int attempt = 0; attempt < 3 && !named(); ++attempt)
-      {
-        // The manager answers a failed load with a failed service call.
-        EXPECT_FALSE(load.call(srv) && srv.response.success) << c.param << " was accepted";
-        waitFor(named, 3.0);
-      }
-      EXPECT_TRUE(named()) << "no /rosout message naming ~" << c.param;
-      ros::param::del(name);
+      const std::string e = servosila_test::nodeletLoadFails(
+          manager_, name, "servosila_engineer/TeleopBridge",
+          [&]
+          {
+            ros::param::set(name + "/local_port", 15999);
+            XmlRpc::XmlRpcValue value;
+            if (c.value == "'soon'")
+              value = std::string("soon");
+            else
+              value = std::atoi(c.value.c_str());
+            ros::param::set(name + "/" + c.param, value);
+          },
+          "~" + c.param);
+      EXPECT_EQ(e, "") << c.param;
     }
   }
   // The bridge under test was not disturbed.

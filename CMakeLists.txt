@@ -83,8 +83,17 @@ target_compile_options(servosila_engineer_camera PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_camera Threads::Threads)
 
 # --- ROS adapters ---------------------------------------------------------------------
-# ROS-free: the grasp experiment's vision and learning.
-add_library(servosila_engineer_grasp
+# ROS-free: the grasp experiment's vision and learning, built twice:
+#  - servosila_engineer_grasp, portable (x86-64 baseline): what the ROS nodes and
+#    nodelets link, since they run on the robot and in the V4L2 test machine, whose
+#    emulated CPU has no AVX-512;
+#  - servosila_engineer_grasp_native, -march=native: what grasp_sim, grasp_bench and the
+#    grasp gtests link. Eigen's products use the CPU's vector units only when told which
+#    CPU it is (LM's J'J runs about 3x faster). The flag is PUBLIC, because Eigen's
+#    alignment and kernels must be the same in every file of a binary that includes its
+#    headers (a mix crashes): no binary links both. SERVOSILA_NATIVE=OFF makes the two
+#    the same.
+set(SERVOSILA_GRASP_SOURCES
   src/grasp/datasets.cpp
   src/grasp/image_input.cpp
   src/grasp/mlp.cpp
@@ -93,20 +102,19 @@ add_library(servosila_engineer_grasp
   src/grasp/scene.cpp
   src/grasp/vision.cpp
 )
-target_compile_options(servosila_engineer_grasp PRIVATE ${SERVOSILA_WARNINGS})
-target_include_directories(servosila_engineer_grasp SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(servosila_engineer_grasp ${YAML_CPP_LIBRARIES} ${OSMESA_LIBRARY} ${GLU_LIBRARY} Threads::Threads
-  opencv_core opencv_imgproc)
-# Eigen's products use the CPU's vector units only when told which CPU it is: LM's
-# J'J runs about 3x faster. PUBLIC, because Eigen's alignment and kernels must be the
-# same in every file that includes its headers (a mix crashes). SERVOSILA_NATIVE=OFF
-# for binaries that move to other CPUs.
-option(SERVOSILA_NATIVE "build the grasp learning code for this machine's CPU (-march=native)" ON)
+option(SERVOSILA_NATIVE "build grasp_sim, grasp_bench and the grasp gtests for this machine's CPU (-march=native)" ON)
 include(CheckCXXCompilerFlag)
 check_cxx_compiler_flag(-march=native SERVOSILA_HAVE_MARCH_NATIVE)
+foreach(lib servosila_engineer_grasp servosila_engineer_grasp_native)
+  add_library(${lib} ${SERVOSILA_GRASP_SOURCES})
+  target_compile_options(${lib} PRIVATE ${SERVOSILA_WARNINGS})
+  target_include_directories(${lib} SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(${lib} ${YAML_CPP_LIBRARIES} ${OSMESA_LIBRARY} ${GLU_LIBRARY} Threads::Threads
+    opencv_core opencv_imgproc)
+endforeach()
 if(SERVOSILA_NATIVE AND SERVOSILA_HAVE_MARCH_NATIVE)
   # (GCC 12 warns inside its own AVX-512 intrinsics as Eigen uses them: a known false positive)
-  target_compile_options(servosila_engineer_grasp PUBLIC -march=native -Wno-maybe-uninitialized)
+  target_compile_options(servosila_engineer_grasp_native PUBLIC -march=native -Wno-maybe-uninitialized)
 endif()
 
 add_library(servosila_engineer_ros
@@ -176,10 +184,10 @@ target_link_libraries(servosila_engineer_grasp_plots ${OpenCV_LIBRARIES})
 add_executable(grasp_sim src/tools/grasp_sim_main.cpp)
 target_compile_options(grasp_sim PRIVATE ${SERVOSILA_WARNINGS})
 target_include_directories(grasp_sim SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(grasp_sim servosila_engineer_grasp servosila_engineer_grasp_plots ${OpenCV_LIBRARIES})
+target_link_libraries(grasp_sim servosila_engineer_grasp_native servosila_engineer_grasp_plots ${OpenCV_LIBRARIES})
 add_executable(grasp_bench bench/grasp_bench.cpp)
 target_compile_options(grasp_bench PRIVATE ${SERVOSILA_WARNINGS})
-target_link_libraries(grasp_bench servosila_engineer_grasp servosila_engineer_grasp_plots)
+target_link_libraries(grasp_bench servosila_engineer_grasp_native servosila_engineer_grasp_plots)
 
 # Benchmark (bench/run): plays the robot and measures the bridge.
 
@@ -198,7 +206,8 @@ foreach(t camera_node grasp_estimator_node mock_robot sim_camera_node square_dri
 endforeach()
 
 # --- install --------------------------------------------------------------------------
-install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_grasp_ros
+install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_grasp_native
+  servosila_engineer_grasp_ros
   servosila_engineer_nodelets servosila_engineer_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -239,13 +248,13 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(camera_adapter_test servosila_engineer_ros ${catkin_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
 
   catkin_add_gtest(grasp_vision_test test/unit/grasp_vision_test.cpp)
-  target_link_libraries(grasp_vision_test servosila_engineer_grasp ${GTEST_MAIN_LIBRARIES})
+  target_link_libraries(grasp_vision_test servosila_engineer_grasp_native ${GTEST_MAIN_LIBRARIES})
 
   catkin_add_gtest(grasp_learning_test test/unit/grasp_learning_test.cpp)
-  target_link_libraries(grasp_learning_test servosila_engineer_grasp ${GTEST_MAIN_LIBRARIES})
+  target_link_libraries(grasp_learning_test servosila_engineer_grasp_native ${GTEST_MAIN_LIBRARIES})
 
   catkin_add_gtest(grasp_scene_test test/unit/grasp_scene_test.cpp)
-  target_link_libraries(grasp_scene_test servosila_engineer_grasp ${GTEST_MAIN_LIBRARIES})
+  target_link_libraries(grasp_scene_test servosila_engineer_grasp_native ${GTEST_MAIN_LIBRARIES})
 
   catkin_add_gtest(camera_test test/unit/camera_test.cpp)
   target_link_libraries(camera_test servosila_engineer_camera ${GTEST_MAIN_LIBRARIES})

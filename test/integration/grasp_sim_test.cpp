@@ -5,9 +5,14 @@
 // an unsupported encoding (a second estimator, fed by this test), the debug image,
 // and start-up with a bad model file.
 //
-// Private parameters: mode ("node" | "nodelet"), ns (grasp_sim.launch's namespace),
+// Private parameters: mode ("node" | "nodelet" | "v4l2"), ns (grasp_sim.launch's
+// namespace; or, apart, sim_ns for sim_camera's and pose_ns for the estimator's),
 // manager (nodelet mode), objects (how many random objects), seed, enc_ns (the second
-// estimator's namespace).
+// estimator's namespace), settle and timeout (s).
+//
+// In v4l2 mode (test/v4l2/grasp_v4l2.test) the frames go through a real V4L2 device
+// and the camera nodelet, which stamps them at capture: an estimate belongs to a scene
+// if it is stamped `settle` seconds after the scene's first ground truth or later.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
@@ -56,7 +61,12 @@ protected:
   {
     ros::NodeHandle pnh("~");
     pnh.param<std::string>("mode", mode_, "node");
-    pnh.param<std::string>("ns", ns_, "/grasp");
+    std::string ns;
+    pnh.param<std::string>("ns", ns, "/grasp");
+    pnh.param<std::string>("sim_ns", sim_ns_, ns);
+    pnh.param<std::string>("pose_ns", pose_ns_, ns);
+    pnh.param("settle", settle_, 0.0);
+    pnh.param("timeout", timeout_, 10.0);
     pnh.param<std::string>("manager", manager_, "");
     pnh.param<std::string>("enc_ns", enc_ns_, "/enc");
     pnh.param("objects", objects_, 12);
@@ -66,19 +76,19 @@ protected:
   void SetUp() override
   {
     ros::NodeHandle nh;
-    pose_sub_ = nh.subscribe<geometry_msgs::PoseStamped>(ns_ + "/grasp_pose", 50,
+    pose_sub_ = nh.subscribe<geometry_msgs::PoseStamped>(pose_ns_ + "/grasp_pose", 50,
                                                          [this](const geometry_msgs::PoseStamped::ConstPtr& m)
                                                          {
                                                            std::lock_guard<std::mutex> l(mutex_);
                                                            poses_.push_back(*m);
                                                          });
-    truth_sub_ = nh.subscribe<geometry_msgs::PoseStamped>(ns_ + "/grasp_truth", 50,
+    truth_sub_ = nh.subscribe<geometry_msgs::PoseStamped>(sim_ns_ + "/grasp_truth", 50,
                                                           [this](const geometry_msgs::PoseStamped::ConstPtr& m)
                                                           {
                                                             std::lock_guard<std::mutex> l(mutex_);
                                                             truths_.push_back(*m);
                                                           });
-    desc_sub_ = nh.subscribe<GraspDescriptors>(ns_ + "/grasp_descriptors", 50,
+    desc_sub_ = nh.subscribe<GraspDescriptors>(pose_ns_ + "/grasp_descriptors", 50,
                                                [this](const GraspDescriptors::ConstPtr& m)
                                                {
                                                  std::lock_guard<std::mutex> l(mutex_);
@@ -92,9 +102,10 @@ protected:
                                                          for (const auto& s : m->status)
                                                            diag_[s.name] = s;
                                                        });
-    scene_ = nh.serviceClient<SetScene>(ns_ + "/camera/set_scene");
-    ASSERT_TRUE(scene_.waitForExistence(ros::Duration(20.0))) << ns_ << "/camera/set_scene";
-    ASSERT_TRUE(waitFor([&] { return pose_sub_.getNumPublishers() > 0 && truth_sub_.getNumPublishers() > 0; }, 20.0));
+    scene_ = nh.serviceClient<SetScene>(sim_ns_ + "/camera/set_scene");
+    ASSERT_TRUE(scene_.waitForExistence(ros::Duration(3 * timeout_))) << sim_ns_ << "/camera/set_scene";
+    ASSERT_TRUE(
+        waitFor([&] { return pose_sub_.getNumPublishers() > 0 && truth_sub_.getNumPublishers() > 0; }, 3 * timeout_));
   }
 
   // Sets the scene; "" or why not.
@@ -129,14 +140,21 @@ protected:
         {
           std::lock_guard<std::mutex> l(mutex_);
           for (const auto& t : truths_)
-            if (is_new(t))
-              for (const auto& p : poses_)
-                if (p.header.stamp == t.header.stamp)
-                {
-                  *truth = t;
-                  *estimate = p;
-                  return true;
-                }
+          {
+            if (!is_new(t))
+              continue;
+            // The same image (sim_camera's stamp), or in v4l2 mode the first capture
+            // `settle` s after the scene was first drawn.
+            for (const auto& p : poses_)
+              if (settle_ > 0.0 ? p.header.stamp >= t.header.stamp + ros::Duration(settle_)
+                                : p.header.stamp == t.header.stamp)
+              {
+                *truth = t;
+                *estimate = p;
+                return true;
+              }
+            return false;  // the first truth of the scene
+          }
           return false;
         },
         seconds);
@@ -150,8 +168,9 @@ protected:
     descriptors_.clear();
   }
 
-  static std::string mode_, ns_, manager_, enc_ns_;
+  static std::string mode_, sim_ns_, pose_ns_, manager_, enc_ns_;
   static int objects_, seed_;
+  static double settle_, timeout_;
   ros::Subscriber pose_sub_, truth_sub_, desc_sub_, diag_sub_;
   ros::ServiceClient scene_;
   std::mutex mutex_;
@@ -160,8 +179,10 @@ protected:
   std::map<std::string, diagnostic_msgs::DiagnosticStatus> diag_;
 };
 
-std::string GraspSimTest::mode_, GraspSimTest::ns_, GraspSimTest::manager_, GraspSimTest::enc_ns_;
+std::string GraspSimTest::mode_, GraspSimTest::sim_ns_, GraspSimTest::pose_ns_, GraspSimTest::manager_,
+    GraspSimTest::enc_ns_;
 int GraspSimTest::objects_ = 12, GraspSimTest::seed_ = 1;
+double GraspSimTest::settle_ = 0.0, GraspSimTest::timeout_ = 10.0;
 
 // Table 5's boxes (the default model's training shapes), the cylinder and the glass,
 // at random places in the training grid's area.
@@ -192,14 +213,14 @@ std::vector<grasp::SceneObject> randomObjects(int n, int seed)
 TEST_F(GraspSimTest, RandomObjectsWithinTheThesisTolerances)
 {
   int ok = 0;
-  ROS_INFO("%-44s %8s %8s %8s %7s", "object", "dx (m)", "dy (m)", "dz (m)", "droll");
+  std::printf("%-44s %8s %8s %8s %7s\n", "object", "dx (m)", "dy (m)", "dz (m)", "droll");
   for (const auto& o : randomObjects(objects_, seed_))
   {
     clear();
     ASSERT_EQ(setScene(o), "");
     const grasp::GripperPose want = grasp::groundTruthGrasp(o);
     geometry_msgs::PoseStamped truth, est;
-    ASSERT_TRUE(truthAndEstimate(want, 10.0, &truth, &est)) << "no estimate for the new scene";
+    ASSERT_TRUE(truthAndEstimate(want, timeout_, &truth, &est)) << "no estimate for the new scene";
     EXPECT_EQ(est.header.frame_id, "grasp_world");
     EXPECT_NEAR(rollOf(truth.pose.orientation), want.roll, 1e-6);
     const double dx = est.pose.position.x - want.x, dy = est.pose.position.y - want.y,
@@ -207,12 +228,15 @@ TEST_F(GraspSimTest, RandomObjectsWithinTheThesisTolerances)
     const bool good = std::fabs(dx) < 0.01 && std::fabs(dy) < 0.01 && std::fabs(dz) < 0.01 && std::fabs(droll) < 4.0;
     ok += good;
     char name[64];
-    std::snprintf(name, sizeof name, "%s %.3f x %.3f at %.3f, %.3f", grasp::objectName(o.type), o.height, o.length, o.x,
-                  o.z);
-    ROS_INFO("%-44s %+8.4f %+8.4f %+8.4f %+7.2f%s", name, dx, dy, dz, droll, good ? "" : "  FAILED");
+    if (o.type == grasp::ObjectType::kBox)
+      std::snprintf(name, sizeof name, "box %.3f x %.3f at %.3f, %.3f", o.height, o.length, o.x, o.z);
+    else
+      std::snprintf(name, sizeof name, "%s at %.3f, %.3f", grasp::objectName(o.type), o.x, o.z);
+    std::printf("%-44s %+8.4f %+8.4f %+8.4f %+7.2f%s\n", name, dx, dy, dz, droll, good ? "" : "  FAILED");
     EXPECT_TRUE(good) << name;
   }
-  ROS_INFO("grasp success %d of %d (|error| < 0.01 m on x y z, < 4 deg on roll)", ok, objects_);
+  std::printf("grasp success %d of %d (|error| < 0.01 m on x y z, < 4 deg on roll)\n", ok, objects_);
+  std::fflush(stdout);
   std::lock_guard<std::mutex> l(mutex_);
   ASSERT_FALSE(descriptors_.empty());
   EXPECT_GT(descriptors_.back().area, 500u);
@@ -259,7 +283,7 @@ TEST_F(GraspSimTest, SetSceneRefusesWhatDoesNotFitAndKeepsTheScene)
   clear();
   const grasp::GripperPose want = grasp::groundTruthGrasp(good);
   geometry_msgs::PoseStamped truth, est;
-  ASSERT_TRUE(truthAndEstimate(want, 10.0, &truth, &est));
+  ASSERT_TRUE(truthAndEstimate(want, timeout_, &truth, &est));
   EXPECT_NEAR(truth.pose.position.z, want.z, 1e-9);
 }
 
@@ -269,7 +293,7 @@ TEST_F(GraspSimTest, DebugImageShowsTheMaskWhileSubscribed)
   std::mutex m;
   sensor_msgs::Image last;
   int n = 0;
-  ros::Subscriber sub = nh.subscribe<sensor_msgs::Image>(ns_ + "/estimator/debug_image", 2,
+  ros::Subscriber sub = nh.subscribe<sensor_msgs::Image>(pose_ns_ + "/estimator/debug_image", 2,
                                                          [&](const sensor_msgs::Image::ConstPtr& msg)
                                                          {
                                                            std::lock_guard<std::mutex> l(m);

@@ -163,6 +163,11 @@ add_executable(grasp_estimator_node src/nodes/grasp_estimator_node.cpp)
 set_target_properties(grasp_estimator_node PROPERTIES OUTPUT_NAME grasp_estimator)
 target_link_libraries(grasp_estimator_node servosila_engineer_grasp_ros ${catkin_LIBRARIES})
 
+add_executable(grasp_demo_node src/nodes/grasp_demo_node.cpp)
+set_target_properties(grasp_demo_node PROPERTIES OUTPUT_NAME grasp_demo)
+add_dependencies(grasp_demo_node ${PROJECT_NAME}_generate_messages_cpp)
+target_link_libraries(grasp_demo_node servosila_engineer_grasp ${catkin_LIBRARIES})
+
 add_executable(camera_node src/nodes/camera_node.cpp)
 target_link_libraries(camera_node servosila_engineer_ros ${catkin_LIBRARIES})
 
@@ -200,7 +205,7 @@ target_link_libraries(opencv_camera_baseline servosila_engineer_camera ${OpenCV_
 add_executable(teleop_bench bench/teleop_bench.cpp)
 target_link_libraries(teleop_bench servosila_engineer_core ${catkin_LIBRARIES})
 
-foreach(t camera_node grasp_estimator_node mock_robot sim_camera_node square_drive_node teleop_bench teleop_bridge_node
+foreach(t camera_node grasp_demo_node grasp_estimator_node mock_robot sim_camera_node square_drive_node teleop_bench teleop_bridge_node
     v4l2_test_producer)
   target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
 endforeach()
@@ -213,7 +218,7 @@ install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engi
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS camera_node grasp_bench grasp_estimator_node grasp_sim mock_robot opencv_camera_baseline sim_camera_node
+install(TARGETS camera_node grasp_bench grasp_demo_node grasp_estimator_node grasp_sim mock_robot opencv_camera_baseline sim_camera_node
   square_drive_node teleop_bench teleop_bridge_node
   v4l2_test_producer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}

@@ -138,6 +138,37 @@ bool datasetObjects(const std::string& set, std::uint64_t seed, int per_object, 
   return true;
 }
 
+std::vector<SceneObject> randomSceneObjects(int n, std::uint64_t seed, bool unseen_shapes)
+{
+  std::vector<std::pair<double, double>> shapes;  // height, length
+  for (const auto* table : {&kTrain, &kTest1, &kTest2})
+  {
+    for (const auto& hl : *table)
+      for (double len : hl.lengths)
+        shapes.emplace_back(hl.height, len);
+    if (!unseen_shapes)
+      break;
+  }
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<int> kind(0, 8);
+  std::uniform_int_distribution<std::size_t> pick(0, shapes.size() - 1);
+  std::uniform_real_distribution<double> ux(0.25, 0.73), uz(0.3, 0.7);
+  std::vector<SceneObject> out;
+  for (int i = 0; i < n; ++i)
+  {
+    SceneObject o;
+    const int k = kind(rng);
+    o.type = k == 7 ? ObjectType::kCylinder : k == 8 ? ObjectType::kGlass : ObjectType::kBox;
+    const auto& hl = shapes[pick(rng)];
+    o.height = hl.first;
+    o.length = hl.second;
+    o.x = ux(rng);
+    o.z = uz(rng);
+    out.push_back(o);
+  }
+  return out;
+}
+
 std::string writeDataFile(const std::string& path, const std::vector<DataRow>& rows, const std::string& comment)
 {
   std::ofstream f(path);

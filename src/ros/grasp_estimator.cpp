@@ -20,6 +20,12 @@ GraspEstimator::GraspEstimator(ros::NodeHandle nh, ros::NodeHandle private_nh)
 {
 }
 
+GraspEstimator::~GraspEstimator()
+{
+  sub_.shutdown();
+  diag_timer_.stop();
+}
+
 GraspEstimatorParams GraspEstimator::readParams() const
 {
   GraspEstimatorParams p;

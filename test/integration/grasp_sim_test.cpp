@@ -33,6 +33,7 @@
 
 #include "servosila_engineer/GraspDescriptors.h"
 #include "servosila_engineer/SetScene.h"
+#include "servosila_engineer/grasp/datasets.h"
 #include "servosila_engineer/grasp/scene.h"
 #include "servosila_test/startup_failure.h"
 #include "servosila_test/wait_for.h"
@@ -184,37 +185,14 @@ std::string GraspSimTest::mode_, GraspSimTest::sim_ns_, GraspSimTest::pose_ns_, 
 int GraspSimTest::objects_ = 12, GraspSimTest::seed_ = 1;
 double GraspSimTest::settle_ = 0.0, GraspSimTest::timeout_ = 10.0;
 
-// Table 5's boxes (the default model's training shapes), the cylinder and the glass,
-// at random places in the training grid's area.
-std::vector<grasp::SceneObject> randomObjects(int n, int seed)
-{
-  const double heights[] = {0.025, 0.05, 0.07, 0.09, 0.12, 0.16, 0.20};
-  const double lengths[] = {0.03, 0.05, 0.07, 0.09, 0.12, 0.16, 0.20};
-  std::mt19937 rng(static_cast<unsigned>(seed));
-  std::uniform_int_distribution<int> kind(0, 8), pick(0, 6);
-  std::uniform_real_distribution<double> ux(0.25, 0.73), uz(0.3, 0.7);
-  std::vector<grasp::SceneObject> out;
-  for (int i = 0; i < n; ++i)
-  {
-    grasp::SceneObject o;
-    const int k = kind(rng);
-    o.type = k == 7 ? grasp::ObjectType::kCylinder : k == 8 ? grasp::ObjectType::kGlass : grasp::ObjectType::kBox;
-    o.height = heights[pick(rng)];
-    o.length = lengths[pick(rng)];
-    o.x = ux(rng);
-    o.z = uz(rng);
-    out.push_back(o);
-  }
-  return out;
-}
-
 }  // namespace
 
 TEST_F(GraspSimTest, RandomObjectsWithinTheThesisTolerances)
 {
   int ok = 0;
   std::printf("%-44s %8s %8s %8s %7s\n", "object", "dx (m)", "dy (m)", "dz (m)", "droll");
-  for (const auto& o : randomObjects(objects_, seed_))
+  // Table 5's shapes (the default model's training shapes), cylinders and glasses.
+  for (const auto& o : grasp::randomSceneObjects(objects_, static_cast<std::uint64_t>(seed_), false))
   {
     clear();
     ASSERT_EQ(setScene(o), "");

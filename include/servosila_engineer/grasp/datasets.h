@@ -25,6 +25,11 @@ bool datasetObjects(const std::string& set, std::uint64_t seed, int per_object, 
 /// "train, test1, test2, test3, mixed, positions".
 std::string datasetNames();
 
+/// n random objects in the grid's area (x 0.25..0.73, z 0.3..0.7), from the seed: one
+/// in nine a cylinder, one in nine a glass, the rest boxes of Table 5's shapes, or with
+/// unseen_shapes also Tables 6 and 7's (which the networks have not been trained on).
+std::vector<SceneObject> randomSceneObjects(int n, std::uint64_t seed, bool unseen_shapes);
+
 /// One row of a data file: the 7 descriptors, then x y z roll yaw pitch.
 struct DataRow
 {

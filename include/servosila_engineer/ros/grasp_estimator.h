@@ -37,6 +37,8 @@ class GraspEstimator
 {
 public:
   GraspEstimator(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  /// Unsubscribes first (waiting for a callback in progress), then the rest goes.
+  ~GraspEstimator();
   GraspEstimator(const GraspEstimator&) = delete;
   GraspEstimator& operator=(const GraspEstimator&) = delete;
 

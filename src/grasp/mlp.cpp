@@ -378,6 +378,24 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
   double mu = opt.mu;
   double perf = mse(*net, xt, tt);
   double best_val = val.empty() ? perf : mse(*net, xv, tv);
+  // The objective is beta * SSE + alpha * SSW: trainlm has beta 1 and alpha 0; trainbr
+  // starts from gamma = all parameters and re-estimates both every epoch.
+  const bool bayesian = opt.bayesian;
+  double alpha = 0.0, beta = 1.0, gamma = 0.0;
+  const auto bayesUpdate = [&](double sse, double ssw)
+  {
+    alpha = ssw > 0.0 ? gamma / (2.0 * ssw) : 1.0;
+    beta = sse > 0.0 ? (q - gamma) / (2.0 * sse) : 1.0;
+    if (beta <= 0.0)
+      beta = 1.0;
+  };
+  if (bayesian)
+  {
+    gamma = np;
+    bayesUpdate(perf * q, x.squaredNorm());
+  }
+  const auto objective = [&](double mse_value, const Eigen::VectorXd& w)
+  { return bayesian ? beta * mse_value * q + alpha * w.squaredNorm() : mse_value; };
   Eigen::VectorXd best = x;
   int fails = 0;
   r.best_epoch = 0;
@@ -387,6 +405,13 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
     net->setParams(x);
     Eigen::VectorXd je;
     gaussNewtonSystem(*net, xt, tt, &jj, &je, &y);
+    if (bayesian)
+    {
+      // The objective's Gauss-Newton system: beta J'J + alpha I, beta J'e - alpha w.
+      jj *= beta;
+      jj.diagonal().array() += alpha;
+      je = beta * je - alpha * x;
+    }
     const double gradient = 2.0 * je.norm() / q;
     EpochRecord rec;
     rec.epoch = epoch;
@@ -395,6 +420,7 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
     rec.test_mse = mse(*net, xs, ts);
     rec.mu = mu;
     rec.gradient = gradient;
+    rec.effective_params = gamma;
     // Validation: the best network so far is kept; max_fail rises in a row stop.
     if (epoch > 0 && !val.empty())
     {
@@ -410,14 +436,16 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
         ++fails;
       }
     }
-    else if (val.empty())
+    if (val.empty() || bayesian)
     {
+      // trainbr returns the last network; validation is only reported.
       best = x;
-      best_val = perf;
+      best_val = val.empty() ? perf : rec.val_mse;
       r.best_epoch = epoch;
+      fails = 0;
     }
     std::string stop;
-    if (perf <= opt.goal)
+    if (perf <= opt.goal && !bayesian)
       stop = "performance goal met";
     else if (gradient < opt.min_grad)
       stop = "minimum gradient reached";
@@ -451,7 +479,7 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
       const Eigen::VectorXd x2 = x + d;
       net->setParams(x2);
       const double perf2 = d.allFinite() ? mse(*net, xt, tt) : std::numeric_limits<double>::infinity();
-      if (perf2 < perf)
+      if (objective(perf2, x2) < objective(perf, x))
       {
         x = x2;
         perf = perf2;
@@ -459,6 +487,19 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
         break;
       }
       mu *= opt.mu_inc;
+    }
+    if (bayesian && mu <= opt.mu_max)
+    {
+      // gamma = N - alpha tr((beta J'J + alpha I)^-1), from this epoch's J'J.
+      Eigen::MatrixXd h = jj.selfadjointView<Eigen::Lower>();
+      const Eigen::LLT<Eigen::MatrixXd> llt(h);
+      if (llt.info() == Eigen::Success)
+      {
+        // tr(H^-1) = |L^-1|^2 (Frobenius) for H = L L'.
+        const Eigen::MatrixXd linv = llt.matrixL().solve(Eigen::MatrixXd::Identity(np, np));
+        gamma = std::max(0.0, std::min<double>(np, np - alpha * linv.squaredNorm()));
+        bayesUpdate(perf * q, x.squaredNorm());
+      }
     }
     net->setParams(x);
     rec.seconds = std::chrono::duration<double>(Clock::now() - t0).count();

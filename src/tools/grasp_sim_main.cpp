@@ -2,7 +2,7 @@
 //   grasp_sim dataset  --set train|test1|test2|test3|mixed|positions --out FILE [--seed N] [--per-object N]
 //                      [--snapshots DIR] [--gripper]
 //   grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]
-//                      [--goal MSE] [--max-fail N]
+//                      [--goal MSE] [--max-fail N] [--bayesian]
 //   grasp_sim evaluate --model M --data FILE [--failures N]
 //   grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z] [--yaw DEG]
 //                      [--gripper] --out IMG.png
@@ -35,18 +35,19 @@ int usage(const char* why)
 {
   if (why)
     std::fprintf(stderr, "grasp_sim: %s\n", why);
-  std::fprintf(stderr,
-               "usage:\n"
-               "  grasp_sim dataset  --set train|test1|test2|test3|mixed|positions --out FILE [--seed N] [--per-object N]\n"
-               "                     [--snapshots DIR] [--gripper]\n"
-               "  grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]\n"
-               "                     [--goal MSE] [--max-fail N]\n"
-               "  grasp_sim evaluate --model M --data FILE [--failures N]\n"
-               "  grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z]\n"
-               "                     [--yaw DEG] [--gripper] --out IMG.png\n"
-               "  grasp_sim predict  --model M --image IMG.png\n"
-               "  grasp_sim plot-mse --log CSV --out PNG [--title T]\n"
-               "  grasp_sim plot-fit --model M --data FILE --out PNG [--title T]\n");
+  std::fprintf(
+      stderr,
+      "usage:\n"
+      "  grasp_sim dataset  --set train|test1|test2|test3|mixed|positions --out FILE [--seed N] [--per-object N]\n"
+      "                     [--snapshots DIR] [--gripper]\n"
+      "  grasp_sim train    --data FILE --model OUT [--seed N] [--log CSV] [--epochs N]\n"
+      "                     [--goal MSE] [--max-fail N] [--bayesian]\n"
+      "  grasp_sim evaluate --model M --data FILE [--failures N]\n"
+      "  grasp_sim render   --object box|cylinder|glass [--height H] [--length L] [--x X] [--z Z]\n"
+      "                     [--yaw DEG] [--gripper] --out IMG.png\n"
+      "  grasp_sim predict  --model M --image IMG.png\n"
+      "  grasp_sim plot-mse --log CSV --out PNG [--title T]\n"
+      "  grasp_sim plot-fit --model M --data FILE --out PNG [--title T]\n");
   return 2;
 }
 
@@ -228,6 +229,7 @@ int train(Args& a)
   o.epochs = static_cast<int>(a.number("epochs", 1000));
   o.goal = a.number("goal", 5e-7);
   o.max_fail = static_cast<int>(a.number("max-fail", 6));
+  o.bayesian = a.flags["bayesian"];
   if (!a.error.empty())
     return usage(a.error.c_str());
   std::vector<DataRow> rows;
@@ -248,20 +250,20 @@ int train(Args& a)
   if (log)
     std::fprintf(log, "epoch,train_mse,val_mse,test_mse,mu,gradient,seconds\n");
   Model model;
-  std::printf("training 7-15-10-4 on %zu samples (70/15/15, seed %llu)\n", rows.size(),
-              static_cast<unsigned long long>(o.seed));
+  std::printf("training 7-15-10-4 on %zu samples (70/15/15, seed %llu, %s)\n", rows.size(),
+              static_cast<unsigned long long>(o.seed), o.bayesian ? "trainbr: Bayesian regularisation" : "trainlm");
   std::printf("%6s %12s %12s %10s %10s %8s\n", "epoch", "train MSE", "val MSE", "mu", "gradient", "ms");
-  const TrainResult r =
-      trainLevenbergMarquardt(x, t, o, &model,
-                              [&](const EpochRecord& h)
-                              {
-                                if (log)
-                                  std::fprintf(log, "%d,%.9g,%.9g,%.9g,%.3g,%.6g,%.6f\n", h.epoch, h.train_mse,
-                                               h.val_mse, h.test_mse, h.mu, h.gradient, h.seconds);
-                                if (h.epoch % 10 == 0)
-                                  std::printf("%6d %12.4e %12.4e %10.1e %10.3e %8.2f\n", h.epoch, h.train_mse,
-                                              h.val_mse, h.mu, h.gradient, 1e3 * h.seconds);
-                              });
+  const TrainResult r = trainLevenbergMarquardt(
+      x, t, o, &model,
+      [&](const EpochRecord& h)
+      {
+        if (log)
+          std::fprintf(log, "%d,%.9g,%.9g,%.9g,%.3g,%.6g,%.6f\n", h.epoch, h.train_mse, h.val_mse, h.test_mse, h.mu,
+                       h.gradient, h.seconds);
+        if (h.epoch % 10 == 0)
+          std::printf("%6d %12.4e %12.4e %10.1e %10.3e %8.2f%s\n", h.epoch, h.train_mse, h.val_mse, h.mu, h.gradient,
+                      1e3 * h.seconds, o.bayesian ? ("  gamma " + std::to_string(h.effective_params)).c_str() : "");
+      });
   if (log)
     std::fclose(log);
   double total = 0;
@@ -484,7 +486,7 @@ int main(int argc, char** argv)
   if (argc < 2)
     return usage(nullptr);
   const std::string cmd = argv[1];
-  Args a = parse(argc, argv, {"gripper"});
+  Args a = parse(argc, argv, {"gripper", "bayesian"});
   if (!a.error.empty())
     return usage(a.error.c_str());
   if (cmd == "dataset")

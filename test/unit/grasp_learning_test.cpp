@@ -187,6 +187,51 @@ TEST(LevenbergMarquardt, FitsASmoothFunctionWithEarlyStopping)
   EXPECT_LT((p - t).cwiseAbs().maxCoeff(), 0.1);
 }
 
+TEST(LevenbergMarquardt, BayesianRegularisationFindsFewEffectiveParameters)
+{
+  // A straight line with noise, fitted by a network with 25 parameters: trainbr
+  // should use only a few of them, and fit the line to about the noise's level.
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.05);
+  const int n = 200;
+  const Eigen::MatrixXd x = randomMatrix(1, n, rng);
+  Eigen::MatrixXd t(1, n);
+  for (int s = 0; s < n; ++s)
+    t(0, s) = 0.5 * x(0, s) + noise(rng);
+  for (bool bayesian : {false, true})
+  {
+    Model model;
+    model.net = Mlp({1, 8, 1});
+    TrainOptions o;
+    o.epochs = 300;
+    o.goal = 0.0;
+    o.max_fail = 1000;
+    o.bayesian = bayesian;
+    o.min_grad = 0.0;
+    const TrainResult r = trainLevenbergMarquardt(x, t, o, &model);
+    ASSERT_GT(r.history.size(), 20u) << r.stop_reason;
+    const double gamma = r.history.back().effective_params;
+    // The line itself, without the noise, on a fine grid.
+    Eigen::MatrixXd grid(1, 101);
+    for (int i = 0; i <= 100; ++i)
+      grid(0, i) = -1.0 + 0.02 * i;
+    const double err = (model.predict(grid) - 0.5 * grid).cwiseAbs().maxCoeff();
+    if (bayesian)
+    {
+      EXPECT_GT(gamma, 1.0);
+      EXPECT_LT(gamma, 8.0) << "a line needs about 2 effective parameters of 25";
+      EXPECT_LT(err, 0.03) << "trainbr follows the line, not the noise";
+      EXPECT_EQ(r.best_epoch, static_cast<int>(r.history.size()) - 1) << "trainbr returns the last network";
+      std::printf("trainbr on a noisy line: %zu epochs (%s), gamma %.2f of 25, max error %.4f\n", r.history.size() - 1,
+                  r.stop_reason.c_str(), gamma, err);
+    }
+    else
+    {
+      EXPECT_EQ(gamma, 0.0);
+    }
+  }
+}
+
 TEST(ModelFile, RoundTripIsExact)
 {
   std::mt19937_64 rng(9);

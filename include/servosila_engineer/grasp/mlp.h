@@ -76,6 +76,11 @@ struct TrainOptions
   int max_fail = 6;
   double train_ratio = 0.70, val_ratio = 0.15;  ///< the rest is the test part
   std::uint64_t seed = 1;
+  /// MATLAB's trainbr instead of trainlm: LM on beta * SSE + alpha * SSW (the sum of
+  /// squared weights), alpha and beta re-estimated every epoch from the effective
+  /// number of parameters (MacKay; Foresee and Hagan). It does not stop on the goal or
+  /// on validation failures and returns the last network.
+  bool bayesian = false;
 };
 
 struct EpochRecord
@@ -83,8 +88,9 @@ struct EpochRecord
   int epoch = 0;
   double train_mse = 0.0, val_mse = 0.0, test_mse = 0.0;  ///< normalised targets
   double mu = 0.0;
-  double gradient = 0.0;  ///< |gradient of the training MSE|
-  double seconds = 0.0;   ///< wall time of the epoch
+  double gradient = 0.0;          ///< |gradient of the training MSE| (trainbr: of its objective)
+  double effective_params = 0.0;  ///< trainbr's gamma; 0 otherwise
+  double seconds = 0.0;           ///< wall time of the epoch
 };
 
 struct TrainResult

@@ -33,6 +33,7 @@ find_package(Threads REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc videoio)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
+find_package(Qt5 REQUIRED COMPONENTS Widgets Test)
 include_directories(SYSTEM ${EIGEN3_INCLUDE_DIRS})
 # OSMesa (off-screen Mesa) and GLU for the grasp scene renderer.
 find_path(OSMESA_INCLUDE_DIR GL/osmesa.h)
@@ -179,6 +180,24 @@ target_link_libraries(v4l2_test_producer servosila_engineer_camera)
 add_executable(mock_robot src/nodes/mock_robot_main.cpp)
 target_link_libraries(mock_robot servosila_engineer_core)
 
+# The operator's GUI: widgets and the driving logic ROS-free (servosila_engineer_gui,
+# tested headless), the ROS side (RosLink) only in the teleop_gui executable.
+add_library(servosila_engineer_gui STATIC
+  src/gui/drive_input.cpp
+  src/gui/frame_image.cpp
+  src/gui/joystick_widget.cpp
+  src/gui/main_window.cpp
+)
+set_target_properties(servosila_engineer_gui PROPERTIES AUTOMOC ON POSITION_INDEPENDENT_CODE ON)
+target_compile_options(servosila_engineer_gui PRIVATE ${SERVOSILA_WARNINGS})
+target_include_directories(servosila_engineer_gui PUBLIC src/gui)
+target_link_libraries(servosila_engineer_gui Qt5::Widgets servosila_engineer_grasp)
+add_executable(teleop_gui src/gui/ros_link.cpp src/gui/teleop_gui_main.cpp)
+set_target_properties(teleop_gui PROPERTIES AUTOMOC ON)
+target_compile_options(teleop_gui PRIVATE ${SERVOSILA_WARNINGS})
+add_dependencies(teleop_gui ${PROJECT_NAME}_generate_messages_cpp)
+target_link_libraries(teleop_gui servosila_engineer_gui servosila_engineer_core ${catkin_LIBRARIES})
+
 # ROS-free: the grasp experiment's command-line tool, and its benchmark (bench/grasp).
 add_library(servosila_engineer_grasp_plots STATIC src/tools/grasp_plots.cpp)
 set_target_properties(servosila_engineer_grasp_plots PROPERTIES POSITION_INDEPENDENT_CODE ON)
@@ -218,7 +237,7 @@ install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engi
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS camera_node grasp_bench grasp_demo_node grasp_estimator_node grasp_sim mock_robot opencv_camera_baseline sim_camera_node
+install(TARGETS camera_node grasp_bench grasp_demo_node grasp_estimator_node teleop_gui grasp_sim mock_robot opencv_camera_baseline sim_camera_node
   square_drive_node teleop_bench teleop_bridge_node
   v4l2_test_producer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
@@ -261,6 +280,12 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(grasp_scene_test test/unit/grasp_scene_test.cpp)
   target_link_libraries(grasp_scene_test servosila_engineer_grasp_native ${GTEST_MAIN_LIBRARIES})
 
+  catkin_add_gtest(drive_input_test test/unit/drive_input_test.cpp)
+  target_link_libraries(drive_input_test servosila_engineer_gui ${GTEST_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
+  # The GUI's widgets, headless (Qt's offscreen platform), driven by QTest.
+  catkin_add_gtest(teleop_gui_test test/unit/teleop_gui_test.cpp)
+  target_link_libraries(teleop_gui_test servosila_engineer_gui Qt5::Test ${GTEST_LIBRARIES})
+
   catkin_add_gtest(camera_test test/unit/camera_test.cpp)
   target_link_libraries(camera_test servosila_engineer_camera ${GTEST_MAIN_LIBRARIES})
 
@@ -286,7 +311,7 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(camera_vivid_rostest camera_node servosila_engineer_nodelets)
   add_dependencies(tests camera_vivid_rostest)
 
-  foreach(t camera_adapter_test camera_rostest grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

@@ -21,6 +21,7 @@
   <depend>image_transport</depend>
   <depend>roscpp</depend>
   <depend>roslib</depend>
+  <depend>qtbase5-dev</depend>
   <depend>nodelet</depend>
   <depend>pluginlib</depend>
   <depend>std_msgs</depend>

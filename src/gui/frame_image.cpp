@@ -1,0 +1,37 @@
+#include "servosila_engineer/gui/frame_image.h"
+
+#include "servosila_engineer/grasp/image_input.h"
+
+namespace servosila_engineer
+{
+namespace gui
+{
+std::string frameToRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
+                       const std::string& encoding, std::vector<std::uint8_t>* rgb)
+{
+  const bool mono8 = encoding == "mono8", mono16 = encoding == "mono16";
+  if (!mono8 && !mono16)
+    return grasp::toRgb(data, size, width, height, step, encoding, rgb);
+  const std::size_t pixel = mono8 ? 1 : 2;
+  if (width < 1 || height < 1 || step < pixel * static_cast<std::size_t>(width) ||
+      size < step * static_cast<std::size_t>(height))
+    return encoding + ": " + std::to_string(width) + "x" + std::to_string(height) + ", step " + std::to_string(step) +
+           " does not fit " + std::to_string(size) + " bytes";
+  rgb->resize(static_cast<std::size_t>(width) * height * 3);
+  std::uint8_t* out = rgb->data();
+  for (int y = 0; y < height; ++y)
+  {
+    const std::uint8_t* row = data + static_cast<std::size_t>(y) * step;
+    for (int x = 0; x < width; ++x, out += 3)
+    {
+      // mono16 as sensor_msgs has it: big-endian unless the message says otherwise;
+      // the high byte is shown.
+      const std::uint8_t v = mono8 ? row[x] : row[2 * x];
+      out[0] = out[1] = out[2] = v;
+    }
+  }
+  return std::string();
+}
+
+}  // namespace gui
+}  // namespace servosila_engineer

@@ -1,0 +1,63 @@
+// The GUI's ROS side. It lives in its own QThread, with an AsyncSpinner for the
+// callbacks, so that the widget thread never waits on the network:
+//  - publishVelocity (a queued slot) publishes cmd_vel;
+//  - subscribeImage (a queued slot) subscribes any sensor_msgs/Image topic; frames are
+//    converted off the widget thread, and a frame is dropped while the previous one
+//    is still waiting to be shown;
+//  - telemetry and /diagnostics (the bridge's "link" status) become signals.
+// Every signal crosses to the widgets queued.
+#pragma once
+
+#include <ros/ros.h>
+
+#include <QImage>
+#include <QObject>
+#include <QString>
+#include <QVector>
+
+#include <atomic>
+#include <mutex>
+
+#include <diagnostic_msgs/DiagnosticArray.h>
+#include <sensor_msgs/Image.h>
+
+#include "main_window.h"
+#include "servosila_engineer/Telemetry.h"
+
+namespace servosila_engineer
+{
+namespace gui
+{
+class RosLink : public QObject
+{
+  Q_OBJECT
+public:
+  RosLink(const QString& cmd_vel_topic, const QString& telemetry_topic, QObject* parent = nullptr);
+
+public slots:
+  void start();  // advertise and subscribe (in the link's thread)
+  void publishVelocity(double linear, double angular);
+  void subscribeImage(const QString& topic);
+  /// The widgets showed the last frame: the next may come.
+  void frameShown() { frame_pending_ = false; }
+
+signals:
+  void frameReady(const QImage& image, double stamp, double now, const QString& encoding, const QString& error);
+  void telemetryReady(const QVector<servosila_engineer::gui::MotorRow>& rows);
+  void linkReady(bool up, const QString& message);
+
+private:
+  void onImage(const sensor_msgs::ImageConstPtr& msg);
+  void onTelemetry(const servosila_engineer::Telemetry::ConstPtr& msg);
+  void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg);
+
+  QString cmd_vel_topic_, telemetry_topic_;
+  std::mutex mutex_;  // image_sub_ against the callbacks
+  ros::NodeHandle nh_;
+  ros::Publisher cmd_pub_;
+  ros::Subscriber image_sub_, telemetry_sub_, diag_sub_;
+  std::atomic<bool> frame_pending_{false};
+};
+
+}  // namespace gui
+}  // namespace servosila_engineer

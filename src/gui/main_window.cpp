@@ -182,7 +182,7 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent)
   updateVideoState();
   link_->setText(tr("link: unknown (no diagnostics from the bridge yet)"));
   link_->setStyleSheet("background: #808080; color: white; padding: 4px;");
-  publish(Velocity());  // shows "commanded" without publishing
+  commanded_->setText(QString::asprintf("commanded: %+.2f m/s, %+.2f rad/s", 0.0, 0.0));
 }
 
 MainWindow::~MainWindow()
@@ -203,8 +203,7 @@ double MainWindow::now() const
 void MainWindow::publish(const Velocity& v)
 {
   commanded_->setText(QString::asprintf("commanded: %+.2f m/s, %+.2f rad/s", v.linear, v.angular));
-  if (drive_)  // the constructor's first call only sets the label
-    emit velocityCommanded(v.linear, v.angular);
+  emit velocityCommanded(v.linear, v.angular);
 }
 
 void MainWindow::updateEstop()

@@ -192,11 +192,15 @@ set_target_properties(servosila_engineer_gui PROPERTIES AUTOMOC ON POSITION_INDE
 target_compile_options(servosila_engineer_gui PRIVATE ${SERVOSILA_WARNINGS})
 target_include_directories(servosila_engineer_gui PUBLIC src/gui)
 target_link_libraries(servosila_engineer_gui Qt5::Widgets servosila_engineer_grasp)
-add_executable(teleop_gui src/gui/ros_link.cpp src/gui/teleop_gui_main.cpp)
+add_library(servosila_engineer_gui_ros STATIC src/gui/ros_link.cpp)
+set_target_properties(servosila_engineer_gui_ros PROPERTIES AUTOMOC ON POSITION_INDEPENDENT_CODE ON)
+target_compile_options(servosila_engineer_gui_ros PRIVATE ${SERVOSILA_WARNINGS})
+add_dependencies(servosila_engineer_gui_ros ${PROJECT_NAME}_generate_messages_cpp)
+target_link_libraries(servosila_engineer_gui_ros servosila_engineer_gui servosila_engineer_core ${catkin_LIBRARIES})
+add_executable(teleop_gui src/gui/teleop_gui_main.cpp)
 set_target_properties(teleop_gui PROPERTIES AUTOMOC ON)
 target_compile_options(teleop_gui PRIVATE ${SERVOSILA_WARNINGS})
-add_dependencies(teleop_gui ${PROJECT_NAME}_generate_messages_cpp)
-target_link_libraries(teleop_gui servosila_engineer_gui servosila_engineer_core ${catkin_LIBRARIES})
+target_link_libraries(teleop_gui servosila_engineer_gui_ros ${catkin_LIBRARIES})
 
 # ROS-free: the grasp experiment's command-line tool, and its benchmark (bench/grasp).
 add_library(servosila_engineer_grasp_plots STATIC src/tools/grasp_plots.cpp)
@@ -336,6 +340,12 @@ if(CATKIN_ENABLE_TESTING)
     ${PROJECT_NAME}_generate_messages_cpp)
   target_link_libraries(grasp_sim_rostest servosila_engineer_grasp ${catkin_LIBRARIES})
   add_rostest(test/integration/grasp_sim_nodelet.test DEPENDENCIES grasp_sim_rostest)
+
+  # The GUI's ROS side against the real bridge and mock robot (offscreen Qt).
+  add_rostest_gtest(teleop_gui_rostest test/integration/teleop_gui.test test/integration/teleop_gui_rostest.cpp)
+  target_compile_options(teleop_gui_rostest PRIVATE ${SERVOSILA_WARNINGS})
+  add_dependencies(teleop_gui_rostest teleop_bridge_node mock_robot)
+  target_link_libraries(teleop_gui_rostest servosila_engineer_gui_ros Qt5::Test ${catkin_LIBRARIES})
 
   roslaunch_add_file_check(launch USE_TEST_DEPENDENCIES)
 endif()

@@ -83,5 +83,21 @@ void RosLink::onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& ms
   }
 }
 
+void connectWindow(MainWindow* window, RosLink* link)
+{
+  QObject::connect(window, &MainWindow::velocityCommanded, link, &RosLink::publishVelocity);
+  QObject::connect(window, &MainWindow::imageTopicChanged, link, &RosLink::subscribeImage);
+  QObject::connect(link, &RosLink::frameReady, window,
+                   [window, link](const QImage& img, double stamp, double now, const QString& enc, const QString& err)
+                   {
+                     window->showFrame(img, stamp, now, enc, err);
+                     link->frameShown();
+                   });
+  QObject::connect(link, &RosLink::telemetryReady, window, &MainWindow::showTelemetry);
+  QObject::connect(link, &RosLink::linkReady, window, &MainWindow::showLink);
+  QMetaObject::invokeMethod(link, "start", Qt::QueuedConnection);
+  QMetaObject::invokeMethod(link, "subscribeImage", Qt::QueuedConnection, Q_ARG(QString, window->imageTopic()));
+}
+
 }  // namespace gui
 }  // namespace servosila_engineer

@@ -59,5 +59,9 @@ private:
   std::atomic<bool> frame_pending_{false};
 };
 
+/// Connects a window and a link (already in its thread) both ways, queued: commands
+/// and topic changes to the link, frames, telemetry and link states to the window.
+void connectWindow(MainWindow* window, RosLink* link);
+
 }  // namespace gui
 }  // namespace servosila_engineer

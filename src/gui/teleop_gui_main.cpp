@@ -44,19 +44,8 @@ int main(int argc, char** argv)
   auto* link = new g::RosLink(cmd_vel, telemetry);
   link->moveToThread(&ros_thread);
   QObject::connect(&ros_thread, &QThread::finished, link, &QObject::deleteLater);
-  QObject::connect(&window, &g::MainWindow::velocityCommanded, link, &g::RosLink::publishVelocity);
-  QObject::connect(&window, &g::MainWindow::imageTopicChanged, link, &g::RosLink::subscribeImage);
-  QObject::connect(link, &g::RosLink::frameReady, &window,
-                   [&window, link](const QImage& img, double stamp, double now, const QString& enc, const QString& err)
-                   {
-                     window.showFrame(img, stamp, now, enc, err);
-                     link->frameShown();
-                   });
-  QObject::connect(link, &g::RosLink::telemetryReady, &window, &g::MainWindow::showTelemetry);
-  QObject::connect(link, &g::RosLink::linkReady, &window, &g::MainWindow::showLink);
   ros_thread.start();
-  QMetaObject::invokeMethod(link, "start", Qt::QueuedConnection);
-  QMetaObject::invokeMethod(link, "subscribeImage", Qt::QueuedConnection, Q_ARG(QString, window.imageTopic()));
+  g::connectWindow(&window, link);
   window.show();
   if (!screenshot.isEmpty())
     QTimer::singleShot(static_cast<int>(after * 1000), &window,

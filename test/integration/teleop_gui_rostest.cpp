@@ -1,0 +1,170 @@
+// rostest: the GUI's window with its ROS side (RosLink in its own thread), on Qt's
+// offscreen platform, against the real teleop bridge and mock robot over UDP and
+// sim_camera's images (test/integration/teleop_gui.test). QTest presses the keys; the
+// test reads what arrives on /cmd_vel, and what the window shows of telemetry, link
+// and camera.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+
+#include <QApplication>
+#include <QComboBox>
+#include <QLabel>
+#include <QPushButton>
+#include <QTableWidget>
+#include <QTest>
+#include <QThread>
+
+#include <cstdlib>
+#include <mutex>
+#include <vector>
+
+#include <geometry_msgs/Twist.h>
+
+#include "main_window.h"
+#include "ros_link.h"
+
+using namespace servosila_engineer::gui;
+
+namespace
+{
+struct Received
+{
+  double t;
+  double linear, angular;
+};
+
+class TeleopGuiRos : public ::testing::Test
+{
+protected:
+  static void SetUpTestSuite()
+  {
+    window_ = new MainWindow();
+    link_ = new RosLink("/cmd_vel", "/telemetry");
+    thread_ = new QThread();
+    link_->moveToThread(thread_);
+    thread_->start();
+    connectWindow(window_, link_);
+    window_->show();
+  }
+  static void TearDownTestSuite()
+  {
+    thread_->quit();
+    thread_->wait();
+    delete link_;
+    delete thread_;
+    delete window_;
+  }
+  void SetUp() override
+  {
+    ros::NodeHandle nh;
+    sub_ =
+        nh.subscribe<geometry_msgs::Twist>("/cmd_vel", 100,
+                                           [this](const geometry_msgs::Twist::ConstPtr& m)
+                                           {
+                                             std::lock_guard<std::mutex> l(mutex_);
+                                             got_.push_back({ros::WallTime::now().toSec(), m->linear.x, m->angular.z});
+                                           });
+    // The GUI's publisher and this subscriber find each other through the master.
+    ASSERT_TRUE(waitQt([&] { return sub_.getNumPublishers() > 0; }, 10.0));
+  }
+  template <typename F>
+  static bool waitQt(F cond, double seconds)
+  {
+    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
+    while (ros::WallTime::now() < end)
+    {
+      if (cond())
+        return true;
+      QTest::qWait(10);
+    }
+    return cond();
+  }
+  std::vector<Received> received()
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    return got_;
+  }
+  static MainWindow* window_;
+  static RosLink* link_;
+  static QThread* thread_;
+  ros::Subscriber sub_;
+  std::mutex mutex_;
+  std::vector<Received> got_;
+};
+
+MainWindow* TeleopGuiRos::window_ = nullptr;
+RosLink* TeleopGuiRos::link_ = nullptr;
+QThread* TeleopGuiRos::thread_ = nullptr;
+
+}  // namespace
+
+TEST_F(TeleopGuiRos, KeysReachCmdVelAt10HzThenOneZero)
+{
+  QTest::keyPress(window_, Qt::Key_W);
+  ASSERT_TRUE(waitQt([&] { return !received().empty(); }, 2.0)) << "no Twist on /cmd_vel";
+  EXPECT_DOUBLE_EQ(received().front().linear, 0.5);
+  QTest::qWait(1000);
+  QTest::keyRelease(window_, Qt::Key_W);
+  ASSERT_TRUE(waitQt([&] { return received().back().linear == 0.0; }, 2.0));
+  const auto during = received();
+  // 1 s of holding: the press and about 10 republished, then the zero.
+  EXPECT_GE(during.size(), 10u);
+  EXPECT_LE(during.size(), 14u);
+  QTest::qWait(600);
+  EXPECT_EQ(received().size(), during.size()) << "one zero, then silence";
+}
+
+TEST_F(TeleopGuiRos, EmergencyStopSendsOneZeroAndThenNothing)
+{
+  QTest::keyPress(window_, Qt::Key_A);
+  ASSERT_TRUE(waitQt([&] { return !received().empty(); }, 2.0));
+  EXPECT_DOUBLE_EQ(received().back().angular, 1.0);
+  QTest::keyPress(window_, Qt::Key_Escape);
+  ASSERT_TRUE(waitQt([&] { return received().back().angular == 0.0; }, 2.0));
+  const std::size_t n = received().size();
+  QTest::keyPress(window_, Qt::Key_W);
+  QTest::qWait(800);
+  EXPECT_EQ(received().size(), n) << "latched";
+  QTest::keyRelease(window_, Qt::Key_W);
+  QTest::keyRelease(window_, Qt::Key_A);
+  QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
+  EXPECT_FALSE(window_->drive().emergencyStopped());
+}
+
+TEST_F(TeleopGuiRos, TelemetryLinkAndCameraReachTheWindow)
+{
+  // The mock robot's 10 motors through the bridge's telemetry topic.
+  ASSERT_TRUE(waitQt([&] { return window_->motorTable()->rowCount() > 0; }, 10.0));
+  QTableWidget* t = window_->motorTable();
+  bool right_track = false;
+  for (int r = 0; r < t->rowCount(); ++r)
+    right_track = right_track || (t->item(r, 1) && t->item(r, 1)->text() == "right_track");
+  EXPECT_TRUE(right_track);
+  // The bridge's diagnostics: link up.
+  EXPECT_TRUE(waitQt([&] { return window_->linkLabel()->text().startsWith("link: UP"); }, 10.0))
+      << window_->linkLabel()->text().toStdString();
+  // A camera topic typed in: sim_camera's image.
+  QComboBox* topic = window_->findChild<QComboBox*>();
+  ASSERT_NE(topic, nullptr);
+  topic->setCurrentText("/grasp/image_raw");
+  EXPECT_TRUE(waitQt([&] { return !window_->videoLabel()->pixmap(Qt::ReturnByValue).isNull(); }, 15.0))
+      << window_->videoLabel()->text().toStdString();
+}
+
+int main(int argc, char** argv)
+{
+  setenv("QT_QPA_PLATFORM", "offscreen", 0);
+  const char* tmp = std::getenv("TMPDIR");
+  setenv("XDG_CONFIG_HOME", (std::string(tmp ? tmp : "/tmp") + "/servosila_gui_rostest_config").c_str(), 1);
+  ros::init(argc, argv, "teleop_gui_rostest");
+  QApplication app(argc, argv);
+  QApplication::setOrganizationName("servosila_engineer");
+  QApplication::setApplicationName("teleop_gui_rostest");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  testing::InitGoogleTest(&argc, argv);
+  const int rc = RUN_ALL_TESTS();
+  spinner.stop();
+  ros::shutdown();
+  return rc;
+}

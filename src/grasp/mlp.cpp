@@ -539,6 +539,13 @@ TrainingProblem prepareTraining(const Eigen::MatrixXd& x, const Eigen::MatrixXd&
   const auto n_train = static_cast<std::size_t>(std::llround(opt.train_ratio * static_cast<double>(n)));
   const auto n_val = static_cast<std::size_t>(std::llround(opt.val_ratio * static_cast<double>(n)));
   TrainingProblem p;
+  if (opt.bayesian)
+  {
+    p.train = idx;  // trainbr needs no validation set: every sample trains
+    p.xn = model->input.apply(x);
+    p.tn = model->output.apply(t);
+    return p;
+  }
   p.train.assign(idx.begin(), idx.begin() + static_cast<long>(n_train));
   p.val.assign(idx.begin() + static_cast<long>(n_train), idx.begin() + static_cast<long>(n_train + n_val));
   p.test.assign(idx.begin() + static_cast<long>(n_train + n_val), idx.end());

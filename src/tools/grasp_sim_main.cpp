@@ -250,8 +250,9 @@ int train(Args& a)
   if (log)
     std::fprintf(log, "epoch,train_mse,val_mse,test_mse,mu,gradient,seconds\n");
   Model model;
-  std::printf("training 7-15-10-4 on %zu samples (70/15/15, seed %llu, %s)\n", rows.size(),
-              static_cast<unsigned long long>(o.seed), o.bayesian ? "trainbr: Bayesian regularisation" : "trainlm");
+  std::printf("training 7-15-10-4 on %zu samples (%s, seed %llu)\n", rows.size(),
+              o.bayesian ? "trainbr: Bayesian regularisation, every sample trains" : "trainlm, split 70/15/15",
+              static_cast<unsigned long long>(o.seed));
   std::printf("%6s %12s %12s %10s %10s %8s\n", "epoch", "train MSE", "val MSE", "mu", "gradient", "ms");
   const TrainResult r = trainLevenbergMarquardt(
       x, t, o, &model,
@@ -269,13 +270,19 @@ int train(Args& a)
   double total = 0;
   for (const auto& h : r.history)
     total += h.seconds;
-  std::printf("stopped after %zu epochs: %s; best validation MSE %.4e at epoch %d; %.2f ms per epoch\n",
-              r.history.size() - 1, r.stop_reason.c_str(), r.best_val_mse, r.best_epoch,
-              1e3 * total / static_cast<double>(r.history.size()));
+  if (o.bayesian)
+    std::printf("stopped after %zu epochs: %s; training MSE %.4e, %.1f effective parameters; %.2f ms per epoch\n",
+                r.history.size() - 1, r.stop_reason.c_str(), r.history.back().train_mse,
+                r.history.back().effective_params, 1e3 * total / static_cast<double>(r.history.size()));
+  else
+    std::printf("stopped after %zu epochs: %s; best validation MSE %.4e at epoch %d; %.2f ms per epoch\n",
+                r.history.size() - 1, r.stop_reason.c_str(), r.best_val_mse, r.best_epoch,
+                1e3 * total / static_cast<double>(r.history.size()));
   e = saveModel(model, a.get("model"),
                 "grasp_sim train --data " + a.get("data") + " --seed " + std::to_string(o.seed) +
-                    ": best validation MSE " + std::to_string(r.best_val_mse) + " at epoch " +
-                    std::to_string(r.best_epoch));
+                    (o.bayesian ? " --bayesian: " + std::to_string(r.history.size() - 1) + " epochs, " + r.stop_reason
+                                : ": best validation MSE " + std::to_string(r.best_val_mse) + " at epoch " +
+                                      std::to_string(r.best_epoch)));
   if (!e.empty())
   {
     std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());

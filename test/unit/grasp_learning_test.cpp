@@ -218,6 +218,8 @@ TEST(LevenbergMarquardt, BayesianRegularisationFindsFewEffectiveParameters)
     const double err = (model.predict(grid) - 0.5 * grid).cwiseAbs().maxCoeff();
     if (bayesian)
     {
+      EXPECT_EQ(r.train_index.size(), static_cast<std::size_t>(n)) << "every sample trains";
+      EXPECT_TRUE(r.val_index.empty());
       EXPECT_GT(gamma, 1.0);
       EXPECT_LT(gamma, 8.0) << "a line needs about 2 effective parameters of 25";
       EXPECT_LT(err, 0.03) << "trainbr follows the line, not the noise";

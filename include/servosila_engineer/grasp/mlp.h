@@ -78,8 +78,10 @@ struct TrainOptions
   std::uint64_t seed = 1;
   /// MATLAB's trainbr instead of trainlm: LM on beta * SSE + alpha * SSW (the sum of
   /// squared weights), alpha and beta re-estimated every epoch from the effective
-  /// number of parameters (MacKay; Foresee and Hagan). It does not stop on the goal or
-  /// on validation failures and returns the last network.
+  /// number of parameters (MacKay; Foresee and Hagan). The regularisation, not a
+  /// validation set, keeps it from over-fitting: every sample trains (train_ratio and
+  /// val_ratio are ignored), it does not stop on the goal, and it returns the last
+  /// network.
   bool bayesian = false;
 };
 

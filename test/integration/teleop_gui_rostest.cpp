@@ -79,10 +79,18 @@ protected:
     }
     return cond();
   }
+  // What arrived, with a Twist seen twice within 10 ms counted once. The GUI's
+  // publisher and this subscriber share a process, and under load roscpp can connect
+  // them both intra-process and over TCP, which delivers each message twice. (That
+  // the window asks for each command once is teleop_gui_test's to check.)
   std::vector<Received> received()
   {
     std::lock_guard<std::mutex> l(mutex_);
-    return got_;
+    std::vector<Received> out;
+    for (const auto& r : got_)
+      if (out.empty() || r.t - out.back().t > 0.01 || r.linear != out.back().linear || r.angular != out.back().angular)
+        out.push_back(r);
+    return out;
   }
   static MainWindow* window_;
   static RosLink* link_;

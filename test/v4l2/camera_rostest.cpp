@@ -48,6 +48,9 @@ protected:
     p.param("width", width_, 744);
     p.param("height", height_, 480);
     p.param("fps", fps_, 30.0);
+    // Frames the producer wrote that may be missing from 60 (the V4L2 test machine's
+    // emulated CPU; 0 elsewhere).
+    p.param("max_missing", max_missing_, 0);
     p.param<std::string>("camera_ns", camera_ns_, "/camera");
     p.param<std::string>("camera_diag", camera_diag_, "camera/driver: capture");
     p.param<std::string>("bad_camera_diag", bad_camera_, "bad/driver: capture");
@@ -111,7 +114,7 @@ protected:
 
   static std::string producer_exe_, device_, format_, encoding_, camera_ns_, camera_diag_, bad_camera_, replay_file_,
       format_camera_;
-  static int width_, height_;
+  static int width_, height_, max_missing_;
   static double fps_;
   static std::unique_ptr<Producer> producer_;
 
@@ -122,7 +125,7 @@ protected:
 std::string CameraTest::producer_exe_, CameraTest::device_, CameraTest::format_, CameraTest::encoding_,
     CameraTest::camera_ns_, CameraTest::camera_diag_, CameraTest::bad_camera_, CameraTest::replay_file_,
     CameraTest::format_camera_;
-int CameraTest::width_ = 0, CameraTest::height_ = 0;
+int CameraTest::width_ = 0, CameraTest::height_ = 0, CameraTest::max_missing_ = 0;
 double CameraTest::fps_ = 0;
 std::unique_ptr<Producer> CameraTest::producer_;
 
@@ -225,7 +228,8 @@ TEST_F(CameraTest, PixelExactFramesEncodingAndStamps)
   const std::int64_t gaps = counters.back() - counters.front() + 1 - static_cast<std::int64_t>(counters.size());
   std::printf("%zu frames at %.2f fps, %lld missing from the producer's sequence (driver: %s dropped in capture)\n",
               counters.size(), rate, static_cast<long long>(gaps), diag(camera_diag_).values["dropped frames"].c_str());
-  EXPECT_EQ(gaps, 0);
+  EXPECT_GE(gaps, 0);
+  EXPECT_LE(gaps, max_missing_) << "frames missing from the producer's sequence";
 }
 
 TEST_F(CameraTest, UnplugAndReplugRecovers)

@@ -34,6 +34,10 @@ find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc videoio)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Qt5 REQUIRED COMPONENTS Widgets Test)
+# GStreamer and gst-rtsp-server for the camera streams (Debian: libgstreamer1.0-dev,
+# libgstreamer-plugins-base1.0-dev, libgstrtspserver-1.0-dev; scripts/setup installs them).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(GST REQUIRED IMPORTED_TARGET gstreamer-1.0 gstreamer-app-1.0 gstreamer-rtsp-server-1.0)
 include_directories(SYSTEM ${EIGEN3_INCLUDE_DIRS})
 # OSMesa (off-screen Mesa) and GLU for the grasp scene renderer.
 find_path(OSMESA_INCLUDE_DIR GL/osmesa.h)
@@ -82,6 +86,15 @@ add_library(servosila_engineer_camera
 )
 target_compile_options(servosila_engineer_camera PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_camera Threads::Threads)
+
+# --- ROS-free streaming core: H.264 over RTSP with capture stamps (GStreamer) ------------
+add_library(servosila_engineer_stream
+  src/stream/frame_stamp.cpp
+  src/stream/rtsp_streamer.cpp
+  src/stream/stream_receiver.cpp
+)
+target_compile_options(servosila_engineer_stream PRIVATE ${SERVOSILA_WARNINGS})
+target_link_libraries(servosila_engineer_stream PUBLIC PkgConfig::GST Threads::Threads)
 
 # --- ROS adapters ---------------------------------------------------------------------
 # ROS-free: the grasp experiment's vision and learning, built twice:
@@ -290,6 +303,9 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(teleop_gui_test test/unit/teleop_gui_test.cpp)
   target_link_libraries(teleop_gui_test servosila_engineer_gui Qt5::Test ${GTEST_LIBRARIES})
 
+  catkin_add_gtest(stream_test test/unit/stream_test.cpp)
+  target_link_libraries(stream_test servosila_engineer_stream ${GTEST_MAIN_LIBRARIES})
+
   catkin_add_gtest(camera_test test/unit/camera_test.cpp)
   target_link_libraries(camera_test servosila_engineer_camera ${GTEST_MAIN_LIBRARIES})
 
@@ -315,7 +331,7 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(camera_vivid_rostest camera_node servosila_engineer_nodelets)
   add_dependencies(tests camera_vivid_rostest)
 
-  foreach(t camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

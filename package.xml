@@ -33,6 +33,13 @@
   <depend>dynamic_reconfigure</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
+  <depend>gstreamer1.0</depend>
+  <depend>gstreamer1.0-plugins-base</depend>
+  <depend>libgstrtspserver-1.0-dev</depend>
+  <exec_depend>gstreamer1.0-plugins-good</exec_depend>
+  <exec_depend>gstreamer1.0-plugins-bad</exec_depend>
+  <exec_depend>gstreamer1.0-plugins-ugly</exec_depend>
+  <exec_depend>gstreamer1.0-libav</exec_depend>
 
   <test_depend>rosgraph_msgs</test_depend>
   <test_depend>rostest</test_depend>

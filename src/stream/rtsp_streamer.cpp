@@ -1,0 +1,1045 @@
+#include "servosila_engineer/stream/rtsp_streamer.h"
+
+#include <gst/app/gstappsrc.h>
+#include <gst/gst.h>
+#include <gst/rtsp-server/rtsp-server.h>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstring>
+#include <exception>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "servosila_engineer/stream/frame_stamp.h"
+
+namespace servosila_engineer
+{
+namespace stream
+{
+namespace
+{
+double steadyNow()
+{
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+struct EncodingCaps
+{
+  const char* encoding;
+  const char* media;   // video/x-raw or video/x-bayer
+  const char* format;  // GStreamer format name
+  int bytes_per_pixel;
+};
+
+constexpr std::array<EncodingCaps, 9> kEncodings = {{
+    {"yuv422_yuy2", "video/x-raw", "YUY2", 2},
+    {"yuv422", "video/x-raw", "UYVY", 2},
+    {"mono8", "video/x-raw", "GRAY8", 1},
+    {"rgb8", "video/x-raw", "RGB", 3},
+    {"bgr8", "video/x-raw", "BGR", 3},
+    {"bayer_grbg8", "video/x-bayer", "grbg", 1},
+    {"bayer_rggb8", "video/x-bayer", "rggb", 1},
+    {"bayer_bggr8", "video/x-bayer", "bggr", 1},
+    {"bayer_gbrg8", "video/x-bayer", "gbrg", 1},
+}};
+
+const EncodingCaps* findEncoding(const std::string& encoding)
+{
+  for (const auto& e : kEncodings)
+  {
+    if (encoding == e.encoding)
+      return &e;
+  }
+  return nullptr;
+}
+
+std::size_t roundUp4(std::size_t v)
+{
+  return (v + 3) & ~static_cast<std::size_t>(3);
+}
+
+std::string gerrorText(GError* e)
+{
+  std::string s = e ? e->message : "unknown error";
+  if (e)
+    g_error_free(e);
+  return s;
+}
+
+// The caps that name our reference timestamp meta (capture stamp; duration = sequence).
+GstCaps* stampCaps()
+{
+  static GstCaps* caps = gst_caps_new_empty_simple("timestamp/x-servosila-capture");
+  return caps;
+}
+
+bool hasProperty(GstElement* e, const char* name)
+{
+  return g_object_class_find_property(G_OBJECT_GET_CLASS(e), name) != nullptr;
+}
+
+// The path of a request: the mount path without the control suffix ("/stream=0").
+std::string requestPath(GstRTSPContext* ctx)
+{
+  if (!ctx || !ctx->uri || !ctx->uri->abspath)
+    return "";
+  return ctx->uri->abspath;
+}
+
+std::string peerOf(GstRTSPClient* client)
+{
+  GstRTSPConnection* c = gst_rtsp_client_get_connection(client);
+  const gchar* ip = c ? gst_rtsp_connection_get_ip(c) : nullptr;
+  return ip ? ip : "?";
+}
+
+}  // namespace
+
+std::string supportedEncodings()
+{
+  return "yuv422_yuy2, yuv422, bayer_grbg8, bayer_rggb8, bayer_bggr8, bayer_gbrg8, mono8, rgb8, bgr8";
+}
+
+bool encodingSupported(const std::string& encoding)
+{
+  return findEncoding(encoding) != nullptr;
+}
+
+std::string initGStreamer()
+{
+  static std::once_flag once;
+  static std::string error;
+  std::call_once(once,
+                 []
+                 {
+                   GError* e = nullptr;
+                   if (!gst_init_check(nullptr, nullptr, &e))
+                     error = "cannot initialise GStreamer: " + gerrorText(e);
+                 });
+  return error;
+}
+
+// --- the server ------------------------------------------------------------------------
+
+class RtspServer
+{
+public:
+  RtspServer(const ServerConfig& config, RtspMount::LogFn log);
+  ~RtspServer();
+
+  /// Runs fn on the server's main-context thread and waits for it.
+  void invoke(const std::function<void()>& fn);
+
+  void addMount(const std::string& path, RtspMount::Impl* mount, GstRTSPMediaFactory* factory);
+  void removeMount(const std::string& path);
+  RtspMount::Impl* mountFor(const std::string& request_path, std::string* mount_path);
+
+  const ServerConfig config_;
+  const RtspMount::LogFn log_;
+  GMainContext* context_ = nullptr;
+  GMainLoop* loop_ = nullptr;
+  GstRTSPServer* server_ = nullptr;
+  GstRTSPAuth* auth_ = nullptr;
+  std::thread thread_;
+  guint source_id_ = 0, pool_watch_id_ = 0;
+
+  std::mutex mutex_;
+  std::map<std::string, RtspMount::Impl*> mounts_;                   // server thread + add/remove
+  std::map<GstRTSPClient*, std::vector<GstRTSPSession*>> sessions_;  // server thread only
+  ServerStats stats_;
+
+  static void onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpointer self);
+};
+
+struct RtspMount::Impl
+{
+  RtspServer* server = nullptr;
+  std::shared_ptr<RtspServer> server_ref;
+  std::string path;
+  EncoderConfig config;
+  int max_clients = 4;
+  ActiveFn on_active;
+  LogFn log;
+  GstRTSPMediaFactory* factory = nullptr;
+
+  mutable std::mutex mutex;
+  bool dead = false;
+  GstRTSPMedia* media = nullptr;  // the shared media while it is prepared (ref)
+  GstElement* bin = nullptr;      // its pipeline bin (ref)
+  GstElement* appsrc = nullptr;   // (ref)
+  GstElement* enc = nullptr;      // (ref)
+  bool configured = false;        // the media's first frame has set its caps and converters
+  std::string media_encoding;
+  std::uint32_t media_width = 0, media_height = 0;
+  std::set<GstRTSPClient*> clients;
+  MountStats stats;
+  GstClockTime last_pts = GST_CLOCK_TIME_NONE;
+  std::uint32_t sequence = 0;
+  double next_due = 0.0;  // s, capture time of the next frame max_fps lets through
+
+  struct Pending
+  {
+    GstClockTime pts = GST_CLOCK_TIME_NONE;
+    FrameStamp stamp;
+    double pushed = 0.0;
+  };
+  std::array<Pending, 64> pending{};
+  std::size_t pending_next = 0;
+
+  void say(int level, const std::string& m) const
+  {
+    if (log)
+      log(level, path + ": " + m);
+  }
+
+  std::string launchString() const;
+  void onMediaConfigure(GstRTSPMedia* media);
+  void onUnprepared(GstRTSPMedia* media);
+  void releaseMediaLocked();
+  bool configureForFrame(const RawFrame& f, const EncodingCaps& caps, std::string* why);
+  GstPadProbeReturn onEncoded(GstPadProbeInfo* info);
+
+  static void mediaConfigureCb(GstRTSPMediaFactory*, GstRTSPMedia* media, gpointer self)
+  {
+    static_cast<Impl*>(self)->onMediaConfigure(media);
+  }
+  static void unpreparedCb(GstRTSPMedia* media, gpointer self) { static_cast<Impl*>(self)->onUnprepared(media); }
+  static GstPadProbeReturn encodedCb(GstPad*, GstPadProbeInfo* info, gpointer self)
+  {
+    return static_cast<Impl*>(self)->onEncoded(info);
+  }
+};
+
+namespace
+{
+std::mutex g_registry_mutex;
+std::map<int, std::weak_ptr<RtspServer>> g_servers;
+
+std::vector<std::pair<std::string, std::string>> readAuthFile(const std::string& file)
+{
+  std::ifstream in(file);
+  if (!in)
+    throw std::runtime_error("cannot read the RTSP credentials file " + file);
+  std::vector<std::pair<std::string, std::string>> users;
+  std::string line;
+  int n = 0;
+  while (std::getline(in, line))
+  {
+    ++n;
+    while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t'))
+      line.pop_back();
+    const auto first = line.find_first_not_of(" \t");
+    if (first == std::string::npos || line[first] == '#')
+      continue;
+    line = line.substr(first);
+    const auto colon = line.find(':');
+    if (colon == std::string::npos || colon == 0 || colon + 1 >= line.size())
+      throw std::runtime_error("RTSP credentials file " + file + ", line " + std::to_string(n) +
+                               ": expected user:password");
+    users.emplace_back(line.substr(0, colon), line.substr(colon + 1));
+  }
+  if (users.empty())
+    throw std::runtime_error("RTSP credentials file " + file + " has no user:password line");
+  return users;
+}
+
+}  // namespace
+
+std::shared_ptr<RtspServer> acquireServer(const ServerConfig& config, RtspMount::LogFn log)
+{
+  const std::string e = initGStreamer();
+  if (!e.empty())
+    throw std::runtime_error(e);
+  if (config.port < 1 || config.port > 65535)
+    throw std::runtime_error("RTSP port " + std::to_string(config.port) + " is out of range 1..65535");
+  std::lock_guard<std::mutex> lock(g_registry_mutex);
+  auto it = g_servers.find(config.port);
+  if (it != g_servers.end())
+  {
+    if (auto s = it->second.lock())
+    {
+      if (s->config_.address != config.address || s->config_.auth_file != config.auth_file)
+        throw std::runtime_error("RTSP port " + std::to_string(config.port) +
+                                 " is already served in this process with another address or auth_file (" +
+                                 s->config_.address + ")");
+      return s;
+    }
+  }
+  auto s = std::make_shared<RtspServer>(config, std::move(log));
+  g_servers[config.port] = s;
+  return s;
+}
+
+ServerStats serverStats(const RtspServer& server)
+{
+  auto& s = const_cast<RtspServer&>(server);
+  std::lock_guard<std::mutex> lock(s.mutex_);
+  return s.stats_;
+}
+
+RtspServer::RtspServer(const ServerConfig& config, RtspMount::LogFn log) : config_(config), log_(std::move(log))
+{
+  std::vector<std::pair<std::string, std::string>> users;
+  if (!config.auth_file.empty())
+    users = readAuthFile(config.auth_file);
+  context_ = g_main_context_new();
+  loop_ = g_main_loop_new(context_, FALSE);
+  server_ = gst_rtsp_server_new();
+  gst_rtsp_server_set_address(server_, config.address.c_str());
+  gst_rtsp_server_set_service(server_, std::to_string(config.port).c_str());
+  if (!users.empty())
+  {
+    auth_ = gst_rtsp_auth_new();
+    gst_rtsp_auth_set_supported_methods(auth_, GST_RTSP_AUTH_DIGEST);
+    for (const auto& u : users)
+    {
+      GstRTSPToken* token = gst_rtsp_token_new(GST_RTSP_TOKEN_MEDIA_FACTORY_ROLE, G_TYPE_STRING, "viewer", nullptr);
+      gst_rtsp_auth_add_digest(auth_, u.first.c_str(), u.second.c_str(), token);
+      gst_rtsp_token_unref(token);
+    }
+    gst_rtsp_server_set_auth(server_, auth_);
+  }
+  GError* err = nullptr;
+  GSource* source = gst_rtsp_server_create_source(server_, nullptr, &err);
+  if (!source)
+  {
+    const std::string why = gerrorText(err);
+    if (auth_)
+      g_object_unref(auth_);
+    g_object_unref(server_);
+    g_main_loop_unref(loop_);
+    g_main_context_unref(context_);
+    throw std::runtime_error("cannot serve RTSP on " + config.address + ":" + std::to_string(config.port) + ": " + why);
+  }
+  source_id_ = g_source_attach(source, context_);
+  g_source_unref(source);
+  GstRTSPSessionPool* pool = gst_rtsp_server_get_session_pool(server_);
+  GSource* watch = gst_rtsp_session_pool_create_watch(pool);
+  pool_watch_id_ = g_source_attach(watch, context_);
+  g_source_unref(watch);
+  g_object_unref(pool);
+  g_signal_connect(server_, "client-connected", G_CALLBACK(onClientConnected), this);
+  thread_ = std::thread(
+      [this]
+      {
+        g_main_context_push_thread_default(context_);
+        g_main_loop_run(loop_);
+        g_main_context_pop_thread_default(context_);
+      });
+}
+
+RtspServer::~RtspServer()
+{
+  {
+    std::lock_guard<std::mutex> lock(g_registry_mutex);
+    auto it = g_servers.find(config_.port);
+    if (it != g_servers.end() && it->second.expired())
+      g_servers.erase(it);
+  }
+  invoke(
+      [this]
+      {
+        // Close every connection, so that no client callback runs after this.
+        gst_rtsp_server_client_filter(
+            server_,
+            [](GstRTSPServer*, GstRTSPClient* c, gpointer)
+            {
+              gst_rtsp_client_close(c);
+              return GST_RTSP_FILTER_REMOVE;
+            },
+            nullptr);
+        GSource* s = g_main_context_find_source_by_id(context_, source_id_);
+        if (s)
+          g_source_destroy(s);
+        s = g_main_context_find_source_by_id(context_, pool_watch_id_);
+        if (s)
+          g_source_destroy(s);
+      });
+  g_main_loop_quit(loop_);
+  if (thread_.joinable())
+    thread_.join();
+  g_signal_handlers_disconnect_by_data(server_, this);
+  if (auth_)
+    g_object_unref(auth_);
+  g_object_unref(server_);
+  g_main_loop_unref(loop_);
+  g_main_context_unref(context_);
+}
+
+void RtspServer::invoke(const std::function<void()>& fn)
+{
+  if (std::this_thread::get_id() == thread_.get_id())
+  {
+    fn();
+    return;
+  }
+  struct Call
+  {
+    const std::function<void()>* fn;
+    std::mutex m;
+    std::condition_variable cv;
+    bool done = false;
+    std::exception_ptr error;
+  } call;
+  call.fn = &fn;
+  g_main_context_invoke(
+      context_,
+      [](gpointer p) -> gboolean
+      {
+        auto* c = static_cast<Call*>(p);
+        try
+        {
+          (*c->fn)();
+        }
+        catch (...)
+        {
+          c->error = std::current_exception();
+        }
+        std::lock_guard<std::mutex> lock(c->m);
+        c->done = true;
+        c->cv.notify_all();
+        return G_SOURCE_REMOVE;
+      },
+      &call);
+  std::unique_lock<std::mutex> lock(call.m);
+  call.cv.wait(lock, [&] { return call.done; });
+  if (call.error)
+    std::rethrow_exception(call.error);
+}
+
+void RtspServer::addMount(const std::string& path, RtspMount::Impl* mount, GstRTSPMediaFactory* factory)
+{
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (mounts_.count(path))
+      throw std::runtime_error("RTSP mount " + path + " on port " + std::to_string(config_.port) +
+                               " is already served by another streamer");
+    mounts_[path] = mount;
+  }
+  GstRTSPMountPoints* mp = gst_rtsp_server_get_mount_points(server_);
+  gst_rtsp_mount_points_add_factory(mp, path.c_str(), factory);  // takes the reference
+  g_object_unref(mp);
+}
+
+void RtspServer::removeMount(const std::string& path)
+{
+  GstRTSPMountPoints* mp = gst_rtsp_server_get_mount_points(server_);
+  gst_rtsp_mount_points_remove_factory(mp, path.c_str());
+  g_object_unref(mp);
+  std::lock_guard<std::mutex> lock(mutex_);
+  mounts_.erase(path);
+}
+
+RtspMount::Impl* RtspServer::mountFor(const std::string& request_path, std::string* mount_path)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  RtspMount::Impl* best = nullptr;
+  std::size_t best_len = 0;
+  for (const auto& m : mounts_)
+  {
+    const std::string& p = m.first;
+    if (request_path.compare(0, p.size(), p) == 0 &&
+        (request_path.size() == p.size() || request_path[p.size()] == '/') && p.size() > best_len)
+    {
+      best = m.second;
+      best_len = p.size();
+      if (mount_path)
+        *mount_path = p;
+    }
+  }
+  return best;
+}
+
+namespace
+{
+RtspServer* serverOf(gpointer p)
+{
+  return static_cast<RtspServer*>(p);
+}
+
+GstRTSPStatusCode admit(GstRTSPClient* client, GstRTSPContext* ctx, gpointer self)
+{
+  RtspServer* s = serverOf(self);
+  RtspMount::Impl* m = s->mountFor(requestPath(ctx), nullptr);
+  if (!m)
+    return GST_RTSP_STS_OK;  // the server answers 404 itself
+  std::unique_lock<std::mutex> lock(m->mutex);
+  if (m->clients.count(client) || static_cast<int>(m->clients.size()) < m->max_clients)
+    return GST_RTSP_STS_OK;
+  ++m->stats.refused;
+  const int n = static_cast<int>(m->clients.size());
+  lock.unlock();
+  m->say(1, "refused a client from " + peerOf(client) + " (503): max_clients " + std::to_string(n) + " already watch");
+  return GST_RTSP_STS_SERVICE_UNAVAILABLE;
+}
+
+void forgetClient(RtspServer* s, GstRTSPClient* client, const std::string& only_path)
+{
+  std::vector<RtspMount::Impl*> mounts;
+  {
+    std::lock_guard<std::mutex> lock(s->mutex_);
+    for (const auto& m : s->mounts_)
+    {
+      if (only_path.empty() || m.first == only_path)
+        mounts.push_back(m.second);
+    }
+  }
+  for (auto* m : mounts)
+  {
+    std::lock_guard<std::mutex> lock(m->mutex);
+    m->clients.erase(client);
+    m->stats.clients = static_cast<int>(m->clients.size());
+  }
+}
+
+}  // namespace
+
+void RtspServer::onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpointer self)
+{
+  RtspServer* s = serverOf(self);
+  {
+    std::lock_guard<std::mutex> lock(s->mutex_);
+    ++s->stats_.connections;
+  }
+  g_signal_connect(client, "pre-describe-request", G_CALLBACK(admit), self);
+  g_signal_connect(client, "pre-setup-request", G_CALLBACK(admit), self);
+  g_signal_connect(client, "setup-request",
+                   G_CALLBACK(+[](GstRTSPClient* c, GstRTSPContext* ctx, gpointer p)
+                              {
+                                RtspServer* srv = serverOf(p);
+                                RtspMount::Impl* m = srv->mountFor(requestPath(ctx), nullptr);
+                                if (!m)
+                                  return;
+                                std::lock_guard<std::mutex> lock(m->mutex);
+                                m->clients.insert(c);
+                                m->stats.clients = static_cast<int>(m->clients.size());
+                              }),
+                   self);
+  g_signal_connect(client, "teardown-request",
+                   G_CALLBACK(+[](GstRTSPClient* c, GstRTSPContext* ctx, gpointer p)
+                              {
+                                RtspServer* srv = serverOf(p);
+                                std::string path;
+                                if (srv->mountFor(requestPath(ctx), &path))
+                                  forgetClient(srv, c, path);
+                              }),
+                   self);
+  g_signal_connect(client, "new-session",
+                   G_CALLBACK(+[](GstRTSPClient* c, GstRTSPSession* session, gpointer p)
+                              {
+                                RtspServer* srv = serverOf(p);
+                                gst_rtsp_session_set_timeout(
+                                    session, static_cast<guint>(std::max(1.0, srv->config_.session_timeout)));
+                                srv->sessions_[c].push_back(GST_RTSP_SESSION(g_object_ref(session)));
+                              }),
+                   self);
+  g_signal_connect(client, "closed",
+                   G_CALLBACK(+[](GstRTSPClient* c, gpointer p)
+                              {
+                                RtspServer* srv = serverOf(p);
+                                forgetClient(srv, c, "");
+                                {
+                                  std::lock_guard<std::mutex> lock(srv->mutex_);
+                                  --srv->stats_.connections;
+                                }
+                                // A client that vanished without TEARDOWN: its sessions go now, not
+                                // at their timeout, so the last one frees the encoder at once.
+                                auto it = srv->sessions_.find(c);
+                                if (it == srv->sessions_.end())
+                                  return;
+                                GstRTSPSessionPool* pool = gst_rtsp_server_get_session_pool(srv->server_);
+                                for (GstRTSPSession* session : it->second)
+                                {
+                                  gst_rtsp_session_pool_remove(pool, session);
+                                  g_object_unref(session);
+                                }
+                                g_object_unref(pool);
+                                srv->sessions_.erase(it);
+                              }),
+                   self);
+  g_signal_connect(
+      client, "send-message",
+      G_CALLBACK(+[](GstRTSPClient* c, GstRTSPContext* ctx, GstRTSPMessage* message, gpointer p)
+                 {
+                   RtspServer* srv = serverOf(p);
+                   if (gst_rtsp_message_get_type(message) != GST_RTSP_MESSAGE_RESPONSE)
+                     return;
+                   GstRTSPStatusCode code = GST_RTSP_STS_OK;
+                   gst_rtsp_message_parse_response(message, &code, nullptr, nullptr);
+                   const std::string path = requestPath(ctx);
+                   if (code == GST_RTSP_STS_UNAUTHORIZED && ctx && ctx->request)
+                   {
+                     gchar* value = nullptr;
+                     if (gst_rtsp_message_get_header(ctx->request, GST_RTSP_HDR_AUTHORIZATION, &value, 0) ==
+                         GST_RTSP_OK)
+                     {
+                       {
+                         std::lock_guard<std::mutex> lock(srv->mutex_);
+                         ++srv->stats_.auth_failures;
+                       }
+                       // The peer and the path only: never the credentials.
+                       if (srv->log_)
+                         srv->log_(1, "rejected wrong credentials from " + peerOf(c) + " for " + path + " (401)");
+                     }
+                   }
+                   else if (code == GST_RTSP_STS_NOT_FOUND)
+                   {
+                     std::lock_guard<std::mutex> lock(srv->mutex_);
+                     ++srv->stats_.not_found;
+                   }
+                 }),
+      self);
+}
+
+// --- a mount ---------------------------------------------------------------------------
+
+std::string RtspMount::Impl::launchString() const
+{
+  const int fps = config.max_fps > 0 ? config.max_fps : 30;
+  const int key_int = std::max(1, static_cast<int>(std::lround(config.keyframe_interval * fps)));
+  std::ostringstream enc;
+  enc << config.encoder << " name=enc";
+  if (config.encoder == "x264enc")
+  {
+    enc << " tune=zerolatency speed-preset=" << config.speed_preset << " bframes=0 b-adapt=false"
+        << " key-int-max=" << key_int << " bitrate=" << config.bitrate << " byte-stream=true"
+        << " vbv-buf-capacity=" << std::max(100, 1000 / fps * 3);
+  }
+  std::ostringstream s;
+  // appsrc: at most one frame waiting for the encoder; a newer frame pushes the older
+  // one out (leaky downstream), it is never queued behind it.
+  s << "( appsrc name=src is-live=true format=time do-timestamp=false block=false max-buffers=1"
+    << " leaky-type=downstream ! videoconvert name=conv ! videoscale ! capsfilter name=size"
+    << " caps=video/x-raw,format=I420 ! " << enc.str()
+    << " ! video/x-h264,stream-format=byte-stream,alignment=au ! rtph264pay name=pay0 pt=96 config-interval=0 )";
+  return s.str();
+}
+
+void RtspMount::Impl::onMediaConfigure(GstRTSPMedia* m)
+{
+  GstElement* element = gst_rtsp_media_get_element(m);
+  GstElement* src = gst_bin_get_by_name(GST_BIN(element), "src");
+  GstElement* encoder = gst_bin_get_by_name(GST_BIN(element), "enc");
+  if (!src || !encoder)
+  {
+    say(2, "the pipeline has no appsrc 'src' or encoder 'enc'");
+    if (src)
+      gst_object_unref(src);
+    if (encoder)
+      gst_object_unref(encoder);
+    gst_object_unref(element);
+    return;
+  }
+  // Settings changed at runtime (dynamic_reconfigure) apply to new media too.
+  if (hasProperty(encoder, "bitrate"))
+    g_object_set(encoder, "bitrate", static_cast<guint>(config.bitrate), nullptr);
+  GstPad* pad = gst_element_get_static_pad(encoder, "src");
+  gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, &Impl::encodedCb, this, nullptr);
+  gst_object_unref(pad);
+  g_signal_connect(m, "unprepared", G_CALLBACK(&Impl::unpreparedCb), this);
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    releaseMediaLocked();
+    media = GST_RTSP_MEDIA(g_object_ref(m));
+    bin = element;
+    appsrc = src;
+    enc = encoder;
+    configured = false;
+    media_encoding.clear();
+    last_pts = GST_CLOCK_TIME_NONE;
+    next_due = 0.0;
+    ++stats.sessions;
+  }
+  say(0, "a client is watching: streaming starts");
+  if (on_active)
+    on_active(true);
+}
+
+void RtspMount::Impl::releaseMediaLocked()
+{
+  if (appsrc)
+    gst_object_unref(appsrc);
+  if (enc)
+    gst_object_unref(enc);
+  if (bin)
+    gst_object_unref(bin);
+  if (media)
+  {
+    g_signal_handlers_disconnect_by_data(media, this);
+    g_object_unref(media);
+  }
+  appsrc = enc = bin = nullptr;
+  media = nullptr;
+}
+
+void RtspMount::Impl::onUnprepared(GstRTSPMedia* m)
+{
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (m != media || dead)
+      return;
+    releaseMediaLocked();
+  }
+  say(0, "no client is watching: streaming stops");
+  if (on_active)
+    on_active(false);
+}
+
+bool RtspMount::Impl::configureForFrame(const RawFrame& f, const EncodingCaps& ec, std::string* why)
+{
+  // The first frame of a media decides its input caps and, for Bayer, the
+  // demosaicing element; nothing has flowed yet, so the pipeline can be relinked.
+  if (std::string(ec.media) == "video/x-bayer")
+  {
+    GstElement* conv = gst_bin_get_by_name(GST_BIN(bin), "conv");
+    GstElement* bayer = gst_element_factory_make("bayer2rgb", nullptr);
+    if (!bayer)
+    {
+      gst_object_unref(conv);
+      *why = "GStreamer's bayer2rgb (gstreamer1.0-plugins-bad) is missing: cannot stream " + f.encoding;
+      return false;
+    }
+    gst_element_unlink(appsrc, conv);
+    gst_bin_add(GST_BIN(bin), bayer);
+    if (!gst_element_link(appsrc, bayer) || !gst_element_link(bayer, conv))
+    {
+      gst_object_unref(conv);
+      *why = "cannot link bayer2rgb into the pipeline";
+      return false;
+    }
+    gst_element_sync_state_with_parent(bayer);
+    gst_object_unref(conv);
+  }
+  // Output size: downscale only, even dimensions, aspect kept when one is 0.
+  int w = config.width, h = config.height;
+  if (w <= 0 && h <= 0)
+  {
+    w = static_cast<int>(f.width);
+    h = static_cast<int>(f.height);
+  }
+  else if (w <= 0)
+    w = static_cast<int>(std::lround(static_cast<double>(h) * f.width / f.height));
+  else if (h <= 0)
+    h = static_cast<int>(std::lround(static_cast<double>(w) * f.height / f.width));
+  w = std::max(2, std::min(w, static_cast<int>(f.width)) & ~1);
+  h = std::max(2, std::min(h, static_cast<int>(f.height)) & ~1);
+  GstElement* size = gst_bin_get_by_name(GST_BIN(bin), "size");
+  GstCaps* out = gst_caps_new_simple("video/x-raw", "format", G_TYPE_STRING, "I420", "width", G_TYPE_INT, w, "height",
+                                     G_TYPE_INT, h, nullptr);
+  g_object_set(size, "caps", out, nullptr);
+  gst_caps_unref(out);
+  gst_object_unref(size);
+  return true;
+}
+
+GstPadProbeReturn RtspMount::Impl::onEncoded(GstPadProbeInfo* info)
+{
+  GstBuffer* buf = GST_PAD_PROBE_INFO_BUFFER(info);
+  if (!buf)
+    return GST_PAD_PROBE_OK;
+  // The stamp rides on the raw buffer as a reference timestamp meta, which the
+  // converters and GstVideoEncoder copy to the access unit (the encoder rebases PTS,
+  // so the PTS cannot be the key).
+  Pending p;
+  GstReferenceTimestampMeta* meta = gst_buffer_get_reference_timestamp_meta(buf, stampCaps());
+  if (meta)
+  {
+    p.pts = 0;
+    p.stamp.stamp_ns = meta->timestamp;
+    p.stamp.sequence = static_cast<std::uint32_t>(meta->duration);
+    std::lock_guard<std::mutex> lock(mutex);
+    for (const auto& e : pending)
+    {
+      if (e.stamp.sequence == p.stamp.sequence && e.stamp.stamp_ns == p.stamp.stamp_ns)
+      {
+        p.pushed = e.pushed;
+        break;
+      }
+    }
+  }
+  GstMapInfo map;
+  if (!gst_buffer_map(buf, &map, GST_MAP_READ))
+    return GST_PAD_PROBE_OK;
+  std::size_t out_size = map.size;
+  if (p.pts != GST_CLOCK_TIME_NONE)
+  {
+    std::vector<std::uint8_t> au = insertStampSei(map.data, map.size, p.stamp);
+    gst_buffer_unmap(buf, &map);
+    out_size = au.size();
+    GstBuffer* nb = gst_buffer_new_allocate(nullptr, au.size(), nullptr);
+    gst_buffer_fill(nb, 0, au.data(), au.size());
+    gst_buffer_copy_into(nb, buf, static_cast<GstBufferCopyFlags>(GST_BUFFER_COPY_FLAGS | GST_BUFFER_COPY_TIMESTAMPS),
+                         0, static_cast<gsize>(-1));
+    gst_buffer_unref(buf);
+    GST_PAD_PROBE_INFO_DATA(info) = nb;
+  }
+  else
+  {
+    gst_buffer_unmap(buf, &map);
+  }
+  const double now = steadyNow();
+  std::lock_guard<std::mutex> lock(mutex);
+  ++stats.frames_encoded;
+  stats.bytes_encoded += out_size;
+  if (p.pts != GST_CLOCK_TIME_NONE && p.pushed > 0.0)
+  {
+    const double dt = now - p.pushed;
+    stats.encode_seconds += dt;
+    ++stats.frames_timed;
+    stats.encode_max = std::max(stats.encode_max, dt);
+  }
+  return GST_PAD_PROBE_OK;
+}
+
+RtspMount::RtspMount(std::shared_ptr<RtspServer> server, const std::string& path, const EncoderConfig& config,
+                     int max_clients, ActiveFn on_active, LogFn log)
+    : impl_(std::make_shared<Impl>())
+{
+  if (path.size() < 2 || path[0] != '/' || path.back() == '/' || path.find("//") != std::string::npos ||
+      path.find_first_of(" \t?#%") != std::string::npos)
+    throw std::runtime_error("bad RTSP mount '" + path + "': expected a path like /front_zoom or /stereo/left");
+  if (config.bitrate < 1 || config.bitrate > 1000000)
+    throw std::runtime_error("bitrate " + std::to_string(config.bitrate) + " kbit/s is out of range 1..1000000");
+  if (config.max_fps < 0 || config.max_fps > 1000)
+    throw std::runtime_error("max_fps " + std::to_string(config.max_fps) + " is out of range 0..1000");
+  if (config.width < 0 || config.height < 0 || config.width > 16384 || config.height > 16384)
+    throw std::runtime_error("width/height must be 0..16384");
+  if (!(config.keyframe_interval > 0.0 && config.keyframe_interval <= 3600.0))
+    throw std::runtime_error("keyframe_interval must be in (0, 3600] s");
+  if (max_clients < 1)
+    throw std::runtime_error("max_clients must be >= 1");
+  GstElementFactory* ef = gst_element_factory_find(config.encoder.c_str());
+  if (!ef)
+    throw std::runtime_error("unknown GStreamer encoder element '" + config.encoder +
+                             "' (gst-inspect-1.0 | grep -i h264 lists this machine's H.264 encoders)");
+  const bool is_encoder = gst_element_factory_list_is_type(ef, GST_ELEMENT_FACTORY_TYPE_ENCODER);
+  gst_object_unref(ef);
+  if (!is_encoder)
+    throw std::runtime_error("GStreamer element '" + config.encoder + "' is not an encoder");
+  Impl& m = *impl_;
+  m.server_ref = server;
+  m.server = server.get();
+  m.path = path;
+  m.config = config;
+  m.max_clients = max_clients;
+  m.on_active = std::move(on_active);
+  m.log = std::move(log);
+  m.stats.bitrate = config.bitrate;
+  m.stats.max_fps = config.max_fps;
+  m.factory = gst_rtsp_media_factory_new();
+  gst_rtsp_media_factory_set_launch(m.factory, m.launchString().c_str());
+  gst_rtsp_media_factory_set_shared(m.factory, TRUE);
+  gst_rtsp_media_factory_set_suspend_mode(m.factory, GST_RTSP_SUSPEND_MODE_NONE);
+  gst_rtsp_media_factory_set_latency(m.factory, 0);
+  if (server->auth_)
+  {
+    gst_rtsp_media_factory_add_role(m.factory, "viewer", GST_RTSP_PERM_MEDIA_FACTORY_ACCESS, G_TYPE_BOOLEAN, TRUE,
+                                    GST_RTSP_PERM_MEDIA_FACTORY_CONSTRUCT, G_TYPE_BOOLEAN, TRUE, nullptr);
+  }
+  g_signal_connect(m.factory, "media-configure", G_CALLBACK(&Impl::mediaConfigureCb), impl_.get());
+  try
+  {
+    g_object_ref(m.factory);  // one for the mount points, one for us
+    server->invoke([&] { server->addMount(path, impl_.get(), m.factory); });
+  }
+  catch (...)
+  {
+    g_signal_handlers_disconnect_by_data(m.factory, impl_.get());
+    g_object_unref(m.factory);
+    g_object_unref(m.factory);
+    throw;
+  }
+}
+
+RtspMount::~RtspMount()
+{
+  Impl& m = *impl_;
+  m.server->invoke(
+      [&]
+      {
+        m.server->removeMount(m.path);
+        g_signal_handlers_disconnect_by_data(m.factory, impl_.get());
+        GstRTSPMedia* media = nullptr;
+        {
+          std::lock_guard<std::mutex> lock(m.mutex);
+          m.dead = true;
+          if (m.media)
+            media = GST_RTSP_MEDIA(g_object_ref(m.media));
+          m.releaseMediaLocked();
+        }
+        if (media)
+        {
+          gst_rtsp_media_unprepare(media);
+          g_object_unref(media);
+        }
+      });
+  g_object_unref(m.factory);
+}
+
+void RtspMount::push(const RawFrame& f)
+{
+  Impl& m = *impl_;
+  const EncodingCaps* ec = findEncoding(f.encoding);
+  std::unique_lock<std::mutex> lock(m.mutex);
+  ++m.stats.frames_in;
+  if (!m.appsrc || m.dead)
+    return;
+  if (!ec)
+  {
+    ++m.stats.frames_rejected;
+    m.stats.last_error = "unsupported encoding '" + f.encoding + "' (supported: " + supportedEncodings() + ")";
+    return;
+  }
+  const std::size_t stride = roundUp4(static_cast<std::size_t>(f.width) * ec->bytes_per_pixel);
+  if (f.width < 2 || f.height < 2 || f.step < f.width * ec->bytes_per_pixel ||
+      f.size < static_cast<std::size_t>(f.step) * f.height)
+  {
+    ++m.stats.frames_rejected;
+    m.stats.last_error = "frame " + std::to_string(f.width) + "x" + std::to_string(f.height) + " step " +
+                         std::to_string(f.step) + " has " + std::to_string(f.size) + " bytes";
+    return;
+  }
+  // max_fps, by capture time (a little early is on time: the source's jitter).
+  const double t = static_cast<double>(f.stamp_ns) * 1e-9;
+  if (m.config.max_fps > 0)
+  {
+    const double period = 1.0 / m.config.max_fps;
+    if (m.next_due > 0.0 && t < m.next_due - 0.25 * period)
+    {
+      ++m.stats.frames_skipped;
+      return;
+    }
+    m.next_due = (m.next_due > 0.0 && t < m.next_due + period) ? m.next_due + period : t + period;
+  }
+  if (!m.configured)
+  {
+    std::string why;
+    if (!m.configureForFrame(f, *ec, &why))
+    {
+      ++m.stats.frames_rejected;
+      m.stats.last_error = why;
+      return;
+    }
+    m.configured = true;
+    m.media_encoding = f.encoding;
+  }
+  else if (f.encoding != m.media_encoding)
+  {
+    ++m.stats.frames_rejected;
+    m.stats.last_error = "the encoding changed from " + m.media_encoding + " to " + f.encoding +
+                         " while streaming: clients must reconnect to see it";
+    return;
+  }
+  if (f.width != m.media_width || f.height != m.media_height)
+  {
+    GstCaps* caps = gst_caps_new_simple(ec->media, "format", G_TYPE_STRING, ec->format, "width", G_TYPE_INT,
+                                        static_cast<int>(f.width), "height", G_TYPE_INT, static_cast<int>(f.height),
+                                        "framerate", GST_TYPE_FRACTION, 0, 1, nullptr);
+    gst_app_src_set_caps(GST_APP_SRC(m.appsrc), caps);
+    gst_caps_unref(caps);
+    m.media_width = f.width;
+    m.media_height = f.height;
+  }
+  m.stats.encoding = f.encoding;
+  m.stats.width = f.width;
+  m.stats.height = f.height;
+  // The frame's own memory, kept alive by its owner: no copy. Rows padded otherwise
+  // than GStreamer's default stride are the one case that is copied.
+  GstBuffer* buf = nullptr;
+  if (f.step == stride && f.owner)
+  {
+    auto* holder = new std::shared_ptr<const void>(f.owner);
+    buf = gst_buffer_new_wrapped_full(GST_MEMORY_FLAG_READONLY, const_cast<std::uint8_t*>(f.data), stride * f.height, 0,
+                                      stride * f.height, holder,
+                                      [](gpointer p) { delete static_cast<std::shared_ptr<const void>*>(p); });
+  }
+  else
+  {
+    buf = gst_buffer_new_allocate(nullptr, stride * f.height, nullptr);
+    GstMapInfo map;
+    gst_buffer_map(buf, &map, GST_MAP_WRITE);
+    const std::size_t row = static_cast<std::size_t>(f.width) * ec->bytes_per_pixel;
+    for (std::uint32_t y = 0; y < f.height; ++y)
+      std::memcpy(map.data + y * stride, f.data + static_cast<std::size_t>(y) * f.step, row);
+    gst_buffer_unmap(buf, &map);
+  }
+  // PTS: the pipeline's running time now (as do-timestamp would), kept unique.
+  GstClockTime pts = 0;
+  GstClock* clock = gst_element_get_clock(m.appsrc);
+  if (clock)
+  {
+    const GstClockTime now = gst_clock_get_time(clock);
+    const GstClockTime base = gst_element_get_base_time(m.appsrc);
+    pts = now > base ? now - base : 0;
+    gst_object_unref(clock);
+  }
+  if (m.last_pts != GST_CLOCK_TIME_NONE && pts <= m.last_pts)
+    pts = m.last_pts + 1;
+  m.last_pts = pts;
+  GST_BUFFER_PTS(buf) = pts;
+  GST_BUFFER_DTS(buf) = pts;
+  gst_buffer_add_reference_timestamp_meta(buf, stampCaps(), f.stamp_ns, m.sequence);
+  Impl::Pending& p = m.pending[m.pending_next];
+  m.pending_next = (m.pending_next + 1) % m.pending.size();
+  p.pts = pts;
+  p.stamp.stamp_ns = f.stamp_ns;
+  p.stamp.sequence = m.sequence++;
+  p.pushed = steadyNow();
+  GstElement* src = GST_ELEMENT(gst_object_ref(m.appsrc));
+  // A frame still waiting for the encoder is pushed out by this one.
+  guint64 waiting = gst_app_src_get_current_level_buffers(GST_APP_SRC(src));
+  if (waiting > 0)
+    ++m.stats.frames_dropped;
+  ++m.stats.frames_pushed;
+  lock.unlock();
+  gst_app_src_push_buffer(GST_APP_SRC(src), buf);  // takes buf
+  gst_object_unref(src);
+}
+
+void RtspMount::setBitrate(int kbps)
+{
+  Impl& m = *impl_;
+  std::lock_guard<std::mutex> lock(m.mutex);
+  m.config.bitrate = kbps;
+  m.stats.bitrate = kbps;
+  if (m.enc && hasProperty(m.enc, "bitrate"))
+    g_object_set(m.enc, "bitrate", static_cast<guint>(kbps), nullptr);
+}
+
+void RtspMount::setMaxFps(int fps)
+{
+  Impl& m = *impl_;
+  std::lock_guard<std::mutex> lock(m.mutex);
+  m.config.max_fps = fps;
+  m.stats.max_fps = fps;
+  m.next_due = 0.0;
+}
+
+bool RtspMount::active() const
+{
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->appsrc != nullptr;
+}
+
+MountStats RtspMount::stats() const
+{
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->stats;
+}
+
+const std::string& RtspMount::path() const
+{
+  return impl_->path;
+}
+
+}  // namespace stream
+}  // namespace servosila_engineer

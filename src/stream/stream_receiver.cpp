@@ -1,0 +1,340 @@
+#include "servosila_engineer/stream/stream_receiver.h"
+
+#include <gst/app/gstappsink.h>
+#include <gst/gst.h>
+
+#include <array>
+#include <chrono>
+#include <condition_variable>
+#include <stdexcept>
+
+#include "servosila_engineer/stream/frame_stamp.h"
+#include "servosila_engineer/stream/rtsp_streamer.h"
+
+namespace servosila_engineer
+{
+namespace stream
+{
+namespace
+{
+std::uint64_t systemNs()
+{
+  return static_cast<std::uint64_t>(
+      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+          .count());
+}
+double steadyNow()
+{
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+}  // namespace
+
+const char* receiverStateName(ReceiverState s)
+{
+  switch (s)
+  {
+    case ReceiverState::kStopped:
+      return "stopped";
+    case ReceiverState::kConnecting:
+      return "connecting";
+    case ReceiverState::kPlaying:
+      return "playing";
+    case ReceiverState::kReconnecting:
+      return "reconnecting";
+  }
+  return "?";
+}
+
+struct StreamReceiver::Impl
+{
+  ReceiverConfig config;
+  FrameFn on_frame;
+  StateFn on_state;
+
+  std::thread thread;
+  std::atomic<bool> running{false};
+  std::mutex wake_mutex;
+  std::condition_variable wake;
+
+  mutable std::mutex mutex;  // state, stats, stamps
+  ReceiverState state = ReceiverState::kStopped;
+  ReceiverStats stats;
+  double last_frame = 0.0;  // steady s
+  bool have_sequence = false;
+  std::uint32_t last_sequence = 0;
+
+  struct Entry
+  {
+    GstClockTime pts = GST_CLOCK_TIME_NONE;
+    FrameStamp stamp;
+    std::size_t bytes = 0;
+    bool has_stamp = false;
+  };
+  std::array<Entry, 64> stamps{};
+  std::size_t stamps_next = 0;
+
+  void setState(ReceiverState s, const std::string& why)
+  {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      if (state == s && why.empty())
+        return;
+      state = s;
+      if (!why.empty())
+        stats.last_error = why;
+    }
+    if (on_state)
+      on_state(s, why);
+  }
+
+  void run();
+  std::string playOnce();  // until an error; returns why it ended
+
+  static GstPadProbeReturn tapCb(GstPad*, GstPadProbeInfo* info, gpointer p)
+  {
+    auto* self = static_cast<Impl*>(p);
+    GstBuffer* buf = GST_PAD_PROBE_INFO_BUFFER(info);
+    if (!buf)
+      return GST_PAD_PROBE_OK;
+    GstMapInfo map;
+    if (!gst_buffer_map(buf, &map, GST_MAP_READ))
+      return GST_PAD_PROBE_OK;
+    Entry e;
+    e.pts = GST_BUFFER_PTS(buf);
+    e.bytes = map.size;
+    e.has_stamp = findStampSei(map.data, map.size, &e.stamp);
+    gst_buffer_unmap(buf, &map);
+    std::lock_guard<std::mutex> lock(self->mutex);
+    self->stamps[self->stamps_next] = e;
+    self->stamps_next = (self->stamps_next + 1) % self->stamps.size();
+    return GST_PAD_PROBE_OK;
+  }
+
+  static GstFlowReturn sampleCb(GstAppSink* sink, gpointer p)
+  {
+    auto* self = static_cast<Impl*>(p);
+    GstSample* sample = gst_app_sink_pull_sample(sink);
+    if (!sample)
+      return GST_FLOW_OK;
+    GstBuffer* buf = gst_sample_get_buffer(sample);
+    GstCaps* caps = gst_sample_get_caps(sample);
+    int w = 0, h = 0;
+    if (caps)
+    {
+      const GstStructure* s = gst_caps_get_structure(caps, 0);
+      gst_structure_get_int(s, "width", &w);
+      gst_structure_get_int(s, "height", &h);
+    }
+    GstMapInfo map;
+    if (buf && w > 0 && h > 0 && gst_buffer_map(buf, &map, GST_MAP_READ))
+    {
+      DecodedFrame f;
+      f.rgb = map.data;
+      f.width = static_cast<std::uint32_t>(w);
+      f.height = static_cast<std::uint32_t>(h);
+      f.step = (static_cast<std::uint32_t>(w) * 3 + 3) & ~3u;  // GStreamer's RGB stride
+      f.decoded_ns = systemNs();
+      const GstClockTime pts = GST_BUFFER_PTS(buf);
+      {
+        std::lock_guard<std::mutex> lock(self->mutex);
+        for (const auto& e : self->stamps)
+        {
+          if (e.pts != pts || pts == GST_CLOCK_TIME_NONE)
+            continue;
+          f.access_unit_bytes += e.bytes;  // an access unit can arrive in more than one buffer
+          if (e.has_stamp)
+          {
+            f.has_stamp = true;
+            f.stamp_ns = e.stamp.stamp_ns;
+            f.sequence = e.stamp.sequence;
+          }
+        }
+        ++self->stats.frames;
+        self->stats.bytes += f.access_unit_bytes;
+        if (!f.has_stamp)
+          ++self->stats.frames_without_stamp;
+        else
+        {
+          if (self->have_sequence && f.sequence != self->last_sequence + 1)
+            ++self->stats.sequence_gaps;
+          self->have_sequence = true;
+          self->last_sequence = f.sequence;
+        }
+        self->last_frame = steadyNow();
+      }
+      if (map.size >= static_cast<std::size_t>(f.step) * f.height)
+      {
+        self->setState(ReceiverState::kPlaying, "");
+        if (self->on_frame)
+          self->on_frame(f);
+      }
+      gst_buffer_unmap(buf, &map);
+    }
+    gst_sample_unref(sample);
+    return GST_FLOW_OK;
+  }
+};
+
+StreamReceiver::StreamReceiver(const ReceiverConfig& config, FrameFn on_frame, StateFn on_state)
+    : impl_(std::make_shared<Impl>())
+{
+  impl_->config = config;
+  impl_->on_frame = std::move(on_frame);
+  impl_->on_state = std::move(on_state);
+}
+
+StreamReceiver::~StreamReceiver()
+{
+  stop();
+}
+
+void StreamReceiver::start()
+{
+  const std::string e = initGStreamer();
+  if (!e.empty())
+    throw std::runtime_error(e);
+  for (const char* element : {"rtspsrc", "rtph264depay", "avdec_h264", "videoconvert", "appsink"})
+  {
+    GstElementFactory* f = gst_element_factory_find(element);
+    if (!f)
+      throw std::runtime_error(std::string("GStreamer element ") + element +
+                               " is missing (Debian: gstreamer1.0-plugins-good, gstreamer1.0-libav)");
+    gst_object_unref(f);
+  }
+  if (impl_->config.url.compare(0, 7, "rtsp://") != 0 && impl_->config.url.compare(0, 8, "rtsps://") != 0)
+    throw std::runtime_error("not an RTSP URL: '" + impl_->config.url + "' (expected rtsp://host:port/mount)");
+  if (impl_->running.exchange(true))
+    return;
+  auto impl = impl_;
+  impl_->thread = std::thread([impl] { impl->run(); });
+}
+
+void StreamReceiver::stop()
+{
+  if (!impl_->running.exchange(false))
+    return;
+  impl_->wake.notify_all();
+  if (impl_->thread.joinable())
+    impl_->thread.join();
+  impl_->setState(ReceiverState::kStopped, "");
+}
+
+ReceiverState StreamReceiver::state() const
+{
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->state;
+}
+
+ReceiverStats StreamReceiver::stats() const
+{
+  std::lock_guard<std::mutex> lock(impl_->mutex);
+  return impl_->stats;
+}
+
+void StreamReceiver::Impl::run()
+{
+  bool first = true;
+  while (running)
+  {
+    setState(first ? ReceiverState::kConnecting : ReceiverState::kReconnecting, "");
+    const std::string why = playOnce();
+    if (!running)
+      break;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      ++stats.reconnects;
+    }
+    first = false;
+    setState(ReceiverState::kReconnecting, why);
+    std::unique_lock<std::mutex> lock(wake_mutex);
+    wake.wait_for(lock, std::chrono::duration<double>(config.reconnect_interval), [this] { return !running; });
+  }
+}
+
+std::string StreamReceiver::Impl::playOnce()
+{
+  const std::string desc =
+      "rtspsrc name=src drop-on-latency=true ! rtph264depay name=depay"
+      " ! video/x-h264,stream-format=byte-stream,alignment=au ! avdec_h264 name=dec max-threads=1 output-corrupt=true"
+      " ! videoconvert ! video/x-raw,format=RGB ! appsink name=sink max-buffers=1 drop=true sync=false";
+  GError* err = nullptr;
+  GstElement* pipeline = gst_parse_launch(desc.c_str(), &err);
+  if (!pipeline)
+  {
+    std::string m = err ? err->message : "?";
+    if (err)
+      g_error_free(err);
+    return "cannot build the pipeline: " + m;
+  }
+  if (err)
+    g_error_free(err);
+  GstElement* src = gst_bin_get_by_name(GST_BIN(pipeline), "src");
+  g_object_set(src, "location", config.url.c_str(), "latency", static_cast<guint>(std::max(0, config.latency_ms)),
+               "tcp-timeout", static_cast<guint64>(std::max(1.0, config.timeout) * 1e6), "protocols",
+               config.tcp ? 4 /* GST_RTSP_LOWER_TRANS_TCP */ : 1 | 4 /* UDP, then TCP */, nullptr);
+  if (!config.user.empty())
+    g_object_set(src, "user-id", config.user.c_str(), "user-pw", config.password.c_str(), nullptr);
+  gst_object_unref(src);
+  GstElement* depay = gst_bin_get_by_name(GST_BIN(pipeline), "depay");
+  GstPad* pad = gst_element_get_static_pad(depay, "src");
+  gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, &Impl::tapCb, this, nullptr);
+  gst_object_unref(pad);
+  gst_object_unref(depay);
+  GstElement* sink = gst_bin_get_by_name(GST_BIN(pipeline), "sink");
+  GstAppSinkCallbacks callbacks{};
+  callbacks.new_sample = &Impl::sampleCb;
+  gst_app_sink_set_callbacks(GST_APP_SINK(sink), &callbacks, this, nullptr);
+  gst_object_unref(sink);
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    have_sequence = false;
+    last_frame = steadyNow();
+  }
+  std::string why;
+  if (gst_element_set_state(pipeline, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE)
+    why = "cannot start playing " + config.url;
+  GstBus* bus = gst_element_get_bus(pipeline);
+  while (running && why.empty())
+  {
+    GstMessage* msg = gst_bus_timed_pop_filtered(bus, 100 * GST_MSECOND,
+                                                 static_cast<GstMessageType>(GST_MESSAGE_ERROR | GST_MESSAGE_EOS));
+    if (msg)
+    {
+      if (GST_MESSAGE_TYPE(msg) == GST_MESSAGE_ERROR)
+      {
+        GError* e = nullptr;
+        gst_message_parse_error(msg, &e, nullptr);
+        why = std::string(e ? e->message : "error");
+        if (e)
+          g_error_free(e);
+      }
+      else
+        why = "end of stream";
+      gst_message_unref(msg);
+      break;
+    }
+    double silent;
+    ReceiverState s;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      silent = steadyNow() - last_frame;
+      s = state;
+    }
+    // Connecting gets longer (the RTSP handshake and the first key frame).
+    const double limit = s == ReceiverState::kPlaying ? config.timeout : std::max(config.timeout, 5.0) * 2.0;
+    if (silent > limit)
+    {
+      char b[96];
+      std::snprintf(b, sizeof b, "no video for %.1f s", silent);
+      why = b;
+    }
+  }
+  gst_object_unref(bus);
+  gst_element_set_state(pipeline, GST_STATE_NULL);
+  gst_object_unref(pipeline);
+  return why;
+}
+
+}  // namespace stream
+}  // namespace servosila_engineer

@@ -18,4 +18,12 @@
          base_class_type="nodelet::Nodelet">
     <description>Gripper poses from camera images: hue segmentation, 7 shape descriptors, the trained MLP (grasp_pose, grasp_descriptors, ~debug_image).</description>
   </class>
+  <class name="servosila_engineer/VideoStreamer" type="servosila_engineer::VideoStreamerNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>A camera's image_raw as H.264 over RTSP (gst-rtsp-server), capture stamps carried per frame, lazy: subscribes only while a client watches.</description>
+  </class>
+  <class name="servosila_engineer/StreamClient" type="servosila_engineer::StreamClientNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>An RTSP camera stream (~url) back into image_raw (rgb8) + camera_info, stamped with the capture time; reconnects by itself.</description>
+  </class>
 </library>

@@ -655,6 +655,7 @@ void RtspMount::Impl::onMediaConfigure(GstRTSPMedia* m)
     enc = encoder;
     configured = false;
     media_encoding.clear();
+    media_width = media_height = 0;  // a new appsrc has no caps yet
     last_pts = GST_CLOCK_TIME_NONE;
     next_due = 0.0;
     ++stats.sessions;

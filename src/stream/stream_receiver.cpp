@@ -189,7 +189,7 @@ StreamReceiver::~StreamReceiver()
   stop();
 }
 
-void StreamReceiver::start()
+void checkReceiverElements()
 {
   const std::string e = initGStreamer();
   if (!e.empty())
@@ -202,6 +202,11 @@ void StreamReceiver::start()
                                " is missing (Debian: gstreamer1.0-plugins-good, gstreamer1.0-libav)");
     gst_object_unref(f);
   }
+}
+
+void StreamReceiver::start()
+{
+  checkReceiverElements();
   if (impl_->config.url.compare(0, 7, "rtsp://") != 0 && impl_->config.url.compare(0, 8, "rtsps://") != 0)
     throw std::runtime_error("not an RTSP URL: '" + impl_->config.url + "' (expected rtsp://host:port/mount)");
   if (impl_->running.exchange(true))

@@ -292,6 +292,15 @@ TEST(RtspStream, CarriesEveryCaptureStampExactlyAndIsLazy)
   // The last client went away: the mount lets the camera go.
   EXPECT_TRUE(waitFor([&] { return cam.deactivations_ == 1; }, 10.0));
   EXPECT_FALSE(mount.active());
+  // A new client later gets a new pipeline.
+  Received again;
+  {
+    StreamReceiver receiver(receiverFor(port, "/front_zoom"), again.fn());
+    receiver.start();
+    EXPECT_TRUE(waitFor([&] { return again.count() >= 5; }, 30.0)) << again.count() << " frames the second time";
+    EXPECT_EQ(cam.activations_, 2);
+  }
+  EXPECT_TRUE(waitFor([&] { return cam.deactivations_ == 2; }, 10.0));
   cam.stop();
   const auto pushed = cam.pushedStamps();
   std::lock_guard<std::mutex> lock(rx.m);

@@ -54,6 +54,10 @@ struct ReceiverStats
   std::string last_error;
 };
 
+/// Throws std::runtime_error naming the first GStreamer element a receiver needs
+/// that this machine lacks (rtspsrc, rtph264depay, avdec_h264, ...).
+void checkReceiverElements();
+
 class StreamReceiver
 {
 public:

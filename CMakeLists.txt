@@ -54,7 +54,7 @@ generate_messages(DEPENDENCIES std_msgs)
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_grasp_ros
-    servosila_engineer_ros
+    servosila_engineer_ros servosila_engineer_stream
   CATKIN_DEPENDS
     camera_info_manager cv_bridge diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs image_transport message_runtime nav_msgs
     nodelet pluginlib
@@ -135,11 +135,14 @@ add_library(servosila_engineer_ros
   src/ros/camera_controls.cpp
   src/ros/camera_driver.cpp
   src/ros/stamp_board.cpp
+  src/ros/stream_client.cpp
   src/ros/teleop_bridge.cpp
+  src/ros/video_streamer.cpp
 )
 target_compile_options(servosila_engineer_ros PRIVATE ${SERVOSILA_WARNINGS})
 add_dependencies(servosila_engineer_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
-target_link_libraries(servosila_engineer_ros servosila_engineer_camera servosila_engineer_core ${catkin_LIBRARIES})
+target_link_libraries(servosila_engineer_ros servosila_engineer_camera servosila_engineer_core servosila_engineer_stream
+  ${catkin_LIBRARIES})
 
 # The grasp pipeline's ROS adapters (sim_camera, grasp_estimator).
 add_library(servosila_engineer_grasp_ros
@@ -155,6 +158,7 @@ add_library(servosila_engineer_nodelets
   src/ros/camera_nodelet.cpp
   src/ros/grasp_nodelets.cpp
   src/ros/image_stats_nodelet.cpp
+  src/ros/stream_nodelets.cpp
   src/ros/teleop_bridge_nodelet.cpp
 )
 target_compile_options(servosila_engineer_nodelets PRIVATE ${SERVOSILA_WARNINGS})
@@ -185,6 +189,13 @@ target_link_libraries(grasp_demo_node servosila_engineer_grasp ${catkin_LIBRARIE
 add_executable(camera_node src/nodes/camera_node.cpp)
 target_link_libraries(camera_node servosila_engineer_ros ${catkin_LIBRARIES})
 
+add_executable(video_streamer_node src/nodes/video_streamer_node.cpp)
+set_target_properties(video_streamer_node PROPERTIES OUTPUT_NAME video_streamer)
+target_link_libraries(video_streamer_node servosila_engineer_ros ${catkin_LIBRARIES})
+add_executable(stream_client_node src/nodes/stream_client_node.cpp)
+set_target_properties(stream_client_node PROPERTIES OUTPUT_NAME stream_client)
+target_link_libraries(stream_client_node servosila_engineer_ros ${catkin_LIBRARIES})
+
 # ROS-free: the V4L2 test machine's frame producer.
 add_executable(v4l2_test_producer src/nodes/v4l2_test_producer_main.cpp)
 target_link_libraries(v4l2_test_producer servosila_engineer_camera)
@@ -196,15 +207,18 @@ target_link_libraries(mock_robot servosila_engineer_core)
 # The operator's GUI: widgets and the driving logic ROS-free (servosila_engineer_gui,
 # tested headless), the ROS side (RosLink) only in the teleop_gui executable.
 add_library(servosila_engineer_gui STATIC
+  src/gui/camera_view.cpp
   src/gui/drive_input.cpp
   src/gui/frame_image.cpp
   src/gui/joystick_widget.cpp
   src/gui/main_window.cpp
+  src/gui/rtsp_feed.cpp
 )
 set_target_properties(servosila_engineer_gui PROPERTIES AUTOMOC ON POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_gui PRIVATE ${SERVOSILA_WARNINGS})
 target_include_directories(servosila_engineer_gui PUBLIC src/gui)
-target_link_libraries(servosila_engineer_gui Qt5::Widgets servosila_engineer_grasp)
+# The views fed over RTSP use the streaming core (ROS-free).
+target_link_libraries(servosila_engineer_gui Qt5::Widgets servosila_engineer_grasp servosila_engineer_stream)
 add_library(servosila_engineer_gui_ros STATIC src/gui/ros_link.cpp)
 set_target_properties(servosila_engineer_gui_ros PROPERTIES AUTOMOC ON POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_gui_ros PRIVATE ${SERVOSILA_WARNINGS})
@@ -241,20 +255,20 @@ target_link_libraries(opencv_camera_baseline servosila_engineer_camera ${OpenCV_
 add_executable(teleop_bench bench/teleop_bench.cpp)
 target_link_libraries(teleop_bench servosila_engineer_core ${catkin_LIBRARIES})
 
-foreach(t camera_node grasp_demo_node grasp_estimator_node mock_robot sim_camera_node square_drive_node teleop_bench teleop_bridge_node
+foreach(t camera_node video_streamer_node stream_client_node grasp_demo_node grasp_estimator_node mock_robot sim_camera_node square_drive_node teleop_bench teleop_bridge_node
     v4l2_test_producer)
   target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
 endforeach()
 
 # --- install --------------------------------------------------------------------------
 install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_grasp_native
-  servosila_engineer_grasp_ros
+  servosila_engineer_grasp_ros servosila_engineer_stream
   servosila_engineer_nodelets servosila_engineer_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS camera_node grasp_bench grasp_demo_node grasp_estimator_node teleop_gui grasp_sim mock_robot opencv_camera_baseline sim_camera_node
+install(TARGETS camera_node video_streamer_node stream_client_node grasp_bench grasp_demo_node grasp_estimator_node teleop_gui grasp_sim mock_robot opencv_camera_baseline sim_camera_node
   square_drive_node teleop_bench teleop_bridge_node
   v4l2_test_producer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
@@ -356,6 +370,15 @@ if(CATKIN_ENABLE_TESTING)
     ${PROJECT_NAME}_generate_messages_cpp)
   target_link_libraries(grasp_sim_rostest servosila_engineer_grasp ${catkin_LIBRARIES})
   add_rostest(test/integration/grasp_sim_nodelet.test DEPENDENCIES grasp_sim_rostest)
+
+  # Camera -> video_streamer -> RTSP -> stream_client, as nodelets and as nodes.
+  add_rostest_gtest(video_stream_rostest test/integration/video_stream_nodelet.test
+    test/integration/video_stream_test.cpp)
+  target_compile_options(video_stream_rostest PRIVATE ${SERVOSILA_WARNINGS})
+  target_compile_definitions(video_stream_rostest PRIVATE SERVOSILA_STREAMER_EXE="$<TARGET_FILE:video_streamer_node>")
+  add_dependencies(video_stream_rostest video_streamer_node stream_client_node camera_node servosila_engineer_nodelets)
+  target_link_libraries(video_stream_rostest ${catkin_LIBRARIES})
+  add_rostest(test/integration/video_stream_node.test DEPENDENCIES video_stream_rostest)
 
   # The GUI's ROS side against the real bridge and mock robot (offscreen Qt).
   add_rostest_gtest(teleop_gui_rostest test/integration/teleop_gui.test test/integration/teleop_gui_rostest.cpp)

@@ -1,6 +1,10 @@
 # The robot's four cameras (launch/cameras.launch loads this file as it is: each
 # <namespace>/driver map holds the private parameters of one servosila_engineer/Camera
 # nodelet; see README.md, "camera"). The devices are launch arguments.
+# Each <namespace>/streamer map holds the private parameters of that camera's
+# servosila_engineer/VideoStreamer (H.264 over RTSP on port 8554, mount = the
+# namespace). The four budgets add up to 4.8 Mbit/s of video (about 5 Mbit/s on the
+# wire): they fit a poor 6 Mbit/s link with room for control and telemetry.
 front_zoom:
   driver:
     camera_name: front_zoom
@@ -13,6 +17,12 @@ front_zoom:
     lazy: true
     time_offset: 0.0
     reconnect_interval: 1.0
+  streamer:
+    bitrate: 2000               # kbit/s
+    max_fps: 25                 # of the camera's 50
+    width: 960                  # downscaled from 1280x720 (height follows: 540)
+    height: 0
+    keyframe_interval: 1.0      # s: a lost frame is repaired within a second
 stereo:
   left:
     driver:
@@ -26,6 +36,10 @@ stereo:
       lazy: true
       time_offset: 0.0
       reconnect_interval: 1.0
+    streamer:
+      bitrate: 1000
+      max_fps: 15
+      keyframe_interval: 1.0
   right:
     driver:
       camera_name: stereo_right
@@ -39,6 +53,10 @@ stereo:
       lazy: true
       time_offset: 0.0
       reconnect_interval: 1.0
+    streamer:
+      bitrate: 1000
+      max_fps: 15
+      keyframe_interval: 1.0
 rear:
   driver:
     camera_name: rear
@@ -51,3 +69,7 @@ rear:
     lazy: true
     time_offset: 0.0
     reconnect_interval: 1.0
+  streamer:
+    bitrate: 800
+    max_fps: 15
+    keyframe_interval: 1.0

@@ -14,11 +14,15 @@
 #include <QSettings>
 #include <QSlider>
 #include <QTableWidget>
+#include <QTimer>
+#include <QUrl>
 #include <QVBoxLayout>
 
 #include <cmath>
+#include <cstdlib>
 
 #include "joystick_widget.h"
+#include "rtsp_feed.h"
 #include "servosila_engineer/gui/frame_image.h"
 
 namespace servosila_engineer
@@ -28,12 +32,45 @@ namespace gui
 namespace
 {
 constexpr double kLinearStep = 0.05, kAngularStep = 0.05;  // slider units
-constexpr double kNoVideoAfter = 2.0;                      // s
 
 const char* const kCameraTopics[] = {"/front_zoom/image_raw", "/stereo/left/image_raw", "/stereo/right/image_raw",
                                      "/rear/image_raw", "/grasp/image_raw"};
+const char* const kCameraNames[kCameraViews] = {"front_zoom", "stereo/left", "stereo/right", "rear"};
+constexpr int kRtspPort = 8554;
+
+// A widget that takes text: a line edit, or an editable combo box (whose line edit
+// hands its focus to the combo box).
+bool takesText(const QWidget* w)
+{
+  if (qobject_cast<const QLineEdit*>(w))
+    return true;
+  const auto* combo = qobject_cast<const QComboBox*>(w);
+  return combo && combo->isEditable();
+}
+
+QString settingsKey(int view, const char* key)
+{
+  return QString("cameras/%1/%2").arg(view + 1).arg(key);
+}
 
 }  // namespace
+
+QString defaultCameraTopic(int view)
+{
+  return kCameraTopics[view];
+}
+
+QString defaultRtspUrl(int view, const QString& host)
+{
+  return QString("rtsp://%1:%2/%3").arg(host).arg(kRtspPort).arg(kCameraNames[view]);
+}
+
+QString rosMasterHost()
+{
+  const char* uri = std::getenv("ROS_MASTER_URI");
+  const QString host = uri ? QUrl(QString::fromUtf8(uri)).host() : QString();
+  return host.isEmpty() ? QString("localhost") : host;
+}
 
 QImage imageFromFrame(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
                       const std::string& encoding, QString* error)
@@ -55,7 +92,8 @@ QImage imageFromFrame(const std::uint8_t* data, std::size_t size, int width, int
   return img;
 }
 
-MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent)
+MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
+    : QMainWindow(parent), rtsp_host_(rtsp_host.isEmpty() ? rosMasterHost() : rtsp_host)
 {
   qRegisterMetaType<MotorRow>();
   qRegisterMetaType<QVector<MotorRow>>();
@@ -93,23 +131,18 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent)
   dl->addWidget(estop_);
   columns->addWidget(driving, 0);
 
-  // Camera and robot state.
+  // The cameras and the robot's state.
   auto* right = new QVBoxLayout();
-  auto* camera = new QGroupBox(tr("Camera"), central);
-  auto* cl = new QVBoxLayout(camera);
-  topic_ = new QComboBox(camera);
-  topic_->setEditable(true);
-  for (const char* t : kCameraTopics)
-    topic_->addItem(t);
-  cl->addWidget(topic_);
-  video_ = new QLabel(camera);
-  video_->setMinimumSize(480, 320);
-  video_->setAlignment(Qt::AlignCenter);
-  video_->setStyleSheet("background: #202020; color: #e04040; font-size: 20pt;");
-  cl->addWidget(video_, 1);
-  video_info_ = new QLabel(camera);
-  cl->addWidget(video_info_);
-  right->addWidget(camera, 2);
+  auto* cameras = new QGroupBox(tr("Cameras (a click or 1-4 enlarges a view; again: all four)"), central);
+  auto* grid = new QGridLayout(cameras);
+  grid->setContentsMargins(4, 4, 4, 4);
+  grid->setSpacing(4);
+  for (int i = 0; i < kCameraViews; ++i)
+  {
+    views_[i] = new CameraView(i, kCameraNames[i], cameras);
+    grid->addWidget(views_[i], i / 2, i % 2);
+  }
+  right->addWidget(cameras, 3);
   auto* robot = new QGroupBox(tr("Robot"), central);
   auto* rl = new QVBoxLayout(robot);
   link_ = new QLabel(robot);
@@ -123,21 +156,63 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent)
   motors_->horizontalHeader()->setSectionResizeMode(QHeaderView::Stretch);
   motors_->horizontalHeader()->setSectionResizeMode(1, QHeaderView::ResizeToContents);
   motors_->verticalHeader()->setDefaultSectionSize(22);
-  motors_->setMinimumHeight(260);
+  motors_->setMinimumHeight(180);
   rl->addWidget(motors_);
   right->addWidget(robot, 1);
   columns->addLayout(right, 1);
   setCentralWidget(central);
 
-  // Settings: limits, topic and geometry survive a restart.
+  // Settings: limits, camera sources and geometry survive a restart.
   QSettings s;
   linear_->setValue(static_cast<int>(std::lround(s.value("limits/linear", 0.5).toDouble() / kLinearStep)));
   angular_->setValue(static_cast<int>(std::lround(s.value("limits/angular", 1.0).toDouble() / kAngularStep)));
-  topic_->setCurrentText(s.value("topics/image", kCameraTopics[0]).toString());
+  for (int i = 0; i < kCameraViews; ++i)
+  {
+    CameraSource src;
+    // The single camera view of earlier versions kept its topic in topics/image.
+    const QVariant old_topic = i == 0 ? s.value("topics/image") : QVariant();
+    src.topic = s.value(settingsKey(i, "topic"), old_topic.isValid() ? old_topic : defaultCameraTopic(i)).toString();
+    src.url = s.value(settingsKey(i, "url"), defaultRtspUrl(i, rtsp_host_)).toString();
+    src.kind = s.value(settingsKey(i, "source"), "topic").toString() == "rtsp" ? CameraSource::Kind::kRtsp
+                                                                               : CameraSource::Kind::kTopic;
+    applySource(i, src, false);
+    CameraView* v = views_[i];
+    connect(v, &CameraView::clicked, this,
+            [this](int view)
+            {
+              toggleEnlarged(view);
+              takeKeyboard();
+            });
+    connect(v->kindBox(), QOverload<int>::of(&QComboBox::currentIndexChanged), this,
+            [this, i](int kind)
+            {
+              if (filling_)
+                return;
+              CameraSource src = sources_[i];
+              src.kind = kind == 1 ? CameraSource::Kind::kRtsp : CameraSource::Kind::kTopic;
+              applySource(i, src, true);
+              takeKeyboard();
+            });
+    QLineEdit* edit = v->sourceEdit()->lineEdit();
+    connect(edit, &QLineEdit::editingFinished, this, [this, i] { commitSourceEditor(i); });
+    // Enter, or a pick from the list: the source is taken and the keys drive again.
+    connect(edit, &QLineEdit::returnPressed, this,
+            [this, i]
+            {
+              commitSourceEditor(i);
+              takeKeyboard();
+            });
+    connect(v->sourceEdit(), QOverload<int>::of(&QComboBox::activated), this,
+            [this, i](int)
+            {
+              commitSourceEditor(i);
+              takeKeyboard();
+            });
+  }
   if (s.contains("window/geometry"))
     restoreGeometry(s.value("window/geometry").toByteArray());
   else
-    resize(1180, 860);
+    resize(1280, 900);
 
   const auto limits_changed = [this]
   {
@@ -159,27 +234,23 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent)
               drive_->emergencyStop(now());
             updateEstop();
           });
-  connect(topic_, &QComboBox::currentTextChanged, this,
-          [this](const QString& t)
-          {
-            last_frame_wall_ = -1.0;
-            emit imageTopicChanged(t);
-            updateVideoState();
-          });
   connect(&tick_, &QTimer::timeout, this, [this] { drive_->tick(now()); });
   tick_.start(20);
   connect(&video_timer_, &QTimer::timeout, this,
           [this]
           {
-            updateVideoState();
+            for (CameraView* v : views_)
+              v->updateState();
             if (last_link_wall_ >= 0.0 && now() - last_link_wall_ > 3.0)
               showLink(false, tr("no diagnostics from the bridge for 3 s"));
           });
   video_timer_.start(200);
-  // Keys reach the window whichever child has the focus.
+  // Keys reach the window whichever child has the focus, and the window itself takes
+  // the focus (not an editor), so that the keys drive from the start.
   qApp->installEventFilter(this);
+  setFocusPolicy(Qt::StrongFocus);
+  setFocus(Qt::OtherFocusReason);
   updateEstop();
-  updateVideoState();
   link_->setText(tr("link: unknown (no diagnostics from the bridge yet)"));
   link_->setStyleSheet("background: #808080; color: white; padding: 4px;");
   commanded_->setText(QString::asprintf("commanded: %+.2f m/s, %+.2f rad/s", 0.0, 0.0));
@@ -188,11 +259,116 @@ MainWindow::MainWindow(QWidget* parent) : QMainWindow(parent)
 MainWindow::~MainWindow()
 {
   qApp->removeEventFilter(this);
+  for (auto& f : feeds_)
+    f.reset();
+  joinRetiredFeeds();
 }
 
-QString MainWindow::imageTopic() const
+QString MainWindow::imageTopic(int view) const
 {
-  return topic_->currentText();
+  return sources_[view].kind == CameraSource::Kind::kTopic ? sources_[view].topic.trimmed() : QString();
+}
+
+void MainWindow::setCameraSource(int view, const CameraSource& source)
+{
+  applySource(view, source, true);
+}
+
+void MainWindow::applySource(int view, const CameraSource& source, bool save)
+{
+  const bool rtsp = source.kind == CameraSource::Kind::kRtsp;
+  const bool same = sources_[view] == source && (!rtsp || feeds_[view]);
+  const QString old_topic = imageTopic(view);
+  sources_[view] = source;
+  if (save)
+  {
+    QSettings s;
+    s.setValue(settingsKey(view, "source"), rtsp ? "rtsp" : "topic");
+    s.setValue(settingsKey(view, "topic"), source.topic);
+    s.setValue(settingsKey(view, "url"), source.url);
+  }
+  fillSourceEditor(view);
+  if (same)
+    return;
+  CameraView* v = views_[view];
+  feeds_[view].reset();  // an RTSP receiver stops in the background (rtsp_feed.h)
+  v->reset(rtsp ? displayUrl(source.url) : source.topic);
+  if (rtsp)
+  {
+    feeds_[view].reset(new RtspFeed(
+        source.url, v, [v](const ViewFrame& f) { v->showFrame(f); },
+        [v](FeedState st, const QString& why) { v->setFeedState(st, why); }));
+    v->setFeedState(FeedState::kConnecting, QString());
+    feeds_[view]->start();
+  }
+  if (imageTopic(view) != old_topic)
+    emit imageTopicChanged(view, imageTopic(view));
+}
+
+void MainWindow::fillSourceEditor(int view)
+{
+  CameraView* v = views_[view];
+  const CameraSource& src = sources_[view];
+  const bool rtsp = src.kind == CameraSource::Kind::kRtsp;
+  filling_ = true;
+  v->kindBox()->setCurrentIndex(rtsp ? 1 : 0);
+  QComboBox* edit = v->sourceEdit();
+  edit->clear();
+  if (rtsp)
+    for (int i = 0; i < kCameraViews; ++i)
+      edit->addItem(defaultRtspUrl(i, rtsp_host_));
+  else
+    for (const char* t : kCameraTopics)
+      edit->addItem(t);
+  edit->setCurrentText(rtsp ? src.url : src.topic);
+  edit->lineEdit()->setCursorPosition(0);  // the start of a long URL shows
+  edit->setToolTip(rtsp ? tr("RTSP URL (over the wireless link), e.g. %1").arg(defaultRtspUrl(view, rtsp_host_))
+                        : tr("sensor_msgs/Image topic (same machine or wired)"));
+  filling_ = false;
+}
+
+void MainWindow::commitSourceEditor(int view)
+{
+  if (filling_)
+    return;
+  CameraSource src = sources_[view];
+  const QString text = views_[view]->sourceEdit()->currentText().trimmed();
+  QString& field = src.kind == CameraSource::Kind::kRtsp ? src.url : src.topic;
+  if (text == field)
+    return;
+  field = text;
+  applySource(view, src, true);
+}
+
+void MainWindow::toggleEnlarged(int view)
+{
+  if (view < 0 || view >= kCameraViews)
+    return;
+  enlarged_ = enlarged_ == view ? -1 : view;
+  for (int i = 0; i < kCameraViews; ++i)
+    views_[i]->setVisible(enlarged_ < 0 || enlarged_ == i);
+}
+
+void MainWindow::takeKeyboard()
+{
+  QWidget* f = QApplication::focusWidget();
+  if (!f || f == this || isAncestorOf(f))
+    setFocus(Qt::OtherFocusReason);
+}
+
+void MainWindow::showEvent(QShowEvent* event)
+{
+  QMainWindow::showEvent(event);
+  // No click needed before the keys drive: the window asks to be the active one
+  // and keeps the keyboard for itself, whatever child would take it first.
+  activateWindow();
+  takeKeyboard();
+  QTimer::singleShot(0, this,
+                     [this]
+                     {
+                       if (takesText(QApplication::focusWidget()) || !QApplication::focusWidget())
+                         setFocus(Qt::OtherFocusReason);
+                     });
 }
 
 double MainWindow::now() const
@@ -232,13 +408,13 @@ bool MainWindow::handleKey(QKeyEvent* e, bool down)
     }
     return true;
   }
-  // While typing a topic, letters and arrows are text.
-  if (qobject_cast<QLineEdit*>(QApplication::focusWidget()))
+  // While typing a topic or a URL, letters, digits and arrows are text.
+  if (takesText(QApplication::focusWidget()))
     return false;
   if (e->isAutoRepeat())
     return e->key() == Qt::Key_W || e->key() == Qt::Key_S || e->key() == Qt::Key_A || e->key() == Qt::Key_D ||
            e->key() == Qt::Key_Up || e->key() == Qt::Key_Down || e->key() == Qt::Key_Left ||
-           e->key() == Qt::Key_Right || e->key() == Qt::Key_Space;
+           e->key() == Qt::Key_Right || e->key() == Qt::Key_Space || (e->key() >= Qt::Key_1 && e->key() <= Qt::Key_4);
   DriveKey k;
   switch (e->key())
   {
@@ -261,6 +437,13 @@ bool MainWindow::handleKey(QKeyEvent* e, bool down)
     case Qt::Key_Space:
       if (down)
         drive_->stop(now());
+      return true;
+    case Qt::Key_1:
+    case Qt::Key_2:
+    case Qt::Key_3:
+    case Qt::Key_4:
+      if (down)
+        toggleEnlarged(e->key() - Qt::Key_1);
       return true;
     default:
       return false;
@@ -287,44 +470,21 @@ void MainWindow::closeEvent(QCloseEvent* event)
   QSettings s;
   s.setValue("limits/linear", drive_->maxLinear());
   s.setValue("limits/angular", drive_->maxAngular());
-  s.setValue("topics/image", topic_->currentText());
+  for (int i = 0; i < kCameraViews; ++i)
+  {
+    s.setValue(settingsKey(i, "source"), sources_[i].kind == CameraSource::Kind::kRtsp ? "rtsp" : "topic");
+    s.setValue(settingsKey(i, "topic"), sources_[i].topic);
+    s.setValue(settingsKey(i, "url"), sources_[i].url);
+  }
   s.setValue("window/geometry", saveGeometry());
   QMainWindow::closeEvent(event);
 }
 
-void MainWindow::showFrame(const QImage& image, double stamp, double ros_now, const QString& encoding,
-                           const QString& error)
+void MainWindow::showTopicFrame(int view, const ViewFrame& frame)
 {
-  const double t = now();
-  if (!error.isEmpty())
-  {
-    video_->setText(tr("cannot show: %1").arg(error));
-    return;
-  }
-  if (last_frame_wall_ >= 0.0 && t > last_frame_wall_)
-    fps_ = fps_ > 0.0 ? 0.8 * fps_ + 0.2 / (t - last_frame_wall_) : 1.0 / (t - last_frame_wall_);
-  last_frame_wall_ = t;
-  last_frame_age_ = stamp > 0.0 ? ros_now - stamp : 0.0;
-  last_encoding_ = encoding;
-  video_->setPixmap(QPixmap::fromImage(image).scaled(video_->size(), Qt::KeepAspectRatio, Qt::FastTransformation));
-  updateVideoState();
-}
-
-void MainWindow::updateVideoState()
-{
-  const double t = now();
-  if (last_frame_wall_ < 0.0 || t - last_frame_wall_ > kNoVideoAfter)
-  {
-    video_->setPixmap(QPixmap());
-    video_->setText(tr("no video"));
-    video_info_->setText(last_frame_wall_ < 0.0 ? tr("no frame yet on %1").arg(topic_->currentText())
-                                                : tr("no frame for %1 s").arg(t - last_frame_wall_, 0, 'f', 1));
-    fps_ = 0.0;
-    return;
-  }
-  video_info_->setText(QString::asprintf("%.1f fps, frame age %.0f ms, %s", fps_,
-                                         1e3 * (last_frame_age_ + (t - last_frame_wall_)),
-                                         last_encoding_.toUtf8().constData()));
+  if (view < 0 || view >= kCameraViews || sources_[view].kind != CameraSource::Kind::kTopic)
+    return;  // a frame of a topic this view has left
+  views_[view]->showFrame(frame);
 }
 
 void MainWindow::showTelemetry(const QVector<MotorRow>& rows)

@@ -1,7 +1,9 @@
-// The operator's window: driving (joystick, keys, speed limits, e-stop), one camera
-// view, the motor table and the bridge's link state. ROS-free: commands leave through
-// a signal, and ROS data arrive through slots (RosLink connects both, queued, from its
-// own thread), so nothing here waits on the network.
+// The operator's window: driving (joystick, keys, speed limits, e-stop), the four
+// cameras in a 2x2 grid (a click or the keys 1-4 enlarge a view, and again restore
+// the grid), the motor table and the bridge's link state. ROS-free: commands and
+// topic choices leave through signals, and ROS data arrive through slots (RosLink
+// connects both, queued, from its own thread); a view fed over RTSP has its
+// receiver in GStreamer's threads (RtspFeed). Nothing here waits on the network.
 #pragma once
 
 #include <QElapsedTimer>
@@ -12,8 +14,10 @@
 #include <QTimer>
 #include <QVector>
 
+#include <array>
 #include <memory>
 
+#include "camera_view.h"
 #include "servosila_engineer/gui/drive_input.h"
 
 class QComboBox;
@@ -27,6 +31,7 @@ namespace servosila_engineer
 namespace gui
 {
 class JoystickWidget;
+class RtspFeed;
 
 /// One row of the motor table (a MotorState of the telemetry message).
 struct MotorRow
@@ -43,17 +48,33 @@ struct MotorRow
 QImage imageFromFrame(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
                       const std::string& encoding, QString* error);
 
+/// The camera views' default topics and RTSP mounts, in grid order.
+constexpr int kCameraViews = 4;
+QString defaultCameraTopic(int view);
+QString defaultRtspUrl(int view, const QString& host);
+/// The host of ROS_MASTER_URI ("localhost" without one).
+QString rosMasterHost();
+
 class MainWindow : public QMainWindow
 {
   Q_OBJECT
 public:
-  explicit MainWindow(QWidget* parent = nullptr);
+  /// rtsp_host: the default RTSP URLs' host ("" = the ROS master's, from ROS_MASTER_URI).
+  explicit MainWindow(QWidget* parent = nullptr, const QString& rtsp_host = QString());
   ~MainWindow() override;
 
   DriveInput& drive() { return *drive_; }
-  QString imageTopic() const;
+  /// The topic a view shows; "" if it is fed over RTSP.
+  QString imageTopic(int view) const;
+  CameraSource cameraSource(int view) const { return sources_[view]; }
+  /// Feeds a view from this source (and keeps it in QSettings).
+  void setCameraSource(int view, const CameraSource& source);
+  CameraView* cameraView(int view) const { return views_[view]; }
+  /// The view shown alone, or -1 for the grid.
+  int enlargedView() const { return enlarged_; }
+  /// Shows this view alone, or the grid again if it is the one enlarged.
+  void toggleEnlarged(int view);
   JoystickWidget* joystick() const { return joystick_; }
-  QLabel* videoLabel() const { return video_; }
   QPushButton* estopButton() const { return estop_; }
   QSlider* linearSlider() const { return linear_; }
   QTableWidget* motorTable() const { return motors_; }
@@ -62,11 +83,12 @@ public:
 signals:
   /// A cmd_vel to publish (m/s, rad/s).
   void velocityCommanded(double linear, double angular);
-  void imageTopicChanged(const QString& topic);
+  /// The topic to subscribe for a view; "" to unsubscribe (the view went to RTSP).
+  void imageTopicChanged(int view, const QString& topic);
 
 public slots:
-  /// A frame of the selected topic: stamp in seconds (ROS time), its age is shown.
-  void showFrame(const QImage& image, double stamp, double now, const QString& encoding, const QString& error);
+  /// A frame of a view's topic (converted by RosLink).
+  void showTopicFrame(int view, const servosila_engineer::gui::ViewFrame& frame);
   void showTelemetry(const QVector<servosila_engineer::gui::MotorRow>& rows);
   /// The bridge's link from /diagnostics.
   void showLink(bool up, const QString& message);
@@ -74,13 +96,17 @@ public slots:
 protected:
   bool eventFilter(QObject* watched, QEvent* event) override;
   void closeEvent(QCloseEvent* event) override;
+  void showEvent(QShowEvent* event) override;
 
 private:
   double now() const;
   void publish(const Velocity& v);
   void updateEstop();
-  void updateVideoState();
   bool handleKey(QKeyEvent* e, bool down);
+  void applySource(int view, const CameraSource& source, bool save);
+  void fillSourceEditor(int view);
+  void commitSourceEditor(int view);
+  void takeKeyboard();
 
   std::unique_ptr<DriveInput> drive_;
   QElapsedTimer clock_;
@@ -89,11 +115,14 @@ private:
   QSlider *linear_ = nullptr, *angular_ = nullptr;
   QLabel *linear_value_ = nullptr, *angular_value_ = nullptr, *commanded_ = nullptr;
   QPushButton* estop_ = nullptr;
-  QComboBox* topic_ = nullptr;
-  QLabel *video_ = nullptr, *video_info_ = nullptr, *link_ = nullptr;
+  QLabel* link_ = nullptr;
   QTableWidget* motors_ = nullptr;
-  double last_frame_wall_ = -1.0, last_frame_age_ = 0.0, fps_ = 0.0;
-  QString last_encoding_;
+  std::array<CameraView*, kCameraViews> views_{};
+  std::array<CameraSource, kCameraViews> sources_;
+  std::array<std::unique_ptr<RtspFeed>, kCameraViews> feeds_;
+  QString rtsp_host_;
+  int enlarged_ = -1;
+  bool filling_ = false;  // the editors are being set, not edited
   double last_link_wall_ = -1.0;
   bool link_up_ = false;
 };

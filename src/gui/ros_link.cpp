@@ -1,6 +1,7 @@
 #include "ros_link.h"
 
 #include <geometry_msgs/Twist.h>
+#include <ros/serialization.h>
 
 #include "servosila_engineer/protocol/packets.h"
 
@@ -11,6 +12,7 @@ namespace gui
 RosLink::RosLink(const QString& cmd_vel_topic, const QString& telemetry_topic, QObject* parent)
     : QObject(parent), cmd_vel_topic_(cmd_vel_topic), telemetry_topic_(telemetry_topic)
 {
+  qRegisterMetaType<ViewFrame>();
 }
 
 void RosLink::start()
@@ -28,24 +30,39 @@ void RosLink::publishVelocity(double linear, double angular)
   cmd_pub_.publish(t);
 }
 
-void RosLink::subscribeImage(const QString& topic)
+void RosLink::subscribeImage(int view, const QString& topic)
 {
+  if (view < 0 || view >= kCameraViews)
+    return;
   std::lock_guard<std::mutex> l(mutex_);
-  image_sub_.shutdown();
-  frame_pending_ = false;
+  View& v = views_[view];
+  v.sub.shutdown();
+  v.pending = false;
+  v.frames = 0;
+  v.bytes = 0;
   if (!topic.trimmed().isEmpty())
-    image_sub_ = nh_.subscribe(topic.trimmed().toStdString(), 1, &RosLink::onImage, this);
+    v.sub = nh_.subscribe<sensor_msgs::Image>(topic.trimmed().toStdString(), 1,
+                                              [this, view](const sensor_msgs::ImageConstPtr& m) { onImage(view, m); });
 }
 
-void RosLink::onImage(const sensor_msgs::ImageConstPtr& msg)
+void RosLink::onImage(int view, const sensor_msgs::ImageConstPtr& msg)
 {
-  if (frame_pending_.exchange(true))
+  View& v = views_[view];
+  ++v.frames;
+  v.bytes += static_cast<std::int64_t>(ros::serialization::serializationLength(*msg));
+  if (v.pending.exchange(true))
     return;  // the widgets are behind: this one is dropped, the next will do
-  QString error;
-  const QImage img = imageFromFrame(msg->data.data(), msg->data.size(), static_cast<int>(msg->width),
-                                    static_cast<int>(msg->height), msg->step, msg->encoding, &error);
-  emit frameReady(img, msg->header.stamp.toSec(), ros::Time::now().toSec(), QString::fromStdString(msg->encoding),
-                  error);
+  ViewFrame f;
+  f.image = imageFromFrame(msg->data.data(), msg->data.size(), static_cast<int>(msg->width),
+                           static_cast<int>(msg->height), msg->step, msg->encoding, &f.error);
+  f.has_stamp = !msg->header.stamp.isZero();
+  if (f.has_stamp)
+    f.age_at_convert = (ros::Time::now() - msg->header.stamp).toSec();
+  f.converted_ns = steadyNs();
+  f.frames = v.frames.exchange(0);
+  f.bytes = v.bytes.exchange(0);
+  f.encoding = QString::fromStdString(msg->encoding);
+  emit frameReady(view, f);
 }
 
 void RosLink::onTelemetry(const servosila_engineer::Telemetry::ConstPtr& msg)
@@ -88,15 +105,17 @@ void connectWindow(MainWindow* window, RosLink* link)
   QObject::connect(window, &MainWindow::velocityCommanded, link, &RosLink::publishVelocity);
   QObject::connect(window, &MainWindow::imageTopicChanged, link, &RosLink::subscribeImage);
   QObject::connect(link, &RosLink::frameReady, window,
-                   [window, link](const QImage& img, double stamp, double now, const QString& enc, const QString& err)
+                   [window, link](int view, const ViewFrame& f)
                    {
-                     window->showFrame(img, stamp, now, enc, err);
-                     link->frameShown();
+                     window->showTopicFrame(view, f);
+                     link->frameShown(view);
                    });
   QObject::connect(link, &RosLink::telemetryReady, window, &MainWindow::showTelemetry);
   QObject::connect(link, &RosLink::linkReady, window, &MainWindow::showLink);
   QMetaObject::invokeMethod(link, "start", Qt::QueuedConnection);
-  QMetaObject::invokeMethod(link, "subscribeImage", Qt::QueuedConnection, Q_ARG(QString, window->imageTopic()));
+  for (int i = 0; i < kCameraViews; ++i)
+    QMetaObject::invokeMethod(link, "subscribeImage", Qt::QueuedConnection, Q_ARG(int, i),
+                              Q_ARG(QString, window->imageTopic(i)));
 }
 
 }  // namespace gui

@@ -1,9 +1,10 @@
 // The GUI's ROS side. It lives in its own QThread, with an AsyncSpinner for the
 // callbacks, so that the widget thread never waits on the network:
 //  - publishVelocity (a queued slot) publishes cmd_vel;
-//  - subscribeImage (a queued slot) subscribes any sensor_msgs/Image topic; frames are
-//    converted off the widget thread, and a frame is dropped while the previous one
-//    is still waiting to be shown;
+//  - subscribeImage (a queued slot) subscribes any sensor_msgs/Image topic for one of
+//    the window's camera views; frames are converted off the widget thread, and for
+//    each view a frame is dropped while the previous one is still waiting to be shown
+//    (its bytes still count for the view's bitrate);
 //  - telemetry and /diagnostics (the bridge's "link" status) become signals.
 // Every signal crosses to the widgets queued.
 #pragma once
@@ -15,6 +16,7 @@
 #include <QString>
 #include <QVector>
 
+#include <array>
 #include <atomic>
 #include <mutex>
 
@@ -37,30 +39,38 @@ public:
 public slots:
   void start();  // advertise and subscribe (in the link's thread)
   void publishVelocity(double linear, double angular);
-  void subscribeImage(const QString& topic);
-  /// The widgets showed the last frame: the next may come.
-  void frameShown() { frame_pending_ = false; }
+  /// The topic of a camera view ("" unsubscribes).
+  void subscribeImage(int view, const QString& topic);
+  /// The widgets showed the view's last frame: the next may come.
+  void frameShown(int view) { views_[view].pending = false; }
 
 signals:
-  void frameReady(const QImage& image, double stamp, double now, const QString& encoding, const QString& error);
+  void frameReady(int view, const servosila_engineer::gui::ViewFrame& frame);
   void telemetryReady(const QVector<servosila_engineer::gui::MotorRow>& rows);
   void linkReady(bool up, const QString& message);
 
 private:
-  void onImage(const sensor_msgs::ImageConstPtr& msg);
+  void onImage(int view, const sensor_msgs::ImageConstPtr& msg);
   void onTelemetry(const servosila_engineer::Telemetry::ConstPtr& msg);
   void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg);
 
   QString cmd_vel_topic_, telemetry_topic_;
-  std::mutex mutex_;  // image_sub_ against the callbacks
+  struct View
+  {
+    ros::Subscriber sub;
+    std::atomic<bool> pending{false};
+    std::atomic<int> frames{0};
+    std::atomic<std::int64_t> bytes{0};  // since the last frame sent
+  };
+  std::mutex mutex_;  // the image subscribers
   ros::NodeHandle nh_;
   ros::Publisher cmd_pub_;
-  ros::Subscriber image_sub_, telemetry_sub_, diag_sub_;
-  std::atomic<bool> frame_pending_{false};
+  ros::Subscriber telemetry_sub_, diag_sub_;
+  std::array<View, kCameraViews> views_;
 };
 
 /// Connects a window and a link (already in its thread) both ways, queued: commands
-/// and topic changes to the link, frames, telemetry and link states to the window.
+/// and the views' topics to the link, frames, telemetry and link states to the window.
 void connectWindow(MainWindow* window, RosLink* link);
 
 }  // namespace gui

@@ -1,6 +1,7 @@
 // teleop_gui: the operator's Qt window (MainWindow) with its ROS side (RosLink) in a
 // thread of its own. Parameters: ~cmd_vel_topic (cmd_vel), ~telemetry_topic
-// (telemetry); the camera topic and the limits are the window's (QSettings).
+// (telemetry); the four camera views' sources (topics or RTSP URLs, whose default host
+// is the ROS master's) and the limits are the window's (QSettings).
 // --screenshot FILE [--after S]: save the window to FILE after S seconds (5) and quit.
 #include <ros/ros.h>
 
@@ -39,7 +40,7 @@ int main(int argc, char** argv)
   ros::AsyncSpinner spinner(2);
   spinner.start();
 
-  g::MainWindow window;
+  g::MainWindow window(nullptr, QString::fromStdString(ros::master::getHost()));
   QThread ros_thread;
   auto* link = new g::RosLink(cmd_vel, telemetry);
   link->moveToThread(&ros_thread);

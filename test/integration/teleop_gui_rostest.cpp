@@ -2,13 +2,14 @@
 // offscreen platform, against the real teleop bridge and mock robot over UDP and
 // sim_camera's images (test/integration/teleop_gui.test). QTest presses the keys; the
 // test reads what arrives on /cmd_vel, and what the window shows of telemetry, link
-// and camera.
+// and cameras (sim_camera's topic in two of the four views).
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
 #include <QApplication>
 #include <QComboBox>
 #include <QLabel>
+#include <QLineEdit>
 #include <QPushButton>
 #include <QTableWidget>
 #include <QTest>
@@ -151,12 +152,24 @@ TEST_F(TeleopGuiRos, TelemetryLinkAndCameraReachTheWindow)
   // The bridge's diagnostics: link up.
   EXPECT_TRUE(waitQt([&] { return window_->linkLabel()->text().startsWith("link: UP"); }, 10.0))
       << window_->linkLabel()->text().toStdString();
-  // A camera topic typed in: sim_camera's image.
-  QComboBox* topic = window_->findChild<QComboBox*>();
-  ASSERT_NE(topic, nullptr);
-  topic->setCurrentText("/grasp/image_raw");
-  EXPECT_TRUE(waitQt([&] { return !window_->videoLabel()->pixmap(Qt::ReturnByValue).isNull(); }, 15.0))
-      << window_->videoLabel()->text().toStdString();
+  // A camera topic typed into view 1, and the same topic chosen for view 4: both
+  // show sim_camera's image, with their figures (the bytes of the messages).
+  CameraView* v = window_->cameraView(0);
+  v->sourceEdit()->setCurrentText("/grasp/image_raw");
+  QTest::keyClick(v->sourceEdit()->lineEdit(), Qt::Key_Return);
+  EXPECT_EQ(window_->imageTopic(0), "/grasp/image_raw");
+  CameraSource rear = window_->cameraSource(3);
+  rear.topic = "/grasp/image_raw";
+  window_->setCameraSource(3, rear);
+  for (CameraView* view : {v, window_->cameraView(3)})
+  {
+    EXPECT_TRUE(
+        waitQt([&] { return !view->pictureLabel()->pixmap(Qt::ReturnByValue).isNull() && view->fps() > 0.0; }, 15.0))
+        << view->index() << ": " << view->statusText().toStdString();
+    EXPECT_GT(view->kbps(), 0.0);
+    EXPECT_TRUE(view->infoLabel()->text().contains("fps")) << view->infoLabel()->text().toStdString();
+  }
+  EXPECT_EQ(window_->cameraView(1)->statusText(), "no video") << "no stereo camera in this test";
 }
 
 int main(int argc, char** argv)

@@ -1,23 +1,39 @@
 // The operator's window, headless (Qt's offscreen platform), without ROS: QTest drives
 // the keys, the joystick, the sliders and the e-stop, and the test records the Twists
 // the window asks to publish, with their times. Also: every camera encoding shown
-// correctly (a pixel check), "no video" after 2 s, and the motor table.
+// correctly (a pixel check), "no video" after 2 s, and the motor table; the four
+// camera views (the grid, enlarging by key and click, their sources in QSettings),
+// a view fed by a real RTSP mount on loopback (the streaming core's server) and one
+// whose server is absent; and the keys driving right after start-up, without a click.
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <QApplication>
+#include <QComboBox>
 #include <QElapsedTimer>
 #include <QLabel>
+#include <QLineEdit>
 #include <QPushButton>
 #include <QSettings>
 #include <QSlider>
 #include <QTableWidget>
 #include <QTest>
 
+#include <atomic>
+#include <chrono>
 #include <cstdlib>
+#include <thread>
 #include <vector>
 
+#include "camera_view.h"
 #include "joystick_widget.h"
 #include "main_window.h"
+#include "rtsp_feed.h"
+#include "servosila_engineer/stream/rtsp_streamer.h"
+#include "servosila_engineer/stream/stream_receiver.h"
 
 using namespace servosila_engineer::gui;
 
@@ -229,20 +245,42 @@ TEST_F(TeleopGui, CameraViewShowsEveryEncodingRightAndSaysNoVideo)
   EXPECT_TRUE(imageFromFrame(junk, 8, 4, 2, 4, "32FC1", &error).isNull());
   EXPECT_TRUE(error.contains("32FC1")) << error.toStdString();
 
-  // The window shows a frame with its rate and age, and "no video" 2 s after the last.
+  // A view shows a frame with its rate and latency, and "no video" 2 s after the last.
   QImage red(64, 48, QImage::Format_RGB888);
   red.fill(QColor(220, 10, 10));
   for (int i = 0; i < 5; ++i)
   {
-    window->showFrame(red, 100.0, 100.05, "rgb8", "");
+    ViewFrame f;
+    f.image = red;
+    f.has_stamp = true;
+    f.age_at_convert = 0.05;
+    f.converted_ns = steadyNs();
+    f.bytes = 64 * 48 * 3;
+    f.encoding = "rgb8";
+    window->showTopicFrame(0, f);
     QTest::qWait(100);
   }
-  const QPixmap pm = window->videoLabel()->pixmap(Qt::ReturnByValue);
+  CameraView* view = window->cameraView(0);
+  const QPixmap pm = view->pictureLabel()->pixmap(Qt::ReturnByValue);
   ASSERT_FALSE(pm.isNull());
   const QImage shown = pm.toImage();
   EXPECT_EQ(shown.pixelColor(shown.width() / 2, shown.height() / 2), QColor(220, 10, 10));
+  EXPECT_TRUE(view->statusText().isEmpty()) << view->statusText().toStdString();
+  EXPECT_GE(view->latencyMs(), 50.0);
+  EXPECT_GT(view->fps(), 0.0);
+  EXPECT_GT(view->kbps(), 0.0) << "bytes of the messages";
+  EXPECT_TRUE(view->infoLabel()->text().contains("fps")) << view->infoLabel()->text().toStdString();
+  EXPECT_TRUE(view->infoLabel()->text().contains("kbit/s")) << view->infoLabel()->text().toStdString();
   QTest::qWait(2300);
-  EXPECT_EQ(window->videoLabel()->text(), "no video");
+  EXPECT_EQ(view->pictureLabel()->text(), "no video");
+  EXPECT_EQ(view->statusText(), "no video");
+  EXPECT_TRUE(view->pictureLabel()->pixmap(Qt::ReturnByValue).isNull());
+  // Frames that cannot be shown say why.
+  ViewFrame bad;
+  bad.error = "32FC1: unsupported";
+  window->showTopicFrame(1, bad);
+  EXPECT_TRUE(window->cameraView(1)->statusText().contains("32FC1"))
+      << window->cameraView(1)->statusText().toStdString();
 }
 
 TEST_F(TeleopGui, MotorTableAndLinkIndicator)
@@ -275,12 +313,395 @@ TEST_F(TeleopGui, SettingsPersist)
   EXPECT_DOUBLE_EQ(again.drive().maxLinear(), 0.6);
 }
 
+namespace
+{
+template <typename Pred>
+bool waitQt(Pred p, double seconds)
+{
+  QElapsedTimer t;
+  t.start();
+  while (t.nsecsElapsed() < static_cast<qint64>(seconds * 1e9))
+  {
+    if (p())
+      return true;
+    QTest::qWait(20);
+  }
+  return p();
+}
+
+// A free TCP port on loopback (bound and released).
+int freePort()
+{
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  socklen_t n = sizeof a;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
+  close(fd);
+  return ntohs(a.sin_port);
+}
+
+// A camera behind a real RTSP mount on loopback: while a client watches (the mount's
+// ActiveFn), it pushes rgb8 frames, left half red and right half blue, stamped with
+// the wall clock as a camera on the robot would.
+class LoopbackCamera
+{
+public:
+  explicit LoopbackCamera(const std::string& path) : port_(freePort())
+  {
+    namespace st = servosila_engineer::stream;
+    st::ServerConfig sc;
+    sc.address = "127.0.0.1";
+    sc.port = port_;
+    server_ = st::acquireServer(sc);
+    mount_.reset(new st::RtspMount(server_, path, st::EncoderConfig{}, 4, [this](bool on) { active_ = on; }, {}));
+    url_ = "rtsp://127.0.0.1:" + std::to_string(port_) + path;
+    thread_ = std::thread([this] { loop(); });
+  }
+  ~LoopbackCamera()
+  {
+    running_ = false;
+    thread_.join();
+  }
+  QString url() const { return QString::fromStdString(url_); }
+  std::atomic<int> pushed_{0};
+
+private:
+  void loop()
+  {
+    constexpr std::uint32_t w = 160, h = 120;
+    while (running_)
+    {
+      std::this_thread::sleep_for(std::chrono::milliseconds(33));
+      if (!active_)
+        continue;
+      auto data = std::make_shared<std::vector<std::uint8_t>>(static_cast<std::size_t>(w) * h * 3);
+      for (std::uint32_t y = 0; y < h; ++y)
+        for (std::uint32_t x = 0; x < w; ++x)
+        {
+          std::uint8_t* p = data->data() + (static_cast<std::size_t>(y) * w + x) * 3;
+          const bool left = x < w / 2;
+          p[0] = left ? 210 : 30;
+          p[1] = 30;
+          p[2] = left ? 30 : 210;
+        }
+      servosila_engineer::stream::RawFrame f;
+      f.data = data->data();
+      f.size = data->size();
+      f.width = w;
+      f.height = h;
+      f.step = w * 3;
+      f.encoding = "rgb8";
+      f.stamp_ns = static_cast<std::uint64_t>(
+          std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+              .count());
+      f.owner = data;
+      mount_->push(f);
+      ++pushed_;
+    }
+  }
+  int port_;
+  std::string url_;
+  std::shared_ptr<servosila_engineer::stream::RtspServer> server_;
+  std::unique_ptr<servosila_engineer::stream::RtspMount> mount_;
+  std::atomic<bool> active_{false}, running_{true};
+  std::thread thread_;
+};
+
+CameraSource rtspSource(const QString& url)
+{
+  CameraSource s;
+  s.kind = CameraSource::Kind::kRtsp;
+  s.url = url;
+  return s;
+}
+
+}  // namespace
+
+TEST_F(TeleopGui, GridShowsFourCameraViews)
+{
+  EXPECT_EQ(window->enlargedView(), -1);
+  const char* topics[] = {"/front_zoom/image_raw", "/stereo/left/image_raw", "/stereo/right/image_raw",
+                          "/rear/image_raw"};
+  QPoint pos[kCameraViews];
+  for (int i = 0; i < kCameraViews; ++i)
+  {
+    CameraView* v = window->cameraView(i);
+    ASSERT_NE(v, nullptr);
+    EXPECT_TRUE(v->isVisible()) << i;
+    EXPECT_GT(v->width(), 200) << i;
+    EXPECT_EQ(window->imageTopic(i), topics[i]) << "the default topics";
+    EXPECT_EQ(v->sourceEdit()->currentText(), topics[i]);
+    EXPECT_EQ(v->kindBox()->currentIndex(), 0) << "topics by default";
+    EXPECT_EQ(v->statusText(), "no video");
+    pos[i] = v->mapTo(window.get(), QPoint(0, 0));
+  }
+  // 2 x 2: 1 | 2 over 3 | 4.
+  EXPECT_EQ(pos[0].y(), pos[1].y());
+  EXPECT_EQ(pos[2].y(), pos[3].y());
+  EXPECT_LT(pos[0].y(), pos[2].y());
+  EXPECT_EQ(pos[0].x(), pos[2].x());
+  EXPECT_EQ(pos[1].x(), pos[3].x());
+  EXPECT_LT(pos[0].x(), pos[1].x());
+  EXPECT_EQ(defaultRtspUrl(0, "robot"), "rtsp://robot:8554/front_zoom");
+  EXPECT_EQ(defaultRtspUrl(1, "robot"), "rtsp://robot:8554/stereo/left");
+  EXPECT_EQ(defaultRtspUrl(2, "robot"), "rtsp://robot:8554/stereo/right");
+  EXPECT_EQ(defaultRtspUrl(3, "robot"), "rtsp://robot:8554/rear");
+}
+
+TEST_F(TeleopGui, KeysAndClicksEnlargeAViewAndRestoreTheGrid)
+{
+  const int grid_width = window->cameraView(1)->width();
+  QTest::keyPress(window.get(), Qt::Key_2);
+  QTest::keyRelease(window.get(), Qt::Key_2);
+  QApplication::processEvents();
+  EXPECT_EQ(window->enlargedView(), 1);
+  for (int i = 0; i < kCameraViews; ++i)
+    EXPECT_EQ(window->cameraView(i)->isVisible(), i == 1) << i;
+  EXPECT_GT(window->cameraView(1)->width(), grid_width * 3 / 2) << "the view takes the whole grid";
+  // The same key again: the grid.
+  QTest::keyPress(window.get(), Qt::Key_2);
+  QTest::keyRelease(window.get(), Qt::Key_2);
+  QApplication::processEvents();
+  EXPECT_EQ(window->enlargedView(), -1);
+  for (int i = 0; i < kCameraViews; ++i)
+    EXPECT_TRUE(window->cameraView(i)->isVisible()) << i;
+  // Another key while one is enlarged shows that one.
+  QTest::keyClick(window.get(), Qt::Key_3);
+  EXPECT_EQ(window->enlargedView(), 2);
+  QTest::keyClick(window.get(), Qt::Key_1);
+  EXPECT_EQ(window->enlargedView(), 0);
+  // Escape keeps meaning E-STOP, and leaves the views as they are.
+  QTest::keyPress(window.get(), Qt::Key_Escape);
+  EXPECT_TRUE(window->drive().emergencyStopped());
+  EXPECT_EQ(window->enlargedView(), 0);
+  QTest::keyClick(window.get(), Qt::Key_1);
+  EXPECT_EQ(window->enlargedView(), -1);
+  EXPECT_TRUE(rec->sent.size() <= 1u) << "the view keys do not drive (one zero from the e-stop)";
+  // A click on a view, then a second click.
+  QTest::mouseClick(window->cameraView(3)->pictureLabel(), Qt::LeftButton);
+  QApplication::processEvents();
+  EXPECT_EQ(window->enlargedView(), 3);
+  EXPECT_FALSE(window->cameraView(0)->isVisible());
+  EXPECT_TRUE(window->cameraView(3)->isVisible());
+  QTest::mouseClick(window->cameraView(3)->pictureLabel(), Qt::LeftButton);
+  QApplication::processEvents();
+  EXPECT_EQ(window->enlargedView(), -1);
+  for (int i = 0; i < kCameraViews; ++i)
+    EXPECT_TRUE(window->cameraView(i)->isVisible()) << i;
+}
+
+TEST_F(TeleopGui, CameraSourcesPersistInQSettings)
+{
+  std::vector<std::pair<int, QString>> topics;
+  QObject::connect(window.get(), &MainWindow::imageTopicChanged,
+                   [&](int view, const QString& t) { topics.emplace_back(view, t); });
+  // View 2 to RTSP through its selector: the default URL, on the ROS master's host.
+  CameraView* v2 = window->cameraView(1);
+  v2->kindBox()->setCurrentIndex(1);
+  ASSERT_EQ(window->cameraSource(1).kind, CameraSource::Kind::kRtsp);
+  EXPECT_EQ(window->cameraSource(1).url, defaultRtspUrl(1, rosMasterHost()));
+  EXPECT_EQ(v2->sourceEdit()->currentText(), defaultRtspUrl(1, "127.0.0.2"));
+  EXPECT_TRUE(window->imageTopic(1).isEmpty());
+  ASSERT_FALSE(topics.empty());
+  EXPECT_EQ(topics.back(), std::make_pair(1, QString())) << "the view's topic is unsubscribed";
+  // ... and a URL typed in.
+  const int port = freePort();  // nobody there
+  const QString url = QString("rtsp://127.0.0.1:%1/stereo/left").arg(port);
+  v2->sourceEdit()->setCurrentText(url);
+  QTest::keyClick(v2->sourceEdit()->lineEdit(), Qt::Key_Return);
+  EXPECT_EQ(window->cameraSource(1).url, url);
+  // View 4: a topic typed in.
+  CameraView* v4 = window->cameraView(3);
+  v4->sourceEdit()->setCurrentText("/rear/image_color");
+  QTest::keyClick(v4->sourceEdit()->lineEdit(), Qt::Key_Return);
+  EXPECT_EQ(window->imageTopic(3), "/rear/image_color");
+  EXPECT_EQ(topics.back(), std::make_pair(3, QString("/rear/image_color")));
+  EXPECT_EQ(QSettings().value("cameras/2/source").toString(), "rtsp");
+  EXPECT_EQ(QSettings().value("cameras/2/url").toString(), url);
+  EXPECT_EQ(QSettings().value("cameras/4/topic").toString(), "/rear/image_color");
+  window->close();
+  window.reset();
+  MainWindow again;
+  EXPECT_EQ(again.cameraSource(1).kind, CameraSource::Kind::kRtsp);
+  EXPECT_EQ(again.cameraSource(1).url, url);
+  EXPECT_EQ(again.cameraView(1)->kindBox()->currentIndex(), 1);
+  EXPECT_EQ(again.cameraView(1)->sourceEdit()->currentText(), url);
+  EXPECT_TRUE(again.imageTopic(1).isEmpty());
+  EXPECT_EQ(again.cameraSource(3).kind, CameraSource::Kind::kTopic);
+  EXPECT_EQ(again.imageTopic(3), "/rear/image_color");
+  EXPECT_EQ(again.cameraView(3)->sourceEdit()->currentText(), "/rear/image_color");
+  EXPECT_EQ(again.imageTopic(0), "/front_zoom/image_raw") << "the others keep their defaults";
+  // Back to its topic: the RTSP URL is kept for next time.
+  again.cameraView(1)->kindBox()->setCurrentIndex(0);
+  EXPECT_EQ(again.imageTopic(1), "/stereo/left/image_raw");
+  EXPECT_EQ(QSettings().value("cameras/2/source").toString(), "topic");
+  EXPECT_EQ(QSettings().value("cameras/2/url").toString(), url);
+}
+
+TEST_F(TeleopGui, RtspViewShowsTheStreamedPictureWithItsFigures)
+{
+  LoopbackCamera camera("/front_zoom");
+  window->setCameraSource(0, rtspSource(camera.url()));
+  CameraView* v = window->cameraView(0);
+  EXPECT_TRUE(window->imageTopic(0).isEmpty());
+  ASSERT_TRUE(waitQt([&] { return !v->pictureLabel()->pixmap(Qt::ReturnByValue).isNull() && v->fps() > 0.0; }, 30.0))
+      << v->statusText().toStdString() << " / " << v->infoLabel()->text().toStdString();
+  QTest::qWait(500);  // a few more frames for the figures
+  const auto checkPicture = [&](const char* where)
+  {
+    const QImage shown = v->pictureLabel()->pixmap(Qt::ReturnByValue).toImage();
+    ASSERT_FALSE(shown.isNull()) << where;
+    const QColor l = shown.pixelColor(shown.width() / 4, shown.height() / 2);
+    const QColor r = shown.pixelColor(shown.width() * 3 / 4, shown.height() / 2);
+    EXPECT_GT(l.red(), 150) << where;
+    EXPECT_LT(l.blue(), 90) << where;
+    EXPECT_GT(r.blue(), 150) << where;
+    EXPECT_LT(r.red(), 90) << where;
+    EXPECT_LT(l.green(), 90) << where;
+  };
+  checkPicture("grid");
+  EXPECT_TRUE(v->statusText().isEmpty()) << v->statusText().toStdString();
+  EXPECT_EQ(v->feedState(), FeedState::kPlaying);
+  EXPECT_GT(v->fps(), 0.0);
+  EXPECT_GT(v->kbps(), 0.0) << "from the access units' bytes";
+  EXPECT_GE(v->latencyMs(), 0.0) << "the capture stamp crossed the stream";
+  const QString info = v->infoLabel()->text();
+  EXPECT_TRUE(info.contains("fps")) << info.toStdString();
+  EXPECT_TRUE(info.contains("latency")) << info.toStdString();
+  EXPECT_TRUE(info.contains(" ms")) << info.toStdString();
+  EXPECT_TRUE(info.contains("kbit/s")) << info.toStdString();
+  // Enlarged, the picture is drawn again at the new size.
+  const int small = v->pictureLabel()->pixmap(Qt::ReturnByValue).width();
+  QTest::keyClick(window.get(), Qt::Key_1);
+  EXPECT_TRUE(waitQt([&] { return v->pictureLabel()->pixmap(Qt::ReturnByValue).width() > small * 3 / 2; }, 5.0));
+  checkPicture("enlarged");
+  EXPECT_TRUE(rec->sent.empty()) << "a camera never drives";
+  // The client goes before its server.
+  CameraSource topic = window->cameraSource(0);
+  topic.kind = CameraSource::Kind::kTopic;
+  window->setCameraSource(0, topic);
+  joinRetiredFeeds();
+}
+
+TEST_F(TeleopGui, RtspViewWithoutItsServerSaysReconnecting)
+{
+  const QString url = QString("rtsp://127.0.0.1:%1/stereo/right").arg(freePort());
+  window->setCameraSource(2, rtspSource(url));
+  CameraView* v = window->cameraView(2);
+  EXPECT_EQ(v->statusText(), "connecting");
+  EXPECT_TRUE(waitQt([&] { return v->statusText() == "reconnecting"; }, 20.0)) << v->statusText().toStdString();
+  EXPECT_EQ(v->pictureLabel()->text(), "reconnecting");
+  EXPECT_TRUE(v->pictureLabel()->pixmap(Qt::ReturnByValue).isNull());
+  EXPECT_EQ(window->cameraView(3)->statusText(), "no video") << "a topic without frames";
+  // Back to a topic: the receiver goes (in the background), the view says no video.
+  CameraSource topic = window->cameraSource(2);
+  topic.kind = CameraSource::Kind::kTopic;
+  window->setCameraSource(2, topic);
+  EXPECT_EQ(v->statusText(), "no video");
+  QTest::qWait(1500);
+  EXPECT_EQ(v->statusText(), "no video") << "nothing of the old receiver reaches the view";
+}
+
+TEST(FeedMailbox, HoldsOneFrameTheNewestWithTheCountsOfTheDropped)
+{
+  FeedMailbox box;
+  std::atomic<int> notified{0};
+  QObject::connect(&box, &FeedMailbox::frameWaiting, [&] { ++notified; });
+  // GStreamer's thread: five frames while the widget thread is busy elsewhere.
+  std::thread decoder(
+      [&box]
+      {
+        std::vector<std::uint8_t> rgb(4 * 2 * 3);
+        for (int i = 1; i <= 5; ++i)
+        {
+          std::fill(rgb.begin(), rgb.end(), static_cast<std::uint8_t>(40 * i));
+          servosila_engineer::stream::DecodedFrame f;
+          f.rgb = rgb.data();
+          f.width = 4;
+          f.height = 2;
+          f.step = 12;
+          f.access_unit_bytes = static_cast<std::size_t>(100 * i);
+          box.put(f);
+        }
+      });
+  decoder.join();
+  EXPECT_EQ(notified, 1) << "one signal for the frame waiting, however many replaced it";
+  ViewFrame f;
+  ASSERT_TRUE(box.take(&f));
+  EXPECT_EQ(f.image.pixelColor(1, 1), QColor(200, 200, 200)) << "the newest frame";
+  EXPECT_EQ(f.frames, 5);
+  EXPECT_EQ(f.bytes, 1500) << "the dropped frames' bytes count for the bitrate";
+  EXPECT_FALSE(box.take(&f)) << "at most one frame waits";
+  box.close();
+  servosila_engineer::stream::DecodedFrame late;
+  std::vector<std::uint8_t> rgb(12, 0);
+  late.rgb = rgb.data();
+  late.width = 4;
+  late.height = 1;
+  late.step = 12;
+  box.put(late);
+  EXPECT_FALSE(box.take(&f)) << "nothing after close";
+}
+
+// Right after start-up, with no click: W drives, also when a child that takes text
+// (a source editor) would have the keyboard.
+TEST(TeleopGuiStartUp, KeysDriveWithoutAClick)
+{
+  for (const bool editor_first : {false, true})
+  {
+    QSettings().clear();
+    MainWindow w;
+    std::vector<double> sent;
+    QObject::connect(&w, &MainWindow::velocityCommanded, [&](double l, double) { sent.push_back(l); });
+    QLineEdit* edit = w.cameraView(0)->sourceEdit()->lineEdit();
+    if (editor_first)
+      edit->setFocus();
+    const QString text = edit->text();
+    w.show();
+    ASSERT_TRUE(QTest::qWaitForWindowActive(&w));
+    QTest::qWait(50);
+    // Through the window system, to whichever widget has the keyboard.
+    QTest::keyPress(w.windowHandle(), Qt::Key_W);
+    ASSERT_FALSE(sent.empty()) << "editor first: " << editor_first << ", focus: "
+                               << (QApplication::focusWidget() ? QApplication::focusWidget()->metaObject()->className()
+                                                               : "none");
+    EXPECT_DOUBLE_EQ(sent.back(), 0.5);
+    QTest::keyRelease(w.windowHandle(), Qt::Key_W);
+    EXPECT_DOUBLE_EQ(sent.back(), 0.0);
+    EXPECT_EQ(edit->text(), text) << "no W typed into the topic";
+    QTest::keyClick(w.windowHandle(), Qt::Key_2);
+    EXPECT_EQ(w.enlargedView(), 1);
+    QTest::keyClick(w.windowHandle(), Qt::Key_2);
+    // A click in an editor: the keys are text there (and never drive) ...
+    const std::size_t n = sent.size();
+    QTest::mouseClick(edit, Qt::LeftButton);
+    edit->selectAll();
+    for (const char c : std::string("/sw2"))
+      QTest::keyClick(w.windowHandle(), c);
+    EXPECT_EQ(edit->text(), "/sw2");
+    EXPECT_EQ(sent.size(), n) << "typing does not drive";
+    EXPECT_EQ(w.enlargedView(), -1) << "nor enlarge";
+    // ... until Enter takes the topic and gives the keys back to driving.
+    QTest::keyClick(w.windowHandle(), Qt::Key_Return);
+    EXPECT_EQ(w.imageTopic(0), "/sw2");
+    QTest::keyPress(w.windowHandle(), Qt::Key_W);
+    EXPECT_EQ(sent.size(), n + 1);
+    QTest::keyRelease(w.windowHandle(), Qt::Key_W);
+    w.close();
+  }
+}
+
 int main(int argc, char** argv)
 {
   // Headless, and a configuration of its own.
   setenv("QT_QPA_PLATFORM", "offscreen", 0);
   const char* tmp = std::getenv("TMPDIR");
   setenv("XDG_CONFIG_HOME", (std::string(tmp ? tmp : "/tmp") + "/servosila_gui_test_config").c_str(), 1);
+  // The default RTSP URLs' host (nobody serves there: loopback, connection refused).
+  setenv("ROS_MASTER_URI", "http://127.0.0.2:11311", 1);
   QApplication app(argc, argv);
   QApplication::setOrganizationName("servosila_engineer");
   QApplication::setApplicationName("teleop_gui_test");

@@ -1,0 +1,188 @@
+#include "rtsp_feed.h"
+
+#include <QUrl>
+
+#include <chrono>
+#include <exception>
+#include <thread>
+#include <vector>
+
+#include "servosila_engineer/stream/stream_receiver.h"
+
+namespace servosila_engineer
+{
+namespace gui
+{
+namespace
+{
+std::int64_t systemNs()
+{
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+FeedState feedState(stream::ReceiverState s)
+{
+  switch (s)
+  {
+    case stream::ReceiverState::kConnecting:
+      return FeedState::kConnecting;
+    case stream::ReceiverState::kPlaying:
+      return FeedState::kPlaying;
+    case stream::ReceiverState::kReconnecting:
+      return FeedState::kReconnecting;
+    case stream::ReceiverState::kStopped:
+      break;
+  }
+  return FeedState::kIdle;
+}
+
+// Receivers being stopped, each in a thread of its own.
+struct Retired
+{
+  std::mutex mutex;
+  std::vector<std::thread> threads;
+  ~Retired() { join(); }
+  void add(std::unique_ptr<stream::StreamReceiver> r)
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    threads.emplace_back([r = std::move(r)]() mutable { r.reset(); });
+  }
+  void join()
+  {
+    std::vector<std::thread> t;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      t.swap(threads);
+    }
+    for (auto& th : t)
+      th.join();
+  }
+};
+
+Retired& retired()
+{
+  static Retired r;
+  return r;
+}
+
+}  // namespace
+
+void FeedMailbox::put(const stream::DecodedFrame& f)
+{
+  if (closed_)
+    return;
+  ViewFrame v;
+  // The conversion (a copy out of GStreamer's buffer) happens here, off the widget thread.
+  v.image = QImage(f.rgb, static_cast<int>(f.width), static_cast<int>(f.height), static_cast<int>(f.step),
+                   QImage::Format_RGB888)
+                .copy();
+  v.has_stamp = f.has_stamp;
+  if (f.has_stamp)
+    v.age_at_convert = 1e-9 * static_cast<double>(systemNs() - static_cast<std::int64_t>(f.stamp_ns));
+  v.converted_ns = steadyNs();
+  v.encoding = "h264";
+  bool signal = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++frames_;
+    bytes_ += static_cast<std::int64_t>(f.access_unit_bytes);
+    v.frames = frames_;
+    v.bytes = bytes_;
+    pending_ = std::move(v);  // an older frame still waiting is dropped
+    has_frame_ = true;
+    signal = !signalled_;
+    signalled_ = true;
+  }
+  if (signal)
+    emit frameWaiting();
+}
+
+bool FeedMailbox::take(ViewFrame* out)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  signalled_ = false;
+  if (!has_frame_)
+    return false;
+  *out = std::move(pending_);
+  pending_ = ViewFrame();
+  has_frame_ = false;
+  frames_ = 0;
+  bytes_ = 0;
+  return true;
+}
+
+RtspFeed::RtspFeed(const QString& url, QObject* context, FrameFn on_frame, StateFn on_state) : url_(url)
+{
+  // Deleted in its own (the widget) thread, whichever thread lets it go last.
+  mailbox_.reset(new FeedMailbox(), [](FeedMailbox* m) { m->deleteLater(); });
+  FeedMailbox* box = mailbox_.get();
+  QObject::connect(
+      box, &FeedMailbox::frameWaiting, context,
+      [box, on_frame]
+      {
+        ViewFrame f;
+        if (!box->closed() && box->take(&f))
+          on_frame(f);
+      },
+      Qt::QueuedConnection);
+  QObject::connect(
+      box, &FeedMailbox::stateChanged, context,
+      [box, on_state](int s, const QString& why)
+      {
+        if (!box->closed())
+          on_state(static_cast<FeedState>(s), why);
+      },
+      Qt::QueuedConnection);
+  stream::ReceiverConfig c;
+  c.url = url.trimmed().toStdString();
+  std::shared_ptr<FeedMailbox> m = mailbox_;
+  const QString shown = displayUrl(url);
+  receiver_.reset(new stream::StreamReceiver(
+      c, [m](const stream::DecodedFrame& f) { m->put(f); },
+      [m, c, shown](stream::ReceiverState s, const std::string& why)
+      {
+        if (m->closed())
+          return;
+        // Messages may name the URL: never with its password.
+        QString w = QString::fromStdString(why);
+        w.replace(QString::fromStdString(c.url), shown);
+        emit m->stateChanged(static_cast<int>(feedState(s)), w);
+      }));
+}
+
+RtspFeed::~RtspFeed()
+{
+  mailbox_->close();
+  mailbox_->disconnect();
+  if (receiver_)
+    retired().add(std::move(receiver_));
+}
+
+void RtspFeed::start()
+{
+  try
+  {
+    receiver_->start();
+  }
+  catch (const std::exception& e)
+  {
+    emit mailbox_->stateChanged(static_cast<int>(FeedState::kFailed), QString::fromUtf8(e.what()));
+  }
+}
+
+void joinRetiredFeeds()
+{
+  retired().join();
+}
+
+QString displayUrl(const QString& url)
+{
+  const QUrl u(url.trimmed());
+  if (!u.isValid() || u.password().isEmpty())
+    return url.trimmed();
+  return u.toDisplayString(QUrl::RemovePassword);
+}
+
+}  // namespace gui
+}  // namespace servosila_engineer

@@ -1,0 +1,85 @@
+// A camera view fed over RTSP (the wireless link): the streaming core's
+// StreamReceiver decodes in GStreamer's threads, and each frame is converted to a
+// QImage there too. Frames cross to the widget thread by a queued signal through a
+// mailbox that holds at most one frame: a newer frame replaces an older one still
+// waiting (the older is dropped, its bytes and count carried over). The widget
+// thread never waits on the network: stopping a receiver (an RTSP TEARDOWN over a
+// bad link can take seconds) happens in a thread of its own. ROS-free.
+#pragma once
+
+#include <QObject>
+#include <QString>
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+
+#include "camera_view.h"
+
+namespace servosila_engineer
+{
+namespace stream
+{
+class StreamReceiver;
+struct DecodedFrame;
+}  // namespace stream
+
+namespace gui
+{
+/// Between GStreamer's threads and the widget thread; lives in the widget thread.
+class FeedMailbox : public QObject
+{
+  Q_OBJECT
+public:
+  /// GStreamer's thread: converts and leaves the frame (replacing a waiting one).
+  void put(const stream::DecodedFrame& f);
+  /// Widget thread: the waiting frame, if any.
+  bool take(ViewFrame* out);
+  void close() { closed_ = true; }
+  bool closed() const { return closed_; }
+
+signals:
+  void frameWaiting();  // queued to the view: at most one in flight
+  void stateChanged(int state, const QString& why);
+
+private:
+  std::mutex mutex_;
+  bool has_frame_ = false, signalled_ = false;
+  ViewFrame pending_;
+  int frames_ = 0;
+  std::int64_t bytes_ = 0;
+  std::atomic<bool> closed_{false};
+};
+
+class RtspFeed
+{
+public:
+  using FrameFn = std::function<void(const ViewFrame&)>;
+  using StateFn = std::function<void(FeedState, const QString&)>;
+  /// on_frame and on_state are called on context's thread (the widget thread), and
+  /// never after the feed is destroyed.
+  RtspFeed(const QString& url, QObject* context, FrameFn on_frame, StateFn on_state);
+  ~RtspFeed();
+  RtspFeed(const RtspFeed&) = delete;
+  RtspFeed& operator=(const RtspFeed&) = delete;
+
+  /// Starts connecting in the background; a receiver that cannot start (no
+  /// GStreamer decoder, not an RTSP URL) reports FeedState::kFailed.
+  void start();
+  const QString& url() const { return url_; }
+
+private:
+  QString url_;
+  std::shared_ptr<FeedMailbox> mailbox_;
+  std::unique_ptr<stream::StreamReceiver> receiver_;
+};
+
+/// Waits for the receivers being stopped in the background (at exit).
+void joinRetiredFeeds();
+
+/// The URL without its password, for showing.
+QString displayUrl(const QString& url);
+
+}  // namespace gui
+}  // namespace servosila_engineer

@@ -870,13 +870,25 @@ RtspMount::~RtspMount()
         m.server->removeMount(m.path);
         g_signal_handlers_disconnect_by_data(m.factory, impl_.get());
         GstRTSPMedia* media = nullptr;
+        std::set<GstRTSPClient*> watching;
         {
           std::lock_guard<std::mutex> lock(m.mutex);
           m.dead = true;
           if (m.media)
             media = GST_RTSP_MEDIA(g_object_ref(m.media));
           m.releaseMediaLocked();
+          watching = m.clients;
         }
+        // Its clients first, so that no session is left playing a pipeline that goes.
+        gst_rtsp_server_client_filter(
+            m.server->server_,
+            [](GstRTSPServer*, GstRTSPClient* c, gpointer p)
+            {
+              if (static_cast<std::set<GstRTSPClient*>*>(p)->count(c))
+                gst_rtsp_client_close(c);
+              return GST_RTSP_FILTER_KEEP;
+            },
+            &watching);
         if (media)
         {
           gst_rtsp_media_unprepare(media);

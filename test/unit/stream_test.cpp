@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -510,4 +511,32 @@ TEST(RtspStream, UnsupportedEncodingIsCountedNotFatal)
   EXPECT_TRUE(waitFor([&] { return rx.count() >= before + 5; }, 10.0));
   r.stop();
   cam.stop();
+}
+
+TEST(RtspStream, AMountRemovedWhileWatchedClosesItsClients)
+{
+  const int port = freePort();
+  ServerConfig sc;
+  sc.address = "127.0.0.1";
+  sc.port = port;
+  auto server = acquireServer(sc);
+  FakeCamera cam("mono8", 160, 120, 30);
+  auto mount =
+      std::make_unique<RtspMount>(server, "/rear", EncoderConfig{}, 4, cam.activeFn(), [](int, const std::string&) {});
+  cam.start(mount.get());
+  Received rx;
+  std::atomic<int> reconnecting{0};
+  StreamReceiver r(receiverFor(port, "/rear"), rx.fn(),
+                   [&](ReceiverState s, const std::string&)
+                   {
+                     if (s == ReceiverState::kReconnecting)
+                       ++reconnecting;
+                   });
+  r.start();
+  ASSERT_TRUE(waitFor([&] { return rx.count() >= 3; }, 30.0));
+  cam.stop();
+  mount.reset();  // a streamer unloaded while an operator watches
+  EXPECT_TRUE(waitFor([&] { return reconnecting > 0; }, 10.0)) << "the client must notice, not hang";
+  EXPECT_NE(rtspStatus(port, "DESCRIBE", "/rear").find("404"), std::string::npos);
+  r.stop();
 }

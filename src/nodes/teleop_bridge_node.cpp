@@ -1,7 +1,9 @@
 // teleop_bridge as a stand-alone node; the work is in TeleopBridge.
 #include <ros/ros.h>
 
+#include <chrono>
 #include <csignal>
+#include <thread>
 
 #include "servosila_engineer/ros/teleop_bridge.h"
 
@@ -21,7 +23,17 @@ int main(int argc, char** argv)
     ROS_FATAL("%s", e.what());
     return 1;
   }
+  // Zero-speed packets as soon as roscpp starts shutting down (SIGINT, SIGTERM,
+  // rosnode kill), not after its teardown, which unregisters every topic with the
+  // master first and can take a second on a loaded machine or a slow link.
+  std::thread watcher(
+      [&bridge]
+      {
+        while (!ros::isShuttingDown())
+          std::this_thread::sleep_for(std::chrono::milliseconds(5));
+        bridge.stop();
+      });
   ros::spin();
-  bridge.stop();  // zero-speed packets after SIGINT or rosnode kill
+  watcher.join();
   return 0;
 }

@@ -181,7 +181,11 @@ void TeleopBridge::start()
   sender_ = std::thread(&TeleopBridge::sendLoop, this);
   receiver_ = std::thread(&TeleopBridge::receiveLoop, this);
   // Subscribe last: a callback may run as soon as this returns.
-  cmd_vel_sub_ = nh_.subscribe("cmd_vel", 10, &TeleopBridge::cmdVelCallback, this, ros::TransportHints().tcpNoDelay());
+  // UDPROS first: over a lossy radio link a lost datagram costs one command (the next
+  // one follows within 100 ms), where TCP would hold every later command behind the
+  // retransmission. Publishers that cannot do UDPROS (rospy) connect over TCP.
+  cmd_vel_sub_ = nh_.subscribe("cmd_vel", 10, &TeleopBridge::cmdVelCallback, this,
+                               ros::TransportHints().unreliable().reliable().tcpNoDelay());
 }
 
 void TeleopBridge::stop()
@@ -190,8 +194,6 @@ void TeleopBridge::stop()
   {
     return;
   }
-  cmd_vel_sub_.shutdown();
-  diagnostics_timer_.stop();
   {
     // Under the mutex, so the sender cannot miss the wake-up between its check of
     // running_ and its wait.
@@ -215,6 +217,10 @@ void TeleopBridge::stop()
       }
     }
   }
+  // Only now the ROS side: the zero-speed packets must not wait for it (stop() can
+  // run while roscpp shuts down). Commands are ignored since running_ fell.
+  cmd_vel_sub_.shutdown();
+  diagnostics_timer_.stop();
   if (receiver_.joinable())
   {
     receiver_.join();

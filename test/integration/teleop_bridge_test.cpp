@@ -77,7 +77,11 @@ protected:
   void SetUp() override
   {
     ros::NodeHandle nh;
-    cmd_pub_ = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
+    // One cmd_vel publisher for the whole process, as a teleop node has: the bridge
+    // prefers UDPROS, and a UDPROS link has no connection whose loss would tell the
+    // bridge that this node shut its publisher down and advertised it again.
+    static ros::Publisher shared_pub = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
+    cmd_pub_ = shared_pub;
     tel_sub_ = nh.subscribe("telemetry", 50, &BridgeTest::onTelemetry, this);
     js_sub_ = nh.subscribe("joint_states", 50, &BridgeTest::onJointState, this);
     diag_sub_ = nh.subscribe("/diagnostics", 50, &BridgeTest::onDiagnostics, this);

@@ -79,6 +79,7 @@ target_link_libraries(servosila_engineer_core Threads::Threads)
 
 # --- ROS-free camera core: V4L2 capture, replay, V4L2 output (the test producer) ---
 add_library(servosila_engineer_camera
+  src/camera/frame_code.cpp
   src/camera/pixel_format.cpp
   src/camera/replay_source.cpp
   src/camera/v4l2_capture.cpp
@@ -254,6 +255,13 @@ target_link_libraries(opencv_camera_baseline servosila_engineer_camera ${OpenCV_
 
 add_executable(teleop_bench bench/teleop_bench.cpp)
 target_link_libraries(teleop_bench servosila_engineer_core ${catkin_LIBRARIES})
+
+# The streaming benchmark (bench/stream): our RTSP streamer against a bare gst-launch-1.0 pipeline.
+add_executable(stream_bench bench/stream_bench.cpp)
+target_compile_options(stream_bench PRIVATE ${SERVOSILA_WARNINGS})
+target_include_directories(stream_bench SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(stream_bench servosila_engineer_stream opencv_core opencv_imgproc opencv_imgcodecs)
+install(TARGETS stream_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
 foreach(t camera_node video_streamer_node stream_client_node grasp_demo_node grasp_estimator_node mock_robot sim_camera_node square_drive_node teleop_bench teleop_bridge_node
     v4l2_test_producer)

@@ -1,8 +1,11 @@
-// v4l2_test_producer: writes test frames (makeTestFrame: a counter and a
-// position-dependent pattern) into a V4L2 output device such as v4l2loopback, at a
-// fixed rate. ROS-free; ignores ROS's name:=value arguments.
+// v4l2_test_producer: writes test frames into a V4L2 output device such as
+// v4l2loopback, at a fixed rate. ROS-free; ignores ROS's name:=value arguments.
 //   v4l2_test_producer --device /dev/video0 --format GRBG --width 744 --height 480
-//                      --fps 30 [--duration S] [--priority N]
+//                      --fps 30 [--duration S] [--priority N] [--pattern counter|blocks]
+// --pattern counter (default): makeTestFrame, a counter and a position-dependent
+// pattern, checkable byte for byte after a lossless path. --pattern blocks: the frame
+// number as large blocks over a moving texture (drawFrameCode), readable after H.264
+// with readFrameCode.
 // Frames are written at whole multiples of 1/fps on CLOCK_MONOTONIC. --priority
 // runs the producer at SCHED_FIFO priority N, as a camera's own clock is not
 // delayed by a busy CPU.
@@ -17,7 +20,9 @@
 #include <cstring>
 #include <string>
 #include <thread>
+#include <vector>
 
+#include "servosila_engineer/camera/frame_code.h"
 #include "servosila_engineer/camera/pixel_format.h"
 #include "servosila_engineer/camera/v4l2_output.h"
 
@@ -33,7 +38,7 @@ void onSignal(int)
 
 int main(int argc, char** argv)
 {
-  std::string device = "/dev/video0", format = "YUYV";
+  std::string device = "/dev/video0", format = "YUYV", pattern = "counter";
   double width = 640, height = 480, fps = 30, duration = 0, priority = 0;
   for (int i = 1; i < argc; ++i)
   {
@@ -60,6 +65,8 @@ int main(int argc, char** argv)
       duration = std::atof(v);
     else if (a == "--priority")
       priority = std::atof(v);
+    else if (a == "--pattern")
+      pattern = v;
     else
     {
       std::fprintf(stderr, "v4l2_test_producer: unknown option %s\n", a.c_str());
@@ -69,6 +76,11 @@ int main(int argc, char** argv)
   if (!(width >= 1 && height >= 1 && fps > 0 && fps <= 1000 && duration >= 0))
   {
     std::fprintf(stderr, "v4l2_test_producer: width, height >= 1, fps in (0, 1000], duration >= 0\n");
+    return 2;
+  }
+  if (pattern != "counter" && pattern != "blocks")
+  {
+    std::fprintf(stderr, "v4l2_test_producer: --pattern is counter or blocks, not %s\n", pattern.c_str());
     return 2;
   }
   using namespace servosila_engineer::camera;
@@ -89,7 +101,8 @@ int main(int argc, char** argv)
   }
   std::signal(SIGINT, onSignal);
   std::signal(SIGTERM, onSignal);
-  std::printf("v4l2_test_producer: %s %s %.0fx%.0f@%g\n", device.c_str(), format.c_str(), width, height, fps);
+  std::printf("v4l2_test_producer: %s %s %.0fx%.0f@%g, pattern %s\n", device.c_str(), format.c_str(), width, height,
+              fps, pattern.c_str());
   std::fflush(stdout);
   const auto start = std::chrono::steady_clock::now();
   // Frames go out at whole multiples of the period on CLOCK_MONOTONIC, so producers
@@ -100,12 +113,18 @@ int main(int argc, char** argv)
       std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(t0)));
   std::this_thread::sleep_until(origin);
   std::uint32_t n = 0;
-  TestFrameGenerator frames(out.frameSize());
+  const bool blocks = pattern == "blocks";
+  TestFrameGenerator frames(blocks ? 0 : out.frameSize());
+  std::vector<std::uint8_t> coded(blocks ? out.frameSize() : 0);
   while (!g_stop)
   {
     if (duration > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(duration))
       break;
-    const auto& frame = frames.frame(n++);
+    if (blocks)
+      drawFrameCode(pixelFormatFromName(format), coded.data(), static_cast<std::uint32_t>(width),
+                    static_cast<std::uint32_t>(height), n);
+    const auto& frame = blocks ? coded : frames.frame(n);
+    ++n;
     const std::string we = out.write(frame.data(), frame.size());
     if (!we.empty())
     {

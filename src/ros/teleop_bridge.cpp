@@ -70,6 +70,9 @@ TeleopBridgeParams TeleopBridge::readParams() const
   readParam(p, "odom_frame", &r.odom_frame, "a string");
   readParam(p, "base_frame", &r.base_frame, "a string");
   readParam(p, "publish_tf", &r.publish_tf, "a boolean");
+  readParam(p, "cmd_vel_transport", &r.cmd_vel_transport, "a string (udp or tcp)");
+  if (r.cmd_vel_transport != "udp" && r.cmd_vel_transport != "tcp")
+    badParam(p, "cmd_vel_transport", "'" + r.cmd_vel_transport + "' is neither udp (UDPROS, TCP fallback) nor tcp");
 
   requireRange(p, "robot_port", r.robot_port, 1, 65535, false, "");
   requireRange(p, "local_port", r.local_port, 1, 65535, false, "");
@@ -150,7 +153,8 @@ void TeleopBridge::start()
                             << "] = " << (m.invert_linear ? "-" : "+") << "v, AXIS[" << m.axis_angular
                             << "] = " << (m.invert_angular ? "-" : "+") << "w, frame types control "
                             << static_cast<int>(m.frame_type) << " telemetry " << params_.telemetry_frame_type
-                            << ", calibrated joints " << params_.calibration.size());
+                            << ", calibrated joints " << params_.calibration.size() << ", cmd_vel over "
+                            << (params_.cmd_vel_transport == "udp" ? "UDPROS (TCP fallback)" : "TCP"));
 
   controller_.reset(new teleop::DriveController(params_.drive));
   telemetry_pub_ = nh_.advertise<servosila_engineer::Telemetry>("telemetry", 10);
@@ -184,8 +188,10 @@ void TeleopBridge::start()
   // UDPROS first: over a lossy radio link a lost datagram costs one command (the next
   // one follows within 100 ms), where TCP would hold every later command behind the
   // retransmission. Publishers that cannot do UDPROS (rospy) connect over TCP.
-  cmd_vel_sub_ = nh_.subscribe("cmd_vel", 10, &TeleopBridge::cmdVelCallback, this,
-                               ros::TransportHints().unreliable().reliable().tcpNoDelay());
+  cmd_vel_sub_ =
+      nh_.subscribe("cmd_vel", 10, &TeleopBridge::cmdVelCallback, this,
+                    params_.cmd_vel_transport == "udp" ? ros::TransportHints().unreliable().reliable().tcpNoDelay()
+                                                       : ros::TransportHints().reliable().tcpNoDelay());
 }
 
 void TeleopBridge::stop()

@@ -180,6 +180,8 @@ struct RtspMount::Impl
   bool configured = false;        // the media's first frame has set its caps and converters
   std::string media_encoding;
   std::uint32_t media_width = 0, media_height = 0;
+  int media_fps = 0;                 // the frame rate in the caps
+  std::uint64_t first_stamp_ns = 0;  // max_fps 0: the first frame's stamp, for the source's rate
   std::set<GstRTSPClient*> clients;
   MountStats stats;
   GstClockTime last_pts = GST_CLOCK_TIME_NONE;
@@ -656,6 +658,8 @@ void RtspMount::Impl::onMediaConfigure(GstRTSPMedia* m)
     configured = false;
     media_encoding.clear();
     media_width = media_height = 0;  // a new appsrc has no caps yet
+    media_fps = 0;
+    first_stamp_ns = 0;
     last_pts = GST_CLOCK_TIME_NONE;
     next_due = 0.0;
     ++stats.sessions;
@@ -733,6 +737,13 @@ bool RtspMount::Impl::configureForFrame(const RawFrame& f, const EncodingCaps& e
     h = static_cast<int>(std::lround(static_cast<double>(w) * f.height / f.width));
   w = std::max(2, std::min(w, static_cast<int>(f.width)) & ~1);
   h = std::max(2, std::min(h, static_cast<int>(f.height)) & ~1);
+  // A key frame every keyframe_interval s at the rate frames are sent.
+  GstElement* encoder = gst_bin_get_by_name(GST_BIN(bin), "enc");
+  if (encoder && hasProperty(encoder, "key-int-max"))
+    g_object_set(encoder, "key-int-max",
+                 static_cast<guint>(std::max(1L, std::lround(config.keyframe_interval * media_fps))), nullptr);
+  if (encoder)
+    gst_object_unref(encoder);
   GstElement* size = gst_bin_get_by_name(GST_BIN(bin), "size");
   GstCaps* out = gst_caps_new_simple("video/x-raw", "format", G_TYPE_STRING, "I420", "width", G_TYPE_INT, w, "height",
                                      G_TYPE_INT, h, nullptr);
@@ -935,6 +946,22 @@ void RtspMount::push(const RawFrame& f)
   }
   if (!m.configured)
   {
+    // The caps need a real frame rate: with 0/1 x264enc feeds x264 variable-rate input
+    // and holds every frame until the next one comes (one frame period of latency).
+    // max_fps, or else the source's rate from the first two capture stamps.
+    if (m.config.max_fps > 0)
+      m.media_fps = m.config.max_fps;
+    else if (m.first_stamp_ns == 0 || f.stamp_ns <= m.first_stamp_ns)
+    {
+      m.first_stamp_ns = f.stamp_ns;
+      ++m.stats.frames_skipped;
+      return;
+    }
+    else
+    {
+      const double dt = 1e-9 * static_cast<double>(f.stamp_ns - m.first_stamp_ns);
+      m.media_fps = std::max(1, std::min(240, static_cast<int>(std::lround(1.0 / dt))));
+    }
     std::string why;
     if (!m.configureForFrame(f, *ec, &why))
     {
@@ -956,7 +983,7 @@ void RtspMount::push(const RawFrame& f)
   {
     GstCaps* caps = gst_caps_new_simple(ec->media, "format", G_TYPE_STRING, ec->format, "width", G_TYPE_INT,
                                         static_cast<int>(f.width), "height", G_TYPE_INT, static_cast<int>(f.height),
-                                        "framerate", GST_TYPE_FRACTION, 0, 1, nullptr);
+                                        "framerate", GST_TYPE_FRACTION, m.media_fps, 1, nullptr);
     gst_app_src_set_caps(GST_APP_SRC(m.appsrc), caps);
     gst_caps_unref(caps);
     m.media_width = f.width;

@@ -38,6 +38,7 @@ struct TeleopBridgeParams
   std::string odom_frame = "odom";
   std::string base_frame = "base_link";
   bool publish_tf = true;
+  std::string cmd_vel_transport = "udp";  // udp: UDPROS first, TCP fallback; tcp: TCP only
   teleop::DriveConfig drive;
   struct Calibration
   {

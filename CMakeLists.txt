@@ -253,6 +253,11 @@ target_compile_options(opencv_camera_baseline PRIVATE ${SERVOSILA_WARNINGS})
 target_include_directories(opencv_camera_baseline SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(opencv_camera_baseline servosila_engineer_camera ${OpenCV_LIBRARIES} ${catkin_LIBRARIES})
 
+# The link test's operator side (test/link/run_link_test): cmd_vel from roscpp, video frame numbers.
+add_executable(link_probe test/link/link_probe.cpp)
+target_compile_options(link_probe PRIVATE ${SERVOSILA_WARNINGS})
+target_link_libraries(link_probe servosila_engineer_camera ${catkin_LIBRARIES})
+
 add_executable(teleop_bench bench/teleop_bench.cpp)
 target_link_libraries(teleop_bench servosila_engineer_core ${catkin_LIBRARIES})
 

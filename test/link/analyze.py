@@ -31,24 +31,32 @@ LINEAR_SCALE = 72021.73913  # API units per m/s (the bridge's default ~linear_sc
 LIMITS = {
     'strict': {
         'clear_p50_ms': 5, 'clear_p99_ms': 20,
-        'good_p50_ms': 12, 'good_p99_ms': 300,
-        'poor_p50_ms': 45, 'poor_p99_ms': 600,
+        # while video fills the link: p99 <= the profile's largest delay + 50 ms
+        'good_p50_ms': 12, 'good_p99_ms': 7 + 50,
+        'poor_p50_ms': 45, 'poor_p99_ms': 40 + 50,
         'stop_after_last_s': CMD_TIMEOUT + 0.3,  # the brief's limit, the same everywhere
-        # TCP's back-off: a segment lost at the outage's start is resent after 1, 3, 7, 15
-        # RTOs (RTO >= 200 ms), so the first resend after a 2 s outage can come up to
-        # ~2 s after the link is back, and 4 s if that one is lost as well.
-        'resume_after_outage_s': 5.0,
+        'resume_after_outage_s': 3.0,
+        'video_fps_fraction': 0.9,  # of each stream's max_fps
+        'video_resume_s': 3.0,  # after the link is back
+        'video_bitrate_fraction': 0.85,  # of the link's rate, all streams together
     },
-    # Under TCG, rospy's publish() and the bridge's callback cost 10x more CPU time:
-    # + 15 ms at p50 and + 100 ms at p99 on every profile; nothing else changes.
+    # Under TCG (about 10x slower CPU) the bridge's and the probe's callbacks, the
+    # encoders and the decoders all run slower: + 15 ms at p50 and + 60 ms at p99 for
+    # cmd_vel; the video's own allowances (smaller frames, lower rates) are in
+    # test/link/cameras_guest.yaml. The outage and video limits stay.
     'guest': {
-        'clear_p50_ms': 20, 'clear_p99_ms': 120,
-        'good_p50_ms': 27, 'good_p99_ms': 400,
-        'poor_p50_ms': 60, 'poor_p99_ms': 700,
+        'clear_p50_ms': 20, 'clear_p99_ms': 80,
+        'good_p50_ms': 27, 'good_p99_ms': 7 + 50 + 60,
+        'poor_p50_ms': 60, 'poor_p99_ms': 40 + 50 + 60,
         'stop_after_last_s': CMD_TIMEOUT + 0.3,
-        'resume_after_outage_s': 5.0,
+        'resume_after_outage_s': 3.0,
+        'video_fps_fraction': 0.9,
+        'video_resume_s': 3.0,
+        'video_bitrate_fraction': 0.85,
     },
 }
+LINK_RATE = {'good': 20e6, 'poor': 6e6}  # bit/s, as scripts/link-emulator's profiles
+CAMERAS = ['front_zoom', 'stereo/left', 'stereo/right', 'rear']  # link_probe's topic order
 
 
 def limits():
@@ -106,18 +114,16 @@ class Report:
         ET.ElementTree(root).write(path, encoding='utf-8', xml_declaration=True)
 
 
-def main():
-    d, xml_path = sys.argv[1], sys.argv[2]
-    limit_name, lim = limits()
-    report = Report()
-    cmds = read_csv(os.path.join(d, 'cmd_vel.csv'))  # k, t, v
-    mock = read_csv(os.path.join(d, 'mock.csv'))  # t, frame type, axis0..15, ...
-    phases = read_phases(os.path.join(d, 'phases.txt'))
-    # The mock's records: time, commanded units (-AXIS[1] with the default inversion), AXIS[0].
-    recs = [(r[0], -r[3], r[2]) for r in mock if len(r) >= 4]
+def records(path):
+    """The mock's records: time, commanded units (-AXIS[1] with the default inversion), AXIS[0]."""
+    recs = [(r[0], -r[3], r[2]) for r in read_csv(path) if len(r) >= 4]
     recs.sort()
-    # Each command's first control packet at the mock: the first record at or after its
-    # publish time whose linear units are within 30 of its own (neighbours are 144 apart).
+    return recs
+
+
+def deliveries(cmds, recs):
+    """Each command's first control packet at the mock: the first record at or after its
+    publish time whose linear units are within 30 of its own (neighbours are 144 apart)."""
     delivered = {}
     j0 = 0
     for k, t, v in cmds:
@@ -130,6 +136,95 @@ def main():
             if abs(recs[j][1] - units) < 30:
                 delivered[int(k)] = recs[j][0] - t
                 break
+    return delivered
+
+
+def camera_settings(d):
+    """max_fps of each stream, from the cameras' YAML the run used."""
+    import yaml
+    path = open(os.path.join(d, 'cameras_yaml.txt')).read().strip()
+    cfg = yaml.safe_load(open(path))
+    out = []
+    for cam in CAMERAS:
+        c = cfg
+        for k in cam.split('/'):
+            c = c[k]
+        out.append((c['streamer'].get('max_fps', 0) or c['driver']['fps'], c['driver']['fps']))
+    return out
+
+
+def video_checks(d, phases, lim, limit_name, report, figures):
+    """Decoded fps and frame numbers per stream, capture-to-received latency, the
+    operator's received bitrate, resume after the outage, and the raw-topic baseline."""
+    try:
+        settings = camera_settings(d)
+    except Exception as e:  # noqa: BLE001 (a missing file is a failed run, said so)
+        report.add('video', False, 'no camera settings: %s' % e)
+        return
+    frames = [r for r in read_csv(os.path.join(d, 'video.csv')) if len(r) >= 5]  # cam, stamp, recv, number, bytes
+    net = [r for r in read_csv(os.path.join(d, 'net.csv')) if len(r) >= 3]  # t, rx, tx
+    for name in ('good', 'poor'):
+        if name not in phases:
+            report.add('video_%s' % name, False, 'phase %s did not run' % name)
+            continue
+        _, a, b = phases[name]
+        a, b = a + 1.0, b - 0.5
+        lines, ok = [], True
+        for i, cam in enumerate(CAMERAS):
+            fs = [f for f in frames if int(f[0]) == i and a <= f[2] < b]
+            fps = len(fs) / (b - a)
+            numbers = [int(f[3]) for f in fs if f[3] >= 0]
+            backwards = sum(1 for x, y in zip(numbers, numbers[1:]) if y <= x)
+            lat = [(f[2] - f[1]) * 1000.0 for f in fs]
+            want = lim['video_fps_fraction'] * settings[i][0]
+            good = fps >= want and backwards == 0 and len(numbers) >= 0.5 * len(fs) > 0
+            ok = ok and good
+            lines.append('%s %.1f fps (>= %.1f), %d of %d numbers read, %d backwards, latency p50 %.0f p99 %.0f ms' % (
+                cam, fps, want, len(numbers), len(fs), backwards, percentile(lat, 50), percentile(lat, 99)))
+        report.add('video_%s' % name, ok, '%s: ' % name + '; '.join(lines),
+                   'limits (%s): >= %.0f %% of max_fps, frame numbers increasing, at least half readable' % (
+                       limit_name, 100 * lim['video_fps_fraction']))
+        figures.append('video %s: ' % name + ', '.join(l.split(',')[0] for l in lines))
+        # Bitrate into the operator's side: what the streams (and RTSP, RTCP, ROS) use of the link.
+        ns = [r for r in net if a <= r[0] <= b]
+        if len(ns) >= 2:
+            bps = 8.0 * (ns[-1][1] - ns[0][1]) / (ns[-1][0] - ns[0][0])
+            cap = lim['video_bitrate_fraction'] * LINK_RATE[name]
+            report.add('bitrate_%s' % name, bps <= cap,
+                       '%s: %.2f Mbit/s received by the operator (%.0f %% of the link\'s %.0f Mbit/s)' % (
+                           name, bps / 1e6, 100 * bps / LINK_RATE[name], LINK_RATE[name] / 1e6),
+                       'limit: <= %.0f %% of the link rate' % (100 * lim['video_bitrate_fraction']))
+            figures.append('%s %.2f Mbit/s' % (name, bps / 1e6))
+        else:
+            report.add('bitrate_%s' % name, False, 'no byte counts of the operator\'s interface in %s' % name)
+    if 'good_after' in phases:
+        ob = phases['good_after'][1]
+        lines, ok = [], True
+        for i, cam in enumerate(CAMERAS):
+            first = next((f for f in frames if int(f[0]) == i and f[2] >= ob and f[1] >= ob - 0.2), None)
+            dt = first[2] - ob if first else float('nan')
+            ok = ok and first is not None and dt <= lim['video_resume_s']
+            lines.append('%s %.2f s' % (cam, dt))
+        report.add('video_resume', ok, 'first frame captured after the link came back: ' + ', '.join(lines),
+                   'limit: <= %.1f s' % lim['video_resume_s'])
+        figures.append('video resume ' + ', '.join(lines))
+    if 'raw' in phases:
+        _, a, b = phases['raw']
+        raw = [r for r in read_csv(os.path.join(d, 'raw.csv')) if len(r) >= 3 and a + 1.0 <= r[0] < b]
+        fps = len(raw) / (b - a - 1.0)
+        figures.append('raw /front_zoom/image_raw over the good link: %.1f of %g fps arrive' % (fps, settings[0][1]))
+
+
+def main():
+    d, xml_path = sys.argv[1], sys.argv[2]
+    limit_name, lim = limits()
+    report = Report()
+    cmds = read_csv(os.path.join(d, 'cmd_vel.csv'))  # k, t, v
+    phases = read_phases(os.path.join(d, 'phases.txt'))
+    recs = records(os.path.join(d, 'mock.csv'))
+    delivered = deliveries(cmds, recs)
+    recs_tcp = records(os.path.join(d, 'mock_tcp.csv'))
+    delivered_tcp = deliveries(cmds, recs_tcp)
     figures = []
     for name in ('clear', 'good', 'poor'):
         if name not in phases:
@@ -138,14 +233,18 @@ def main():
         _, a, b = phases[name]
         ks = [int(k) for k, t, v in cmds if a + 1.0 <= t < b - 0.5]  # 1 s to settle after a switch
         lat = [delivered[k] * 1000.0 for k in ks if k in delivered]
+        lat_tcp = [delivered_tcp[k] * 1000.0 for k in ks if k in delivered_tcp]
         stops = sum(1 for r in recs if a <= r[0] < b and r[1] == 0 and r[2] == 0)
+        stops_tcp = sum(1 for r in recs_tcp if a <= r[0] < b and r[1] == 0 and r[2] == 0)
         p50, p99 = percentile(lat, 50), percentile(lat, 99)
-        fig = '%s: cmd_vel -> mock p50 %.1f ms p99 %.1f ms max %.1f ms, %d of %d delivered, %d zero-speed packets' % (
-            name, p50, p99, max(lat) if lat else float('nan'), len(lat), len(ks), stops)
+        fig = ('%s: cmd_vel -> mock over UDPROS p50 %.1f ms p99 %.1f ms max %.1f ms, %d of %d delivered, %d zero-speed '
+               'packets; over TCP (side by side) p50 %.1f p99 %.1f max %.1f ms, %d delivered, %d zero-speed packets') % (
+            name, p50, p99, max(lat) if lat else float('nan'), len(lat), len(ks), stops, percentile(lat_tcp, 50),
+            percentile(lat_tcp, 99), max(lat_tcp) if lat_tcp else float('nan'), len(lat_tcp), stops_tcp)
         ok = lat and len(lat) >= 0.9 * len(ks) and p50 <= lim['%s_p50_ms' % name] and p99 <= lim['%s_p99_ms' % name]
         report.add('latency_%s' % name, ok, fig, 'limits (%s): p50 <= %g ms, p99 <= %g ms, >= 90 %% delivered' % (
             limit_name, lim['%s_p50_ms' % name], lim['%s_p99_ms' % name]))
-        figures.append('%s p50 %.1f p99 %.1f ms' % (name, p50, p99))
+        figures.append('%s p50 %.1f p99 %.1f ms (TCP p99 %.1f)' % (name, p50, p99, percentile(lat_tcp, 99)))
     # The outage: the first zero-speed packet after it began, the last new command before
     # that (the bridge's last cmd_vel: each new one is sent at once), and the first
     # non-zero packet after it ended.
@@ -179,6 +278,7 @@ def main():
             figures.append('outage stop %.3f s after last cmd_vel, resume %.3f s' % (after, ra))
     else:
         report.add('outage_stop', False, 'the outage did not run')
+    video_checks(d, phases, lim, limit_name, report, figures)
     alive = []
     if os.path.exists(os.path.join(d, 'alive.txt')):
         with open(os.path.join(d, 'alive.txt')) as f:

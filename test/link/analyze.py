@@ -174,13 +174,17 @@ def video_checks(d, phases, lim, limit_name, report, figures):
             fs = [f for f in frames if int(f[0]) == i and a <= f[2] < b]
             fps = len(fs) / (b - a)
             numbers = [int(f[3]) for f in fs if f[3] >= 0]
-            backwards = sum(1 for x, y in zip(numbers, numbers[1:]) if y <= x)
+            backwards = sum(1 for x, y in zip(numbers, numbers[1:]) if y < x)
+            # the same number twice: the camera delivered one frame twice (v4l2loopback's
+            # reader can see a slot again); a figure, not a failure of the link
+            repeated = sum(1 for x, y in zip(numbers, numbers[1:]) if y == x)
             lat = [(f[2] - f[1]) * 1000.0 for f in fs]
             want = lim['video_fps_fraction'] * settings[i][0]
             good = fps >= want and backwards == 0 and len(numbers) >= 0.5 * len(fs) > 0
             ok = ok and good
-            lines.append('%s %.1f fps (>= %.1f), %d of %d numbers read, %d backwards, latency p50 %.0f p99 %.0f ms' % (
-                cam, fps, want, len(numbers), len(fs), backwards, percentile(lat, 50), percentile(lat, 99)))
+            lines.append('%s %.1f fps (>= %.1f), %d of %d numbers read, %d backwards, %d repeated, latency p50 %.0f '
+                         'p99 %.0f ms' % (cam, fps, want, len(numbers), len(fs), backwards, repeated, percentile(lat, 50),
+                                          percentile(lat, 99)))
         report.add('video_%s' % name, ok, '%s: ' % name + '; '.join(lines),
                    'limits (%s): >= %.0f %% of max_fps, frame numbers increasing, at least half readable' % (
                        limit_name, 100 * lim['video_fps_fraction']))

@@ -3,7 +3,7 @@
 
   analyze.py DIR XML
 
-DIR holds cmd_vel.csv (cmd_vel_probe.py: index, publish time, linear.x), mock.csv
+DIR holds cmd_vel.csv (link_probe: index, publish time, linear.x), mock.csv and mock_tcp.csv
 (mock_robot --record: receive time, frame type, 16 axes, ...), phases.txt (name,
 before its profile was applied, after, end; wall clock in us), alive.txt
 (name pid 0|1 after the outage) and exit.txt (name, exit status at the end). Writes a

@@ -20,24 +20,13 @@
 #include "servosila_engineer/stream/frame_stamp.h"
 #include "servosila_engineer/stream/rtsp_streamer.h"
 #include "servosila_engineer/stream/stream_receiver.h"
+#include "servosila_test/free_port.h"
 
 using namespace servosila_engineer::stream;
 
 namespace
 {
-// A free TCP port on loopback (bound and released).
-int freePort()
-{
-  int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t n = sizeof a;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
-  close(fd);
-  return ntohs(a.sin_port);
-}
+using servosila_test::freePort;
 
 // One RTSP request over a fresh TCP connection; the status line of the answer.
 std::string rtspStatus(int port, const std::string& method, const std::string& path)
@@ -211,6 +200,14 @@ struct Received
   }
 };
 
+std::shared_ptr<RtspServer> loopbackServer(int port)
+{
+  ServerConfig sc;
+  sc.address = "127.0.0.1";
+  sc.port = port;
+  return acquireServer(sc);
+}
+
 ReceiverConfig receiverFor(int port, const std::string& mount)
 {
   ReceiverConfig c;
@@ -270,10 +267,7 @@ TEST(FrameStampSei, RejectsForeignAndDamagedMessages)
 TEST(RtspStream, CarriesEveryCaptureStampExactlyAndIsLazy)
 {
   const int port = freePort();
-  ServerConfig sc;
-  sc.address = "127.0.0.1";
-  sc.port = port;
-  auto server = acquireServer(sc);
+  auto server = loopbackServer(port);
   FakeCamera cam("yuv422_yuy2", 320, 240, 30);
   EncoderConfig ec;
   ec.bitrate = 800;
@@ -335,10 +329,7 @@ TEST(RtspStream, CarriesEveryCaptureStampExactlyAndIsLazy)
 TEST(RtspStream, BayerIsDemosaicedAndDownscaled)
 {
   const int port = freePort();
-  ServerConfig sc;
-  sc.address = "127.0.0.1";
-  sc.port = port;
-  auto server = acquireServer(sc);
+  auto server = loopbackServer(port);
   FakeCamera cam("bayer_grbg8", 320, 240, 30);
   EncoderConfig ec;
   ec.width = 160;  // height follows the aspect
@@ -362,10 +353,7 @@ TEST(RtspStream, BayerIsDemosaicedAndDownscaled)
 TEST(RtspStream, UnknownMountIs404AndMaxClientsIs503)
 {
   const int port = freePort();
-  ServerConfig sc;
-  sc.address = "127.0.0.1";
-  sc.port = port;
-  auto server = acquireServer(sc);
+  auto server = loopbackServer(port);
   FakeCamera cam("mono8", 160, 120, 30);
   RtspMount mount(server, "/rear", EncoderConfig{}, 1, cam.activeFn(), {});
   cam.start(&mount);
@@ -484,10 +472,7 @@ TEST(RtspStream, StartUpErrorsNameTheirCause)
 TEST(RtspStream, UnsupportedEncodingIsCountedNotFatal)
 {
   const int port = freePort();
-  ServerConfig sc;
-  sc.address = "127.0.0.1";
-  sc.port = port;
-  auto server = acquireServer(sc);
+  auto server = loopbackServer(port);
   FakeCamera cam("rgb8", 160, 120, 30);
   RtspMount mount(server, "/x", EncoderConfig{}, 4, cam.activeFn(), {});
   cam.start(&mount);
@@ -516,10 +501,7 @@ TEST(RtspStream, UnsupportedEncodingIsCountedNotFatal)
 TEST(RtspStream, AMountRemovedWhileWatchedClosesItsClients)
 {
   const int port = freePort();
-  ServerConfig sc;
-  sc.address = "127.0.0.1";
-  sc.port = port;
-  auto server = acquireServer(sc);
+  auto server = loopbackServer(port);
   FakeCamera cam("mono8", 160, 120, 30);
   auto mount =
       std::make_unique<RtspMount>(server, "/rear", EncoderConfig{}, 4, cam.activeFn(), [](int, const std::string&) {});

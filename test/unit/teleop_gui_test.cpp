@@ -34,6 +34,7 @@
 #include "rtsp_feed.h"
 #include "servosila_engineer/stream/rtsp_streamer.h"
 #include "servosila_engineer/stream/stream_receiver.h"
+#include "servosila_test/free_port.h"
 
 using namespace servosila_engineer::gui;
 
@@ -329,19 +330,7 @@ bool waitQt(Pred p, double seconds)
   return p();
 }
 
-// A free TCP port on loopback (bound and released).
-int freePort()
-{
-  const int fd = socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t n = sizeof a;
-  getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
-  close(fd);
-  return ntohs(a.sin_port);
-}
+using servosila_test::freePort;
 
 // A camera behind a real RTSP mount on loopback: while a client watches (the mount's
 // ActiveFn), it pushes rgb8 frames, left half red and right half blue, stamped with

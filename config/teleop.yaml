@@ -18,6 +18,7 @@ telemetry_frame_type: 2
 odom_frame: odom
 base_frame: base_link
 publish_tf: true
+cmd_vel_transport: udp      # UDPROS first (a lost datagram costs one command), TCP fallback; tcp: TCP only
 # Optional joint calibration for joint_states (position = (counts - offset) * scale);
 # without it joint_states carries raw encoder counts. Example, from the lab's code
 # (about 182 counts per degree; elbow 63000 counts = 0 deg):

@@ -17,6 +17,10 @@ double wallNow()
   return ros::WallTime::now().toSec();
 }
 
+// The ranges of the two settings, as parameters and through ~set_parameters.
+constexpr int kMinBitrate = 16, kMaxBitrate = 100000;  // kbit/s
+constexpr int kMaxFps = 240;
+
 }  // namespace
 
 VideoStreamer::VideoStreamer(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), private_nh_(private_nh) {}
@@ -48,10 +52,12 @@ VideoStreamerParams VideoStreamer::readParams() const
     r.encoder.encoder = "x264enc";
   if (r.server.port < 1 || r.server.port > 65535)
     badParam(p, "port", std::to_string(r.server.port) + " is out of range 1..65535");
-  if (r.encoder.bitrate < 16 || r.encoder.bitrate > 100000)
-    badParam(p, "bitrate", std::to_string(r.encoder.bitrate) + " is out of range 16..100000 kbit/s");
-  if (r.encoder.max_fps < 0 || r.encoder.max_fps > 240)
-    badParam(p, "max_fps", std::to_string(r.encoder.max_fps) + " is out of range 0..240");
+  if (r.encoder.bitrate < kMinBitrate || r.encoder.bitrate > kMaxBitrate)
+    badParam(p, "bitrate",
+             std::to_string(r.encoder.bitrate) + " is out of range " + std::to_string(kMinBitrate) + ".." +
+                 std::to_string(kMaxBitrate) + " kbit/s");
+  if (r.encoder.max_fps < 0 || r.encoder.max_fps > kMaxFps)
+    badParam(p, "max_fps", std::to_string(r.encoder.max_fps) + " is out of range 0.." + std::to_string(kMaxFps));
   if (r.encoder.width < 0 || r.encoder.width > 8192 || r.encoder.height < 0 || r.encoder.height > 8192)
     badParam(p, r.encoder.width < 0 || r.encoder.width > 8192 ? "width" : "height", "must be within 0..8192 px");
   if (!(r.encoder.keyframe_interval >= 0.1 && r.encoder.keyframe_interval <= 60.0))
@@ -172,15 +178,15 @@ std::vector<camera::ControlInfo> VideoStreamer::controls()
   camera::ControlInfo bitrate;
   bitrate.name = "bitrate";
   bitrate.label = "H.264 bitrate (kbit/s)";
-  bitrate.minimum = 16;
-  bitrate.maximum = 100000;
+  bitrate.minimum = kMinBitrate;
+  bitrate.maximum = kMaxBitrate;
   bitrate.default_value = params_.encoder.bitrate;
   bitrate.value = s.bitrate;
   camera::ControlInfo fps;
   fps.name = "max_fps";
   fps.label = "frames per second sent at most (0: the source's rate)";
   fps.minimum = 0;
-  fps.maximum = 240;
+  fps.maximum = kMaxFps;
   fps.default_value = params_.encoder.max_fps;
   fps.value = s.max_fps;
   r.push_back(bitrate);
@@ -194,14 +200,15 @@ std::string VideoStreamer::setControl(const std::string& name, std::int64_t valu
     return "not streaming";
   if (name == "bitrate")
   {
-    if (value < 16 || value > 100000)
-      return "bitrate " + std::to_string(value) + " is out of range 16..100000 kbit/s";
+    if (value < kMinBitrate || value > kMaxBitrate)
+      return "bitrate " + std::to_string(value) + " is out of range " + std::to_string(kMinBitrate) + ".." +
+             std::to_string(kMaxBitrate) + " kbit/s";
     mount_->setBitrate(static_cast<int>(value));
   }
   else if (name == "max_fps")
   {
-    if (value < 0 || value > 240)
-      return "max_fps " + std::to_string(value) + " is out of range 0..240";
+    if (value < 0 || value > kMaxFps)
+      return "max_fps " + std::to_string(value) + " is out of range 0.." + std::to_string(kMaxFps);
     mount_->setMaxFps(static_cast<int>(value));
   }
   else

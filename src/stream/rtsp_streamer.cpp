@@ -188,9 +188,8 @@ struct RtspMount::Impl
   std::uint32_t sequence = 0;
   double next_due = 0.0;  // s, capture time of the next frame max_fps lets through
 
-  struct Pending
+  struct Pending  // a frame handed to the encoder, for its encode time
   {
-    GstClockTime pts = GST_CLOCK_TIME_NONE;
     FrameStamp stamp;
     double pushed = 0.0;
   };
@@ -763,9 +762,9 @@ GstPadProbeReturn RtspMount::Impl::onEncoded(GstPadProbeInfo* info)
   // so the PTS cannot be the key).
   Pending p;
   GstReferenceTimestampMeta* meta = gst_buffer_get_reference_timestamp_meta(buf, stampCaps());
-  if (meta)
+  const bool stamped = meta != nullptr;
+  if (stamped)
   {
-    p.pts = 0;
     p.stamp.stamp_ns = meta->timestamp;
     p.stamp.sequence = static_cast<std::uint32_t>(meta->duration);
     std::lock_guard<std::mutex> lock(mutex);
@@ -782,7 +781,7 @@ GstPadProbeReturn RtspMount::Impl::onEncoded(GstPadProbeInfo* info)
   if (!gst_buffer_map(buf, &map, GST_MAP_READ))
     return GST_PAD_PROBE_OK;
   std::size_t out_size = map.size;
-  if (p.pts != GST_CLOCK_TIME_NONE)
+  if (stamped)
   {
     std::vector<std::uint8_t> au = insertStampSei(map.data, map.size, p.stamp);
     gst_buffer_unmap(buf, &map);
@@ -802,7 +801,7 @@ GstPadProbeReturn RtspMount::Impl::onEncoded(GstPadProbeInfo* info)
   std::lock_guard<std::mutex> lock(mutex);
   ++stats.frames_encoded;
   stats.bytes_encoded += out_size;
-  if (p.pts != GST_CLOCK_TIME_NONE && p.pushed > 0.0)
+  if (stamped && p.pushed > 0.0)
   {
     const double dt = now - p.pushed;
     stats.encode_seconds += dt;
@@ -1030,7 +1029,6 @@ void RtspMount::push(const RawFrame& f)
   gst_buffer_add_reference_timestamp_meta(buf, stampCaps(), f.stamp_ns, m.sequence);
   Impl::Pending& p = m.pending[m.pending_next];
   m.pending_next = (m.pending_next + 1) % m.pending.size();
-  p.pts = pts;
   p.stamp.stamp_ns = f.stamp_ns;
   p.stamp.sequence = m.sequence++;
   p.pushed = steadyNow();

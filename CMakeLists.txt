@@ -37,7 +37,7 @@ find_package(Qt5 REQUIRED COMPONENTS Widgets Test)
 # GStreamer and gst-rtsp-server for the camera streams (Debian: libgstreamer1.0-dev,
 # libgstreamer-plugins-base1.0-dev, libgstrtspserver-1.0-dev; scripts/setup installs them).
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(GST REQUIRED IMPORTED_TARGET gstreamer-1.0 gstreamer-app-1.0 gstreamer-rtsp-server-1.0)
+pkg_check_modules(GST REQUIRED IMPORTED_TARGET gstreamer-1.0 gstreamer-app-1.0 gstreamer-rtsp-server-1.0 gstreamer-sdp-1.0)
 include_directories(SYSTEM ${EIGEN3_INCLUDE_DIRS})
 # OSMesa (off-screen Mesa) and GLU for the grasp scene renderer.
 find_path(OSMESA_INCLUDE_DIR GL/osmesa.h)

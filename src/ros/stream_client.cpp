@@ -53,6 +53,7 @@ StreamClientParams StreamClient::readParams() const
   readParam(p, "timeout", &r.receiver.timeout, "a number (s)");
   readParam(p, "reconnect_interval", &r.receiver.reconnect_interval, "a number (s)");
   readParam(p, "tcp", &r.receiver.tcp, "a boolean");
+  readParam(p, "retransmission", &r.receiver.retransmission, "a boolean");
   readParam(p, "frame_id", &r.frame_id, "a string");
   readParam(p, "camera_name", &r.camera_name, "a string");
   readParam(p, "camera_info_url", &r.camera_info_url, "a string (file:// or package:// URL)");
@@ -125,9 +126,10 @@ void StreamClient::start()
                                              if (updater_)
                                                updater_->update();
                                            });
-  ROS_INFO("%s: %s -> %s (rgb8, frame_id %s), jitter buffer %d ms, %s%s", private_nh_.getNamespace().c_str(),
+  ROS_INFO("%s: %s -> %s (rgb8, frame_id %s), jitter buffer %d ms, %s%s%s", private_nh_.getNamespace().c_str(),
            params_.receiver.url.c_str(), nh_.resolveName("image_raw").c_str(), params_.frame_id.c_str(),
            params_.receiver.latency_ms, params_.receiver.tcp ? "RTP over TCP" : "RTP over UDP",
+           params_.receiver.retransmission ? ", retransmission when the server offers it" : ", no retransmission",
            params_.lazy ? ", connects while image_raw or camera_info has a subscriber" : "");
   stream::checkReceiverElements();  // fails here, not later, if GStreamer lacks an element
   connectionChanged();
@@ -142,7 +144,10 @@ void StreamClient::stop()
     r = std::move(receiver_);
   }
   if (r)
+  {
     r->stop();
+    logSummary(r->stats());
+  }
   r.reset();
   pub_.shutdown();
   updater_.reset();
@@ -172,7 +177,20 @@ void StreamClient::connectionChanged()
     old->stop();
     ROS_INFO("%s: no subscriber: disconnected from %s", private_nh_.getNamespace().c_str(),
              params_.receiver.url.c_str());
+    logSummary(old->stats());
   }
+}
+
+void StreamClient::logSummary(const stream::ReceiverStats& s) const
+{
+  // One line a person (or test/link/analyze.py) reads after a session.
+  ROS_INFO(
+      "%s: summary: %llu frames, %llu reconnects, %s, RTP packets lost %llu, retransmissions asked for %llu, "
+      "in time %llu",
+      private_nh_.getNamespace().c_str(), static_cast<unsigned long long>(s.frames),
+      static_cast<unsigned long long>(s.reconnects), s.retransmission ? "RTP/AVPF" : "RTP/AVP",
+      static_cast<unsigned long long>(s.packets_lost), static_cast<unsigned long long>(s.rtx_requests),
+      static_cast<unsigned long long>(s.rtx_recovered));
 }
 
 void StreamClient::onFrame(const stream::DecodedFrame& f)
@@ -268,6 +286,10 @@ void StreamClient::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   status.add("frames without a capture stamp", unstamped_);
   status.add("reconnects", rs.reconnects);
   status.add("sequence gaps", rs.sequence_gaps);
+  status.add("retransmission", rs.retransmission ? "yes (RTP/AVPF)" : "no (RTP/AVP)");
+  status.add("packets lost", rs.packets_lost);
+  status.add("retransmissions asked for", rs.rtx_requests);
+  status.add("retransmitted in time", rs.rtx_recovered);
   status.add("last error", state_why_.empty() ? std::string("-") : state_why_);
   window_published_ = window_bytes_ = 0;
   latency_sum_ = latency_max_ = 0.0;

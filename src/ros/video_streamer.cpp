@@ -47,6 +47,7 @@ VideoStreamerParams VideoStreamer::readParams() const
   readParam(p, "height", &r.encoder.height, "an integer (px; 0 = the source's)");
   readParam(p, "keyframe_interval", &r.encoder.keyframe_interval, "a number (s)");
   readParam(p, "speed_preset", &r.encoder.speed_preset, "a string (x264enc's speed-preset)");
+  readParam(p, "retransmission_time", &r.encoder.retransmission_time, "a number (s; 0 = no retransmission)");
   readParam(p, "max_clients", &r.max_clients, "an integer");
   if (r.encoder.encoder == "x264")
     r.encoder.encoder = "x264enc";
@@ -62,6 +63,8 @@ VideoStreamerParams VideoStreamer::readParams() const
     badParam(p, r.encoder.width < 0 || r.encoder.width > 8192 ? "width" : "height", "must be within 0..8192 px");
   if (!(r.encoder.keyframe_interval >= 0.1 && r.encoder.keyframe_interval <= 60.0))
     badParam(p, "keyframe_interval", "must be within [0.1, 60] s");
+  if (!(r.encoder.retransmission_time >= 0.0 && r.encoder.retransmission_time <= 10.0))
+    badParam(p, "retransmission_time", "must be within [0, 10] s");
   if (r.max_clients < 1 || r.max_clients > 64)
     badParam(p, "max_clients", std::to_string(r.max_clients) + " is out of range 1..64");
   if (!(r.server.session_timeout >= 1.0 && r.server.session_timeout <= 3600.0))
@@ -102,12 +105,16 @@ void VideoStreamer::start()
   gethostname(host, sizeof host - 1);
   url_ = "rtsp://" + std::string(params_.server.address == "0.0.0.0" ? host : params_.server.address) + ":" +
          std::to_string(params_.server.port) + params_.mount;
+  const std::string rtx = e.retransmission_time > 0.0
+                              ? "retransmission for " + std::to_string(std::lround(e.retransmission_time * 1000)) +
+                                    " ms (RTP/AVPF, and RTP/AVP for players without feedback)"
+                              : "no retransmission (RTP/AVP only)";
   ROS_INFO(
       "%s: serving %s from %s: %s, %d kbit/s, max_fps %d%s, %dx%d (0: the source's), key frame every %.1f s, "
-      "max_clients %d, %s",
+      "%s, max_clients %d, %s",
       private_nh_.getNamespace().c_str(), url_.c_str(), nh_.resolveName("image_raw").c_str(), e.encoder.c_str(),
       e.bitrate, e.max_fps, e.max_fps == 0 ? " (the source's rate)" : "", e.width, e.height, e.keyframe_interval,
-      params_.max_clients,
+      rtx.c_str(), params_.max_clients,
       params_.server.auth_file.empty() ? "no authentication" : "digest authentication (~auth_file)");
 
   updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));

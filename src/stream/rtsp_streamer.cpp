@@ -826,6 +826,8 @@ RtspMount::RtspMount(std::shared_ptr<RtspServer> server, const std::string& path
     throw std::runtime_error("width/height must be 0..16384");
   if (!(config.keyframe_interval > 0.0 && config.keyframe_interval <= 3600.0))
     throw std::runtime_error("keyframe_interval must be in (0, 3600] s");
+  if (!(config.retransmission_time >= 0.0 && config.retransmission_time <= 10.0))
+    throw std::runtime_error("retransmission_time must be in [0, 10] s");
   if (max_clients < 1)
     throw std::runtime_error("max_clients must be >= 1");
   GstElementFactory* ef = gst_element_factory_find(config.encoder.c_str());
@@ -851,6 +853,13 @@ RtspMount::RtspMount(std::shared_ptr<RtspServer> server, const std::string& path
   gst_rtsp_media_factory_set_shared(m.factory, TRUE);
   gst_rtsp_media_factory_set_suspend_mode(m.factory, GST_RTSP_SUSPEND_MODE_NONE);
   gst_rtsp_media_factory_set_latency(m.factory, 0);
+  if (config.retransmission_time > 0.0)
+  {
+    gst_rtsp_media_factory_set_profiles(m.factory,
+                                        static_cast<GstRTSPProfile>(GST_RTSP_PROFILE_AVP | GST_RTSP_PROFILE_AVPF));
+    gst_rtsp_media_factory_set_retransmission_time(m.factory,
+                                                   static_cast<GstClockTime>(config.retransmission_time * GST_SECOND));
+  }
   if (server->auth_)
   {
     gst_rtsp_media_factory_add_role(m.factory, "viewer", GST_RTSP_PERM_MEDIA_FACTORY_ACCESS, G_TYPE_BOOLEAN, TRUE,

@@ -2,11 +2,15 @@
 
 #include <gst/app/gstappsink.h>
 #include <gst/gst.h>
+#include <gst/sdp/gstsdpmessage.h>
 
+#include <algorithm>
 #include <array>
 #include <chrono>
 #include <condition_variable>
+#include <cstring>
 #include <stdexcept>
+#include <vector>
 
 #include "servosila_engineer/stream/frame_stamp.h"
 #include "servosila_engineer/stream/rtsp_streamer.h"
@@ -74,6 +78,12 @@ struct StreamReceiver::Impl
   std::array<Entry, 64> stamps{};
   std::size_t stamps_next = 0;
 
+  // Retransmission: which SDP medias are RTP/AVPF offers (rtspsrc's stream numbers
+  // are the medias' indices), and the jitter buffers whose counters feed the stats.
+  std::vector<bool> media_avpf;
+  std::vector<GstElement*> jitterbuffers;                         // one ref each, while the pipeline lives
+  std::uint64_t base_lost = 0, base_rtx = 0, base_recovered = 0;  // earlier pipelines
+
   void setState(ReceiverState s, const std::string& why)
   {
     {
@@ -90,6 +100,93 @@ struct StreamReceiver::Impl
 
   void run();
   std::string playOnce();  // until an error; returns why it ended
+
+  // rtspsrc: the server's SDP, before any SETUP.
+  static void sdpCb(GstElement*, GstSDPMessage* sdp, gpointer p)
+  {
+    auto* self = static_cast<Impl*>(p);
+    std::vector<bool> avpf;
+    for (guint i = 0; i < gst_sdp_message_medias_len(sdp); ++i)
+    {
+      const char* proto = gst_sdp_media_get_proto(gst_sdp_message_get_media(sdp, i));
+      avpf.push_back(proto && std::strstr(proto, "AVPF") != nullptr);
+    }
+    std::lock_guard<std::mutex> lock(self->mutex);
+    self->media_avpf = avpf;
+  }
+
+  // rtspsrc: set up media num? The server offers each stream as RTP/AVP and, with
+  // retransmission, again as RTP/AVPF: take one of the two, never both.
+  static gboolean selectCb(GstElement*, guint num, GstCaps*, gpointer p)
+  {
+    auto* self = static_cast<Impl*>(p);
+    std::lock_guard<std::mutex> lock(self->mutex);
+    const auto& m = self->media_avpf;
+    const bool offered = std::find(m.begin(), m.end(), true) != m.end();
+    const bool avpf = num < m.size() && m[num];
+    const bool take = offered && self->config.retransmission ? avpf : !avpf;
+    if (take && avpf)
+      self->stats.retransmission = true;
+    return take ? TRUE : FALSE;
+  }
+
+  static void managerCb(GstElement*, GstElement* manager, gpointer p)
+  {
+    if (g_signal_lookup("new-jitterbuffer", G_OBJECT_TYPE(manager)))
+      g_signal_connect(manager, "new-jitterbuffer", G_CALLBACK(&Impl::jitterbufferCb), p);
+  }
+
+  static void jitterbufferCb(GstElement*, GstElement* jitterbuffer, guint, guint, gpointer p)
+  {
+    auto* self = static_cast<Impl*>(p);
+    std::lock_guard<std::mutex> lock(self->mutex);
+    self->jitterbuffers.push_back(GST_ELEMENT(gst_object_ref(jitterbuffer)));
+  }
+
+  // The jitter buffers' counters into stats (added to those of earlier pipelines).
+  void readJitterbuffers()
+  {
+    std::vector<GstElement*> jbs;
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      for (GstElement* jb : jitterbuffers)
+        jbs.push_back(GST_ELEMENT(gst_object_ref(jb)));
+    }
+    std::uint64_t lost = 0, rtx = 0, recovered = 0;
+    for (GstElement* jb : jbs)
+    {
+      GstStructure* st = nullptr;
+      g_object_get(jb, "stats", &st, nullptr);
+      if (st)
+      {
+        guint64 v = 0;
+        if (gst_structure_get_uint64(st, "num-lost", &v))
+          lost += v;
+        if (gst_structure_get_uint64(st, "rtx-count", &v))
+          rtx += v;
+        if (gst_structure_get_uint64(st, "rtx-success-count", &v))
+          recovered += v;
+        gst_structure_free(st);
+      }
+      gst_object_unref(jb);
+    }
+    std::lock_guard<std::mutex> lock(mutex);
+    stats.packets_lost = base_lost + lost;
+    stats.rtx_requests = base_rtx + rtx;
+    stats.rtx_recovered = base_recovered + recovered;
+  }
+
+  // The pipeline has ended: its counts become the base of the next one's.
+  void releaseJitterbuffers()
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    for (GstElement* jb : jitterbuffers)
+      gst_object_unref(jb);
+    jitterbuffers.clear();
+    base_lost = stats.packets_lost;
+    base_rtx = stats.rtx_requests;
+    base_recovered = stats.rtx_recovered;
+  }
 
   static GstPadProbeReturn tapCb(GstPad*, GstPadProbeInfo* info, gpointer p)
   {
@@ -280,6 +377,10 @@ std::string StreamReceiver::Impl::playOnce()
                config.tcp ? 4 /* GST_RTSP_LOWER_TRANS_TCP */ : 1 | 4 /* UDP, then TCP */, nullptr);
   if (!config.user.empty())
     g_object_set(src, "user-id", config.user.c_str(), "user-pw", config.password.c_str(), nullptr);
+  g_object_set(src, "do-retransmission", config.retransmission ? TRUE : FALSE, nullptr);
+  g_signal_connect(src, "on-sdp", G_CALLBACK(&Impl::sdpCb), this);
+  g_signal_connect(src, "select-stream", G_CALLBACK(&Impl::selectCb), this);
+  g_signal_connect(src, "new-manager", G_CALLBACK(&Impl::managerCb), this);
   gst_object_unref(src);
   GstElement* depay = gst_bin_get_by_name(GST_BIN(pipeline), "depay");
   GstPad* pad = gst_element_get_static_pad(depay, "src");
@@ -295,13 +396,21 @@ std::string StreamReceiver::Impl::playOnce()
     std::lock_guard<std::mutex> lock(mutex);
     have_sequence = false;
     last_frame = steadyNow();
+    media_avpf.clear();
+    stats.retransmission = false;
   }
   std::string why;
   if (gst_element_set_state(pipeline, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE)
     why = "cannot start playing " + config.url;
   GstBus* bus = gst_element_get_bus(pipeline);
+  double jb_read = steadyNow();
   while (running && why.empty())
   {
+    if (steadyNow() - jb_read >= 0.5)
+    {
+      readJitterbuffers();
+      jb_read = steadyNow();
+    }
     GstMessage* msg = gst_bus_timed_pop_filtered(bus, 100 * GST_MSECOND,
                                                  static_cast<GstMessageType>(GST_MESSAGE_ERROR | GST_MESSAGE_EOS));
     if (msg)
@@ -336,7 +445,9 @@ std::string StreamReceiver::Impl::playOnce()
     }
   }
   gst_object_unref(bus);
+  readJitterbuffers();  // the last counts, while the session still holds them
   gst_element_set_state(pipeline, GST_STATE_NULL);
+  releaseJitterbuffers();
   gst_object_unref(pipeline);
   return why;
 }

@@ -28,8 +28,9 @@ namespace
 {
 using servosila_test::freePort;
 
-// One RTSP request over a fresh TCP connection; the status line of the answer.
-std::string rtspStatus(int port, const std::string& method, const std::string& path)
+// One RTSP request over a fresh TCP connection; the whole answer (headers and, for
+// DESCRIBE, the SDP after them).
+std::string rtspAnswer(int port, const std::string& method, const std::string& path)
 {
   int fd = socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in a{};
@@ -50,10 +51,31 @@ std::string rtspStatus(int port, const std::string& method, const std::string& p
     close(fd);
     return "write failed";
   }
-  char buf[512] = {};
-  const ssize_t n = read(fd, buf, sizeof buf - 1);
+  std::string s;
+  char buf[2048];
+  for (;;)
+  {
+    const std::size_t end = s.find("\r\n\r\n");
+    if (end != std::string::npos)
+    {
+      const std::size_t cl = s.find("Content-Length: ");
+      const std::size_t want = cl == std::string::npos || cl > end ? 0 : std::stoul(s.substr(cl + 16));
+      if (s.size() >= end + 4 + want)
+        break;
+    }
+    const ssize_t n = read(fd, buf, sizeof buf);
+    if (n <= 0)
+      break;
+    s.append(buf, static_cast<std::size_t>(n));
+  }
   close(fd);
-  std::string s = n > 0 ? std::string(buf, static_cast<std::size_t>(n)) : "no answer";
+  return s.empty() ? "no answer" : s;
+}
+
+// The status line of the answer.
+std::string rtspStatus(int port, const std::string& method, const std::string& path)
+{
+  const std::string s = rtspAnswer(port, method, path);
   return s.substr(0, s.find("\r\n"));
 }
 
@@ -521,4 +543,56 @@ TEST(RtspStream, AMountRemovedWhileWatchedClosesItsClients)
   EXPECT_TRUE(waitFor([&] { return reconnecting > 0; }, 10.0)) << "the client must notice, not hang";
   EXPECT_NE(rtspStatus(port, "DESCRIBE", "/rear").find("404"), std::string::npos);
   r.stop();
+}
+
+TEST(RtspStream, RetransmissionIsOfferedBesidePlainRtpAvp)
+{
+  const int port = freePort();
+  auto server = loopbackServer(port);
+  FakeCamera cam("mono8", 160, 120, 30), plain_cam("mono8", 160, 120, 30);
+  RtspMount mount(server, "/rtx", EncoderConfig{}, 4, cam.activeFn(), {});
+  EncoderConfig no_rtx;
+  no_rtx.retransmission_time = 0.0;
+  RtspMount plain(server, "/plain", no_rtx, 4, plain_cam.activeFn(), {});
+  cam.start(&mount);
+  plain_cam.start(&plain);
+
+  // The offer: plain RTP/AVP first (what a player without RTCP feedback takes), then
+  // the same stream as RTP/AVPF with its rtx payload and the history's length.
+  const std::string sdp = rtspAnswer(port, "DESCRIBE", "/rtx");
+  const std::size_t avp = sdp.find("m=video 0 RTP/AVP 96"), avpf = sdp.find("m=video 0 RTP/AVPF 96 97");
+  ASSERT_NE(avp, std::string::npos) << sdp;
+  ASSERT_NE(avpf, std::string::npos) << sdp;
+  EXPECT_LT(avp, avpf) << sdp;
+  EXPECT_NE(sdp.find("a=rtpmap:97 rtx/90000"), std::string::npos) << sdp;
+  EXPECT_NE(sdp.find("rtx-time=500"), std::string::npos) << sdp;
+  const std::string plain_sdp = rtspAnswer(port, "DESCRIBE", "/plain");
+  EXPECT_NE(plain_sdp.find("m=video 0 RTP/AVP 96"), std::string::npos) << plain_sdp;
+  EXPECT_EQ(plain_sdp.find("AVPF"), std::string::npos) << plain_sdp;
+  EXPECT_EQ(plain_sdp.find("rtx"), std::string::npos) << plain_sdp;
+
+  // Our receiver takes the AVPF offer; one that asks for no retransmission takes the
+  // AVP one, at the same time, from the same shared pipeline; with no offer, AVP.
+  Received with_rtx, without_rtx, from_plain;
+  ReceiverConfig off = receiverFor(port, "/rtx");
+  off.retransmission = false;
+  StreamReceiver a(receiverFor(port, "/rtx"), with_rtx.fn()), b(off, without_rtx.fn()),
+      c(receiverFor(port, "/plain"), from_plain.fn());
+  a.start();
+  b.start();
+  c.start();
+  EXPECT_TRUE(
+      waitFor([&] { return with_rtx.count() >= 10 && without_rtx.count() >= 10 && from_plain.count() >= 10; }, 30.0))
+      << with_rtx.count() << " / " << without_rtx.count() << " / " << from_plain.count() << " frames";
+  EXPECT_TRUE(a.stats().retransmission);
+  EXPECT_FALSE(b.stats().retransmission);
+  EXPECT_FALSE(c.stats().retransmission);
+  EXPECT_EQ(mount.stats().clients, 2);
+  // On loopback nothing is lost, so nothing is asked for again.
+  EXPECT_EQ(a.stats().packets_lost, 0u);
+  a.stop();
+  b.stop();
+  c.stop();
+  cam.stop();
+  plain_cam.stop();
 }

@@ -44,8 +44,13 @@ private:
 template <typename T>
 int runNode(int argc, char** argv, const char* name)
 {
-  ros::init(argc, argv, name);
-  std::signal(SIGTERM, [](int) { ros::requestShutdown(); });
+  // SIGINT (roslaunch, Ctrl-C) and SIGTERM only raise a flag: the adapter stops while
+  // roscpp is still up, so what stop() publishes or logs still goes out (after
+  // ros::shutdown rosconsole prints nothing). rosnode kill ends ros::ok() instead.
+  ros::init(argc, argv, name, ros::init_options::NoSigintHandler);
+  static volatile std::sig_atomic_t stop_requested = 0;
+  std::signal(SIGINT, [](int) { stop_requested = 1; });
+  std::signal(SIGTERM, [](int) { stop_requested = 1; });
   T adapter{ros::NodeHandle(), ros::NodeHandle("~")};
   try
   {
@@ -56,8 +61,13 @@ int runNode(int argc, char** argv, const char* name)
     ROS_FATAL("%s", e.what());
     return 1;
   }
-  ros::spin();
+  ros::AsyncSpinner spinner(1);  // one thread: callbacks in order, as ros::spin() runs them
+  spinner.start();
+  while (!stop_requested && ros::ok())
+    ros::WallDuration(0.05).sleep();
   adapter.stop();
+  spinner.stop();
+  ros::shutdown();
   return 0;
 }
 

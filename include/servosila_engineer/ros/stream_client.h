@@ -46,6 +46,7 @@ public:
 private:
   StreamClientParams readParams() const;
   void connectionChanged();
+  void logSummary(const stream::ReceiverStats& s) const;
   void onFrame(const stream::DecodedFrame& f);
   void onState(stream::ReceiverState s, const std::string& why);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);

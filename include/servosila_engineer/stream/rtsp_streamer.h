@@ -40,6 +40,12 @@ struct EncoderConfig
   int width = 0, height = 0;               ///< output size; 0 = the source's (one 0 keeps the aspect)
   double keyframe_interval = 1.0;          ///< s between key frames
   std::string speed_preset = "ultrafast";  ///< x264enc only
+  /// s of sent packets kept for RFC 4588 retransmission. > 0: the SDP offers the
+  /// stream twice, RTP/AVP (players that know no feedback: VLC, ffplay) and
+  /// RTP/AVPF with an rtx payload (StreamReceiver picks it: a lost packet is asked
+  /// for again by a NACK and resent while the receiver's jitter buffer still waits
+  /// for it). 0: RTP/AVP only, a lost packet stays lost.
+  double retransmission_time = 0.5;
 };
 
 /// A raw frame to encode. data stays valid while owner lives: the buffer handed to

@@ -25,7 +25,11 @@ struct ReceiverConfig
   double timeout = 3.0;             ///< s without a frame (while playing) before reconnecting
   double reconnect_interval = 1.0;  ///< s between attempts
   bool tcp = false;                 ///< RTP interleaved over the RTSP connection instead of UDP
-  std::string user, password;       ///< for RTSP authentication; never logged
+  /// Take the server's RTP/AVPF offer with RFC 4588 retransmission when it makes one
+  /// (a lost packet is asked for again, and resent while the jitter buffer waits for
+  /// it); false, or a server without the offer: RTP/AVP, a lost packet stays lost.
+  bool retransmission = true;
+  std::string user, password;  ///< for RTSP authentication; never logged
 };
 
 struct DecodedFrame
@@ -51,6 +55,11 @@ const char* receiverStateName(ReceiverState s);
 struct ReceiverStats
 {
   std::uint64_t frames = 0, frames_without_stamp = 0, bytes = 0, reconnects = 0, sequence_gaps = 0;
+  /// RTP packets, from the jitter buffer (summed over reconnections): lost for good
+  /// (neither arrived nor resent in time), retransmissions asked for, and those that
+  /// came back in time.
+  std::uint64_t packets_lost = 0, rtx_requests = 0, rtx_recovered = 0;
+  bool retransmission = false;  ///< the session in use negotiated RTP/AVPF with retransmission
   std::string last_error;
 };
 

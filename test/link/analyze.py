@@ -18,6 +18,7 @@ SERVOSILA_IN_GUEST=1 (set by scripts/v4l2-guest) or LINK_TEST_LIMITS=strict|gues
 import json
 import math
 import os
+import re
 import sys
 import xml.etree.ElementTree as ET
 
@@ -212,11 +213,68 @@ def video_checks(d, phases, lim, limit_name, report, figures):
         report.add('video_resume', ok, 'first frame captured after the link came back: ' + ', '.join(lines),
                    'limit: <= %.1f s' % lim['video_resume_s'])
         figures.append('video resume ' + ', '.join(lines))
+    # Retransmission: each stream_client's summary line at its end (the whole run).
+    lines, ok = [], True
+    for cam in CAMERAS:
+        path = os.path.join(d, 'stream_client_%s.log' % cam.replace('/', '_'))
+        summary = None
+        if os.path.exists(path):
+            with open(path, errors='replace') as f:
+                for line in f:
+                    m = re.search(r'summary: (\d+) frames, (\d+) reconnects, (RTP/AVPF?), RTP packets lost (\d+), '
+                                  r'retransmissions asked for (\d+), in time (\d+)', line)
+                    if m:
+                        summary = m.groups()
+        if summary is None:
+            ok = False
+            lines.append('%s: no summary in %s' % (cam, os.path.basename(path)))
+            continue
+        frames_n, reconnects, profile, lost, asked, in_time = summary
+        ok = ok and profile == 'RTP/AVPF' and int(in_time) > 0
+        lines.append('%s %s, %s asked for again, %s back in time, %s lost for good' % (cam, profile, asked, in_time,
+                                                                                      lost))
+    report.add('video_retransmission', ok, 'RTP over the whole run: ' + '; '.join(lines),
+               'each stream negotiated RTP/AVPF and got lost packets back by retransmission')
+    figures.append('retransmission ' + ', '.join(l.split(',')[1].strip() if ',' in l else l for l in lines))
     if 'raw' in phases:
         _, a, b = phases['raw']
         raw = [r for r in read_csv(os.path.join(d, 'raw.csv')) if len(r) >= 3 and a + 1.0 <= r[0] < b]
         fps = len(raw) / (b - a - 1.0)
         figures.append('raw /front_zoom/image_raw over the good link: %.1f of %g fps arrive' % (fps, settings[0][1]))
+
+
+def cpu_figures(d, figures):
+    """Each process's share of one core per phase, from run_link_test's cpu.txt
+    snapshots (a figure for finding where the guest's CPU goes, not a check)."""
+    path = os.path.join(d, 'cpu.txt')
+    if not os.path.exists(path):
+        return []
+    snaps = {}  # name -> (wall s, {pid: (comm, ticks)})
+    with open(path, errors='replace') as f:
+        for line in f:
+            v = line.split()
+            if len(v) < 6:
+                continue
+            name, t, pid, ut, st = v[0], int(v[1]) / 1e6, v[2], int(v[-2]), int(v[-1])
+            comm = ' '.join(v[3:-2])
+            snaps.setdefault(name, [t, {}])[1][pid] = (comm, ut + st)
+    out = []
+    hz = os.sysconf('SC_CLK_TCK')
+    for a, b in (('start', 'clear'), ('clear', 'good'), ('good', 'poor')):
+        if a not in snaps or b not in snaps:
+            continue
+        ta, pa = snaps[a]
+        tb, pb = snaps[b]
+        by = {}
+        for pid, (comm, ticks) in pb.items():
+            used = ticks - pa.get(pid, (comm, 0))[1]
+            by[comm] = by.get(comm, 0) + used
+        wall = max(1e-3, tb - ta)
+        total = 100.0 * sum(by.values()) / hz / wall
+        top = sorted(by.items(), key=lambda kv: -kv[1])[:6]
+        out.append('CPU in %s: %.0f %% of one core in all; %s' % (
+            b, total, ', '.join('%s %.0f %%' % (c, 100.0 * t / hz / wall) for c, t in top)))
+    return out
 
 
 def main():
@@ -296,6 +354,7 @@ def main():
     if os.path.exists(os.path.join(d, 'exit.txt')):  # how they ended at SIGINT (a figure, not a check)
         with open(os.path.join(d, 'exit.txt')) as f:
             figures.append('exit codes at SIGINT: ' + ', '.join(' '.join(line.split()[::2]) for line in f))
+    cpu_lines = cpu_figures(d, figures)
     report.write(xml_path, 'link_test')
     failed = [c[0] for c in report.cases if not c[1]]
     print('link test (%s limits): %s; %s' % (limit_name, '; '.join(figures),
@@ -303,6 +362,8 @@ def main():
                                              'FAILED: ' + ', '.join(failed)))
     for name, ok, figure, detail in report.cases:
         print('  %-4s %s: %s' % ('ok' if ok else 'FAIL', name, figure))
+    for line in cpu_lines:
+        print('  ' + line)
     return 1 if failed else 0
 
 

@@ -1,25 +1,38 @@
 # The link test's cameras under emulation (the V4L2 test machine: qemu TCG, about 10x
-# slower CPU): config/cameras.yaml with smaller frames and rates, the one place where
-# the video part of the link test is allowed to differ from the robot. Formats and
-# bitrates are the robot's. On real hardware run_link_test uses config/cameras.yaml
+# slower CPU): config/cameras.yaml with smaller frames, rates and bitrates, the one
+# place where the video part of the link test is allowed to differ from the robot.
+# Formats are the robot's. On real hardware run_link_test uses config/cameras.yaml
 # itself (LINK_TEST_LIMITS=strict).
-#   robot (config/cameras.yaml)          here
-#   front_zoom YUYV 1280x720@50 -> 960x540@25, 2000 kbit/s   YUYV 160x120@5 -> @5, 2000 kbit/s
-#   stereo, rear GRBG 744x480@30 -> @15, 1000/1000/800 kbit/s GRBG 160x120@5 -> @5, same
+#   robot (config/cameras.yaml)                                here
+#   front_zoom YUYV 1280x720@50 -> 960x540@25, 2000 kbit/s     YUYV 160x120@5 -> @5, 500 kbit/s
+#   stereo GRBG 744x480@30 -> @15, 1000 kbit/s each             GRBG 160x120@5 -> @5, 250 kbit/s
+#   rear GRBG 744x480@30 -> @15, 800 kbit/s                     GRBG 160x120@5 -> @5, 200 kbit/s
+# Why the bitrates are a quarter of the robot's: with the robot's (2.4 Mbit/s sent in
+# all) the guest's two cores ran at 160-197 % through the video phases, and in each
+# of three runs every stream stalled for 1-3 s at the same moment in one phase, its
+# latency rising to 0.8-2.8 s, while cmd_vel crossed the same link on time: the
+# emulated CPU, not the link. At a quarter (1.06 Mbit/s sent) the cores ran at 145-172 % and no stream
+# stalled in two runs.
+# The link test's four stream_clients (not a camera's setting; cameras.launch loads
+# it as a harmless parameter): their jitter buffer, 200 ms with config/cameras.yaml.
+# The guest's encoders and decoders add 100-300 ms of their own (p50 capture to
+# decoded), so a packet resent after a NACK would arrive after a 200 ms buffer had
+# given up on it.
+link_test_client_latency: 500
 front_zoom:
   driver: {camera_name: front_zoom, frame_id: front_zoom_optical_frame, pixel_format: YUYV, width: 160, height: 120,
            fps: 5, buffers: 4, lazy: true, reconnect_interval: 1.0}
-  streamer: {bitrate: 2000, max_fps: 5, keyframe_interval: 1.0}
+  streamer: {bitrate: 500, max_fps: 5, keyframe_interval: 1.0}
 stereo:
   left:
     driver: {camera_name: stereo_left, frame_id: stereo_left_optical_frame, pixel_format: GRBG, width: 160,
              height: 120, fps: 5, buffers: 4, lazy: true, reconnect_interval: 1.0}
-    streamer: {bitrate: 1000, max_fps: 5, keyframe_interval: 1.0}
+    streamer: {bitrate: 250, max_fps: 5, keyframe_interval: 1.0}
   right:
     driver: {camera_name: stereo_right, frame_id: stereo_right_optical_frame, pixel_format: GRBG, width: 160,
              height: 120, fps: 5, buffers: 4, lazy: true, reconnect_interval: 1.0}
-    streamer: {bitrate: 1000, max_fps: 5, keyframe_interval: 1.0}
+    streamer: {bitrate: 250, max_fps: 5, keyframe_interval: 1.0}
 rear:
   driver: {camera_name: rear, frame_id: rear_optical_frame, pixel_format: GRBG, width: 160, height: 120, fps: 5,
            buffers: 4, lazy: true, reconnect_interval: 1.0}
-  streamer: {bitrate: 800, max_fps: 5, keyframe_interval: 1.0}
+  streamer: {bitrate: 200, max_fps: 5, keyframe_interval: 1.0}

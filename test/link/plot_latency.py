@@ -30,10 +30,11 @@ def main():
     cmds = analyze.read_csv(os.path.join(d, 'cmd_vel.csv'))
     fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(11, 6.5), sharex=True)
     for ax in (ax1, ax2):
-        for name, (_, a, b) in phases.items():
+        for k, (name, (_, a, b)) in enumerate(sorted(phases.items(), key=lambda kv: kv[1][1])):
             ax.axvspan(a - t0, b - t0, color=COLOURS.get(name, '#f0f0f0'), zorder=0)
-            if ax is ax1:
-                ax.text((a + b) / 2 - t0, 1.0, name.replace('_', ' '), ha='center', va='bottom', fontsize=8,
+            if ax is ax1:  # short phases side by side: every other label one line higher
+                lift = 0.06 if b - a < 8 and k % 2 else 0.0
+                ax.text((a + b) / 2 - t0, 1.0 + lift, name.replace('_', ' '), ha='center', va='bottom', fontsize=8,
                         transform=ax.get_xaxis_transform())
     for i, cam in enumerate(analyze.CAMERAS):
         fs = [f for f in frames if int(f[0]) == i and f[2] >= t0 - 5]

@@ -26,6 +26,7 @@ find_package(catkin REQUIRED COMPONENTS
   roslib
   sensor_msgs
   std_msgs
+  std_srvs
   tf2
   tf2_ros
 )
@@ -58,7 +59,7 @@ catkin_package(
   CATKIN_DEPENDS
     camera_info_manager cv_bridge diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs image_transport message_runtime nav_msgs
     nodelet pluginlib
-    roscpp roslib sensor_msgs std_msgs tf2 tf2_ros
+    roscpp roslib sensor_msgs std_msgs std_srvs tf2 tf2_ros
 )
 
 # Our own targets are warning-free; ROS headers are included as system headers.
@@ -71,6 +72,7 @@ add_library(servosila_engineer_core
   src/mock/mock_robot.cpp
   src/protocol/packets.cpp
   src/protocol/si_conversion.cpp
+  src/teleop/arm_controller.cpp
   src/teleop/drive_controller.cpp
   src/transport/udp_socket.cpp
 )
@@ -309,6 +311,9 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(drive_controller_test test/unit/drive_controller_test.cpp)
   target_link_libraries(drive_controller_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
+  catkin_add_gtest(arm_controller_test test/unit/arm_controller_test.cpp)
+  target_link_libraries(arm_controller_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
+
   catkin_add_gtest(udp_mock_robot_test test/unit/udp_mock_robot_test.cpp)
   target_link_libraries(udp_mock_robot_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
@@ -358,7 +363,7 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(camera_vivid_rostest camera_node servosila_engineer_nodelets)
   add_dependencies(tests camera_vivid_rostest)
 
-  foreach(t stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

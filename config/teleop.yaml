@@ -19,8 +19,19 @@ odom_frame: odom
 base_frame: base_link
 publish_tf: true
 cmd_vel_transport: udp      # UDPROS first (a lost datagram costs one command), TCP fallback; tcp: TCP only
-# Optional joint calibration for joint_states (position = (counts - offset) * scale);
-# without it joint_states carries raw encoder counts. Example, from the lab's code
-# (about 182 counts per degree; elbow 63000 counts = 0 deg):
-# calibration:
-#   elbow: {offset: 63000, scale: 9.59e-5}
+# The arm, the flippers, the gripper and the headlight (README.md, "teleop_bridge").
+joint_timeout: 0.5           # s: each joint's and the gripper's own watchdog
+sprocket_radius: 0.1         # m: the tracks' wheel angle in joint_states = travel / radius (approximate)
+track_travel_per_count: 0.001  # m of track per telemetry position count (mock_robot: mm; unknown on the robot)
+# Per joint: the lab's encoder ranges (counts at both ends and the angles there, in
+# degrees), the axis units per rad/s, the sign (invert: a positive velocity, the
+# angle growing, is a negative axis value; flippers: BUTTON[5] instead of AXIS[5] = 1)
+# and the limit margin. units_per_rad_s and invert are not in the spec: these
+# defaults are mock_robot's (6000 counts/s at full stick, counts growing with a
+# negative axis); check them on the robot before relying on the limits.
+joints:
+  waist:    {count_min: 1000,  count_max: 65000, deg_at_min: -214.2, deg_at_max: 137.3, units_per_rad_s: 57000, invert: true,  margin_deg: 3.0}
+  shoulder: {count_min: 40500, count_max: 64400, deg_at_min: -16.4,  deg_at_max: 114.2, units_per_rad_s: 57000, invert: true,  margin_deg: 3.0}
+  elbow:    {count_min: 23500, count_max: 63000, deg_at_min: -216.9, deg_at_max: 0.0,   units_per_rad_s: 57000, invert: true,  margin_deg: 3.0}
+  neck:     {count_min: 7900,  count_max: 42000, deg_at_min: 188.8,  deg_at_max: 0.0,   units_per_rad_s: 57000, invert: false, margin_deg: 3.0}
+  flippers: {count_min: 1070,  count_max: 64300, deg_at_min: 230.0,  deg_at_max: -93.0, units_per_rad_s: 0.01,  invert: true,  margin_deg: 3.0}

@@ -228,10 +228,18 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
   connect(estop_, &QPushButton::clicked, this,
           [this]
           {
-            if (drive_->emergencyStopped())
+            // A click on a latched button releases: this GUI's latch and the bridge's
+            // e-stop, whoever engaged it (release only by an explicit act).
+            if (drive_->emergencyStopped() || bridge_estop_)
+            {
               drive_->rearm();
+              emit eStopRequested(false);
+            }
             else
+            {
               drive_->emergencyStop(now());
+              emit eStopRequested(true);
+            }
             updateEstop();
           });
   connect(&tick_, &QTimer::timeout, this, [this] { drive_->tick(now()); });
@@ -382,11 +390,18 @@ void MainWindow::publish(const Velocity& v)
   emit velocityCommanded(v.linear, v.angular);
 }
 
+void MainWindow::showBridgeEStop(bool engaged)
+{
+  bridge_estop_ = engaged;
+  updateEstop();
+}
+
 void MainWindow::updateEstop()
 {
-  if (drive_->emergencyStopped())
+  if (drive_->emergencyStopped() || bridge_estop_)
   {
-    estop_->setText(tr("E-STOP LATCHED\nclick to re-arm"));
+    estop_->setText(drive_->emergencyStopped() ? tr("E-STOP LATCHED\nclick to re-arm")
+                                               : tr("E-STOP LATCHED\n(at the bridge) click to release"));
     estop_->setStyleSheet("background: #ffd000; color: black; font-size: 16pt; font-weight: bold;");
   }
   else
@@ -404,6 +419,7 @@ bool MainWindow::handleKey(QKeyEvent* e, bool down)
     if (down && !e->isAutoRepeat())
     {
       drive_->emergencyStop(now());
+      emit eStopRequested(true);
       updateEstop();
     }
     return true;

@@ -85,6 +85,9 @@ signals:
   void velocityCommanded(double linear, double angular);
   /// The topic to subscribe for a view; "" to unsubscribe (the view went to RTSP).
   void imageTopicChanged(int view, const QString& topic);
+  /// The operator engaged (true) or released (false) the e-stop: for the bridge's
+  /// e_stop topic, so the button stops every source of commands, not only this GUI.
+  void eStopRequested(bool engage);
 
 public slots:
   /// A frame of a view's topic (converted by RosLink).
@@ -92,6 +95,8 @@ public slots:
   void showTelemetry(const QVector<servosila_engineer::gui::MotorRow>& rows);
   /// The bridge's link from /diagnostics.
   void showLink(bool up, const QString& message);
+  /// The bridge's e_stop_state: engaged by any source.
+  void showBridgeEStop(bool engaged);
 
 protected:
   bool eventFilter(QObject* watched, QEvent* event) override;
@@ -115,6 +120,7 @@ private:
   QSlider *linear_ = nullptr, *angular_ = nullptr;
   QLabel *linear_value_ = nullptr, *angular_value_ = nullptr, *commanded_ = nullptr;
   QPushButton* estop_ = nullptr;
+  bool bridge_estop_ = false;  // the bridge's e_stop_state
   QLabel* link_ = nullptr;
   QTableWidget* motors_ = nullptr;
   std::array<CameraView*, kCameraViews> views_{};

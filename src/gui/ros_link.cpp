@@ -2,6 +2,7 @@
 
 #include <geometry_msgs/Twist.h>
 #include <ros/serialization.h>
+#include <std_msgs/Bool.h>
 
 #include "servosila_engineer/protocol/packets.h"
 
@@ -15,9 +16,25 @@ RosLink::RosLink(const QString& cmd_vel_topic, const QString& telemetry_topic, Q
   qRegisterMetaType<ViewFrame>();
 }
 
+namespace
+{
+// "e_stop" beside the cmd_vel topic: /robot/cmd_vel -> /robot/e_stop.
+std::string sibling(const QString& topic, const char* name)
+{
+  const std::string t = topic.trimmed().toStdString();
+  const std::size_t slash = t.rfind('/');
+  return slash == std::string::npos ? std::string(name) : t.substr(0, slash + 1) + name;
+}
+
+}  // namespace
+
 void RosLink::start()
 {
   cmd_pub_ = nh_.advertise<geometry_msgs::Twist>(cmd_vel_topic_.toStdString(), 10);
+  e_stop_pub_ = nh_.advertise<std_msgs::Bool>(sibling(cmd_vel_topic_, "e_stop"), 10);
+  e_stop_state_sub_ =
+      nh_.subscribe<std_msgs::Bool>(sibling(cmd_vel_topic_, "e_stop_state"), 1,
+                                    [this](const std_msgs::Bool::ConstPtr& m) { emit eStopStateReady(m->data); });
   telemetry_sub_ = nh_.subscribe(telemetry_topic_.toStdString(), 5, &RosLink::onTelemetry, this);
   diag_sub_ = nh_.subscribe("/diagnostics", 20, &RosLink::onDiagnostics, this);
 }
@@ -28,6 +45,13 @@ void RosLink::publishVelocity(double linear, double angular)
   t.linear.x = linear;
   t.angular.z = angular;
   cmd_pub_.publish(t);
+}
+
+void RosLink::publishEStop(bool engage)
+{
+  std_msgs::Bool b;
+  b.data = engage;
+  e_stop_pub_.publish(b);
 }
 
 void RosLink::subscribeImage(int view, const QString& topic)
@@ -104,6 +128,8 @@ void connectWindow(MainWindow* window, RosLink* link)
 {
   QObject::connect(window, &MainWindow::velocityCommanded, link, &RosLink::publishVelocity);
   QObject::connect(window, &MainWindow::imageTopicChanged, link, &RosLink::subscribeImage);
+  QObject::connect(window, &MainWindow::eStopRequested, link, &RosLink::publishEStop);
+  QObject::connect(link, &RosLink::eStopStateReady, window, &MainWindow::showBridgeEStop);
   QObject::connect(link, &RosLink::frameReady, window,
                    [window, link](int view, const ViewFrame& f)
                    {

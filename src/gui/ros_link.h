@@ -5,6 +5,8 @@
 //    the window's camera views; frames are converted off the widget thread, and for
 //    each view a frame is dropped while the previous one is still waiting to be shown
 //    (its bytes still count for the view's bitrate);
+//  - publishEStop (a queued slot) publishes the bridge's e_stop (next to cmd_vel:
+//    /robot/cmd_vel -> /robot/e_stop), and its latched e_stop_state comes back;
 //  - telemetry and /diagnostics (the bridge's "link" status) become signals.
 // Every signal crosses to the widgets queued.
 #pragma once
@@ -39,6 +41,8 @@ public:
 public slots:
   void start();  // advertise and subscribe (in the link's thread)
   void publishVelocity(double linear, double angular);
+  /// true engages, false releases the bridge's e-stop (its e_stop topic).
+  void publishEStop(bool engage);
   /// The topic of a camera view ("" unsubscribes).
   void subscribeImage(int view, const QString& topic);
   /// The widgets showed the view's last frame: the next may come.
@@ -48,6 +52,7 @@ signals:
   void frameReady(int view, const servosila_engineer::gui::ViewFrame& frame);
   void telemetryReady(const QVector<servosila_engineer::gui::MotorRow>& rows);
   void linkReady(bool up, const QString& message);
+  void eStopStateReady(bool engaged);
 
 private:
   void onImage(int view, const sensor_msgs::ImageConstPtr& msg);
@@ -64,8 +69,8 @@ private:
   };
   std::mutex mutex_;  // the image subscribers
   ros::NodeHandle nh_;
-  ros::Publisher cmd_pub_;
-  ros::Subscriber telemetry_sub_, diag_sub_;
+  ros::Publisher cmd_pub_, e_stop_pub_;
+  ros::Subscriber telemetry_sub_, diag_sub_, e_stop_state_sub_;
   std::array<View, kCameraViews> views_;
 };
 

@@ -85,6 +85,17 @@ bool MockRobot::handleDatagram(const std::uint8_t* data, std::size_t len, double
     return false;
   }
   ++control_packets_;
+  const auto& prev = last_command_;
+  const auto& cur = d.value;
+  const bool prev_drove = prev.buttons[9] == 0 && prev.buttons[10] == 0 && (prev.axes[0] != 0 || prev.axes[1] != 0);
+  last_mixed_ = (cur.buttons[10] != 0 && cur.buttons[9] == 0 && (cur.axes[0] != 0 || cur.axes[1] != 0)) ||
+                ((cur.buttons[9] != 0 || cur.buttons[10] != 0) && prev_drove);
+  mixed_packets_ += last_mixed_ ? 1 : 0;
+  if (cur.buttons[1] != 0 && prev.buttons[1] == 0)
+  {
+    headlight_ = !headlight_;
+    ++headlight_toggles_;
+  }
   last_command_ = d.value;
   last_packet_time_ = now;
   watchdog_stopped_ = false;

@@ -200,7 +200,7 @@ int main(int argc, char** argv)
   double next_telemetry = start + period;
   bool have_operator = false, was_stopped = true;
   Endpoint operator_endpoint;
-  std::uint64_t telemetry_sent = 0;
+  std::uint64_t telemetry_sent = 0, headlight_toggles = 0;
   std::uint8_t buffer[2048];
   robot.step(start);
   while (!g_stop)
@@ -225,6 +225,16 @@ int main(int argc, char** argv)
         operator_endpoint = from;
         have_operator = true;
         const auto& c = robot.lastCommand();
+        if (robot.lastPacketMixed())
+          std::fprintf(stderr, "mock_robot: error: packet #%llu from %s mixes drive and arm modes (%llu so far)\n",
+                       static_cast<unsigned long long>(robot.controlPackets()), from.toString().c_str(),
+                       static_cast<unsigned long long>(robot.mixedPackets()));
+        if (c.buttons[1] != 0 && robot.headlightToggles() != headlight_toggles)
+        {
+          headlight_toggles = robot.headlightToggles();
+          std::printf("mock_robot: headlight %s\n", robot.headlight() ? "on" : "off");
+          std::fflush(stdout);
+        }
         if (record != nullptr)
         {
           std::fprintf(record, "%.6f,%d", wall, c.frame_type);

@@ -101,24 +101,29 @@ TeleopBridgeParams TeleopBridge::readParams() const
   }
   m.frame_type = static_cast<std::uint8_t>(control_frame_type);
 
-  // Optional joint calibration: ~calibration/<joint>/{offset, scale}.
-  for (std::uint8_t id : protocol::knownDeviceIds())
+  // The joints: ~joint_timeout, and ~joints/<name>/... over the lab's defaults.
+  readParam(p, "joint_timeout", &r.arm.cmd_timeout, "a number (s)");
+  for (std::size_t i = 0; i < teleop::kNumJoints; ++i)
   {
-    const std::string joint = protocol::deviceName(id);
-    const std::string base = "calibration/" + joint;
-    if (!p.hasParam(base))
-    {
-      continue;
-    }
-    TeleopBridgeParams::Calibration c;
-    readParam(p, base + "/offset", &c.offset, "a number (counts)");
-    readParam(p, base + "/scale", &c.scale, "a number (joint units per count)");
-    if (!std::isfinite(c.offset) || !std::isfinite(c.scale) || c.scale == 0.0)
-    {
-      badParam(p, base, "offset must be finite and scale finite and non-zero");
-    }
-    r.calibration[joint] = c;
+    const std::string base = std::string("joints/") + teleop::jointName(static_cast<teleop::Joint>(i)) + "/";
+    teleop::JointConfig& j = r.arm.joints[i];
+    readParam(p, base + "count_min", &j.range.count_min, "a number (encoder counts)");
+    readParam(p, base + "count_max", &j.range.count_max, "a number (encoder counts)");
+    readParam(p, base + "deg_at_min", &j.range.deg_at_min, "a number (degrees at count_min)");
+    readParam(p, base + "deg_at_max", &j.range.deg_at_max, "a number (degrees at count_max)");
+    readParam(p, base + "units_per_rad_s", &j.units_per_rad_s, "a number (axis units per rad/s)");
+    readParam(p, base + "invert", &j.invert, "a boolean");
+    readParam(p, base + "margin_deg", &j.margin_deg, "a number (degrees)");
   }
+  const std::string arm_error = teleop::validate(r.arm);
+  if (!arm_error.empty())
+  {
+    badParam(p, "joints", arm_error);
+  }
+  readParam(p, "sprocket_radius", &r.sprocket_radius, "a number (m)");
+  readParam(p, "track_travel_per_count", &r.track_travel_per_count, "a number (m per count)");
+  requireRange(p, "sprocket_radius", r.sprocket_radius, 0, 10, true, "m");
+  requireRange(p, "track_travel_per_count", r.track_travel_per_count, 0, 1, true, "m");
   return r;
 }
 
@@ -153,11 +158,22 @@ void TeleopBridge::start()
                             << "] = " << (m.invert_linear ? "-" : "+") << "v, AXIS[" << m.axis_angular
                             << "] = " << (m.invert_angular ? "-" : "+") << "w, frame types control "
                             << static_cast<int>(m.frame_type) << " telemetry " << params_.telemetry_frame_type
-                            << ", calibrated joints " << params_.calibration.size() << ", cmd_vel over "
+                            << ", joint_timeout " << params_.arm.cmd_timeout << " s, cmd_vel over "
                             << (params_.cmd_vel_transport == "udp" ? "UDPROS (TCP fallback)" : "TCP"));
 
   controller_.reset(new teleop::DriveController(params_.drive));
+  arm_.reset(new teleop::ArmController(params_.arm));
   telemetry_pub_ = nh_.advertise<servosila_engineer::Telemetry>("telemetry", 10);
+  e_stop_state_pub_ = nh_.advertise<std_msgs::Bool>("e_stop_state", 1, true);
+  headlight_state_pub_ = nh_.advertise<std_msgs::Bool>("headlight_state", 1, true);
+  {
+    std_msgs::Bool off;
+    off.data = false;
+    e_stop_state_pub_.publish(off);
+    headlight_state_pub_.publish(off);  // assumed off at start: the robot does not report it
+    published_light_ = false;
+    have_published_light_ = true;
+  }
   joint_state_pub_ = nh_.advertise<sensor_msgs::JointState>("joint_states", 10);
   odom_pub_ = nh_.advertise<nav_msgs::Odometry>("odom", 10);
   if (params_.publish_tf)
@@ -188,10 +204,18 @@ void TeleopBridge::start()
   // UDPROS first: over a lossy radio link a lost datagram costs one command (the next
   // one follows within 100 ms), where TCP would hold every later command behind the
   // retransmission. Publishers that cannot do UDPROS (rospy) connect over TCP.
-  cmd_vel_sub_ =
-      nh_.subscribe("cmd_vel", 10, &TeleopBridge::cmdVelCallback, this,
-                    params_.cmd_vel_transport == "udp" ? ros::TransportHints().unreliable().reliable().tcpNoDelay()
-                                                       : ros::TransportHints().reliable().tcpNoDelay());
+  const ros::TransportHints hints = params_.cmd_vel_transport == "udp"
+                                        ? ros::TransportHints().unreliable().reliable().tcpNoDelay()
+                                        : ros::TransportHints().reliable().tcpNoDelay();
+  // The e-stop first: from here on it can be engaged.
+  e_stop_sub_ = nh_.subscribe("e_stop", 10, &TeleopBridge::eStopCallback, this, ros::TransportHints().tcpNoDelay());
+  e_stop_srv_ = private_nh_.advertiseService("e_stop", &TeleopBridge::eStopService, this);
+  release_srv_ = private_nh_.advertiseService("release", &TeleopBridge::releaseService, this);
+  cmd_vel_sub_ = nh_.subscribe("cmd_vel", 10, &TeleopBridge::cmdVelCallback, this, hints);
+  joint_cmd_sub_ = nh_.subscribe("joint_velocity_cmd", 10, &TeleopBridge::jointCommandCallback, this, hints);
+  gripper_sub_ = nh_.subscribe("gripper_cmd", 10, &TeleopBridge::gripperCallback, this, hints);
+  headlight_sub_ =
+      nh_.subscribe("headlight", 10, &TeleopBridge::headlightCallback, this, ros::TransportHints().tcpNoDelay());
 }
 
 void TeleopBridge::stop()
@@ -214,6 +238,7 @@ void TeleopBridge::stop()
   {
     std::lock_guard<std::mutex> lock(mutex_);
     controller_->stop();
+    arm_->engage();  // every packet from here on is all zero
     for (int i = 0; i < kShutdownStopPackets; ++i)
     {
       sendLocked(steadyNow(), false);
@@ -226,6 +251,12 @@ void TeleopBridge::stop()
   // Only now the ROS side: the zero-speed packets must not wait for it (stop() can
   // run while roscpp shuts down). Commands are ignored since running_ fell.
   cmd_vel_sub_.shutdown();
+  joint_cmd_sub_.shutdown();
+  gripper_sub_.shutdown();
+  headlight_sub_.shutdown();
+  e_stop_sub_.shutdown();
+  e_stop_srv_.shutdown();
+  release_srv_.shutdown();
   diagnostics_timer_.stop();
   if (receiver_.joinable())
   {
@@ -245,20 +276,18 @@ void TeleopBridge::cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg)
     {
       return;
     }
+    if (arm_->engaged())
+    {
+      ++ignored_in_estop_;
+      return;
+    }
     const double now = steadyNow();
     out = controller_->setCommand(msg->linear.x, msg->angular.z, now);
     if (out.rejected)
     {
       last_error_ = "non-finite cmd_vel: stopped";
     }
-    // A changed command goes out at once; a repeated one only refreshes the
-    // watchdog and rides the ~rate schedule, so a 100 Hz cmd_vel stream does not
-    // become a 100 Hz packet stream unless the command really changes that fast.
-    if (controller_->packet() != last_sent_)
-    {
-      sendLocked(now, true);
-      next_send_ = now + 1.0 / params_.rate;
-    }
+    sendIfChangedLocked(now);
   }
   wake_.notify_all();  // the watchdog deadline moved
   if (out.rejected)
@@ -269,6 +298,156 @@ void TeleopBridge::cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg)
   }
 }
 
+void TeleopBridge::jointCommandCallback(const sensor_msgs::JointState::ConstPtr& msg)
+{
+  if (msg->velocity.size() != msg->name.size())
+  {
+    ++refused_joint_commands_;
+    ROS_ERROR_THROTTLE(1.0, "teleop_bridge: joint_velocity_cmd has %zu names and %zu velocities: ignored",
+                       msg->name.size(), msg->velocity.size());
+    return;
+  }
+  std::vector<std::string> problems;
+  bool in_estop = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!running_)
+    {
+      return;
+    }
+    const double now = steadyNow();
+    for (std::size_t i = 0; i < msg->name.size(); ++i)
+    {
+      const teleop::Refusal r = arm_->setJointVelocity(msg->name[i], msg->velocity[i], now);
+      if (r == teleop::Refusal::kEStop)
+      {
+        in_estop = true;
+      }
+      else if (r == teleop::Refusal::kUnknownJoint)
+      {
+        problems.push_back("unknown joint '" + msg->name[i] + "'");
+      }
+      else if (r == teleop::Refusal::kNonFinite)
+      {
+        std::ostringstream o;
+        o << msg->name[i] << " = " << msg->velocity[i] << " (stopped)";
+        problems.push_back(o.str());
+      }
+    }
+    if (!problems.empty())
+    {
+      last_error_ = "joint_velocity_cmd: " + problems.front();
+    }
+    sendIfChangedLocked(now);
+  }
+  wake_.notify_all();  // a watchdog deadline moved
+  if (in_estop)
+  {
+    ++ignored_in_estop_;
+    ROS_WARN_THROTTLE(1.0, "teleop_bridge: joint_velocity_cmd ignored: e-stop engaged (~release to release)");
+  }
+  if (!problems.empty())
+  {
+    refused_joint_commands_ += problems.size();
+    std::string all;
+    for (const auto& p : problems)
+      all += (all.empty() ? "" : ", ") + p;
+    ROS_ERROR_THROTTLE(1.0,
+                       "teleop_bridge: joint_velocity_cmd refused: %s (joints: waist, shoulder, elbow, neck, "
+                       "flippers; finite rad/s)",
+                       all.c_str());
+  }
+}
+
+void TeleopBridge::gripperCallback(const std_msgs::Int8::ConstPtr& msg)
+{
+  bool in_estop = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!running_)
+    {
+      return;
+    }
+    const double now = steadyNow();
+    in_estop = arm_->setGripper(msg->data, now) == teleop::Refusal::kEStop;
+    sendIfChangedLocked(now);
+  }
+  wake_.notify_all();
+  if (in_estop)
+  {
+    ++ignored_in_estop_;
+    ROS_WARN_THROTTLE(1.0, "teleop_bridge: gripper_cmd ignored: e-stop engaged");
+  }
+}
+
+void TeleopBridge::headlightCallback(const std_msgs::Bool::ConstPtr& msg)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (!running_)
+  {
+    return;
+  }
+  arm_->setHeadlight(msg->data);
+  sendIfChangedLocked(steadyNow());
+}
+
+void TeleopBridge::setEStop(bool engage, const std::string& why)
+{
+  bool changed = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!running_)
+    {
+      return;
+    }
+    changed = arm_->engaged() != engage;
+    if (engage)
+    {
+      arm_->engage();
+      controller_->stop();  // a release restores no command
+    }
+    else
+    {
+      arm_->release();
+      controller_->stop();
+    }
+    if (changed)
+    {
+      sendLocked(steadyNow(), true);  // at once: the zeros (or the first packet after)
+      next_send_ = steadyNow() + 1.0 / params_.rate;
+      std_msgs::Bool b;
+      b.data = engage;
+      e_stop_state_pub_.publish(b);
+    }
+  }
+  if (changed && engage)
+    ROS_WARN("teleop_bridge: E-STOP engaged (%s): every packet is all zero until ~release or false on e_stop",
+             why.c_str());
+  else if (changed)
+    ROS_WARN("teleop_bridge: e-stop released (%s)", why.c_str());
+}
+
+void TeleopBridge::eStopCallback(const std_msgs::Bool::ConstPtr& msg)
+{
+  setEStop(msg->data, msg->data ? "e_stop topic" : "false on e_stop");
+}
+
+bool TeleopBridge::eStopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
+{
+  setEStop(true, "~e_stop service");
+  res.success = true;
+  res.message = "e-stop engaged";
+  return true;
+}
+
+bool TeleopBridge::releaseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
+{
+  setEStop(false, "~release service");
+  res.success = true;
+  res.message = "e-stop released";
+  return true;
+}
+
 void TeleopBridge::sendLoop()
 {
   std::unique_lock<std::mutex> lock(mutex_);
@@ -276,9 +455,19 @@ void TeleopBridge::sendLoop()
   while (running_)
   {
     const double now = steadyNow();
+    const std::vector<std::string> timed_out = arm_->checkTimeouts(now);
+    for (const std::string& name : timed_out)
+    {
+      ROS_WARN("teleop_bridge: no command for %s for %.3f s: stopping it", name.c_str(), params_.arm.cmd_timeout);
+    }
     if (controller_->checkTimeout(now))
     {
       ROS_WARN("teleop_bridge: no cmd_vel for %.3f s: stopping", params_.drive.cmd_timeout);
+      sendLocked(now, true);
+      next_send_ = now + period;
+    }
+    else if (!timed_out.empty() && packetLocked() != last_sent_)
+    {
       sendLocked(now, true);
       next_send_ = now + period;
     }
@@ -293,7 +482,7 @@ void TeleopBridge::sendLoop()
         next_send_ = now + period;
       }
     }
-    double deadline = next_send_;
+    double deadline = std::min(next_send_, arm_->nextDeadline());
     if (!controller_->timedOut())
     {
       deadline = std::min(deadline, controller_->timeoutDeadline());
@@ -303,15 +492,44 @@ void TeleopBridge::sendLoop()
   }
 }
 
+protocol::ControlPacket TeleopBridge::packetLocked() const
+{
+  return arm_->compose(controller_->packet());
+}
+
+void TeleopBridge::sendIfChangedLocked(double now)
+{
+  // A changed packet goes out at once; a repeated command only refreshes its
+  // watchdog and rides the ~rate schedule, so a 100 Hz cmd_vel stream does not
+  // become a 100 Hz packet stream unless the command really changes that fast.
+  if (packetLocked() != last_sent_)
+  {
+    sendLocked(now, true);
+    next_send_ = now + 1.0 / params_.rate;
+  }
+}
+
 void TeleopBridge::sendLocked(double now, bool publish)
 {
-  const auto bytes = protocol::encodeControl(controller_->packet());
+  const protocol::ControlPacket packet = packetLocked();
+  const auto bytes = protocol::encodeControl(packet);
   const std::string err = socket_.sendTo(robot_, bytes.data(), bytes.size());
   if (err.empty())
   {
     ++packets_sent_;
-    last_sent_ = controller_->packet();
-    odometry_.update(now, controller_->sentLinear(), controller_->sentAngular());
+    last_sent_ = packet;
+    arm_->sent(packet);
+    // The tracks move only in drive mode.
+    const bool drive_mode = packet.buttons[9] == 0 && !arm_->engaged();
+    odometry_.update(now, drive_mode ? controller_->sentLinear() : 0.0, drive_mode ? controller_->sentAngular() : 0.0);
+    if (!have_published_light_ || published_light_ != arm_->headlightOn())
+    {
+      std_msgs::Bool b;
+      b.data = arm_->headlightOn();
+      headlight_state_pub_.publish(b);
+      published_light_ = b.data;
+      have_published_light_ = true;
+    }
   }
   else
   {
@@ -431,8 +649,6 @@ void TeleopBridge::handleDatagram(const std::uint8_t* data, std::size_t len, con
   t.header.frame_id = params_.base_frame;
   t.frame_type = d.value.frame_type;
   t.tick = d.value.tick;
-  sensor_msgs::JointState js;
-  js.header.stamp = stamp;
   for (std::size_t i = 0; i < d.value.motor_count; ++i)
   {
     const protocol::MotorState& m = d.value.motors[i];
@@ -450,22 +666,64 @@ void TeleopBridge::handleDatagram(const std::uint8_t* data, std::size_t len, con
     ms.fault_detected = m.fault_detected;
     ms.faults_counter = m.faults_counter;
     t.motors.push_back(ms);
-
-    const std::string name = protocol::deviceName(m.device_id);
-    if (name.empty())
+  }
+  // joint_states: the joints in radians (the lab's ranges), their velocities from
+  // successive readings (the telemetry's tick, ms), and the tracks' wheel angles
+  // from their travel, their velocities from the reported speed. Raw values stay in
+  // telemetry.
+  sensor_msgs::JointState js;
+  js.header.stamp = stamp;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const double now = steadyNow();
+    const double dt = have_last_joints_ && d.value.tick > last_tick_ ? 1e-3 * (d.value.tick - last_tick_) : 0.0;
+    std::array<bool, teleop::kNumJoints> seen{};
+    std::array<double, teleop::kNumJoints> rad{};
+    for (std::size_t i = 0; i < d.value.motor_count; ++i)
     {
-      continue;  // a slot the lab's numbering does not name
+      const protocol::MotorState& m = d.value.motors[i];
+      for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+      {
+        if (params_.arm.joints[j].range.device_id != m.device_id)
+          continue;
+        arm_->setPosition(static_cast<teleop::Joint>(j), m.position, now);
+        seen[j] = true;
+        rad[j] = teleop::radOf(params_.arm.joints[j].range, m.position);
+      }
+      TrackState* track = m.device_id == 9 ? &left_track_ : m.device_id == 8 ? &right_track_ : nullptr;
+      if (track)
+      {
+        if (track->have)
+          track->travel += static_cast<std::int32_t>(m.position - track->last) * params_.track_travel_per_count;
+        track->have = true;
+        track->last = m.position;
+      }
     }
-    double position = m.position;
-    const auto c = params_.calibration.find(name);
-    if (c != params_.calibration.end())
+    for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
     {
-      position = (position - c->second.offset) * c->second.scale;
+      if (!seen[j])
+        continue;
+      js.name.push_back(teleop::jointName(static_cast<teleop::Joint>(j)));
+      js.position.push_back(rad[j]);
+      js.velocity.push_back(dt > 0.0 ? (rad[j] - last_joint_rad_[j]) / dt : 0.0);
+      last_joint_rad_[j] = rad[j];
     }
-    js.name.push_back(name);
-    js.position.push_back(position);
-    js.velocity.push_back(m.speed);
-    js.effort.push_back(m.amps);
+    for (std::size_t i = 0; i < d.value.motor_count; ++i)
+    {
+      const protocol::MotorState& m = d.value.motors[i];
+      const TrackState* track = m.device_id == 9 ? &left_track_ : m.device_id == 8 ? &right_track_ : nullptr;
+      if (!track)
+        continue;
+      js.name.push_back(m.device_id == 9 ? "left_track_wheel" : "right_track_wheel");
+      js.position.push_back(track->travel / params_.sprocket_radius);
+      js.velocity.push_back(m.speed / params_.drive.scaling.linear_scale / params_.sprocket_radius);
+    }
+    have_last_joints_ = true;
+    last_tick_ = d.value.tick;
+    if (running_)
+    {
+      sendIfChangedLocked(now);  // a joint that reached its limit stops now, not at the next tick
+    }
   }
   telemetry_pub_.publish(t);
   joint_state_pub_.publish(js);
@@ -493,7 +751,9 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   std::string last_error;
   double v = 0, w = 0;
   protocol::DriveUnits units;
-  bool timed_out = true;
+  bool timed_out = true, estop = false, light = false, light_wanted = false;
+  std::uint64_t pulses = 0;
+  teleop::ArmController::Status arm;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     last_error = last_error_;
@@ -504,6 +764,28 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
       units = controller_->units();
       timed_out = controller_->timedOut();
     }
+    if (arm_)
+    {
+      estop = arm_->engaged();
+      light = arm_->headlightOn();
+      light_wanted = arm_->headlightWanted();
+      pulses = arm_->headlightPulses();
+      arm = arm_->status(controller_->packet());
+    }
+  }
+  if (estop)
+  {
+    status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "E-STOP engaged");
+  }
+  std::string at_limit;
+  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+  {
+    if (arm.at_limit[j])
+      at_limit += std::string(at_limit.empty() ? "" : ", ") + teleop::jointName(static_cast<teleop::Joint>(j));
+  }
+  if (!at_limit.empty())
+  {
+    status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "at a limit: " + at_limit);
   }
   status.add("link", up ? "up" : "down");
   status.add("robot", robot_.toString());
@@ -518,6 +800,28 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   status.addf("commanded angular (rad/s)", "%.4f", w);
   status.addf("commanded units (linear, angular)", "%d, %d", units.linear, units.angular);
   status.add("watchdog", timed_out ? "stopped (no recent cmd_vel)" : "driving");
+  status.add("e-stop", estop ? "engaged" : "released");
+  status.add("commands ignored during e-stop", ignored_in_estop_.load());
+  status.add("joint commands refused (unknown name, NaN/Inf)", refused_joint_commands_.load());
+  status.add("headlight", std::string(light ? "on" : "off") +
+                              " (tracked from the pulses sent; the robot does not report it)" +
+                              (light != light_wanted ? ", pulsing" : ""));
+  status.add("headlight pulses sent", pulses);
+  status.add("joints at a limit", at_limit.empty() ? std::string("none") : at_limit);
+  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+  {
+    const std::string name = teleop::jointName(static_cast<teleop::Joint>(j));
+    std::ostringstream o;
+    o << std::fixed << std::setprecision(3) << arm.command[j] << " rad/s";
+    if (arm.at_limit[j])
+      o << " (stopped: at its limit)";
+    else if (arm.held[j])
+      o << " (held: the tracks are moving)";
+    if (arm.have_position[j])
+      o << ", at " << std::setprecision(1) << arm.position[j] * 180.0 / M_PI << " deg";
+    status.add(name, o.str());
+  }
+  status.add("gripper", arm.gripper > 0 ? "opening" : arm.gripper < 0 ? "closing" : "stopped");
 }
 
 }  // namespace servosila_engineer

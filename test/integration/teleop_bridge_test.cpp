@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <cmath>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <mutex>
 #include <sstream>
@@ -30,10 +31,14 @@
 #include <nodelet/NodeletUnload.h>
 #include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/JointState.h>
+#include <std_msgs/Bool.h>
+#include <std_msgs/Int8.h>
+#include <std_srvs/Trigger.h>
 #include <xmlrpcpp/XmlRpcClient.h>
 
 #include "servosila_engineer/Telemetry.h"
 #include "servosila_engineer/protocol/packets.h"
+#include "servosila_engineer/teleop/arm_controller.h"
 #include "servosila_engineer/transport/udp_socket.h"
 #include "servosila_test/startup_failure.h"
 #include "servosila_test/wait_for.h"
@@ -81,13 +86,31 @@ protected:
     // prefers UDPROS, and a UDPROS link has no connection whose loss would tell the
     // bridge that this node shut its publisher down and advertised it again.
     static ros::Publisher shared_pub = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
+    static ros::Publisher joint_pub = nh.advertise<sensor_msgs::JointState>("joint_velocity_cmd", 10);
+    static ros::Publisher gripper_pub = nh.advertise<std_msgs::Int8>("gripper_cmd", 10);
+    static ros::Publisher light_pub = nh.advertise<std_msgs::Bool>("headlight", 10);
+    static ros::Publisher estop_pub = nh.advertise<std_msgs::Bool>("e_stop", 10);
     cmd_pub_ = shared_pub;
+    joint_pub_ = joint_pub;
+    gripper_pub_ = gripper_pub;
+    light_pub_ = light_pub;
+    estop_pub_ = estop_pub;
+    estop_state_sub_ = nh.subscribe("e_stop_state", 10, &BridgeTest::onEStopState, this);
+    light_state_sub_ = nh.subscribe("headlight_state", 10, &BridgeTest::onLightState, this);
     tel_sub_ = nh.subscribe("telemetry", 50, &BridgeTest::onTelemetry, this);
     js_sub_ = nh.subscribe("joint_states", 50, &BridgeTest::onJointState, this);
     diag_sub_ = nh.subscribe("/diagnostics", 50, &BridgeTest::onDiagnostics, this);
     spinner_.reset(new ros::AsyncSpinner(2));
     spinner_->start();
     ASSERT_TRUE(waitFor([&] { return cmd_pub_.getNumSubscribers() > 0; }, 15.0)) << "the bridge never subscribed";
+    ASSERT_TRUE(waitFor(
+        [&]
+        {
+          return joint_pub_.getNumSubscribers() > 0 && gripper_pub_.getNumSubscribers() > 0 &&
+                 light_pub_.getNumSubscribers() > 0 && estop_pub_.getNumSubscribers() > 0;
+        },
+        15.0))
+        << "the bridge never subscribed to joint_velocity_cmd, gripper_cmd, headlight and e_stop";
     ASSERT_TRUE(waitFor([&] { return !readRecords().empty(); }, 10.0))
         << "mock_robot recorded no packet in " << record_file_;
   }
@@ -154,6 +177,101 @@ protected:
     cmd_pub_.publish(t);
   }
 
+  void publishJoints(const std::vector<std::pair<std::string, double>>& v)
+  {
+    sensor_msgs::JointState js;
+    for (const auto& kv : v)
+    {
+      js.name.push_back(kv.first);
+      js.velocity.push_back(kv.second);
+    }
+    joint_pub_.publish(js);
+  }
+
+  // The bridge's latest joint_states position or velocity of a joint (NaN if none yet).
+  double jointField(const std::string& name, bool velocity)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    const auto& v = velocity ? joint_state_.velocity : joint_state_.position;
+    for (std::size_t i = 0; i < joint_state_.name.size() && i < v.size(); ++i)
+      if (joint_state_.name[i] == name)
+        return v[i];
+    return std::nan("");
+  }
+  double jointPosition(const std::string& name) { return jointField(name, false); }
+  double jointVelocity(const std::string& name) { return jointField(name, true); }
+  std::string diagString(const std::string& key)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    auto it = diag_.find(key);
+    return it == diag_.end() ? std::string() : it->second;
+  }
+
+  // Publishes fn() at 10 Hz for seconds.
+  template <typename Fn>
+  void keepPublishing(double seconds, Fn fn)
+  {
+    for (double t = 0.0; t < seconds; t += 0.1)
+    {
+      fn();
+      ros::WallDuration(0.1).sleep();
+    }
+  }
+
+  std::vector<Record> recordsSince(double t0) const
+  {
+    std::vector<Record> out;
+    for (const auto& r : readRecords())
+      if (r.t >= t0)
+        out.push_back(r);
+    return out;
+  }
+
+  // No two consecutive packets the mock received mix drive and arm modes.
+  void expectNoMixing(const std::vector<Record>& recs)
+  {
+    for (std::size_t i = 1; i < recs.size(); ++i)
+    {
+      protocol::ControlPacket a, b;
+      for (int k = 0; k < 16; ++k)
+      {
+        a.axes[k] = static_cast<std::int16_t>(recs[i - 1].axes[k]);
+        a.buttons[k] = static_cast<std::uint8_t>(recs[i - 1].buttons[k]);
+        b.axes[k] = static_cast<std::int16_t>(recs[i].axes[k]);
+        b.buttons[k] = static_cast<std::uint8_t>(recs[i].buttons[k]);
+      }
+      EXPECT_FALSE(teleop::mixesModes(a, b)) << "packets at " << std::fixed << recs[i - 1].t << " and " << recs[i].t;
+    }
+  }
+
+  bool callService(const std::string& name)
+  {
+    std_srvs::Trigger srv;
+    return ros::service::waitForService(bridge_ + "/" + name, 5000) && ros::service::call(bridge_ + "/" + name, srv) &&
+           srv.response.success;
+  }
+
+  void onEStopState(const std_msgs::Bool::ConstPtr& m)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    estop_state_ = m->data ? 1 : 0;
+  }
+  void onLightState(const std_msgs::Bool::ConstPtr& m)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    light_state_ = m->data ? 1 : 0;
+  }
+  int estopState()
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    return estop_state_;
+  }
+  int lightState()
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    return light_state_;
+  }
+
   void onTelemetry(const servosila_engineer::Telemetry::ConstPtr& m)
   {
     std::lock_guard<std::mutex> l(mutex_);
@@ -192,8 +310,9 @@ protected:
   static std::string mode_, bridge_, manager_, record_file_;
   static int bridge_port_, sigint_port_;
 
-  ros::Publisher cmd_pub_;
-  ros::Subscriber tel_sub_, js_sub_, diag_sub_;
+  ros::Publisher cmd_pub_, joint_pub_, gripper_pub_, light_pub_, estop_pub_;
+  ros::Subscriber tel_sub_, js_sub_, diag_sub_, estop_state_sub_, light_state_sub_;
+  int estop_state_ = -1, light_state_ = -1;
   std::unique_ptr<ros::AsyncSpinner> spinner_;
   std::mutex mutex_;
   std::vector<servosila_engineer::Telemetry> telemetry_;
@@ -323,6 +442,21 @@ TEST_F(BridgeTest, TelemetryAndJointStates)
       },
       5.0);
   EXPECT_TRUE(got) << "no telemetry with right_track speed_command 21607";
+  // Driving forward at 0.3 m/s: both wheels turn forward, at up to 3 rad/s (0.1 m
+  // sprocket) once the mock's tracks have reached the speed.
+  double vr = 0.0, vl = 0.0;
+  EXPECT_TRUE(waitFor(
+      [&]
+      {
+        publish(0.3, 0.0);
+        vr = jointVelocity("right_track_wheel");
+        vl = jointVelocity("left_track_wheel");
+        return vr > 2.9 && vl > 2.9;
+      },
+      3.0))
+      << "wheel velocities " << vr << ", " << vl << " rad/s";
+  EXPECT_LT(vr, 3.01);
+  EXPECT_LT(vl, 3.01);
   publish(0.0, 0.0);
   EXPECT_TRUE(waitFor(
       [&]
@@ -332,6 +466,16 @@ TEST_F(BridgeTest, TelemetryAndJointStates)
       },
       5.0))
       << "no diagnostics from the bridge";
+  // joint_states and telemetry of one packet share a stamp; either may arrive first.
+  EXPECT_TRUE(waitFor(
+      [&]
+      {
+        std::lock_guard<std::mutex> l(mutex_);
+        return joint_states_ > 0 && std::any_of(telemetry_.begin(), telemetry_.end(),
+                                                [&](const servosila_engineer::Telemetry& x)
+                                                { return x.header.stamp == joint_state_.header.stamp; });
+      },
+      3.0));
   std::lock_guard<std::mutex> l(mutex_);
   ASSERT_FALSE(telemetry_.empty());
   const auto& t = telemetry_.back();
@@ -339,11 +483,29 @@ TEST_F(BridgeTest, TelemetryAndJointStates)
   EXPECT_EQ(t.motors.size(), 10u);
   EXPECT_GT(t.tick, 0u);
   ASSERT_GT(joint_states_, 0);
-  const std::vector<std::string> expected{"gripper", "gripper_rotation", "elbow",      "neck",    "shoulder",
-                                          "waist",   "right_track",      "left_track", "flippers"};
+  const std::vector<std::string> expected{"waist",    "shoulder",          "elbow",           "neck",
+                                          "flippers", "right_track_wheel", "left_track_wheel"};
   EXPECT_EQ(joint_state_.name, expected);
-  ASSERT_EQ(joint_state_.position.size(), 9u);
-  EXPECT_DOUBLE_EQ(joint_state_.position[2], 63000.0);  // elbow at the mock's start position, raw counts
+  ASSERT_EQ(joint_state_.position.size(), expected.size());
+  ASSERT_EQ(joint_state_.velocity.size(), expected.size());
+  // Radians from the very telemetry packet it came from (the same stamp), by the
+  // lab's ranges.
+  const auto cfg = teleop::defaultArmConfig();
+  const auto tel =
+      std::find_if(telemetry_.rbegin(), telemetry_.rend(),
+                   [&](const servosila_engineer::Telemetry& x) { return x.header.stamp == joint_state_.header.stamp; });
+  ASSERT_NE(tel, telemetry_.rend()) << "no telemetry with the joint_states' stamp";
+  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+  {
+    const auto& range = cfg.joints[j].range;
+    const auto m =
+        std::find_if(tel->motors.begin(), tel->motors.end(),
+                     [&](const servosila_engineer::MotorState& x) { return x.device_id == range.device_id; });
+    ASSERT_NE(m, tel->motors.end());
+    EXPECT_NEAR(joint_state_.position[j], teleop::radOf(range, m->position), 1e-9) << expected[j];
+    EXPECT_GE(joint_state_.position[j], teleop::radLo(range) - 1e-9) << expected[j];
+    EXPECT_LE(joint_state_.position[j], teleop::radHi(range) + 1e-9) << expected[j];
+  }
   EXPECT_EQ(diag_level_, 0) << "link should be up";
   EXPECT_EQ(diag_["link"], "up");
 }
@@ -416,6 +578,295 @@ TEST_F(BridgeTest, GarbageAndForeignDatagramsAreCountedAndDropped)
         return telemetry_.size() > n + 1;
       },
       3.0));
+}
+
+// Each joint, commanded toward the farther end of its range, moves that way in the
+// mock's telemetry (joint_states in radians), with its velocity's sign; no packet
+// mixes modes on the way.
+TEST_F(BridgeTest, EachJointMovesTheWayItsVelocitySays)
+{
+  const auto cfg = teleop::defaultArmConfig();
+  const double t0 = ros::WallTime::now().toSec();
+  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+  {
+    const std::string name = teleop::jointName(static_cast<teleop::Joint>(j));
+    const auto& range = cfg.joints[j].range;
+    ASSERT_TRUE(waitFor([&] { return std::isfinite(jointPosition(name)); }, 5.0)) << name << " not in joint_states";
+    const double p0 = jointPosition(name);
+    const double sign = p0 - teleop::radLo(range) > teleop::radHi(range) - p0 ? -1.0 : 1.0;
+    double v_seen = 0.0;
+    keepPublishing(1.0,
+                   [&]
+                   {
+                     publishJoints({{name, 0.3 * sign}});
+                     const double v = jointVelocity(name);
+                     if (std::fabs(v) > std::fabs(v_seen))
+                       v_seen = v;
+                   });
+    publishJoints({{name, 0.0}});
+    ros::WallDuration(0.5).sleep();
+    const double p1 = jointPosition(name);
+    EXPECT_GT((p1 - p0) * sign, 0.1) << name << ": " << p0 << " -> " << p1 << " rad, commanded " << 0.3 * sign;
+    EXPECT_GT(v_seen * sign, 0.1) << name << ": joint_states velocity " << v_seen;
+    const double p2 = jointPosition(name);
+    ros::WallDuration(0.4).sleep();
+    EXPECT_NEAR(jointPosition(name), p2, 1e-3) << name << " still moving after a zero command";
+  }
+  const auto recs = recordsSince(t0);
+  expectNoMixing(recs);
+  int arm_mode = 0, neck_only = 0;
+  for (const auto& r : recs)
+  {
+    arm_mode += r.buttons[9];
+    neck_only += r.buttons[10];
+  }
+  EXPECT_GT(arm_mode, 0) << "waist and shoulder move in arm mode (BUTTON[9])";
+  EXPECT_GT(neck_only, 0) << "the neck alone is BUTTON[10]";
+}
+
+// Driven into the nearer end of its range, the shoulder stops within the margin (3
+// deg), one telemetry interval ahead, and says so in diagnostics; it never reaches
+// the encoder's end, and it can still move away.
+TEST_F(BridgeTest, AJointStopsAtItsLimit)
+{
+  const auto cfg = teleop::defaultArmConfig();
+  const auto& range = cfg.joints[static_cast<int>(teleop::Joint::kShoulder)].range;
+  ASSERT_TRUE(waitFor([&] { return std::isfinite(jointPosition("shoulder")); }, 5.0));
+  const double p0 = jointPosition("shoulder");
+  const bool to_lo = p0 - teleop::radLo(range) < teleop::radHi(range) - p0;
+  const double v = to_lo ? -0.6 : 0.6;
+  const double end = to_lo ? teleop::radLo(range) : teleop::radHi(range);
+  const double margin = 3.0 * M_PI / 180.0;
+  bool stopped = false;
+  for (double t = 0.0; t < 15.0 && !stopped; t += 0.1)
+  {
+    publishJoints({{"shoulder", v}});
+    ros::WallDuration(0.1).sleep();
+    stopped = diagString("joints at a limit").find("shoulder") != std::string::npos;
+  }
+  ASSERT_TRUE(stopped) << "no limit stop in diagnostics; shoulder at " << jointPosition("shoulder") << " rad";
+  keepPublishing(1.0, [&] { publishJoints({{"shoulder", v}}); });
+  const double at = jointPosition("shoulder");
+  keepPublishing(1.0, [&] { publishJoints({{"shoulder", v}}); });
+  EXPECT_NEAR(jointPosition("shoulder"), at, 0.5 * M_PI / 180.0) << "it moved on while commanded into the end";
+  const double gap = std::fabs(at - end);
+  EXPECT_GE(gap, margin - 0.5 * M_PI / 180.0) << "inside the margin: " << gap * 180.0 / M_PI << " deg from the end";
+  // At 0.575 rad/s (the mock's full stick) and 0.2 s telemetry it stops about 7 deg early.
+  EXPECT_LE(gap, margin + 15.0 * M_PI / 180.0) << "stopped " << gap * 180.0 / M_PI << " deg from the end";
+  EXPECT_NE(diagString("shoulder").find("at its limit"), std::string::npos) << diagString("shoulder");
+  // Away from the end it moves.
+  keepPublishing(0.6, [&] { publishJoints({{"shoulder", -v / 2}}); });
+  publishJoints({{"shoulder", 0.0}});
+  ros::WallDuration(0.4).sleep();
+  EXPECT_GT(std::fabs(jointPosition("shoulder") - end), gap + 2.0 * M_PI / 180.0);
+}
+
+// The tracks come first: while cmd_vel drives, the waist waits (drive-mode packets,
+// BUTTON[9] = 0); once cmd_vel is a stop it moves, after one packet with neither.
+TEST_F(BridgeTest, TheTracksComeFirstThenTheWaist)
+{
+  ASSERT_TRUE(waitFor([&] { return std::isfinite(jointPosition("waist")); }, 5.0));
+  const double w0 = jointPosition("waist");
+  const auto cfg = teleop::defaultArmConfig();
+  const auto& range = cfg.joints[static_cast<int>(teleop::Joint::kWaist)].range;
+  const double v = w0 - teleop::radLo(range) > teleop::radHi(range) - w0 ? -0.3 : 0.3;
+  const double t0 = ros::WallTime::now().toSec();
+  keepPublishing(1.0,
+                 [&]
+                 {
+                   publish(0.31, 0.0);
+                   publishJoints({{"waist", v}});
+                 });
+  const double t1 = ros::WallTime::now().toSec();
+  EXPECT_NE(diagString("waist").find("held"), std::string::npos) << diagString("waist");
+  EXPECT_NEAR(jointPosition("waist"), w0, 0.2 * M_PI / 180.0) << "the waist moved while the tracks drove";
+  for (const auto& r : recordsSince(t0))
+  {
+    EXPECT_EQ(r.buttons[9], 0);
+    EXPECT_EQ(r.buttons[10], 0);
+  }
+  keepPublishing(1.0,
+                 [&]
+                 {
+                   publish(0.0, 0.0);
+                   publishJoints({{"waist", v}});
+                 });
+  publishJoints({{"waist", 0.0}});
+  ros::WallDuration(0.5).sleep();
+  EXPECT_GT((jointPosition("waist") - w0) * v, 0.05) << "the waist did not move once the tracks stopped";
+  const auto recs = recordsSince(t0);
+  expectNoMixing(recs);
+  const auto first_arm =
+      std::find_if(recs.begin(), recs.end(), [&](const Record& r) { return r.t > t1 && r.buttons[9]; });
+  ASSERT_NE(first_arm, recs.end()) << "no arm-mode packet after the drive stopped";
+  ASSERT_NE(first_arm, recs.begin());
+  const Record& before = *(first_arm - 1);
+  EXPECT_EQ(before.axes[0], 0);
+  EXPECT_EQ(before.axes[1], 0);
+  EXPECT_EQ(before.buttons[9], 0);
+}
+
+// The e-stop from each source: the ~e_stop service and the e_stop topic. While it is
+// engaged every packet is all zero whatever is published, the state is latched on
+// e_stop_state and in diagnostics; only an explicit release ends it (false on
+// e_stop, or ~release), and a release restores no command.
+TEST_F(BridgeTest, EStopFromEachSourceAndRelease)
+{
+  struct Source
+  {
+    const char* name;
+    std::function<void()> engage, release;
+  };
+  auto topic = [&](bool on)
+  {
+    std_msgs::Bool b;
+    b.data = on;
+    estop_pub_.publish(b);
+  };
+  const std::vector<Source> sources{
+      {"~e_stop service, released by false on e_stop", [&] { EXPECT_TRUE(callService("e_stop")); },
+       [&] { topic(false); }},
+      {"e_stop topic, released by ~release", [&] { topic(true); }, [&] { EXPECT_TRUE(callService("release")); }}};
+  for (const Source& src : sources)
+  {
+    SCOPED_TRACE(src.name);
+    const double t0 = ros::WallTime::now().toSec();
+    keepPublishing(0.5,
+                   [&]
+                   {
+                     publish(0.32, 0.0);
+                     publishJoints({{"flippers", 0.3}});
+                   });
+    ASSERT_GT(waitForAxes(t0, 0, -23047, 1.0), 0.0) << "not driving before the e-stop";
+    const long ignored0 = diagValue("commands ignored during e-stop");
+    const double t_engage = ros::WallTime::now().toSec();
+    src.engage();
+    ASSERT_TRUE(waitFor([&] { return estopState() == 1; }, 3.0)) << "e_stop_state did not become true";
+    keepPublishing(1.5,
+                   [&]
+                   {
+                     publish(0.33, 0.2);
+                     publishJoints({{"elbow", -0.3}, {"flippers", 0.3}});
+                     std_msgs::Int8 g;
+                     g.data = 1;
+                     gripper_pub_.publish(g);
+                   });
+    const auto during = recordsSince(t_engage + 0.1);
+    ASSERT_GE(during.size(), 5u);
+    for (const auto& r : during)
+      EXPECT_TRUE(r.isZero()) << "a non-zero packet at " << std::fixed << r.t << " during the e-stop";
+    const auto first = recordsSince(t_engage);
+    const auto zero = std::find_if(first.begin(), first.end(), [](const Record& r) { return r.isZero(); });
+    ASSERT_NE(zero, first.end());
+    EXPECT_LT(zero->t - t_engage, 0.1) << "the e-stop's zeros go out at once, not at the next tick";
+    EXPECT_EQ(diagString("e-stop"), "engaged");
+    EXPECT_GT(diagValue("commands ignored during e-stop"), ignored0);
+    // Nothing but an explicit release ends it: a zero Twist does not.
+    publish(0.0, 0.0);
+    ros::WallDuration(0.3).sleep();
+    EXPECT_EQ(estopState(), 1);
+    const double t_release = ros::WallTime::now().toSec();
+    src.release();
+    ASSERT_TRUE(waitFor([&] { return estopState() == 0; }, 3.0)) << "e_stop_state did not become false";
+    ros::WallDuration(0.5).sleep();
+    for (const auto& r : recordsSince(t_release))
+      EXPECT_TRUE(r.isZero()) << "a command came back by itself after the release";
+    EXPECT_EQ(diagString("e-stop"), "released");
+    const double t1 = ros::WallTime::now().toSec();
+    publish(0.34, 0.0);
+    EXPECT_GT(waitForAxes(t1, 0, -24487, 2.0), 0.0) << "no driving after the release";
+    publish(0.0, 0.0);
+  }
+}
+
+// The headlight: one BUTTON[1] pulse per change, none for a repeat; its state,
+// tracked from the pulses, on the latched headlight_state.
+TEST_F(BridgeTest, HeadlightPulsesOncePerChange)
+{
+  auto light = [&](bool on)
+  {
+    std_msgs::Bool b;
+    b.data = on;
+    light_pub_.publish(b);
+  };
+  auto pulses = [&](double t0)
+  {
+    int n = 0;
+    const auto recs = recordsSince(t0);
+    for (std::size_t i = 0; i < recs.size(); ++i)
+      n += recs[i].buttons[1] != 0 && (i == 0 || recs[i - 1].buttons[1] == 0);
+    return n;
+  };
+  ASSERT_TRUE(waitFor([&] { return lightState() >= 0; }, 5.0)) << "no headlight_state";
+  const bool start = lightState() == 1;
+  const double t0 = ros::WallTime::now().toSec();
+  light(!start);
+  ASSERT_TRUE(waitFor([&] { return lightState() == (start ? 0 : 1); }, 3.0));
+  ros::WallDuration(0.6).sleep();
+  EXPECT_EQ(pulses(t0), 1);
+  light(!start);  // the same again: no pulse
+  ros::WallDuration(0.6).sleep();
+  EXPECT_EQ(pulses(t0), 1);
+  light(start);
+  ASSERT_TRUE(waitFor([&] { return lightState() == (start ? 1 : 0); }, 3.0));
+  ros::WallDuration(0.6).sleep();
+  EXPECT_EQ(pulses(t0), 2);
+  EXPECT_NE(diagString("headlight").find("tracked from the pulses"), std::string::npos) << diagString("headlight");
+}
+
+// The gripper opens and closes on its buttons and has its own watchdog; unknown
+// joint names and NaN/Inf velocities are refused, counted, and stop that joint.
+TEST_F(BridgeTest, GripperAndBadJointCommands)
+{
+  auto grip = [&](int d)
+  {
+    std_msgs::Int8 g;
+    g.data = static_cast<std::int8_t>(d);
+    gripper_pub_.publish(g);
+  };
+  // The first packet since t0 with button `on` set and button `off` clear.
+  auto seen = [&](double t0, int on, int off)
+  {
+    return waitFor(
+        [&]
+        {
+          const auto r = recordsSince(t0);
+          return std::any_of(r.begin(), r.end(),
+                             [&](const Record& x) { return x.buttons[on] == 1 && x.buttons[off] == 0; });
+        },
+        2.0);
+  };
+  double t0 = ros::WallTime::now().toSec();
+  grip(1);
+  ASSERT_TRUE(seen(t0, 0, 3)) << "no BUTTON[0] (open)";
+  const double t_open = ros::WallTime::now().toSec();
+  ros::WallDuration(1.0).sleep();  // no new gripper_cmd: the watchdog (0.5 s) stops it
+  const auto later = recordsSince(t_open + 0.7);
+  ASSERT_FALSE(later.empty());
+  EXPECT_EQ(later.back().buttons[0], 0) << "the gripper kept opening without commands";
+  t0 = ros::WallTime::now().toSec();
+  grip(-1);
+  ASSERT_TRUE(seen(t0, 3, 0)) << "no BUTTON[3] (close)";
+  grip(0);
+  const long refused0 = diagValue("joint commands refused (unknown name, NaN/Inf)");
+  publishJoints({{"wrist", 0.2}});
+  EXPECT_TRUE(
+      waitFor([&] { return diagValue("joint commands refused (unknown name, NaN/Inf)") >= refused0 + 1; }, 3.0));
+  EXPECT_NE(diagString("last error").find("wrist"), std::string::npos) << diagString("last error");
+  // The elbow moves, then a NaN stops it at once.
+  t0 = ros::WallTime::now().toSec();
+  keepPublishing(0.3, [&] { publishJoints({{"elbow", -0.2}}); });
+  const double t_nan = ros::WallTime::now().toSec();
+  publishJoints({{"elbow", std::nan("")}});
+  EXPECT_TRUE(
+      waitFor([&] { return diagValue("joint commands refused (unknown name, NaN/Inf)") >= refused0 + 2; }, 3.0));
+  ros::WallDuration(0.3).sleep();
+  const auto after = recordsSince(t_nan + 0.05);
+  ASSERT_FALSE(after.empty());
+  EXPECT_EQ(after.back().axes[4], 0) << "the elbow still moving after a NaN";
+  const auto before = recordsSince(t0);
+  EXPECT_TRUE(std::any_of(before.begin(), before.end(), [](const Record& r) { return r.axes[4] != 0; }))
+      << "the elbow never moved";
 }
 
 TEST_F(BridgeTest, BadParameterStopsStartupNamingIt)

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include <geometry_msgs/Twist.h>
+#include <std_msgs/Bool.h>
 
 #include "main_window.h"
 #include "ros_link.h"
@@ -137,6 +138,45 @@ TEST_F(TeleopGuiRos, EmergencyStopSendsOneZeroAndThenNothing)
   QTest::keyRelease(window_, Qt::Key_W);
   QTest::keyRelease(window_, Qt::Key_A);
   QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
+  EXPECT_FALSE(window_->drive().emergencyStopped());
+}
+
+// The E-STOP is the bridge's: Escape engages it for every source (the bridge's
+// latched e_stop_state says so, and another publisher's cmd_vel no longer reaches the
+// robot), and a click on the latched button releases it.
+TEST_F(TeleopGuiRos, EmergencyStopIsTheBridges)
+{
+  ros::NodeHandle nh;
+  std::mutex m;
+  int state = -1;
+  ros::Subscriber s = nh.subscribe<std_msgs::Bool>("/e_stop_state", 10,
+                                                   [&](const std_msgs::Bool::ConstPtr& b)
+                                                   {
+                                                     std::lock_guard<std::mutex> l(m);
+                                                     state = b->data ? 1 : 0;
+                                                   });
+  auto bridge = [&]
+  {
+    std::lock_guard<std::mutex> l(m);
+    return state;
+  };
+  ASSERT_TRUE(waitQt([&] { return bridge() == 0; }, 10.0)) << "no e_stop_state from the bridge";
+  QTest::keyPress(window_, Qt::Key_Escape);
+  EXPECT_TRUE(waitQt([&] { return bridge() == 1; }, 5.0)) << "Escape did not engage the bridge's e-stop";
+  EXPECT_TRUE(window_->estopButton()->text().contains("LATCHED"));
+  QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
+  EXPECT_TRUE(waitQt([&] { return bridge() == 0; }, 5.0)) << "the click did not release the bridge's e-stop";
+  EXPECT_FALSE(window_->estopButton()->text().contains("LATCHED"));
+  // Engaged elsewhere (here: this test, as move_base's operator would), the window
+  // shows it and its button releases it.
+  ros::Publisher p = nh.advertise<std_msgs::Bool>("/e_stop", 1, true);
+  std_msgs::Bool on;
+  on.data = true;
+  p.publish(on);
+  EXPECT_TRUE(waitQt([&] { return window_->estopButton()->text().contains("at the bridge"); }, 5.0))
+      << window_->estopButton()->text().toStdString();
+  QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
+  EXPECT_TRUE(waitQt([&] { return bridge() == 0; }, 5.0));
   EXPECT_FALSE(window_->drive().emergencyStopped());
 }
 

@@ -9,6 +9,11 @@
 //  - AXIS[4] moves elbow and neck together (< 0 up), only the neck with BUTTON[10];
 //  - AXIS[5] = 1 raises the flippers, BUTTON[5] lowers them;
 //  - BUTTON[0] opens, BUTTON[3] closes the gripper;
+//  - BUTTON[1] going from 0 to 1 toggles the headlight (not in the telemetry, as on
+//    the robot: headlight() and the executable's log say it);
+//  - a packet that mixes modes (the drive axes with BUTTON[10], or BUTTON[9] or
+//    BUTTON[10] right after a packet that drove the tracks) is applied as it is and
+//    counted as an error (mixedPackets(), and the executable's stderr);
 //  - the watchdog: no control packet for `watchdog` seconds stops every motor.
 // Ten motor slots, device ids 1..10; id 1 is unassigned in the lab's code and stays
 // idle. Tracks report speed in API units and position in millimetres of track
@@ -64,6 +69,10 @@ public:
   bool watchdogStopped() const { return watchdog_stopped_; }
   std::uint64_t controlPackets() const { return control_packets_; }
   std::uint64_t malformedPackets() const { return malformed_packets_; }
+  bool headlight() const { return headlight_; }
+  std::uint64_t headlightToggles() const { return headlight_toggles_; }
+  std::uint64_t mixedPackets() const { return mixed_packets_; }
+  bool lastPacketMixed() const { return last_mixed_; }
 
   /// Commanded track speeds, API units (positive = forward).
   int rightTrackCommand() const;
@@ -96,6 +105,8 @@ private:
   bool watchdog_stopped_ = true;
   std::uint64_t control_packets_ = 0;
   std::uint64_t malformed_packets_ = 0;
+  bool headlight_ = false, last_mixed_ = false;
+  std::uint64_t headlight_toggles_ = 0, mixed_packets_ = 0;
   double x_ = 0.0, y_ = 0.0, yaw_ = 0.0;
 };
 

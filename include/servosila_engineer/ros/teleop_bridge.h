@@ -1,5 +1,7 @@
-// ROS adapter of the teleop bridge: cmd_vel -> control packets over UDP, telemetry
-// -> telemetry / joint_states, dead-reckoned odom, diagnostics. All protocol and
+// ROS adapter of the teleop bridge: cmd_vel, joint_velocity_cmd, gripper_cmd and
+// headlight -> control packets over UDP (teleop/arm_controller.h's rule merges them),
+// the e-stop (topic e_stop, services ~e_stop and ~release, latched e_stop_state),
+// telemetry -> telemetry / joint_states (radians), dead-reckoned odom, diagnostics. All protocol and
 // command logic lives in the ROS-free cores (protocol/, teleop/, transport/); this
 // class only reads parameters, moves messages and owns the threads:
 //  - a sender thread that sends at ~rate and applies the watchdog (not a ros::Timer,
@@ -10,6 +12,7 @@
 
 #include <ros/ros.h>
 
+#include <array>
 #include <atomic>
 #include <condition_variable>
 #include <map>
@@ -20,8 +23,13 @@
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <geometry_msgs/Twist.h>
+#include <sensor_msgs/JointState.h>
+#include <std_msgs/Bool.h>
+#include <std_msgs/Int8.h>
+#include <std_srvs/Trigger.h>
 #include <tf2_ros/transform_broadcaster.h>
 
+#include "servosila_engineer/teleop/arm_controller.h"
 #include "servosila_engineer/teleop/drive_controller.h"
 #include "servosila_engineer/transport/udp_socket.h"
 
@@ -40,12 +48,9 @@ struct TeleopBridgeParams
   bool publish_tf = true;
   std::string cmd_vel_transport = "udp";  // udp: UDPROS first, TCP fallback; tcp: TCP only
   teleop::DriveConfig drive;
-  struct Calibration
-  {
-    double offset = 0.0;  // counts at the joint's zero
-    double scale = 1.0;   // joint units (rad) per count
-  };
-  std::map<std::string, Calibration> calibration;  // by joint name
+  teleop::ArmConfig arm = teleop::defaultArmConfig();
+  double sprocket_radius = 0.1;           // m: the tracks' wheel angle = travel / radius
+  double track_travel_per_count = 0.001;  // m of track per position count (mock_robot: mm)
 };
 
 class TeleopBridge
@@ -69,6 +74,18 @@ public:
 private:
   TeleopBridgeParams readParams() const;
   void cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg);
+  void jointCommandCallback(const sensor_msgs::JointState::ConstPtr& msg);
+  void gripperCallback(const std_msgs::Int8::ConstPtr& msg);
+  void headlightCallback(const std_msgs::Bool::ConstPtr& msg);
+  void eStopCallback(const std_msgs::Bool::ConstPtr& msg);
+  bool eStopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  bool releaseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  /// Engages or releases the e-stop (caller does not hold mutex_); why is logged.
+  void setEStop(bool engage, const std::string& why);
+  /// Sends at once if the packet to send changed; caller holds mutex_.
+  void sendIfChangedLocked(double now);
+  /// The packet that goes out now; caller holds mutex_.
+  protocol::ControlPacket packetLocked() const;
   void sendLoop();
   void receiveLoop();
   /// Sends the controller's current packet; caller holds mutex_.
@@ -81,9 +98,20 @@ private:
   transport::Endpoint robot_;
   transport::UdpSocket socket_;
 
-  std::mutex mutex_;  // guards controller_, odometry_, next_send_, last_sent_, last_error_, sends
+  std::mutex mutex_;  // guards controller_, arm_, odometry_, next_send_, last_sent_, last_error_, tracks_, sends
   std::condition_variable wake_;
   std::unique_ptr<teleop::DriveController> controller_;
+  std::unique_ptr<teleop::ArmController> arm_;
+  struct TrackState  // a track's wheel angle from its travel (position counts wrap at 2^32)
+  {
+    bool have = false;
+    std::uint32_t last = 0;
+    double travel = 0.0;  // m since the first telemetry
+  };
+  TrackState left_track_, right_track_;
+  bool have_last_joints_ = false;
+  std::uint64_t last_tick_ = 0;
+  std::array<double, teleop::kNumJoints> last_joint_rad_{};
   teleop::DeadReckoning odometry_;
   double next_send_ = 0.0;
   protocol::ControlPacket last_sent_;  // the last packet that went out
@@ -94,11 +122,13 @@ private:
   std::atomic<double> last_telemetry_{-1.0};  // steady seconds, < 0: never
   double start_time_ = 0.0;
   std::atomic<std::uint64_t> packets_sent_{0}, telemetry_received_{0}, malformed_{0}, rejected_{0};
-  std::atomic<std::uint64_t> nonfinite_commands_{0};
+  std::atomic<std::uint64_t> nonfinite_commands_{0}, refused_joint_commands_{0}, ignored_in_estop_{0};
 
   std::thread sender_, receiver_;
-  ros::Subscriber cmd_vel_sub_;
-  ros::Publisher telemetry_pub_, joint_state_pub_, odom_pub_;
+  ros::Subscriber cmd_vel_sub_, joint_cmd_sub_, gripper_sub_, headlight_sub_, e_stop_sub_;
+  ros::ServiceServer e_stop_srv_, release_srv_;
+  ros::Publisher telemetry_pub_, joint_state_pub_, odom_pub_, e_stop_state_pub_, headlight_state_pub_;
+  bool published_light_ = false, have_published_light_ = false;  // guarded by mutex_
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   ros::WallTimer diagnostics_timer_;

@@ -37,6 +37,8 @@
   <depend>gstreamer1.0</depend>
   <depend>gstreamer1.0-plugins-base</depend>
   <depend>libgstrtspserver-1.0-dev</depend>
+  <exec_depend>robot_state_publisher</exec_depend>
+  <exec_depend>rviz</exec_depend>
   <exec_depend>gstreamer1.0-plugins-good</exec_depend>
   <exec_depend>gstreamer1.0-plugins-bad</exec_depend>
   <exec_depend>gstreamer1.0-plugins-ugly</exec_depend>

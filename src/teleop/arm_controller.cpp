@@ -203,24 +203,40 @@ void ArmController::release()
   gripper_ = Command{};
 }
 
+bool ArmController::wouldPassMargin(Joint j, double rad_s) const
+{
+  if (!have_position_[idx(j)] || rad_s == 0.0)
+    return false;
+  const JointConfig& jc = config_.joints[idx(j)];
+  // Where it will be by the next reading, at that speed.
+  const double ahead = interval_[idx(j)] > 0.0 ? std::min(2.0, interval_[idx(j)]) : 1.0;
+  const double rad = radOf(jc.range, position_[idx(j)]) + rad_s * ahead;
+  const double margin = jc.margin_deg * kDegToRad;
+  return (rad_s > 0.0 && rad >= radHi(jc.range) - margin) || (rad_s < 0.0 && rad <= radLo(jc.range) + margin);
+}
+
 double ArmController::effective(Joint j, bool* at_limit) const
 {
   *at_limit = false;
   const Command& c = joints_[idx(j)];
   if (!c.active || c.value == 0.0)
     return 0.0;
-  const JointConfig& jc = config_.joints[idx(j)];
-  if (have_position_[idx(j)])
+  bool stop = wouldPassMargin(j, c.value);
+  if (j == Joint::kElbow)
   {
-    // Where it will be by the next reading, at the commanded speed.
-    const double ahead = interval_[idx(j)] > 0.0 ? std::min(2.0, interval_[idx(j)]) : 1.0;
-    const double rad = radOf(jc.range, position_[idx(j)]) + c.value * ahead;
-    const double margin = jc.margin_deg * kDegToRad;
-    if ((c.value > 0.0 && rad >= radHi(jc.range) - margin) || (c.value < 0.0 && rad <= radLo(jc.range) + margin))
-    {
-      *at_limit = true;
-      return 0.0;
-    }
+    // AXIS[4] without BUTTON[10] moves the neck with the elbow, count for count (as
+    // mock_robot does): the elbow also stops where that would take the neck past its
+    // margin.
+    const JointRange& e = config_.joints[idx(Joint::kElbow)].range;
+    const JointRange& n = config_.joints[idx(Joint::kNeck)].range;
+    const double e_per_count = (e.deg_at_max - e.deg_at_min) / (e.count_max - e.count_min);
+    const double n_per_count = (n.deg_at_max - n.deg_at_min) / (n.count_max - n.count_min);
+    stop = stop || wouldPassMargin(Joint::kNeck, c.value * n_per_count / e_per_count);
+  }
+  if (stop)
+  {
+    *at_limit = true;
+    return 0.0;
   }
   return c.value;
 }

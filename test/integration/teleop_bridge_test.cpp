@@ -624,41 +624,62 @@ TEST_F(BridgeTest, EachJointMovesTheWayItsVelocitySays)
   EXPECT_GT(neck_only, 0) << "the neck alone is BUTTON[10]";
 }
 
-// Driven into the nearer end of its range, the shoulder stops within the margin (3
-// deg), one telemetry interval ahead, and says so in diagnostics; it never reaches
-// the encoder's end, and it can still move away.
-TEST_F(BridgeTest, AJointStopsAtItsLimit)
+// Each joint, driven into the nearer end of its range, stops within the margin (3
+// deg), one telemetry interval ahead, and says so in diagnostics; it never reaches the
+// encoder's end, and it can still move away.
+TEST_F(BridgeTest, EachJointStopsAtItsLimit)
 {
   const auto cfg = teleop::defaultArmConfig();
-  const auto& range = cfg.joints[static_cast<int>(teleop::Joint::kShoulder)].range;
-  ASSERT_TRUE(waitFor([&] { return std::isfinite(jointPosition("shoulder")); }, 5.0));
-  const double p0 = jointPosition("shoulder");
-  const bool to_lo = p0 - teleop::radLo(range) < teleop::radHi(range) - p0;
-  const double v = to_lo ? -0.6 : 0.6;
-  const double end = to_lo ? teleop::radLo(range) : teleop::radHi(range);
-  const double margin = 3.0 * M_PI / 180.0;
-  bool stopped = false;
-  for (double t = 0.0; t < 15.0 && !stopped; t += 0.1)
+  const double deg = M_PI / 180.0, margin = 3.0 * deg;
+  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
   {
-    publishJoints({{"shoulder", v}});
-    ros::WallDuration(0.1).sleep();
-    stopped = diagString("joints at a limit").find("shoulder") != std::string::npos;
+    const std::string name = teleop::jointName(static_cast<teleop::Joint>(j));
+    SCOPED_TRACE(name);
+    const auto& range = cfg.joints[j].range;
+    ASSERT_TRUE(waitFor([&] { return std::isfinite(jointPosition(name)); }, 5.0));
+    if (name == "elbow")
+    {
+      // The neck moves with the elbow, and the elbow stops where that would take the
+      // neck past its margin: the neck goes to the middle of its range first.
+      const auto& n = cfg.joints[static_cast<int>(teleop::Joint::kNeck)].range;
+      const double mid = 0.5 * (teleop::radLo(n) + teleop::radHi(n));
+      for (double t = 0.0; t < 15.0 && std::fabs(jointPosition("neck") - mid) > 5.0 * deg; t += 0.1)
+      {
+        publishJoints({{"neck", jointPosition("neck") < mid ? 0.5 : -0.5}});
+        ros::WallDuration(0.1).sleep();
+      }
+      publishJoints({{"neck", 0.0}});
+      ros::WallDuration(0.4).sleep();
+      ASSERT_NEAR(jointPosition("neck"), mid, 8.0 * deg);
+    }
+    const double p0 = jointPosition(name);
+    const bool to_lo = p0 - teleop::radLo(range) < teleop::radHi(range) - p0;
+    const double v = to_lo ? -0.6 : 0.6;
+    const double end = to_lo ? teleop::radLo(range) : teleop::radHi(range);
+    bool stopped = false;
+    for (double t = 0.0; t < 15.0 && !stopped; t += 0.1)
+    {
+      publishJoints({{name, v}});
+      ros::WallDuration(0.1).sleep();
+      stopped = diagString("joints at a limit").find(name) != std::string::npos;
+    }
+    ASSERT_TRUE(stopped) << "no limit stop in diagnostics; at " << jointPosition(name) / deg << " deg";
+    keepPublishing(0.6, [&] { publishJoints({{name, v}}); });
+    const double at = jointPosition(name);
+    keepPublishing(1.0, [&] { publishJoints({{name, v}}); });
+    EXPECT_NEAR(jointPosition(name), at, 0.5 * deg) << "it moved on while commanded into the end";
+    const double gap = std::fabs(at - end);
+    EXPECT_GE(gap, margin - 0.5 * deg) << "inside the margin: " << gap / deg << " deg from the end";
+    // At the mock's full stick (about 0.55 rad/s) and 0.2 s telemetry it stops up to
+    // 7 deg before the margin.
+    EXPECT_LE(gap, margin + 15.0 * deg) << "stopped " << gap / deg << " deg from the end";
+    EXPECT_NE(diagString(name).find("at its limit"), std::string::npos) << diagString(name);
+    // Away from the end it moves.
+    keepPublishing(0.6, [&] { publishJoints({{name, -v / 2}}); });
+    publishJoints({{name, 0.0}});
+    ros::WallDuration(0.4).sleep();
+    EXPECT_GT(std::fabs(jointPosition(name) - end), gap + 2.0 * deg);
   }
-  ASSERT_TRUE(stopped) << "no limit stop in diagnostics; shoulder at " << jointPosition("shoulder") << " rad";
-  keepPublishing(1.0, [&] { publishJoints({{"shoulder", v}}); });
-  const double at = jointPosition("shoulder");
-  keepPublishing(1.0, [&] { publishJoints({{"shoulder", v}}); });
-  EXPECT_NEAR(jointPosition("shoulder"), at, 0.5 * M_PI / 180.0) << "it moved on while commanded into the end";
-  const double gap = std::fabs(at - end);
-  EXPECT_GE(gap, margin - 0.5 * M_PI / 180.0) << "inside the margin: " << gap * 180.0 / M_PI << " deg from the end";
-  // At 0.575 rad/s (the mock's full stick) and 0.2 s telemetry it stops about 7 deg early.
-  EXPECT_LE(gap, margin + 15.0 * M_PI / 180.0) << "stopped " << gap * 180.0 / M_PI << " deg from the end";
-  EXPECT_NE(diagString("shoulder").find("at its limit"), std::string::npos) << diagString("shoulder");
-  // Away from the end it moves.
-  keepPublishing(0.6, [&] { publishJoints({{"shoulder", -v / 2}}); });
-  publishJoints({{"shoulder", 0.0}});
-  ros::WallDuration(0.4).sleep();
-  EXPECT_GT(std::fabs(jointPosition("shoulder") - end), gap + 2.0 * M_PI / 180.0);
 }
 
 // The tracks come first: while cmd_vel drives, the waist waits (drive-mode packets,

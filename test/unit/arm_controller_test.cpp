@@ -212,6 +212,28 @@ TEST(ArmLimits, ClosedLoopWithTheMockStopsBeforeTheEnd)
   EXPECT_TRUE(arm.status(drive(0, 0)).at_limit[static_cast<int>(Joint::kShoulder)]);
 }
 
+// The neck moves with the elbow (AXIS[4] without BUTTON[10]): the elbow stops where it
+// would take the neck past the neck's margin, though the elbow itself is far from its.
+TEST(ArmLimits, TheElbowStopsForTheNeckItCarries)
+{
+  const auto cfg = teleop::defaultArmConfig();
+  ArmController arm(cfg);
+  arm.sent(arm.compose(drive(0, 0)));
+  arm.setPosition(Joint::kElbow, (23500 + 63000) / 2.0, 0.0);  // mid-range
+  arm.setPosition(Joint::kNeck, 42000 - 2 * 180.6, 0.0);       // 2 deg above its lower end (0 deg)
+  // Elbow up (counts grow): the neck's counts grow too, its angle falls: refused.
+  ASSERT_EQ(arm.setJointVelocity("elbow", 0.2, 0.0), Refusal::kNone);
+  EXPECT_EQ(arm.compose(drive(0, 0)).axes[4], 0);
+  EXPECT_TRUE(arm.status(drive(0, 0)).at_limit[static_cast<int>(Joint::kElbow)]);
+  // Elbow down: the neck's angle grows, away from its end: allowed.
+  ASSERT_EQ(arm.setJointVelocity("elbow", -0.2, 0.0), Refusal::kNone);
+  EXPECT_NE(arm.compose(drive(0, 0)).axes[4], 0);
+  // With the neck in mid-range the elbow goes up.
+  arm.setPosition(Joint::kNeck, (7900 + 42000) / 2.0, 0.0);
+  ASSERT_EQ(arm.setJointVelocity("elbow", 0.2, 0.0), Refusal::kNone);
+  EXPECT_NE(arm.compose(drive(0, 0)).axes[4], 0);
+}
+
 // The stop comes one telemetry interval ahead: with readings 1 s apart a joint at
 // 11.5 deg/s stops 11.5 deg before the margin, with readings 0.1 s apart it goes on.
 TEST(ArmLimits, LooksOneTelemetryIntervalAhead)

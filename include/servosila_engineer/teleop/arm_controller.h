@@ -114,7 +114,8 @@ public:
   /// Telemetry: a joint's encoder reading at time now, for the limits. A joint
   /// moving toward an end stops when, at its commanded speed, it would be within
   /// the margin by the next reading (one telemetry interval ahead, as measured; 1 s
-  /// until two readings came, at most 2 s).
+  /// until two readings came, at most 2 s). The elbow also stops where the neck,
+  /// which moves with it count for count, would pass its margin.
   void setPosition(Joint j, double counts, double now);
 
   /// Watchdogs at time now: the commands older than cmd_timeout become stops.
@@ -163,6 +164,7 @@ private:
     bool active = false;  // false: stopped (no command yet, timed out, e-stop)
   };
   double effective(Joint j, bool* at_limit) const;
+  bool wouldPassMargin(Joint j, double rad_s) const;
 
   ArmConfig config_;
   std::array<Command, kNumJoints> joints_{};

@@ -40,6 +40,7 @@ LIMITS = {
         'video_fps_fraction': 0.9,  # of each stream's max_fps
         'video_resume_s': 3.0,  # after the link is back
         'video_bitrate_fraction': 0.85,  # of the link's rate, all streams together
+        'exclude_stalls': False,  # a real machine's stalls count against the link
     },
     # Under TCG (about 10x slower CPU) the bridge's and the probe's callbacks, the
     # encoders and the decoders all run slower: + 15 ms at p50 and + 60 ms at p99 for
@@ -54,6 +55,14 @@ LIMITS = {
         'video_fps_fraction': 0.9,
         'video_resume_s': 3.0,
         'video_bitrate_fraction': 0.85,
+        # A command whose way to the mock overlapped a moment when the guest gave no
+        # CPU to a runnable process for 100 ms (the stall probe, stalls.txt: a stall of
+        # the whole emulator, or both emulated cores busy) says nothing about the
+        # link: it is left out of the latency checks and counted in their figure.
+        # Seen: a 0.8 s stall of every process at once, cmd_vel p99 334 ms over UDPROS
+        # and 383 ms over TCP in the same seconds, video latency 1.6 s; and, with the
+        # probe, 40 wake-ups 120-219 ms late in a run (34 of 630 commands left out).
+        'exclude_stalls': True,
     },
 }
 LINK_RATE = {'good': 20e6, 'poor': 6e6}  # bit/s, as scripts/link-emulator's profiles
@@ -277,6 +286,18 @@ def cpu_figures(d, figures):
     return out
 
 
+def read_stalls(path):
+    """The stall probe's (before, after) wake-ups more than 100 ms late, in s."""
+    out = []
+    if os.path.exists(path):
+        with open(path) as f:
+            for line in f:
+                v = line.split()
+                if len(v) == 2:
+                    out.append((int(v[0]) / 1e6, int(v[1]) / 1e6))
+    return out
+
+
 def main():
     d, xml_path = sys.argv[1], sys.argv[2]
     limit_name, lim = limits()
@@ -288,21 +309,36 @@ def main():
     recs_tcp = records(os.path.join(d, 'mock_tcp.csv'))
     delivered_tcp = deliveries(cmds, recs_tcp)
     figures = []
+    t_of = {int(k): t for k, t, v in cmds}
+    stalls = read_stalls(os.path.join(d, 'stalls.txt'))
+    in_run = [(sa, sb) for sa, sb in stalls if phases and min(p[0] for p in phases.values()) <= sa]
+    figures.append('machine stalls (a wake-up > 100 ms late): %d, longest %.0f ms%s' % (
+        len(in_run), max([1000.0 * (sb - sa) for sa, sb in in_run] or [0.0]),
+        ' (commands they overlapped are left out of the latency checks)' if lim['exclude_stalls'] else ''))
     for name in ('clear', 'good', 'poor'):
         if name not in phases:
             report.add('latency_%s' % name, False, 'phase %s did not run' % name)
             continue
         _, a, b = phases[name]
         ks = [int(k) for k, t, v in cmds if a + 1.0 <= t < b - 0.5]  # 1 s to settle after a switch
+        # Commands whose way to the mock (publish -> receive, or 1 s if never received)
+        # overlapped a stall of the machine itself: left out under the guest's limits.
+        def stalled(k):
+            t0 = t_of[k]
+            t1 = t0 + max(delivered.get(k, 1.0), delivered_tcp.get(k, 0.0))
+            return any(sa < t1 and sb > t0 for sa, sb in stalls)
+        out_k = [k for k in ks if stalled(k)] if lim['exclude_stalls'] else []
+        ks = [k for k in ks if k not in set(out_k)]
         lat = [delivered[k] * 1000.0 for k in ks if k in delivered]
         lat_tcp = [delivered_tcp[k] * 1000.0 for k in ks if k in delivered_tcp]
         stops = sum(1 for r in recs if a <= r[0] < b and r[1] == 0 and r[2] == 0)
         stops_tcp = sum(1 for r in recs_tcp if a <= r[0] < b and r[1] == 0 and r[2] == 0)
         p50, p99 = percentile(lat, 50), percentile(lat, 99)
         fig = ('%s: cmd_vel -> mock over UDPROS p50 %.1f ms p99 %.1f ms max %.1f ms, %d of %d delivered, %d zero-speed '
-               'packets; over TCP (side by side) p50 %.1f p99 %.1f max %.1f ms, %d delivered, %d zero-speed packets') % (
+               'packets; over TCP (side by side) p50 %.1f p99 %.1f max %.1f ms, %d delivered, %d zero-speed packets; '
+               '%d commands left out (a machine stall overlapped them)') % (
             name, p50, p99, max(lat) if lat else float('nan'), len(lat), len(ks), stops, percentile(lat_tcp, 50),
-            percentile(lat_tcp, 99), max(lat_tcp) if lat_tcp else float('nan'), len(lat_tcp), stops_tcp)
+            percentile(lat_tcp, 99), max(lat_tcp) if lat_tcp else float('nan'), len(lat_tcp), stops_tcp, len(out_k))
         ok = lat and len(lat) >= 0.9 * len(ks) and p50 <= lim['%s_p50_ms' % name] and p99 <= lim['%s_p99_ms' % name]
         report.add('latency_%s' % name, ok, fig, 'limits (%s): p50 <= %g ms, p99 <= %g ms, >= 90 %% delivered' % (
             limit_name, lim['%s_p50_ms' % name], lim['%s_p99_ms' % name]))

@@ -65,8 +65,8 @@ int runNode(int argc, char** argv, const char* name)
   spinner.start();
   while (!stop_requested && ros::ok())
     ros::WallDuration(0.05).sleep();
+  spinner.stop();  // no callback runs while the adapter stops (it joins the thread)
   adapter.stop();
-  spinner.stop();
   ros::shutdown();
   return 0;
 }

@@ -148,9 +148,9 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
   link_ = new QLabel(robot);
   link_->setMinimumHeight(28);
   rl->addWidget(link_);
-  motors_ = new QTableWidget(0, 8, robot);
-  motors_->setHorizontalHeaderLabels(
-      {tr("id"), tr("name"), tr("state"), tr("mode"), tr("position"), tr("speed"), tr("amps"), tr("faults")});
+  motors_ = new QTableWidget(0, 9, robot);
+  motors_->setHorizontalHeaderLabels({tr("id"), tr("name"), tr("state"), tr("mode"), tr("position"), tr("speed"),
+                                      tr("amps"), tr("faults"), tr("angle / speed")});
   motors_->verticalHeader()->setVisible(false);
   motors_->setEditTriggers(QAbstractItemView::NoEditTriggers);
   motors_->horizontalHeader()->setSectionResizeMode(QHeaderView::Stretch);
@@ -509,12 +509,16 @@ void MainWindow::showTelemetry(const QVector<MotorRow>& rows)
   for (int r = 0; r < rows.size(); ++r)
   {
     const MotorRow& m = rows[r];
-    const QString cells[8] = {
-        QString::number(m.device_id), m.name,
-        QString::number(m.state),     QString::number(m.mode),
-        QString::number(m.position),  QString::number(m.speed),
-        QString::number(m.amps),      m.fault ? tr("FAULT (%1)").arg(m.faults) : QString::number(m.faults)};
-    for (int c = 0; c < 8; ++c)
+    const QString cells[9] = {QString::number(m.device_id),
+                              m.name,
+                              QString::number(m.state),
+                              QString::number(m.mode),
+                              QString::number(m.position),
+                              QString::number(m.speed),
+                              QString::number(m.amps),
+                              m.fault ? tr("FAULT (%1)").arg(m.faults) : QString::number(m.faults),
+                              m.si};
+    for (int c = 0; c < 9; ++c)
     {
       auto* item = motors_->item(r, c);
       if (!item)

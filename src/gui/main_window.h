@@ -42,6 +42,7 @@ struct MotorRow
   quint32 position = 0;
   int speed = 0, amps = 0;
   int fault = 0, faults = 0;
+  QString si;  ///< the joint's angle (deg, from the bridge's joint_states) or the track's speed (m/s); "" unknown
 };
 
 /// A camera frame converted for display ("" error), or why it could not be.

@@ -1,5 +1,7 @@
 #include "ros_link.h"
 
+#include <cmath>
+
 #include <geometry_msgs/Twist.h>
 #include <ros/serialization.h>
 #include <std_msgs/Bool.h>
@@ -36,6 +38,14 @@ void RosLink::start()
       nh_.subscribe<std_msgs::Bool>(sibling(cmd_vel_topic_, "e_stop_state"), 1,
                                     [this](const std_msgs::Bool::ConstPtr& m) { emit eStopStateReady(m->data); });
   telemetry_sub_ = nh_.subscribe(telemetry_topic_.toStdString(), 5, &RosLink::onTelemetry, this);
+  joint_states_sub_ = nh_.subscribe<sensor_msgs::JointState>(sibling(telemetry_topic_, "joint_states"), 5,
+                                                             [this](const sensor_msgs::JointState::ConstPtr& m)
+                                                             {
+                                                               std::lock_guard<std::mutex> l(joints_mutex_);
+                                                               for (std::size_t i = 0;
+                                                                    i < m->name.size() && i < m->position.size(); ++i)
+                                                                 joint_rad_[m->name[i]] = m->position[i];
+                                                             });
   diag_sub_ = nh_.subscribe("/diagnostics", 20, &RosLink::onDiagnostics, this);
 }
 
@@ -105,6 +115,18 @@ void RosLink::onTelemetry(const servosila_engineer::Telemetry::ConstPtr& msg)
     r.amps = m.amps;
     r.fault = m.fault_detected;
     r.faults = m.faults_counter;
+    if (name == "right_track" || name == "left_track")
+    {
+      // At the paper's 72021.73913 API units per m/s (the bridge's default scale).
+      r.si = QString::asprintf("%+.3f m/s", m.speed / 72021.73913);
+    }
+    else
+    {
+      std::lock_guard<std::mutex> l(joints_mutex_);
+      const auto it = joint_rad_.find(name);
+      if (it != joint_rad_.end())
+        r.si = QString::asprintf("%.1f deg", it->second * 180.0 / M_PI);
+    }
     rows.push_back(r);
   }
   emit telemetryReady(rows);

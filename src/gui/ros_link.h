@@ -7,7 +7,9 @@
 //    (its bytes still count for the view's bitrate);
 //  - publishEStop (a queued slot) publishes the bridge's e_stop (next to cmd_vel:
 //    /robot/cmd_vel -> /robot/e_stop), and its latched e_stop_state comes back;
-//  - telemetry and /diagnostics (the bridge's "link" status) become signals.
+//  - telemetry and /diagnostics (the bridge's "link" status) become signals; the motor
+//    rows carry each joint's angle from the bridge's joint_states (beside telemetry:
+//    /robot/telemetry -> /robot/joint_states) and each track's speed in m/s;
 // Every signal crosses to the widgets queued.
 #pragma once
 
@@ -24,6 +26,9 @@
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <sensor_msgs/Image.h>
+#include <sensor_msgs/JointState.h>
+
+#include <map>
 
 #include "main_window.h"
 #include "servosila_engineer/Telemetry.h"
@@ -70,7 +75,9 @@ private:
   std::mutex mutex_;  // the image subscribers
   ros::NodeHandle nh_;
   ros::Publisher cmd_pub_, e_stop_pub_;
-  ros::Subscriber telemetry_sub_, diag_sub_, e_stop_state_sub_;
+  ros::Subscriber telemetry_sub_, diag_sub_, e_stop_state_sub_, joint_states_sub_;
+  std::mutex joints_mutex_;
+  std::map<std::string, double> joint_rad_;  // the bridge's joint_states, by name
   std::array<View, kCameraViews> views_;
 };
 

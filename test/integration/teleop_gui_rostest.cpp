@@ -163,10 +163,12 @@ TEST_F(TeleopGuiRos, EmergencyStopIsTheBridges)
   ASSERT_TRUE(waitQt([&] { return bridge() == 0; }, 10.0)) << "no e_stop_state from the bridge";
   QTest::keyPress(window_, Qt::Key_Escape);
   EXPECT_TRUE(waitQt([&] { return bridge() == 1; }, 5.0)) << "Escape did not engage the bridge's e-stop";
-  EXPECT_TRUE(window_->estopButton()->text().contains("LATCHED"));
+  EXPECT_TRUE(window_->estopButton()->text().contains("LATCHED"));  // the window's own latch, at once
   QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
   EXPECT_TRUE(waitQt([&] { return bridge() == 0; }, 5.0)) << "the click did not release the bridge's e-stop";
-  EXPECT_FALSE(window_->estopButton()->text().contains("LATCHED"));
+  // The window hears the bridge's state on its own link, a moment later.
+  EXPECT_TRUE(waitQt([&] { return !window_->estopButton()->text().contains("LATCHED"); }, 5.0))
+      << window_->estopButton()->text().toStdString();
   // Engaged elsewhere (here: this test, as move_base's operator would), the window
   // shows it and its button releases it.
   ros::Publisher p = nh.advertise<std_msgs::Bool>("/e_stop", 1, true);
@@ -189,6 +191,19 @@ TEST_F(TeleopGuiRos, TelemetryLinkAndCameraReachTheWindow)
   for (int r = 0; r < t->rowCount(); ++r)
     right_track = right_track || (t->item(r, 1) && t->item(r, 1)->text() == "right_track");
   EXPECT_TRUE(right_track);
+  // Degrees beside the raw counts, from the bridge's joint_states: the mock's elbow
+  // starts at 63000 counts, 0 deg in the lab's range; the tracks in m/s.
+  auto cell = [&](const char* name, int column)
+  {
+    for (int r = 0; r < t->rowCount(); ++r)
+      if (t->item(r, 1) && t->item(r, 1)->text() == name && t->item(r, column))
+        return t->item(r, column)->text();
+    return QString();
+  };
+  EXPECT_TRUE(waitQt([&] { return cell("elbow", 8).endsWith("deg"); }, 10.0)) << cell("elbow", 8).toStdString();
+  EXPECT_EQ(cell("elbow", 4), "63000") << "nothing moves the elbow in this test";
+  EXPECT_EQ(cell("elbow", 8), "0.0 deg");
+  EXPECT_TRUE(cell("right_track", 8).endsWith("m/s")) << cell("right_track", 8).toStdString();
   // The bridge's diagnostics: link up.
   EXPECT_TRUE(waitQt([&] { return window_->linkLabel()->text().startsWith("link: UP"); }, 10.0))
       << window_->linkLabel()->text().toStdString();

@@ -290,6 +290,7 @@ TEST_F(TeleopGui, MotorTableAndLinkIndicator)
   rows[0].device_id = 8;
   rows[0].name = "right_track";
   rows[0].speed = 21607;
+  rows[0].si = "+0.300 m/s";
   rows[1].device_id = 9;
   rows[1].name = "left_track";
   rows[1].fault = 1;
@@ -300,6 +301,8 @@ TEST_F(TeleopGui, MotorTableAndLinkIndicator)
   EXPECT_EQ(t->item(0, 1)->text(), "right_track");
   EXPECT_EQ(t->item(0, 5)->text(), "21607");
   EXPECT_EQ(t->item(1, 7)->text(), "FAULT (3)");
+  EXPECT_EQ(t->item(0, 8)->text(), "+0.300 m/s");
+  EXPECT_EQ(t->item(1, 8)->text(), "") << "unknown: empty";
   window->showLink(true, "link up");
   EXPECT_TRUE(window->linkLabel()->text().startsWith("link: UP"));
   window->showLink(false, "link down: no telemetry for 1.2 s");

@@ -7,6 +7,7 @@
 #include <std_msgs/Bool.h>
 
 #include "servosila_engineer/protocol/packets.h"
+#include "servosila_engineer/protocol/si_conversion.h"
 
 namespace servosila_engineer
 {
@@ -117,8 +118,8 @@ void RosLink::onTelemetry(const servosila_engineer::Telemetry::ConstPtr& msg)
     r.faults = m.faults_counter;
     if (name == "right_track" || name == "left_track")
     {
-      // At the paper's 72021.73913 API units per m/s (the bridge's default scale).
-      r.si = QString::asprintf("%+.3f m/s", m.speed / 72021.73913);
+      // At the bridge's default scale (the paper's 72021.73913 API units per m/s).
+      r.si = QString::asprintf("%+.3f m/s", protocol::linearSpeedOf(m.speed, protocol::SpeedScaling{}));
     }
     else
     {

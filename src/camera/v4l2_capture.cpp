@@ -64,8 +64,9 @@ double MonotonicToRealtime::offsetNow()
 {
   // The realtime read sits between two monotonic reads; the pair with the smallest
   // gap bounds the error best (a preemption between reads widens the gap).
+  // Up to eight pairs, stopping at the first one read within 20 us.
   double best_gap = 1e9, best = 0.0;
-  for (int i = 0; i < 3; ++i)
+  for (int i = 0; i < 8 && best_gap > 20e-6; ++i)
   {
     const double m1 = seconds(CLOCK_MONOTONIC);
     const double r = seconds(CLOCK_REALTIME);

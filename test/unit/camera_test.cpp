@@ -122,7 +122,7 @@ TEST(ReplaySource, PlaysFramesInOrderAtRate)
   EXPECT_EQ(src.frameCount(), 3u);
   ASSERT_EQ(src.start(), "");
   std::vector<std::int64_t> counters;
-  std::vector<double> stamps;
+  std::vector<double> stamps, monotonic;
   const double t0 = MonotonicToRealtime::monotonicNow();
   std::string err;
   for (int i = 0; i < 10; ++i)
@@ -133,6 +133,7 @@ TEST(ReplaySource, PlaysFramesInOrderAtRate)
                   {
                     counters.push_back(checkTestFrame(d, n));
                     stamps.push_back(info.stamp);
+                    monotonic.push_back(info.monotonic);
                     EXPECT_EQ(info.sequence, static_cast<std::uint32_t>(i));
                   },
                   &err),
@@ -140,10 +141,18 @@ TEST(ReplaySource, PlaysFramesInOrderAtRate)
   }
   const double elapsed = MonotonicToRealtime::monotonicNow() - t0;
   EXPECT_EQ(counters, (std::vector<std::int64_t>{0, 1, 2, 0, 1, 2, 0, 1, 2, 0}));
-  for (std::size_t i = 1; i < stamps.size(); ++i)
-    EXPECT_NEAR(stamps[i] - stamps[i - 1], 0.01, 1e-6);
+  // The schedule is exact on CLOCK_MONOTONIC. The realtime stamp adds an offset
+  // measured at each frame, whose error is bounded by how long the reads took: a
+  // preemption between them (a busy CI machine) can move one stamp by ~0.5 ms
+  // (seen once), so the stamps are held to 2 ms and the schedule to 1 ns.
+  for (std::size_t i = 1; i < monotonic.size(); ++i)
+  {
+    EXPECT_NEAR(monotonic[i] - monotonic[i - 1], 0.01, 1e-9);
+    EXPECT_NEAR(stamps[i] - stamps[i - 1], 0.01, 2e-3);
+  }
   EXPECT_GT(elapsed, 0.09);  // paced, not as fast as possible
-  EXPECT_NEAR(stamps.back(), MonotonicToRealtime::realtimeNow(), 0.05);
+  // Realtime, not monotonic (they differ by decades); the slack is for a loaded machine.
+  EXPECT_NEAR(stamps.back(), MonotonicToRealtime::realtimeNow(), 1.0);
   std::remove(c.device.c_str());
 }
 

@@ -97,7 +97,7 @@ public:
 class MonotonicToRealtime
 {
 public:
-  /// realtime - monotonic, measured now (the tightest of three read pairs).
+  /// realtime - monotonic, measured now (the tightest of up to eight read pairs).
   static double offsetNow();
   static double monotonicNow();
   static double realtimeNow();

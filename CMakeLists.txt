@@ -74,6 +74,8 @@ add_library(servosila_engineer_core
   src/protocol/si_conversion.cpp
   src/teleop/arm_controller.cpp
   src/teleop/drive_controller.cpp
+  src/teleop/evdev_gamepad.cpp
+  src/teleop/gamepad.cpp
   src/transport/udp_socket.cpp
 )
 target_compile_options(servosila_engineer_core PRIVATE ${SERVOSILA_WARNINGS})
@@ -137,6 +139,7 @@ endif()
 add_library(servosila_engineer_ros
   src/ros/camera_controls.cpp
   src/ros/camera_driver.cpp
+  src/ros/gamepad_teleop.cpp
   src/ros/stamp_board.cpp
   src/ros/stream_client.cpp
   src/ros/teleop_bridge.cpp
@@ -159,6 +162,7 @@ target_link_libraries(servosila_engineer_grasp_ros servosila_engineer_grasp serv
 
 add_library(servosila_engineer_nodelets
   src/ros/camera_nodelet.cpp
+  src/ros/gamepad_teleop_nodelet.cpp
   src/ros/grasp_nodelets.cpp
   src/ros/image_stats_nodelet.cpp
   src/ros/stream_nodelets.cpp
@@ -171,6 +175,10 @@ target_link_libraries(servosila_engineer_nodelets servosila_engineer_ros servosi
 add_executable(teleop_bridge_node src/nodes/teleop_bridge_node.cpp)
 set_target_properties(teleop_bridge_node PROPERTIES OUTPUT_NAME teleop_bridge)
 target_link_libraries(teleop_bridge_node servosila_engineer_ros ${catkin_LIBRARIES})
+
+add_executable(gamepad_teleop_node src/nodes/gamepad_teleop_node.cpp)
+set_target_properties(gamepad_teleop_node PROPERTIES OUTPUT_NAME gamepad_teleop)
+target_link_libraries(gamepad_teleop_node servosila_engineer_ros ${catkin_LIBRARIES})
 
 add_executable(square_drive_node src/nodes/square_drive_node.cpp)
 set_target_properties(square_drive_node PROPERTIES OUTPUT_NAME square_drive)
@@ -270,7 +278,7 @@ target_include_directories(stream_bench SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(stream_bench servosila_engineer_stream opencv_core opencv_imgproc opencv_imgcodecs)
 install(TARGETS stream_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 
-foreach(t camera_node video_streamer_node stream_client_node grasp_demo_node grasp_estimator_node mock_robot sim_camera_node square_drive_node teleop_bench teleop_bridge_node
+foreach(t camera_node gamepad_teleop_node video_streamer_node stream_client_node grasp_demo_node grasp_estimator_node mock_robot sim_camera_node square_drive_node teleop_bench teleop_bridge_node
     v4l2_test_producer)
   target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
 endforeach()
@@ -284,7 +292,7 @@ install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engi
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
 install(TARGETS camera_node video_streamer_node stream_client_node link_probe grasp_bench grasp_demo_node grasp_estimator_node teleop_gui grasp_sim mock_robot opencv_camera_baseline sim_camera_node
-  square_drive_node teleop_bench teleop_bridge_node
+  gamepad_teleop_node square_drive_node teleop_bench teleop_bridge_node
   v4l2_test_producer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
 )
@@ -313,6 +321,9 @@ if(CATKIN_ENABLE_TESTING)
 
   catkin_add_gtest(arm_controller_test test/unit/arm_controller_test.cpp)
   target_link_libraries(arm_controller_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
+
+  catkin_add_gtest(gamepad_test test/unit/gamepad_test.cpp)
+  target_link_libraries(gamepad_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
   catkin_add_gtest(udp_mock_robot_test test/unit/udp_mock_robot_test.cpp)
   target_link_libraries(udp_mock_robot_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
@@ -363,7 +374,7 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(camera_vivid_rostest camera_node servosila_engineer_nodelets)
   add_dependencies(tests camera_vivid_rostest)
 
-  foreach(t stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

@@ -26,4 +26,8 @@
          base_class_type="nodelet::Nodelet">
     <description>An RTSP camera stream (~url) back into image_raw (rgb8) + camera_info, stamped with the capture time; reconnects by itself.</description>
   </class>
+  <class name="servosila_engineer/GamepadTeleop" type="servosila_engineer::GamepadTeleopNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>An Xbox 360 or compatible pad (evdev, hot-pluggable) with a dead-man: cmd_vel, joint_velocity_cmd, gripper_cmd, headlight.</description>
+  </class>
 </library>

@@ -1,0 +1,121 @@
+#include "servosila_engineer/teleop/gamepad.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace servosila_engineer
+{
+namespace teleop
+{
+double applyDeadzone(double v, double deadzone)
+{
+  if (!std::isfinite(v))
+    return 0.0;
+  v = std::max(-1.0, std::min(1.0, v));
+  const double a = std::fabs(v);
+  if (a <= deadzone)
+    return 0.0;
+  return std::copysign((a - deadzone) / (1.0 - deadzone), v);
+}
+
+std::string validate(const PadTeleopConfig& c)
+{
+  if (c.deadman_button >= kNumPadButtons)
+    return "deadman_button: must be 0.." + std::to_string(kNumPadButtons - 1);
+  if (!std::isfinite(c.max_linear) || c.max_linear < 0.0)
+    return "max_linear: must be a number >= 0 (m/s)";
+  if (!std::isfinite(c.max_angular) || c.max_angular < 0.0)
+    return "max_angular: must be a number >= 0 (rad/s)";
+  for (std::size_t i = 0; i < kNumJoints; ++i)
+    if (!std::isfinite(c.joint_scale[i]) || std::fabs(c.joint_scale[i]) > 10.0)
+      return std::string("joint_scale/") + jointName(static_cast<Joint>(i)) + ": must be a number in -10..10 (rad/s)";
+  if (!std::isfinite(c.deadzone) || c.deadzone < 0.0 || c.deadzone >= 1.0)
+    return "deadzone: must be in [0, 1)";
+  if (!std::isfinite(c.period) || c.period <= 0.0 || c.period > 10.0)
+    return "period: must be in (0, 10] s";
+  return "";
+}
+
+PadTeleop::PadTeleop(const PadTeleopConfig& config) : config_(config) {}
+
+void PadTeleop::setDriveLimits(double max_linear, double max_angular)
+{
+  if (std::isfinite(max_linear) && max_linear >= 0.0)
+    config_.max_linear = max_linear;
+  if (std::isfinite(max_angular) && max_angular >= 0.0)
+    config_.max_angular = max_angular;
+}
+
+PadOutput PadTeleop::command(const PadState& s) const
+{
+  PadOutput c;
+  const double dz = config_.deadzone;
+  const double lx = applyDeadzone(s.axes[kPadLeftX], dz), ly = applyDeadzone(s.axes[kPadLeftY], dz);
+  const double ry = applyDeadzone(s.axes[kPadRightY], dz);
+  const auto scale = [this](Joint j) { return config_.joint_scale[static_cast<std::size_t>(j)]; };
+  auto& v = c.joint_velocity;
+  if (arm_mode_)
+  {
+    v[static_cast<std::size_t>(Joint::kWaist)] = -lx * scale(Joint::kWaist);
+    v[static_cast<std::size_t>(Joint::kShoulder)] = -ly * scale(Joint::kShoulder);
+  }
+  else
+  {
+    c.linear = -ly * config_.max_linear;
+    c.angular = -lx * config_.max_angular;
+  }
+  const Joint right = s.buttons[kPadRightStick] ? Joint::kNeck : Joint::kElbow;
+  v[static_cast<std::size_t>(right)] = -ry * scale(right);
+  const bool up = s.axes[kPadRightTrigger] > 0.5, down = s.buttons[kPadRB];
+  v[static_cast<std::size_t>(Joint::kFlippers)] = (up == down ? 0.0 : (up ? 1.0 : -1.0)) * scale(Joint::kFlippers);
+  const bool open = s.buttons[kPadA], close = s.buttons[kPadY];
+  c.gripper_direction = open == close ? 0 : (open ? 1 : -1);
+  for (double& x : v)
+    if (x == 0.0)
+      x = 0.0;  // no -0.0 on the wire
+  if (c.linear == 0.0)
+    c.linear = 0.0;
+  if (c.angular == 0.0)
+    c.angular = 0.0;
+  return c;
+}
+
+PadOutput PadTeleop::update(const PadState& s, double now)
+{
+  PadOutput out;
+  if (!s.connected)
+    arm_mode_ = false;
+  else if (s.buttons[kPadLeftStick] && !last_.buttons[kPadLeftStick])
+    arm_mode_ = !arm_mode_;  // the mode moves nothing by itself
+  const bool deadman = s.connected && s.buttons[config_.deadman_button];
+  const bool light_pressed = s.buttons[kPadB] && !last_.buttons[kPadB];
+  last_ = s;
+  if (deadman)
+  {
+    PadOutput c = command(s);
+    const bool changed = !active_ || c.linear != last_output_.linear || c.angular != last_output_.angular ||
+                         c.joint_velocity != last_output_.joint_velocity ||
+                         c.gripper_direction != last_output_.gripper_direction;
+    if (changed || now - last_sent_ >= config_.period - 1e-9)
+    {
+      out = c;
+      out.twist = out.joints = out.gripper = true;
+      last_sent_ = now;
+      last_output_ = c;
+    }
+    out.toggle_headlight = light_pressed;
+    active_ = true;
+  }
+  else if (active_)
+  {
+    // The dead-man let go, or the pad gone: one zero of everything.
+    out.twist = out.joints = out.gripper = true;
+    active_ = false;
+    last_output_ = PadOutput();
+    last_sent_ = now;
+  }
+  return out;
+}
+
+}  // namespace teleop
+}  // namespace servosila_engineer

@@ -219,8 +219,10 @@ target_link_libraries(mock_robot servosila_engineer_core)
 # tested headless), the ROS side (RosLink) only in the teleop_gui executable.
 add_library(servosila_engineer_gui STATIC
   src/gui/camera_view.cpp
+  src/gui/arm_input.cpp
   src/gui/drive_input.cpp
   src/gui/frame_image.cpp
+  src/gui/gamepad_feed.cpp
   src/gui/joystick_widget.cpp
   src/gui/main_window.cpp
   src/gui/rtsp_feed.cpp
@@ -229,7 +231,8 @@ set_target_properties(servosila_engineer_gui PROPERTIES AUTOMOC ON POSITION_INDE
 target_compile_options(servosila_engineer_gui PRIVATE ${SERVOSILA_WARNINGS})
 target_include_directories(servosila_engineer_gui PUBLIC src/gui)
 # The views fed over RTSP use the streaming core (ROS-free).
-target_link_libraries(servosila_engineer_gui Qt5::Widgets servosila_engineer_grasp servosila_engineer_stream)
+target_link_libraries(servosila_engineer_gui Qt5::Widgets servosila_engineer_grasp servosila_engineer_stream
+  servosila_engineer_core)
 add_library(servosila_engineer_gui_ros STATIC src/gui/ros_link.cpp)
 set_target_properties(servosila_engineer_gui_ros PROPERTIES AUTOMOC ON POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_gui_ros PRIVATE ${SERVOSILA_WARNINGS})
@@ -374,7 +377,17 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(camera_vivid_rostest camera_node servosila_engineer_nodelets)
   add_dependencies(tests camera_vivid_rostest)
 
-  foreach(t stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  # The game pad on a uinput device: the reader alone, and gamepad_teleop end to end.
+  catkin_add_executable_with_gtest(evdev_gamepad_test test/v4l2/evdev_gamepad_test.cpp EXCLUDE_FROM_ALL)
+  target_link_libraries(evdev_gamepad_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
+  add_dependencies(tests evdev_gamepad_test)
+  catkin_add_executable_with_gtest(gamepad_rostest test/v4l2/gamepad_rostest.cpp EXCLUDE_FROM_ALL)
+  add_dependencies(gamepad_rostest gamepad_teleop_node teleop_bridge_node mock_robot
+    ${PROJECT_NAME}_generate_messages_cpp)
+  target_link_libraries(gamepad_rostest ${catkin_LIBRARIES})
+  add_dependencies(tests gamepad_rostest)
+
+  foreach(t evdev_gamepad_test gamepad_rostest stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

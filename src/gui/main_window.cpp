@@ -10,6 +10,7 @@
 #include <QKeyEvent>
 #include <QLabel>
 #include <QLineEdit>
+#include <QProgressBar>
 #include <QPushButton>
 #include <QSettings>
 #include <QSlider>
@@ -21,6 +22,7 @@
 #include <cmath>
 #include <cstdlib>
 
+#include "gamepad_feed.h"
 #include "joystick_widget.h"
 #include "rtsp_feed.h"
 #include "servosila_engineer/gui/frame_image.h"
@@ -47,6 +49,25 @@ bool takesText(const QWidget* w)
   const auto* combo = qobject_cast<const QComboBox*>(w);
   return combo && combo->isEditable();
 }
+
+// The arm's hold keys: the upper key of each pair moves the joint's angle up (+),
+// the lower one down; Q/E turn the waist left (+) / right.
+struct ArmKey
+{
+  int key;
+  int joint;  // teleop::Joint, or -1 for the gripper
+  int direction;
+};
+constexpr ArmKey kArmKeys[] = {
+    {Qt::Key_Q, 0, 1},  {Qt::Key_E, 0, -1},   // waist
+    {Qt::Key_R, 1, 1},  {Qt::Key_F, 1, -1},   // shoulder
+    {Qt::Key_T, 2, 1},  {Qt::Key_G, 2, -1},   // elbow
+    {Qt::Key_Y, 3, 1},  {Qt::Key_H, 3, -1},   // neck
+    {Qt::Key_U, 4, 1},  {Qt::Key_J, 4, -1},   // flippers
+    {Qt::Key_O, -1, 1}, {Qt::Key_P, -1, -1},  // gripper open / close
+};
+const char* const kJointKeys[teleop::kNumJoints][2] = {{"E", "Q"}, {"F", "R"}, {"G", "T"}, {"H", "Y"}, {"J", "U"}};
+constexpr double kArmSpeedStep = 0.05;  // rad/s per slider unit
 
 QString settingsKey(int view, const char* key)
 {
@@ -98,7 +119,13 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
   qRegisterMetaType<MotorRow>();
   qRegisterMetaType<QVector<MotorRow>>();
   clock_.start();
+  qRegisterMetaType<QVector<double>>();
   drive_.reset(new DriveInput([this](const Velocity& v) { publish(v); }));
+  arm_.reset(new ArmInput([this](const JointVelocities& v) { publishJoints(v); },
+                          [this](int d) { emit gripperCommanded(d); }));
+  const teleop::ArmConfig arm_defaults = teleop::defaultArmConfig();
+  for (std::size_t i = 0; i < teleop::kNumJoints; ++i)
+    joint_ranges_[i] = {teleop::radLo(arm_defaults.joints[i].range), teleop::radHi(arm_defaults.joints[i].range)};
   setWindowTitle(tr("Servosila Engineer teleop"));
 
   auto* central = new QWidget(this);
@@ -129,7 +156,10 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
   estop_->setMinimumHeight(80);
   estop_->setFocusPolicy(Qt::NoFocus);
   dl->addWidget(estop_);
-  columns->addWidget(driving, 0);
+  auto* left = new QVBoxLayout();
+  left->addWidget(driving, 3);
+  left->addWidget(buildArmPanel(central), 2);
+  columns->addLayout(left, 0);
 
   // The cameras and the robot's state.
   auto* right = new QVBoxLayout();
@@ -219,6 +249,8 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
     drive_->setLimits(linear_->value() * kLinearStep, angular_->value() * kAngularStep);
     linear_value_->setText(QString::asprintf("%.2f m/s", drive_->maxLinear()));
     angular_value_->setText(QString::asprintf("%.2f rad/s", drive_->maxAngular()));
+    if (pad_)
+      pad_->setDriveLimits(drive_->maxLinear(), drive_->maxAngular());
   };
   connect(linear_, &QSlider::valueChanged, this, limits_changed);
   connect(angular_, &QSlider::valueChanged, this, limits_changed);
@@ -233,16 +265,23 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
             if (drive_->emergencyStopped() || bridge_estop_)
             {
               drive_->rearm();
+              arm_->rearm();
               emit eStopRequested(false);
             }
             else
             {
               drive_->emergencyStop(now());
+              arm_->emergencyStop(now());
               emit eStopRequested(true);
             }
             updateEstop();
           });
-  connect(&tick_, &QTimer::timeout, this, [this] { drive_->tick(now()); });
+  connect(&tick_, &QTimer::timeout, this,
+          [this]
+          {
+            drive_->tick(now());
+            arm_->tick(now());
+          });
   tick_.start(20);
   connect(&video_timer_, &QTimer::timeout, this,
           [this]
@@ -410,6 +449,11 @@ void MainWindow::updateEstop()
     estop_->setStyleSheet("background: #d01010; color: white; font-size: 22pt; font-weight: bold;");
   }
   joystick_->setEnabled(!drive_->emergencyStopped());
+  for (auto& pair : joint_buttons_)
+    for (QPushButton* b : pair)
+      b->setEnabled(!arm_->emergencyStopped());
+  grip_open_->setEnabled(!arm_->emergencyStopped());
+  grip_close_->setEnabled(!arm_->emergencyStopped());
 }
 
 bool MainWindow::handleKey(QKeyEvent* e, bool down)
@@ -419,6 +463,7 @@ bool MainWindow::handleKey(QKeyEvent* e, bool down)
     if (down && !e->isAutoRepeat())
     {
       drive_->emergencyStop(now());
+      arm_->emergencyStop(now());
       emit eStopRequested(true);
       updateEstop();
     }
@@ -427,6 +472,8 @@ bool MainWindow::handleKey(QKeyEvent* e, bool down)
   // While typing a topic or a URL, letters, digits and arrows are text.
   if (takesText(QApplication::focusWidget()))
     return false;
+  if (handleArmKey(e, down))
+    return true;
   if (e->isAutoRepeat())
     return e->key() == Qt::Key_W || e->key() == Qt::Key_S || e->key() == Qt::Key_A || e->key() == Qt::Key_D ||
            e->key() == Qt::Key_Up || e->key() == Qt::Key_Down || e->key() == Qt::Key_Left ||
@@ -483,9 +530,11 @@ bool MainWindow::eventFilter(QObject* watched, QEvent* event)
 void MainWindow::closeEvent(QCloseEvent* event)
 {
   drive_->stop(now());
+  arm_->stop(now());
   QSettings s;
   s.setValue("limits/linear", drive_->maxLinear());
   s.setValue("limits/angular", drive_->maxAngular());
+  s.setValue("limits/arm", arm_->speed());
   for (int i = 0; i < kCameraViews; ++i)
   {
     s.setValue(settingsKey(i, "source"), sources_[i].kind == CameraSource::Kind::kRtsp ? "rtsp" : "topic");
@@ -530,6 +579,185 @@ void MainWindow::showTelemetry(const QVector<MotorRow>& rows)
       item->setBackground(m.fault ? QColor(255, 180, 180) : QColor(Qt::transparent));
     }
   }
+}
+
+QWidget* MainWindow::buildArmPanel(QWidget* parent)
+{
+  auto* box = new QGroupBox(tr("Arm (hold a button or its key)"), parent);
+  auto* g = new QGridLayout(box);
+  g->setVerticalSpacing(2);
+  for (std::size_t i = 0; i < teleop::kNumJoints; ++i)
+  {
+    const auto j = static_cast<teleop::Joint>(i);
+    const int row = static_cast<int>(i);
+    g->addWidget(new QLabel(QString::fromUtf8(teleop::jointName(j)), box), row, 0);
+    for (int d = 0; d < 2; ++d)
+    {
+      const int direction = d == 0 ? -1 : 1;
+      auto* b = new QPushButton(QString("%1 %2").arg(d == 0 ? "-" : "+").arg(kJointKeys[i][d]), box);
+      b->setFocusPolicy(Qt::NoFocus);
+      b->setAutoRepeat(false);
+      b->setToolTip(tr("hold: %1 %2 (key %3)")
+                        .arg(teleop::jointName(j))
+                        .arg(direction > 0 ? tr("up / left (+)") : tr("down / right (-)"))
+                        .arg(kJointKeys[i][d]));
+      connect(b, &QPushButton::pressed, this, [this, j, direction] { arm_->setHold(j, direction, now()); });
+      connect(b, &QPushButton::released, this, [this, j] { arm_->setHold(j, 0, now()); });
+      joint_buttons_[i][static_cast<std::size_t>(d)] = b;
+      g->addWidget(b, row, 1 + d);
+    }
+    auto* bar = new QProgressBar(box);
+    bar->setRange(0, 1000);
+    bar->setValue(0);
+    bar->setTextVisible(false);
+    bar->setMaximumHeight(14);
+    bar->setEnabled(false);  // grey until joint_states says where the joint is
+    joint_bars_[i] = bar;
+    g->addWidget(bar, row, 3);
+    joint_angles_[i] = new QLabel(tr("? deg"), box);
+    joint_angles_[i]->setMinimumWidth(70);
+    g->addWidget(joint_angles_[i], row, 4);
+  }
+  const int r = static_cast<int>(teleop::kNumJoints);
+  g->addWidget(new QLabel(tr("gripper"), box), r, 0);
+  grip_open_ = new QPushButton(tr("open O"), box);
+  grip_close_ = new QPushButton(tr("close P"), box);
+  for (QPushButton* b : {grip_open_, grip_close_})
+  {
+    b->setFocusPolicy(Qt::NoFocus);
+    const int direction = b == grip_open_ ? 1 : -1;
+    connect(b, &QPushButton::pressed, this, [this, direction] { arm_->setGripperHold(direction, now()); });
+    connect(b, &QPushButton::released, this, [this] { arm_->setGripperHold(0, now()); });
+  }
+  g->addWidget(grip_open_, r, 1);
+  g->addWidget(grip_close_, r, 2);
+  headlight_ = new QPushButton(tr("headlight L: off"), box);
+  headlight_->setFocusPolicy(Qt::NoFocus);
+  headlight_->setCheckable(true);
+  connect(headlight_, &QPushButton::clicked, this,
+          [this]
+          {
+            headlight_->setChecked(headlight_on_);  // the bridge's state shows, not the click's
+            emit headlightRequested(!headlight_on_);
+          });
+  g->addWidget(headlight_, r, 3, 1, 2);
+  arm_speed_ = new QSlider(Qt::Horizontal, box);
+  arm_speed_->setRange(1, 20);
+  arm_speed_value_ = new QLabel(box);
+  g->addWidget(new QLabel(tr("speed"), box), r + 1, 0);
+  g->addWidget(arm_speed_, r + 1, 1, 1, 3);
+  g->addWidget(arm_speed_value_, r + 1, 4);
+  connect(arm_speed_, &QSlider::valueChanged, this,
+          [this](int v)
+          {
+            arm_->setSpeed(v * kArmSpeedStep);
+            arm_speed_value_->setText(QString::asprintf("%.2f rad/s", arm_->speed()));
+          });
+  arm_speed_->setValue(static_cast<int>(std::lround(QSettings().value("limits/arm", 0.3).toDouble() / kArmSpeedStep)));
+  arm_speed_value_->setText(QString::asprintf("%.2f rad/s", arm_->speed()));
+  pad_label_ = new QLabel(tr("pad: off"), box);
+  pad_label_->setWordWrap(true);
+  g->addWidget(pad_label_, r + 2, 0, 1, 5);
+  return box;
+}
+
+QPushButton* MainWindow::jointButton(teleop::Joint j, int direction) const
+{
+  return joint_buttons_[static_cast<std::size_t>(j)][direction > 0 ? 1 : 0];
+}
+
+bool MainWindow::handleArmKey(QKeyEvent* e, bool down)
+{
+  if (e->key() == Qt::Key_L)
+  {
+    if (down && !e->isAutoRepeat())
+      emit headlightRequested(!headlight_on_);
+    return true;
+  }
+  for (const ArmKey& k : kArmKeys)
+  {
+    if (k.key != e->key())
+      continue;
+    if (e->isAutoRepeat())
+      return true;
+    const int d = down ? k.direction : 0;
+    if (k.joint < 0)
+      arm_->setGripperHold(d, now());
+    else
+      arm_->setHold(static_cast<teleop::Joint>(k.joint), d, now());
+    return true;
+  }
+  return false;
+}
+
+void MainWindow::publishJoints(const JointVelocities& v)
+{
+  emit jointVelocitiesCommanded(QVector<double>(v.begin(), v.end()));
+}
+
+void MainWindow::setJointRanges(const std::array<std::pair<double, double>, teleop::kNumJoints>& ranges)
+{
+  joint_ranges_ = ranges;
+}
+
+void MainWindow::showJoints(const QVector<double>& rad)
+{
+  for (int i = 0; i < rad.size() && i < static_cast<int>(teleop::kNumJoints); ++i)
+  {
+    const double a = rad[i];
+    QProgressBar* bar = joint_bars_[static_cast<std::size_t>(i)];
+    if (!std::isfinite(a))
+    {
+      bar->setEnabled(false);
+      joint_angles_[static_cast<std::size_t>(i)]->setText(tr("? deg"));
+      continue;
+    }
+    const auto& range = joint_ranges_[static_cast<std::size_t>(i)];
+    const double f = (a - range.first) / (range.second - range.first);
+    bar->setEnabled(true);
+    bar->setValue(static_cast<int>(std::lround(1000.0 * std::max(0.0, std::min(1.0, f)))));
+    bar->setToolTip(QString::asprintf("%.1f .. %.1f deg", range.first * 180.0 / M_PI, range.second * 180.0 / M_PI));
+    joint_angles_[static_cast<std::size_t>(i)]->setText(QString::asprintf("%+.1f deg", a * 180.0 / M_PI));
+  }
+}
+
+void MainWindow::showHeadlight(bool on)
+{
+  headlight_on_ = on;
+  headlight_->setChecked(on);
+  headlight_->setText(on ? tr("headlight L: ON") : tr("headlight L: off"));
+}
+
+void MainWindow::startGamepad(const QString& device, const teleop::PadTeleopConfig& config)
+{
+  if (pad_)
+    return;
+  pad_ = new GamepadFeed(device, config, this);
+  pad_->setDriveLimits(drive_->maxLinear(), drive_->maxAngular());
+  // The GUI's e-stop latch holds the pad too (the bridge's holds every source).
+  connect(pad_, &GamepadFeed::velocityCommanded, this,
+          [this](double linear, double angular)
+          {
+            if (drive_->emergencyStopped())
+              return;
+            commanded_->setText(QString::asprintf("commanded: %+.2f m/s, %+.2f rad/s (pad)", linear, angular));
+            emit velocityCommanded(linear, angular);
+          });
+  connect(pad_, &GamepadFeed::jointsCommanded, this,
+          [this](const QVector<double>& v)
+          {
+            if (!arm_->emergencyStopped())
+              emit jointVelocitiesCommanded(v);
+          });
+  connect(pad_, &GamepadFeed::gripperCommanded, this,
+          [this](int d)
+          {
+            if (!arm_->emergencyStopped())
+              emit gripperCommanded(d);
+          });
+  connect(pad_, &GamepadFeed::headlightToggled, this, [this] { emit headlightRequested(!headlight_on_); });
+  connect(pad_, &GamepadFeed::statusChanged, pad_label_, &QLabel::setText);
+  pad_->start();
 }
 
 void MainWindow::showLink(bool up, const QString& message)

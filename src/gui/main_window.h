@@ -18,10 +18,13 @@
 #include <memory>
 
 #include "camera_view.h"
+#include "servosila_engineer/gui/arm_input.h"
 #include "servosila_engineer/gui/drive_input.h"
+#include "servosila_engineer/teleop/gamepad.h"
 
 class QComboBox;
 class QLabel;
+class QProgressBar;
 class QPushButton;
 class QSlider;
 class QTableWidget;
@@ -30,6 +33,7 @@ namespace servosila_engineer
 {
 namespace gui
 {
+class GamepadFeed;
 class JoystickWidget;
 class RtspFeed;
 
@@ -65,6 +69,20 @@ public:
   ~MainWindow() override;
 
   DriveInput& drive() { return *drive_; }
+  ArmInput& arm() { return *arm_; }
+  /// Reads a game pad (evdev; device "" = the first found, hot-pluggable) with the
+  /// mapping and dead-man of teleop/gamepad.h; its drive limits follow the sliders.
+  void startGamepad(const QString& device, const teleop::PadTeleopConfig& config);
+  GamepadFeed* gamepad() const { return pad_; }
+  /// The joints' ranges (rad, lo < hi, by teleop::Joint) for the bars.
+  void setJointRanges(const std::array<std::pair<double, double>, teleop::kNumJoints>& ranges);
+  /// A joint's -/+ button (direction -1 or +1).
+  QPushButton* jointButton(teleop::Joint j, int direction) const;
+  QProgressBar* jointBar(teleop::Joint j) const { return joint_bars_[static_cast<std::size_t>(j)]; }
+  QLabel* jointAngle(teleop::Joint j) const { return joint_angles_[static_cast<std::size_t>(j)]; }
+  QPushButton* gripperButton(int direction) const { return direction > 0 ? grip_open_ : grip_close_; }
+  QPushButton* headlightButton() const { return headlight_; }
+  QLabel* padLabel() const { return pad_label_; }
   /// The topic a view shows; "" if it is fed over RTSP.
   QString imageTopic(int view) const;
   CameraSource cameraSource(int view) const { return sources_[view]; }
@@ -89,6 +107,12 @@ signals:
   /// The operator engaged (true) or released (false) the e-stop: for the bridge's
   /// e_stop topic, so the button stops every source of commands, not only this GUI.
   void eStopRequested(bool engage);
+  /// joint_velocity_cmd: rad/s by teleop::Joint (all five).
+  void jointVelocitiesCommanded(const QVector<double>& rad_s);
+  /// gripper_cmd: 1 open, -1 close, 0 stop.
+  void gripperCommanded(int direction);
+  /// headlight: on (true) or off.
+  void headlightRequested(bool on);
 
 public slots:
   /// A frame of a view's topic (converted by RosLink).
@@ -98,6 +122,10 @@ public slots:
   void showLink(bool up, const QString& message);
   /// The bridge's e_stop_state: engaged by any source.
   void showBridgeEStop(bool engaged);
+  /// The bridge's joint_states positions (rad by teleop::Joint; NaN unknown).
+  void showJoints(const QVector<double>& rad);
+  /// The bridge's headlight_state (tracked from its pulses).
+  void showHeadlight(bool on);
 
 protected:
   bool eventFilter(QObject* watched, QEvent* event) override;
@@ -113,8 +141,22 @@ private:
   void fillSourceEditor(int view);
   void commitSourceEditor(int view);
   void takeKeyboard();
+  QWidget* buildArmPanel(QWidget* parent);
+  bool handleArmKey(QKeyEvent* e, bool down);
+  void publishJoints(const JointVelocities& v);
 
   std::unique_ptr<DriveInput> drive_;
+  std::unique_ptr<ArmInput> arm_;
+  GamepadFeed* pad_ = nullptr;
+  QLabel* pad_label_ = nullptr;
+  QSlider* arm_speed_ = nullptr;
+  QLabel* arm_speed_value_ = nullptr;
+  std::array<QProgressBar*, teleop::kNumJoints> joint_bars_{};
+  std::array<QLabel*, teleop::kNumJoints> joint_angles_{};
+  std::array<std::array<QPushButton*, 2>, teleop::kNumJoints> joint_buttons_{};  // [-, +]
+  std::array<std::pair<double, double>, teleop::kNumJoints> joint_ranges_{};
+  QPushButton *grip_open_ = nullptr, *grip_close_ = nullptr, *headlight_ = nullptr;
+  bool headlight_on_ = false;
   QElapsedTimer clock_;
   QTimer tick_, video_timer_;
   JoystickWidget* joystick_ = nullptr;

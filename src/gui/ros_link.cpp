@@ -5,9 +5,11 @@
 #include <geometry_msgs/Twist.h>
 #include <ros/serialization.h>
 #include <std_msgs/Bool.h>
+#include <std_msgs/Int8.h>
 
 #include "servosila_engineer/protocol/packets.h"
 #include "servosila_engineer/protocol/si_conversion.h"
+#include "servosila_engineer/teleop/arm_controller.h"
 
 namespace servosila_engineer
 {
@@ -39,14 +41,15 @@ void RosLink::start()
       nh_.subscribe<std_msgs::Bool>(sibling(cmd_vel_topic_, "e_stop_state"), 1,
                                     [this](const std_msgs::Bool::ConstPtr& m) { emit eStopStateReady(m->data); });
   telemetry_sub_ = nh_.subscribe(telemetry_topic_.toStdString(), 5, &RosLink::onTelemetry, this);
-  joint_states_sub_ = nh_.subscribe<sensor_msgs::JointState>(sibling(telemetry_topic_, "joint_states"), 5,
-                                                             [this](const sensor_msgs::JointState::ConstPtr& m)
-                                                             {
-                                                               std::lock_guard<std::mutex> l(joints_mutex_);
-                                                               for (std::size_t i = 0;
-                                                                    i < m->name.size() && i < m->position.size(); ++i)
-                                                                 joint_rad_[m->name[i]] = m->position[i];
-                                                             });
+  joints_pub_ = nh_.advertise<sensor_msgs::JointState>(sibling(cmd_vel_topic_, "joint_velocity_cmd"), 10);
+  gripper_pub_ = nh_.advertise<std_msgs::Int8>(sibling(cmd_vel_topic_, "gripper_cmd"), 10);
+  headlight_pub_ = nh_.advertise<std_msgs::Bool>(sibling(cmd_vel_topic_, "headlight"), 10);
+  headlight_state_sub_ =
+      nh_.subscribe<std_msgs::Bool>(sibling(cmd_vel_topic_, "headlight_state"), 1,
+                                    [this](const std_msgs::Bool::ConstPtr& m) { emit headlightStateReady(m->data); });
+  joint_states_sub_ =
+      nh_.subscribe<sensor_msgs::JointState>(sibling(telemetry_topic_, "joint_states"), 5,
+                                             [this](const sensor_msgs::JointState::ConstPtr& m) { onJointStates(m); });
   diag_sub_ = nh_.subscribe("/diagnostics", 20, &RosLink::onDiagnostics, this);
 }
 
@@ -63,6 +66,46 @@ void RosLink::publishEStop(bool engage)
   std_msgs::Bool b;
   b.data = engage;
   e_stop_pub_.publish(b);
+}
+
+void RosLink::publishJoints(const QVector<double>& rad_s)
+{
+  sensor_msgs::JointState j;
+  j.header.stamp = ros::Time::now();
+  for (int i = 0; i < rad_s.size() && i < static_cast<int>(teleop::kNumJoints); ++i)
+  {
+    j.name.push_back(teleop::jointName(static_cast<teleop::Joint>(i)));
+    j.velocity.push_back(rad_s[i]);
+  }
+  joints_pub_.publish(j);
+}
+
+void RosLink::publishGripper(int direction)
+{
+  std_msgs::Int8 g;
+  g.data = static_cast<std::int8_t>(direction > 0 ? 1 : (direction < 0 ? -1 : 0));
+  gripper_pub_.publish(g);
+}
+
+void RosLink::publishHeadlight(bool on)
+{
+  std_msgs::Bool b;
+  b.data = on;
+  headlight_pub_.publish(b);
+}
+
+void RosLink::onJointStates(const sensor_msgs::JointState::ConstPtr& m)
+{
+  QVector<double> rad(static_cast<int>(teleop::kNumJoints), std::nan(""));
+  std::lock_guard<std::mutex> l(joints_mutex_);
+  for (std::size_t i = 0; i < m->name.size() && i < m->position.size(); ++i)
+  {
+    joint_rad_[m->name[i]] = m->position[i];
+    teleop::Joint j;
+    if (teleop::jointFromName(m->name[i], &j))
+      rad[static_cast<int>(j)] = m->position[i];
+  }
+  emit jointsReady(rad);
 }
 
 void RosLink::subscribeImage(int view, const QString& topic)
@@ -153,6 +196,11 @@ void connectWindow(MainWindow* window, RosLink* link)
   QObject::connect(window, &MainWindow::imageTopicChanged, link, &RosLink::subscribeImage);
   QObject::connect(window, &MainWindow::eStopRequested, link, &RosLink::publishEStop);
   QObject::connect(link, &RosLink::eStopStateReady, window, &MainWindow::showBridgeEStop);
+  QObject::connect(window, &MainWindow::jointVelocitiesCommanded, link, &RosLink::publishJoints);
+  QObject::connect(window, &MainWindow::gripperCommanded, link, &RosLink::publishGripper);
+  QObject::connect(window, &MainWindow::headlightRequested, link, &RosLink::publishHeadlight);
+  QObject::connect(link, &RosLink::headlightStateReady, window, &MainWindow::showHeadlight);
+  QObject::connect(link, &RosLink::jointsReady, window, &MainWindow::showJoints);
   QObject::connect(link, &RosLink::frameReady, window,
                    [window, link](int view, const ViewFrame& f)
                    {

@@ -7,9 +7,13 @@
 //    (its bytes still count for the view's bitrate);
 //  - publishEStop (a queued slot) publishes the bridge's e_stop (next to cmd_vel:
 //    /robot/cmd_vel -> /robot/e_stop), and its latched e_stop_state comes back;
+//  - publishJoints, publishGripper and publishHeadlight (queued slots) publish the
+//    bridge's joint_velocity_cmd, gripper_cmd and headlight beside cmd_vel, and its
+//    latched headlight_state comes back;
 //  - telemetry and /diagnostics (the bridge's "link" status) become signals; the motor
 //    rows carry each joint's angle from the bridge's joint_states (beside telemetry:
-//    /robot/telemetry -> /robot/joint_states) and each track's speed in m/s;
+//    /robot/telemetry -> /robot/joint_states) and each track's speed in m/s; the
+//    joints' angles also go to the arm panel's bars (jointsReady);
 // Every signal crosses to the widgets queued.
 #pragma once
 
@@ -48,6 +52,10 @@ public slots:
   void publishVelocity(double linear, double angular);
   /// true engages, false releases the bridge's e-stop (its e_stop topic).
   void publishEStop(bool engage);
+  /// rad/s by teleop::Joint (joint_velocity_cmd names them).
+  void publishJoints(const QVector<double>& rad_s);
+  void publishGripper(int direction);
+  void publishHeadlight(bool on);
   /// The topic of a camera view ("" unsubscribes).
   void subscribeImage(int view, const QString& topic);
   /// The widgets showed the view's last frame: the next may come.
@@ -58,10 +66,14 @@ signals:
   void telemetryReady(const QVector<servosila_engineer::gui::MotorRow>& rows);
   void linkReady(bool up, const QString& message);
   void eStopStateReady(bool engaged);
+  void headlightStateReady(bool on);
+  /// The five joints' positions (rad by teleop::Joint; NaN if not in joint_states).
+  void jointsReady(const QVector<double>& rad);
 
 private:
   void onImage(int view, const sensor_msgs::ImageConstPtr& msg);
   void onTelemetry(const servosila_engineer::Telemetry::ConstPtr& msg);
+  void onJointStates(const sensor_msgs::JointState::ConstPtr& msg);
   void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg);
 
   QString cmd_vel_topic_, telemetry_topic_;
@@ -74,8 +86,8 @@ private:
   };
   std::mutex mutex_;  // the image subscribers
   ros::NodeHandle nh_;
-  ros::Publisher cmd_pub_, e_stop_pub_;
-  ros::Subscriber telemetry_sub_, diag_sub_, e_stop_state_sub_, joint_states_sub_;
+  ros::Publisher cmd_pub_, e_stop_pub_, joints_pub_, gripper_pub_, headlight_pub_;
+  ros::Subscriber telemetry_sub_, diag_sub_, e_stop_state_sub_, joint_states_sub_, headlight_state_sub_;
   std::mutex joints_mutex_;
   std::map<std::string, double> joint_rad_;  // the bridge's joint_states, by name
   std::array<View, kCameraViews> views_;

@@ -1,7 +1,11 @@
 // teleop_gui: the operator's Qt window (MainWindow) with its ROS side (RosLink) in a
 // thread of its own. Parameters: ~cmd_vel_topic (cmd_vel), ~telemetry_topic
-// (telemetry); the four camera views' sources (topics or RTSP URLs, whose default host
-// is the ROS master's) and the limits are the window's (QSettings).
+// (telemetry); ~gamepad (true: read a pad, hot-pluggable), ~gamepad_device ("" = the
+// first found), ~deadman_button, ~deadzone, ~joint_scale/<joint> (as gamepad_teleop's);
+// ~joints/<joint>/{count_min,count_max,deg_at_min,deg_at_max} for the arm panel's bars
+// (as the bridge's; operator.launch loads config/teleop.yaml). The four camera views'
+// sources (topics or RTSP URLs, whose default host is the ROS master's) and the limits
+// are the window's (QSettings).
 // --screenshot FILE [--after S]: save the window to FILE after S seconds (5) and quit.
 #include <ros/ros.h>
 
@@ -13,6 +17,52 @@
 
 #include "main_window.h"
 #include "ros_link.h"
+#include "servosila_engineer/teleop/arm_controller.h"
+#include "servosila_engineer/teleop/gamepad.h"
+
+namespace
+{
+namespace t = servosila_engineer::teleop;
+
+// The bars' ranges: the bridge's parameter names over the lab's defaults.
+std::array<std::pair<double, double>, t::kNumJoints> jointRanges(const ros::NodeHandle& pnh)
+{
+  std::array<std::pair<double, double>, t::kNumJoints> r;
+  const t::ArmConfig defaults = t::defaultArmConfig();
+  for (std::size_t i = 0; i < t::kNumJoints; ++i)
+  {
+    t::JointRange range = defaults.joints[i].range;
+    const std::string base = std::string("joints/") + t::jointName(static_cast<t::Joint>(i)) + "/";
+    pnh.param(base + "count_min", range.count_min, range.count_min);
+    pnh.param(base + "count_max", range.count_max, range.count_max);
+    pnh.param(base + "deg_at_min", range.deg_at_min, range.deg_at_min);
+    pnh.param(base + "deg_at_max", range.deg_at_max, range.deg_at_max);
+    r[i] = {t::radLo(range), t::radHi(range)};
+  }
+  return r;
+}
+
+// The pad's mapping: gamepad_teleop's parameter names; a bad value is refused with
+// its name and the defaults are kept.
+t::PadTeleopConfig padConfig(const ros::NodeHandle& pnh)
+{
+  t::PadTeleopConfig c;
+  int deadman = static_cast<int>(c.deadman_button);
+  pnh.param("deadman_button", deadman, deadman);
+  c.deadman_button = static_cast<std::size_t>(std::max(0, deadman));
+  pnh.param("deadzone", c.deadzone, c.deadzone);
+  for (std::size_t i = 0; i < t::kNumJoints; ++i)
+    pnh.param(std::string("joint_scale/") + t::jointName(static_cast<t::Joint>(i)), c.joint_scale[i],
+              c.joint_scale[i]);
+  const std::string e = t::validate(c);
+  if (!e.empty())
+  {
+    ROS_ERROR("teleop_gui: invalid game pad parameter ~%s; using the defaults", e.c_str());
+    return t::PadTeleopConfig();
+  }
+  return c;
+}
+}  // namespace
 
 int main(int argc, char** argv)
 {
@@ -41,6 +91,9 @@ int main(int argc, char** argv)
   spinner.start();
 
   g::MainWindow window(nullptr, QString::fromStdString(ros::master::getHost()));
+  window.setJointRanges(jointRanges(pnh));
+  if (pnh.param("gamepad", true))
+    window.startGamepad(QString::fromStdString(pnh.param<std::string>("gamepad_device", "")), padConfig(pnh));
   QThread ros_thread;
   auto* link = new g::RosLink(cmd_vel, telemetry);
   link->moveToThread(&ros_thread);

@@ -62,7 +62,7 @@ void EvdevGamepad::close()
   fd_ = -1;
   path_.clear();
   name_.clear();
-  state_ = PadState();
+  state_ = PadState();  // the press counts start again at the next connection
 }
 
 std::string EvdevGamepad::probe(const std::string& path, std::string* why)
@@ -168,8 +168,10 @@ void EvdevGamepad::readAll()
       std::fill(bits.begin(), bits.end(), 0UL);
     return bits;
   }();
+  const auto presses = state_.presses;  // kept across a SYN_DROPPED re-read
   state_ = PadState();
   state_.connected = true;
+  state_.presses = presses;
   for (std::size_t b = 0; b < kNumPadButtons; ++b)
     state_.buttons[b] = testBit(keys, kButtonCodes[b]);
   for (std::size_t a = 0; a < kNumPadAxes; ++a)
@@ -192,7 +194,11 @@ void EvdevGamepad::handle(const input_event& e)
   {
     for (std::size_t b = 0; b < kNumPadButtons; ++b)
       if (kButtonCodes[b] == e.code)
+      {
+        if (e.value == 1 && !state_.buttons[b])
+          ++state_.presses[b];
         state_.buttons[b] = e.value != 0;  // 2 (auto-repeat) is still down
+      }
   }
   else if (e.type == EV_ABS)
   {
@@ -237,7 +243,8 @@ bool EvdevGamepad::read(bool* changed)
       {
         const PadState before = state_;
         handle(e);
-        *changed = *changed || before.axes != state_.axes || before.buttons != state_.buttons;
+        *changed = *changed || before.axes != state_.axes || before.buttons != state_.buttons ||
+                   before.presses != state_.presses;
       }
     }
   }

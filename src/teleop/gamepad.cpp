@@ -80,15 +80,24 @@ PadOutput PadTeleop::command(const PadState& s) const
   return c;
 }
 
+std::uint32_t PadTeleop::pressed(const PadState& s, std::size_t b) const
+{
+  if (!s.connected)
+    return 0;
+  if (last_.connected && s.presses[b] >= last_.presses[b] && s.presses[b] != last_.presses[b])
+    return s.presses[b] - last_.presses[b];
+  return s.buttons[b] && !last_.buttons[b] ? 1 : 0;
+}
+
 PadOutput PadTeleop::update(const PadState& s, double now)
 {
   PadOutput out;
   if (!s.connected)
     arm_mode_ = false;
-  else if (s.buttons[kPadLeftStick] && !last_.buttons[kPadLeftStick])
+  else if (pressed(s, kPadLeftStick) % 2 == 1)
     arm_mode_ = !arm_mode_;  // the mode moves nothing by itself
   const bool deadman = s.connected && s.buttons[config_.deadman_button];
-  const bool light_pressed = s.buttons[kPadB] && !last_.buttons[kPadB];
+  const bool light_pressed = pressed(s, kPadB) % 2 == 1;
   last_ = s;
   if (deadman)
   {

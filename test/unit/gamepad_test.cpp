@@ -198,3 +198,24 @@ TEST(Gamepad, ANegativeScaleReversesAJointAndBadConfigsAreNamed)
   c.joint_scale[static_cast<std::size_t>(t::Joint::kNeck)] = std::nan("");
   EXPECT_NE(t::validate(c).find("joint_scale/neck"), std::string::npos);
 }
+
+TEST(Gamepad, AClickShorterThanOnePollStillCounts)
+{
+  // Down and up between two polls: the reader's press count is all that shows it.
+  t::PadTeleop pad{t::PadTeleopConfig()};
+  t::PadState s = withDeadman();
+  pad.update(s, 0.0);
+  s.presses[t::kPadLeftStick] = 1;
+  pad.update(s, 0.02);
+  EXPECT_TRUE(pad.armMode());
+  s.presses[t::kPadB] = 1;
+  EXPECT_TRUE(pad.update(s, 0.04).toggle_headlight);
+  EXPECT_FALSE(pad.update(s, 0.06).toggle_headlight);
+  // Two clicks within one poll: the mode is back where it was.
+  s.presses[t::kPadLeftStick] = 3;
+  pad.update(s, 0.08);
+  EXPECT_TRUE(pad.armMode());
+  s.presses[t::kPadLeftStick] = 4;
+  pad.update(s, 0.1);
+  EXPECT_FALSE(pad.armMode());
+}

@@ -21,6 +21,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <string>
 
 #include "servosila_engineer/teleop/arm_controller.h"
@@ -62,6 +63,9 @@ struct PadState
   bool connected = false;
   std::array<double, kNumPadAxes> axes{};
   std::array<bool, kNumPadButtons> buttons{};
+  /// Presses counted since the pad was connected: a click shorter than the caller's
+  /// poll (down and up within one read) still counts once.
+  std::array<std::uint32_t, kNumPadButtons> presses{};
 };
 
 struct PadTeleopConfig
@@ -113,6 +117,8 @@ public:
 
 private:
   PadOutput command(const PadState& s) const;
+  /// Presses of button b since the last update (a rising edge, or the press count).
+  std::uint32_t pressed(const PadState& s, std::size_t b) const;
 
   PadTeleopConfig config_;
   PadState last_;

@@ -132,3 +132,89 @@ TEST(DriveInput, SpaceSendsOneZeroEvenWhenIdle)
   r.run(1.0);
   EXPECT_EQ(r.sent.size(), 1u);
 }
+
+// ArmInput: the arm panel's holds -> joint_velocity_cmd and gripper_cmd.
+#include "servosila_engineer/gui/arm_input.h"
+
+namespace
+{
+namespace tj = servosila_engineer::teleop;
+struct ArmRig
+{
+  std::vector<std::pair<double, JointVelocities>> joints;
+  std::vector<std::pair<double, int>> gripper;
+  double now = 0.0;
+  ArmInput in{[this](const JointVelocities& v) {
+                joints.push_back({now, v});
+              },
+              [this](int d) {
+                gripper.push_back({now, d});
+              }};
+  void run(double seconds)
+  {
+    const double end = now + seconds;
+    while (now < end - 1e-9)
+    {
+      now += 0.01;
+      in.tick(now);
+    }
+  }
+};
+bool allZero(const JointVelocities& v)
+{
+  for (double x : v)
+    if (x != 0.0)
+      return false;
+  return true;
+}
+}  // namespace
+
+TEST(ArmInput, AHeldJointRepublishesAt10HzAndLettingGoSendsOneZero)
+{
+  ArmRig r;
+  r.in.setSpeed(0.25);
+  r.in.setHold(tj::Joint::kShoulder, -1, r.now);
+  ASSERT_EQ(r.joints.size(), 1u);
+  EXPECT_DOUBLE_EQ(r.joints[0].second[static_cast<std::size_t>(tj::Joint::kShoulder)], -0.25);
+  EXPECT_EQ(r.joints[0].second[static_cast<std::size_t>(tj::Joint::kWaist)], 0.0);
+  r.run(1.0);
+  EXPECT_EQ(r.joints.size(), 11u);                // 0.1 .. 1.0
+  r.in.setHold(tj::Joint::kShoulder, -1, r.now);  // a key's auto-repeat: nothing new
+  EXPECT_EQ(r.joints.size(), 11u);
+  // A second joint at once: both in the same message.
+  r.in.setHold(tj::Joint::kFlippers, 1, r.now);
+  ASSERT_EQ(r.joints.size(), 12u);
+  EXPECT_DOUBLE_EQ(r.joints.back().second[static_cast<std::size_t>(tj::Joint::kFlippers)], 0.25);
+  EXPECT_DOUBLE_EQ(r.joints.back().second[static_cast<std::size_t>(tj::Joint::kShoulder)], -0.25);
+  r.in.setHold(tj::Joint::kShoulder, 0, r.now);
+  r.in.setHold(tj::Joint::kFlippers, 0, r.now);
+  ASSERT_EQ(r.joints.size(), 14u);
+  EXPECT_TRUE(allZero(r.joints.back().second));
+  r.run(1.0);
+  EXPECT_EQ(r.joints.size(), 14u) << "silent when nothing is held";
+  EXPECT_TRUE(r.gripper.empty()) << "the joints never touch the gripper";
+}
+
+TEST(ArmInput, GripperAndTheEStopLatch)
+{
+  ArmRig r;
+  r.in.setGripperHold(1, r.now);
+  r.run(0.35);
+  ASSERT_EQ(r.gripper.size(), 4u);  // at once, then 0.1, 0.2, 0.3
+  EXPECT_EQ(r.gripper.back().second, 1);
+  r.in.setHold(tj::Joint::kElbow, 1, r.now);
+  r.in.emergencyStop(r.now);
+  EXPECT_EQ(r.gripper.back().second, 0);
+  EXPECT_TRUE(allZero(r.joints.back().second));
+  const std::size_t j = r.joints.size(), g = r.gripper.size();
+  r.in.setHold(tj::Joint::kWaist, 1, r.now);
+  r.in.setGripperHold(-1, r.now);
+  r.run(0.5);
+  EXPECT_EQ(r.joints.size(), j) << "nothing while e-stopped";
+  EXPECT_EQ(r.gripper.size(), g);
+  r.in.rearm();
+  r.run(0.5);
+  EXPECT_EQ(r.joints.size(), j) << "re-arming moves nothing by itself";
+  r.in.setHold(tj::Joint::kWaist, 1, r.now);
+  EXPECT_EQ(r.joints.size(), j + 1);
+}

@@ -16,6 +16,7 @@
 #include <QElapsedTimer>
 #include <QLabel>
 #include <QLineEdit>
+#include <QProgressBar>
 #include <QPushButton>
 #include <QSettings>
 #include <QSlider>
@@ -23,6 +24,7 @@
 #include <QTest>
 
 #include <atomic>
+#include <cmath>
 #include <chrono>
 #include <cstdlib>
 #include <thread>
@@ -307,6 +309,76 @@ TEST_F(TeleopGui, MotorTableAndLinkIndicator)
   EXPECT_TRUE(window->linkLabel()->text().startsWith("link: UP"));
   window->showLink(false, "link down: no telemetry for 1.2 s");
   EXPECT_TRUE(window->linkLabel()->text().startsWith("link: DOWN"));
+}
+
+TEST_F(TeleopGui, ArmPanelHoldsKeysBarsAndHeadlight)
+{
+  namespace tj = servosila_engineer::teleop;
+  std::vector<QVector<double>> joints;
+  std::vector<int> gripper;
+  std::vector<bool> light;
+  QObject::connect(window.get(), &MainWindow::jointVelocitiesCommanded,
+                   [&](const QVector<double>& v) { joints.push_back(v); });
+  QObject::connect(window.get(), &MainWindow::gripperCommanded, [&](int d) { gripper.push_back(d); });
+  QObject::connect(window.get(), &MainWindow::headlightRequested, [&](bool on) { light.push_back(on); });
+  const double speed = window->arm().speed();
+
+  // A held button: its joint at the panel's speed; let go: one zero.
+  QTest::mousePress(window->jointButton(tj::Joint::kElbow, 1), Qt::LeftButton);
+  ASSERT_EQ(joints.size(), 1u);
+  ASSERT_EQ(joints[0].size(), 5);
+  EXPECT_DOUBLE_EQ(joints[0][2], speed);
+  EXPECT_EQ(joints[0][0], 0.0);
+  QTest::mouseRelease(window->jointButton(tj::Joint::kElbow, 1), Qt::LeftButton);
+  ASSERT_EQ(joints.size(), 2u);
+  EXPECT_EQ(joints[1][2], 0.0);
+
+  // Keys: Q turns the waist left (+), E right; J lowers the flippers; O opens.
+  QTest::keyPress(window.get(), Qt::Key_Q);
+  EXPECT_DOUBLE_EQ(joints.back()[0], speed);
+  QTest::keyRelease(window.get(), Qt::Key_Q);
+  EXPECT_EQ(joints.back()[0], 0.0);
+  QTest::keyPress(window.get(), Qt::Key_J);
+  EXPECT_DOUBLE_EQ(joints.back()[4], -speed);
+  QTest::keyRelease(window.get(), Qt::Key_J);
+  QTest::keyPress(window.get(), Qt::Key_O);
+  ASSERT_FALSE(gripper.empty());
+  EXPECT_EQ(gripper.back(), 1);
+  QTest::keyRelease(window.get(), Qt::Key_O);
+  EXPECT_EQ(gripper.back(), 0);
+  EXPECT_TRUE(rec->sent.empty()) << "the arm keys never drive the tracks";
+
+  // The bars: where each joint sits in its range; unknown stays grey.
+  window->setJointRanges({{{-1.0, 1.0}, {0.0, 2.0}, {-3.0, 0.0}, {0.0, 3.0}, {-1.0, 4.0}}});
+  window->showJoints(QVector<double>{0.0, 0.5, std::nan(""), 3.0, -1.0});
+  EXPECT_EQ(window->jointBar(tj::Joint::kWaist)->value(), 500);
+  EXPECT_EQ(window->jointBar(tj::Joint::kShoulder)->value(), 250);
+  EXPECT_FALSE(window->jointBar(tj::Joint::kElbow)->isEnabled());
+  EXPECT_EQ(window->jointBar(tj::Joint::kNeck)->value(), 1000);
+  EXPECT_EQ(window->jointBar(tj::Joint::kFlippers)->value(), 0);
+  EXPECT_EQ(window->jointAngle(tj::Joint::kShoulder)->text(), "+28.6 deg");
+
+  // The headlight asks for the opposite of the bridge's state, by button or L.
+  QTest::mouseClick(window->headlightButton(), Qt::LeftButton);
+  ASSERT_EQ(light.size(), 1u);
+  EXPECT_TRUE(light[0]);
+  window->showHeadlight(true);
+  EXPECT_TRUE(window->headlightButton()->text().contains("ON"));
+  QTest::keyPress(window.get(), Qt::Key_L);
+  ASSERT_EQ(light.size(), 2u);
+  EXPECT_FALSE(light[1]);
+
+  // The e-stop: a held joint gets its zero, and the panel moves nothing until re-armed.
+  QTest::keyPress(window.get(), Qt::Key_R);
+  QTest::keyPress(window.get(), Qt::Key_Escape);
+  EXPECT_EQ(joints.back()[1], 0.0);
+  const std::size_t n = joints.size();
+  QTest::keyRelease(window.get(), Qt::Key_R);
+  QTest::keyPress(window.get(), Qt::Key_T);
+  QTest::qWait(300);
+  EXPECT_EQ(joints.size(), n);
+  EXPECT_FALSE(window->jointButton(tj::Joint::kWaist, 1)->isEnabled());
+  QTest::keyRelease(window.get(), Qt::Key_T);
 }
 
 TEST_F(TeleopGui, SettingsPersist)

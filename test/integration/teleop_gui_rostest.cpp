@@ -10,6 +10,7 @@
 #include <QComboBox>
 #include <QLabel>
 #include <QLineEdit>
+#include <QProgressBar>
 #include <QPushButton>
 #include <QTableWidget>
 #include <QTest>
@@ -225,6 +226,44 @@ TEST_F(TeleopGuiRos, TelemetryLinkAndCameraReachTheWindow)
     EXPECT_TRUE(view->infoLabel()->text().contains("fps")) << view->infoLabel()->text().toStdString();
   }
   EXPECT_EQ(window_->cameraView(1)->statusText(), "no video") << "no stereo camera in this test";
+}
+
+TEST_F(TeleopGuiRos, ArmPanelMovesTheMocksShoulderAndTheHeadlight)
+{
+  namespace tj = servosila_engineer::teleop;
+  // The shoulder's angle comes from the bridge's joint_states (the mock's encoder).
+  QLabel* angle = window_->jointAngle(tj::Joint::kShoulder);
+  ASSERT_TRUE(waitQt([&] { return angle->text().endsWith(" deg") && !angle->text().startsWith("?"); }, 10.0))
+      << angle->text().toStdString();
+  EXPECT_TRUE(window_->jointBar(tj::Joint::kShoulder)->isEnabled());
+  const double before = angle->text().split(' ')[0].toDouble();
+  // R held: shoulder up (+) through joint_velocity_cmd, the bridge, the mock and back.
+  QTest::keyPress(window_, Qt::Key_R);
+  EXPECT_TRUE(waitQt([&] { return angle->text().split(' ')[0].toDouble() > before + 2.0; }, 10.0))
+      << before << " -> " << angle->text().toStdString();
+  QTest::keyRelease(window_, Qt::Key_R);
+  // Let go: it stops (two readings 0.5 s apart agree once the zero has arrived).
+  QString last;
+  EXPECT_TRUE(waitQt(
+      [&]
+      {
+        const QString now = angle->text();
+        QTest::qWait(500);
+        const bool still = angle->text() == now;
+        last = now;
+        return still;
+      },
+      10.0))
+      << "the shoulder kept moving: " << last.toStdString();
+  // The headlight: the button asks the bridge, which pulses it; the button shows the
+  // bridge's headlight_state.
+  ASSERT_FALSE(window_->headlightButton()->text().contains("ON"));
+  QTest::mouseClick(window_->headlightButton(), Qt::LeftButton);
+  EXPECT_TRUE(waitQt([&] { return window_->headlightButton()->text().contains("ON"); }, 10.0))
+      << window_->headlightButton()->text().toStdString();
+  QTest::keyClick(window_, Qt::Key_L);
+  EXPECT_TRUE(waitQt([&] { return window_->headlightButton()->text().contains("off"); }, 10.0))
+      << window_->headlightButton()->text().toStdString();
 }
 
 int main(int argc, char** argv)

@@ -386,8 +386,11 @@ if(CATKIN_ENABLE_TESTING)
     ${PROJECT_NAME}_generate_messages_cpp)
   target_link_libraries(gamepad_rostest ${catkin_LIBRARIES})
   add_dependencies(tests gamepad_rostest)
+  catkin_add_executable_with_gtest(gamepad_feed_test test/v4l2/gamepad_feed_test.cpp EXCLUDE_FROM_ALL)
+  target_link_libraries(gamepad_feed_test servosila_engineer_gui Qt5::Test ${GTEST_LIBRARIES})
+  add_dependencies(tests gamepad_feed_test)
 
-  foreach(t evdev_gamepad_test gamepad_rostest stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t evdev_gamepad_test gamepad_feed_test gamepad_rostest stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

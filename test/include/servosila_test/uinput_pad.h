@@ -73,13 +73,13 @@ public:
     const bool trigger = code == ABS_Z || code == ABS_RZ;
     const int v = trigger ? static_cast<int>(value * 255.0 + 0.5)
                           : static_cast<int>(value < 0 ? value * 32768.0 - 0.5 : value * 32767.0 + 0.5);
-    emit(EV_ABS, code, v);
-    emit(EV_SYN, SYN_REPORT, 0);
+    send(EV_ABS, code, v);
+    send(EV_SYN, SYN_REPORT, 0);
   }
   void button(int code, bool down)
   {
-    emit(EV_KEY, code, down ? 1 : 0);
-    emit(EV_SYN, SYN_REPORT, 0);
+    send(EV_KEY, code, down ? 1 : 0);
+    send(EV_SYN, SYN_REPORT, 0);
   }
 
 private:
@@ -91,7 +91,7 @@ private:
     a.absinfo.maximum = max;
     return ::ioctl(fd_, UI_SET_ABSBIT, code) == 0 && ::ioctl(fd_, UI_ABS_SETUP, &a) == 0;
   }
-  void emit(int type, int code, int value)
+  void send(int type, int code, int value)
   {
     if (fd_ < 0)
       return;

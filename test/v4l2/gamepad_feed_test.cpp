@@ -1,0 +1,73 @@
+// The GUI's game pad (GamepadFeed, Qt offscreen, no ROS) on a virtual uinput pad in the
+// V4L2 test machine: the window's signals carry what the pad asks for, and the stops.
+#include <gtest/gtest.h>
+
+#include <linux/input.h>
+
+#include <QApplication>
+#include <QElapsedTimer>
+#include <QTest>
+
+#include <cstdlib>
+#include <vector>
+
+#include "gamepad_feed.h"
+#include "servosila_test/uinput_pad.h"
+
+using servosila_engineer::gui::GamepadFeed;
+using servosila_test::UinputPad;
+
+namespace
+{
+template <typename Pred>
+bool waitQt(Pred p, double seconds)
+{
+  QElapsedTimer t;
+  t.start();
+  while (t.nsecsElapsed() < static_cast<qint64>(seconds * 1e9))
+  {
+    if (p())
+      return true;
+    QTest::qWait(10);
+  }
+  return p();
+}
+}  // namespace
+
+TEST(GamepadFeed, DrivesWithTheDeadmanAndStopsOnUnplug)
+{
+  UinputPad pad;
+  ASSERT_EQ(pad.plug(), "");
+  servosila_engineer::teleop::PadTeleopConfig c;
+  c.max_linear = 0.4;
+  GamepadFeed feed("", c);
+  std::vector<double> linear;
+  std::vector<QVector<double>> joints;
+  QObject::connect(&feed, &GamepadFeed::velocityCommanded, [&](double v, double) { linear.push_back(v); });
+  QObject::connect(&feed, &GamepadFeed::jointsCommanded, [&](const QVector<double>& j) { joints.push_back(j); });
+  feed.start();
+  ASSERT_TRUE(waitQt([&] { return feed.status().contains("Servosila test pad"); }, 10.0))
+      << feed.status().toStdString();
+  pad.axis(ABS_Y, -1.0);
+  QTest::qWait(300);
+  EXPECT_TRUE(linear.empty()) << "moved without the dead-man";
+  pad.button(BTN_TL, true);
+  ASSERT_TRUE(waitQt([&] { return !linear.empty() && linear.back() > 0.39; }, 5.0));
+  EXPECT_TRUE(feed.status().contains("DEAD-MAN HELD")) << feed.status().toStdString();
+  ASSERT_FALSE(joints.empty());
+  EXPECT_EQ(joints.back().size(), 5);
+  pad.unplug();
+  EXPECT_TRUE(waitQt([&] { return linear.back() == 0.0; }, 5.0)) << "no zero after the unplug";
+  EXPECT_TRUE(waitQt([&] { return feed.status().startsWith("pad: none"); }, 5.0)) << feed.status().toStdString();
+  const std::size_t n = linear.size();
+  QTest::qWait(300);
+  EXPECT_EQ(linear.size(), n) << "silent once stopped";
+}
+
+int main(int argc, char** argv)
+{
+  setenv("QT_QPA_PLATFORM", "offscreen", 0);
+  QApplication app(argc, argv);
+  testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}

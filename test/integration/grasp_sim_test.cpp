@@ -154,7 +154,11 @@ protected:
                 *estimate = p;
                 return true;
               }
-            return false;  // the first truth of the scene
+            // In v4l2 mode the first truth of the scene is the one to settle from;
+            // otherwise any image of the new scene will do (one the estimator's
+            // queue of 1 dropped has no estimate, the next one has).
+            if (settle_ > 0.0)
+              return false;
           }
           return false;
         },

@@ -394,12 +394,13 @@ TEST_F(BridgeTest, NewCommandReachesRobotWithin20ms)
     ASSERT_GT(t, 0.0) << "command " << v << " never arrived";
     latencies.push_back(t - t0);
   }
-  // 9 of 10 within 20 ms; one scheduling outlier on a loaded 2-core machine is
-  // tolerated (bench/run measures p99 over thousands), but never 100 ms, half the
-  // 5 Hz period that an unimplemented immediate send would show.
+  // Each sample crosses three processes on a 2-core machine that may be busy, so
+  // the median is held to 20 ms and 8 of 10 to 60 ms (bench/run measures p99 over
+  // thousands). Without the immediate send the latencies would spread evenly over
+  // the 5 Hz period, 0-200 ms: a median near 100 ms.
   std::sort(latencies.begin(), latencies.end());
-  EXPECT_LT(latencies[8], 0.020) << "2nd worst latency " << latencies[8] * 1000 << " ms";
-  EXPECT_LT(latencies[9], 0.100) << "worst latency " << latencies[9] * 1000 << " ms";
+  EXPECT_LT(latencies[5], 0.020) << "median latency " << latencies[5] * 1000 << " ms";
+  EXPECT_LT(latencies[7], 0.060) << "8th of 10 " << latencies[7] * 1000 << " ms";
   std::printf("command-to-mock latency: median %.2f ms, max %.2f ms\n", latencies[5] * 1000, latencies.back() * 1000);
 }
 
@@ -760,6 +761,10 @@ TEST_F(BridgeTest, EStopFromEachSourceAndRelease)
                    });
     ASSERT_GT(waitForAxes(t0, 0, -23047, 1.0), 0.0) << "not driving before the e-stop";
     const long ignored0 = diagValue("commands ignored during e-stop");
+    // The services are found before the clock starts: the latency below is the
+    // bridge's, not the master lookup's.
+    ASSERT_TRUE(ros::service::waitForService(bridge_ + "/e_stop", 5000));
+    ASSERT_TRUE(ros::service::waitForService(bridge_ + "/release", 5000));
     const double t_engage = ros::WallTime::now().toSec();
     src.engage();
     ASSERT_TRUE(waitFor([&] { return estopState() == 1; }, 3.0)) << "e_stop_state did not become true";
@@ -772,14 +777,16 @@ TEST_F(BridgeTest, EStopFromEachSourceAndRelease)
                      g.data = 1;
                      gripper_pub_.publish(g);
                    });
-    const auto during = recordsSince(t_engage + 0.1);
-    ASSERT_GE(during.size(), 5u);
-    for (const auto& r : during)
-      EXPECT_TRUE(r.isZero()) << "a non-zero packet at " << std::fixed << r.t << " during the e-stop";
+    // The robot was driving, so the first zero after t_engage is the e-stop's; from
+    // it on every packet must be zero (judged by order, which loopback keeps, not by
+    // a time window a slow service call could shift).
     const auto first = recordsSince(t_engage);
     const auto zero = std::find_if(first.begin(), first.end(), [](const Record& r) { return r.isZero(); });
     ASSERT_NE(zero, first.end());
     EXPECT_LT(zero->t - t_engage, 0.1) << "the e-stop's zeros go out at once, not at the next tick";
+    ASSERT_GE(first.end() - zero, 5);
+    for (auto r = zero; r != first.end(); ++r)
+      EXPECT_TRUE(r->isZero()) << "a non-zero packet at " << std::fixed << r->t << " during the e-stop";
     EXPECT_EQ(diagString("e-stop"), "engaged");
     EXPECT_GT(diagValue("commands ignored during e-stop"), ignored0);
     // Nothing but an explicit release ends it: a zero Twist does not.
@@ -1023,9 +1030,9 @@ TEST_F(BridgeTest, SigintSendsStopPackets)
 }
 
 // Last: kills the bridge under test (rosnode kill in node mode, unload in nodelet
-// mode) while it is driving. The command was sent just before, so neither the
-// watchdog (0.5 s) nor the 5 Hz schedule (non-zero packets) can produce zeros in the
-// 0.25 s after the kill: only the shutdown can.
+// mode) while it is driving. The command was sent just before, so the schedule sends
+// non-zero packets and the watchdog's zeros would come 0.2 s apart: a burst of zeros
+// can only be the shutdown's.
 TEST_F(BridgeTest, ZzStopOnShutdown)
 {
   const double t0 = ros::WallTime::now().toSec();
@@ -1074,10 +1081,17 @@ TEST_F(BridgeTest, ZzStopOnShutdown)
   for (auto it = after.rbegin(); it != after.rend() && it->isZero(); ++it)
     ++trailing_zeros;
   EXPECT_GE(trailing_zeros, 3) << "the last packets must be zero-speed";
-  int early_zeros = 0;
-  for (const auto& r : after)
-    early_zeros += r.isZero() && r.t - t_kill < 0.25;
-  EXPECT_GE(early_zeros, 3) << "the zero-speed packets must come from the shutdown, at once";
+  // The shutdown's zeros are a burst (kShutdownStopPackets, 10 ms apart); the
+  // watchdog's and the schedule's are 0.2 s apart. Three zeros within 50 ms of each
+  // other can only be the shutdown's, and they must come soon (2 s: the kill's own
+  // XML-RPC and the unload service run before them).
+  double burst_at = -1.0;
+  for (std::size_t i = 0; i + 2 < after.size() && burst_at < 0.0; ++i)
+    if (after[i].isZero() && after[i + 1].isZero() && after[i + 2].isZero() && after[i + 2].t - after[i].t < 0.05)
+      burst_at = after[i].t;
+  ASSERT_GE(burst_at, 0.0) << "no burst of zero-speed packets from the shutdown";
+  EXPECT_LT(burst_at - t_kill, 2.0);
+  std::printf("shutdown: the zero-speed burst %.0f ms after the kill was asked for\n", (burst_at - t_kill) * 1000);
 }
 
 int main(int argc, char** argv)

@@ -428,7 +428,8 @@ if(CATKIN_ENABLE_TESTING)
   # The GUI's ROS side against the real bridge and mock robot (offscreen Qt).
   add_rostest_gtest(teleop_gui_rostest test/integration/teleop_gui.test test/integration/teleop_gui_rostest.cpp)
   target_compile_options(teleop_gui_rostest PRIVATE ${SERVOSILA_WARNINGS})
-  add_dependencies(teleop_gui_rostest teleop_bridge_node mock_robot)
+  add_dependencies(teleop_gui_rostest teleop_bridge_node mock_robot teleop_gui)
+  target_compile_definitions(teleop_gui_rostest PRIVATE SERVOSILA_GUI_EXE="$<TARGET_FILE:teleop_gui>")
   target_link_libraries(teleop_gui_rostest servosila_engineer_gui_ros Qt5::Test ${catkin_LIBRARIES})
 
   roslaunch_add_file_check(launch USE_TEST_DEPENDENCIES)

@@ -7,7 +7,7 @@ namespace servosila_engineer
 namespace gui
 {
 std::string frameToRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
-                       const std::string& encoding, std::vector<std::uint8_t>* rgb)
+                       const std::string& encoding, bool big_endian, std::vector<std::uint8_t>* rgb)
 {
   const bool mono8 = encoding == "mono8", mono16 = encoding == "mono16";
   if (!mono8 && !mono16)
@@ -24,9 +24,8 @@ std::string frameToRgb(const std::uint8_t* data, std::size_t size, int width, in
     const std::uint8_t* row = data + static_cast<std::size_t>(y) * step;
     for (int x = 0; x < width; ++x, out += 3)
     {
-      // mono16 as sensor_msgs has it: big-endian unless the message says otherwise;
-      // the high byte is shown.
-      const std::uint8_t v = mono8 ? row[x] : row[2 * x];
+      // mono16: the high byte of each sample, in the message's byte order.
+      const std::uint8_t v = mono8 ? row[x] : row[2 * x + (big_endian ? 0 : 1)];
       out[0] = out[1] = out[2] = v;
     }
   }

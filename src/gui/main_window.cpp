@@ -66,6 +66,18 @@ constexpr ArmKey kArmKeys[] = {
     {Qt::Key_U, 4, 1},  {Qt::Key_J, 4, -1},   // flippers
     {Qt::Key_O, -1, 1}, {Qt::Key_P, -1, -1},  // gripper open / close
 };
+struct DriveKeyMap
+{
+  int key;
+  DriveKey drive;
+};
+constexpr DriveKeyMap kDriveKeys[] = {
+    {Qt::Key_W, DriveKey::kForward},     {Qt::Key_Up, DriveKey::kForward},  {Qt::Key_S, DriveKey::kBackward},
+    {Qt::Key_Down, DriveKey::kBackward}, {Qt::Key_A, DriveKey::kLeft},      {Qt::Key_Left, DriveKey::kLeft},
+    {Qt::Key_D, DriveKey::kRight},       {Qt::Key_Right, DriveKey::kRight},
+};
+// How long a key's release waits for a press that would make it an auto-repeat.
+constexpr int kReleaseSettleMs = 30;
 const char* const kJointKeys[teleop::kNumJoints][2] = {{"E", "Q"}, {"F", "R"}, {"G", "T"}, {"H", "Y"}, {"J", "U"}};
 constexpr double kArmSpeedStep = 0.05;  // rad/s per slider unit
 
@@ -94,10 +106,10 @@ QString rosMasterHost()
 }
 
 QImage imageFromFrame(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
-                      const std::string& encoding, QString* error)
+                      const std::string& encoding, bool big_endian, QString* error)
 {
   std::vector<std::uint8_t> rgb;
-  const std::string e = frameToRgb(data, size, width, height, step, encoding, &rgb);
+  const std::string e = frameToRgb(data, size, width, height, step, encoding, big_endian, &rgb);
   if (!e.empty())
   {
     if (error)
@@ -288,8 +300,10 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
           {
             for (CameraView* v : views_)
               v->updateState();
+            // The bridge's diagnostics stopped (not: the bridge says DOWN, which it
+            // keeps saying, with its reason, as long as it is so).
             if (last_link_wall_ >= 0.0 && now() - last_link_wall_ > 3.0)
-              showLink(false, tr("no diagnostics from the bridge for 3 s"));
+              setLinkLabel(false, tr("no diagnostics from the bridge for 3 s"));
           });
   video_timer_.start(200);
   // Keys reach the window whichever child has the focus, and the window itself takes
@@ -458,7 +472,8 @@ void MainWindow::updateEstop()
 
 bool MainWindow::handleKey(QKeyEvent* e, bool down)
 {
-  if (e->key() == Qt::Key_Escape)
+  const int key = e->key();
+  if (key == Qt::Key_Escape)
   {
     if (down && !e->isAutoRepeat())
     {
@@ -472,47 +487,54 @@ bool MainWindow::handleKey(QKeyEvent* e, bool down)
   // While typing a topic or a URL, letters, digits and arrows are text.
   if (takesText(QApplication::focusWidget()))
     return false;
-  if (handleArmKey(e, down))
-    return true;
-  if (e->isAutoRepeat())
-    return e->key() == Qt::Key_W || e->key() == Qt::Key_S || e->key() == Qt::Key_A || e->key() == Qt::Key_D ||
-           e->key() == Qt::Key_Up || e->key() == Qt::Key_Down || e->key() == Qt::Key_Left ||
-           e->key() == Qt::Key_Right || e->key() == Qt::Key_Space || (e->key() >= Qt::Key_1 && e->key() <= Qt::Key_4);
-  DriveKey k;
-  switch (e->key())
+  if (isHoldKey(key))
   {
-    case Qt::Key_W:
-    case Qt::Key_Up:
-      k = DriveKey::kForward;
-      break;
-    case Qt::Key_S:
-    case Qt::Key_Down:
-      k = DriveKey::kBackward;
-      break;
-    case Qt::Key_A:
-    case Qt::Key_Left:
-      k = DriveKey::kLeft;
-      break;
-    case Qt::Key_D:
-    case Qt::Key_Right:
-      k = DriveKey::kRight;
-      break;
-    case Qt::Key_Space:
-      if (down)
-        drive_->stop(now());
+    if (e->isAutoRepeat())
       return true;
-    case Qt::Key_1:
-    case Qt::Key_2:
-    case Qt::Key_3:
-    case Qt::Key_4:
-      if (down)
-        toggleEnlarged(e->key() - Qt::Key_1);
+    // X's key auto-repeat can come as a real release and press (when Qt misses the
+    // pair under load): a release counts only if no press of the key follows within
+    // kReleaseSettleMs, so a held key never stops the robot for an instant.
+    PendingRelease& p = pending_release_[key];
+    if (down)
+    {
+      if (p.pending)
+        p.pending = false;  // released and pressed again at once: still held
+      else
+        applyHoldKey(key, true);
       return true;
-    default:
-      return false;
+    }
+    p.pending = true;
+    const std::uint64_t generation = ++p.generation;
+    QTimer::singleShot(kReleaseSettleMs, this,
+                       [this, key, generation]
+                       {
+                         PendingRelease& q = pending_release_[key];
+                         if (!q.pending || q.generation != generation)
+                           return;
+                         q.pending = false;
+                         applyHoldKey(key, false);
+                       });
+    return true;
   }
-  drive_->setKey(k, down, now());
-  return true;
+  if (key == Qt::Key_L)
+  {
+    if (down && !e->isAutoRepeat())
+      emit headlightRequested(!headlight_on_);
+    return true;
+  }
+  if (key == Qt::Key_Space)
+  {
+    if (down && !e->isAutoRepeat())
+      drive_->stop(now());
+    return true;
+  }
+  if (key >= Qt::Key_1 && key <= Qt::Key_4)
+  {
+    if (down && !e->isAutoRepeat())
+      toggleEnlarged(key - Qt::Key_1);
+    return true;
+  }
+  return false;
 }
 
 bool MainWindow::eventFilter(QObject* watched, QEvent* event)
@@ -666,28 +688,32 @@ QPushButton* MainWindow::jointButton(teleop::Joint j, int direction) const
   return joint_buttons_[static_cast<std::size_t>(j)][direction > 0 ? 1 : 0];
 }
 
-bool MainWindow::handleArmKey(QKeyEvent* e, bool down)
+bool MainWindow::isHoldKey(int key)
 {
-  if (e->key() == Qt::Key_L)
-  {
-    if (down && !e->isAutoRepeat())
-      emit headlightRequested(!headlight_on_);
-    return true;
-  }
+  for (const ArmKey& k : kArmKeys)
+    if (k.key == key)
+      return true;
+  for (const DriveKeyMap& k : kDriveKeys)
+    if (k.key == key)
+      return true;
+  return false;
+}
+
+void MainWindow::applyHoldKey(int key, bool down)
+{
+  for (const DriveKeyMap& k : kDriveKeys)
+    if (k.key == key)
+      drive_->setKey(k.drive, down, now());
   for (const ArmKey& k : kArmKeys)
   {
-    if (k.key != e->key())
+    if (k.key != key)
       continue;
-    if (e->isAutoRepeat())
-      return true;
     const int d = down ? k.direction : 0;
     if (k.joint < 0)
       arm_->setGripperHold(d, now());
     else
       arm_->setHold(static_cast<teleop::Joint>(k.joint), d, now());
-    return true;
   }
-  return false;
 }
 
 void MainWindow::publishJoints(const JointVelocities& v)
@@ -762,8 +788,12 @@ void MainWindow::startGamepad(const QString& device, const teleop::PadTeleopConf
 
 void MainWindow::showLink(bool up, const QString& message)
 {
-  if (up)
-    last_link_wall_ = now();
+  last_link_wall_ = now();  // a report from the bridge, whatever it says
+  setLinkLabel(up, message);
+}
+
+void MainWindow::setLinkLabel(bool up, const QString& message)
+{
   link_up_ = up;
   link_->setText(up ? tr("link: UP  (%1)").arg(message) : tr("link: DOWN  (%1)").arg(message));
   link_->setStyleSheet(up ? "background: #20a040; color: white; padding: 4px; font-weight: bold;"

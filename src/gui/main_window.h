@@ -15,6 +15,8 @@
 #include <QVector>
 
 #include <array>
+#include <cstdint>
+#include <map>
 #include <memory>
 
 #include "camera_view.h"
@@ -51,7 +53,7 @@ struct MotorRow
 
 /// A camera frame converted for display ("" error), or why it could not be.
 QImage imageFromFrame(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
-                      const std::string& encoding, QString* error);
+                      const std::string& encoding, bool big_endian, QString* error);
 
 /// The camera views' default topics and RTSP mounts, in grid order.
 constexpr int kCameraViews = 4;
@@ -141,8 +143,11 @@ private:
   void fillSourceEditor(int view);
   void commitSourceEditor(int view);
   void takeKeyboard();
+  void setLinkLabel(bool up, const QString& message);
   QWidget* buildArmPanel(QWidget* parent);
-  bool handleArmKey(QKeyEvent* e, bool down);
+  /// A key that moves something while it is held (drive and arm keys).
+  static bool isHoldKey(int key);
+  void applyHoldKey(int key, bool down);
   void publishJoints(const JointVelocities& v);
 
   std::unique_ptr<DriveInput> drive_;
@@ -157,6 +162,12 @@ private:
   std::array<std::pair<double, double>, teleop::kNumJoints> joint_ranges_{};
   QPushButton *grip_open_ = nullptr, *grip_close_ = nullptr, *headlight_ = nullptr;
   bool headlight_on_ = false;
+  struct PendingRelease
+  {
+    bool pending = false;
+    std::uint64_t generation = 0;
+  };
+  std::map<int, PendingRelease> pending_release_;  // by Qt key: releases waiting to count
   QElapsedTimer clock_;
   QTimer tick_, video_timer_;
   JoystickWidget* joystick_ = nullptr;
@@ -171,8 +182,8 @@ private:
   std::array<std::unique_ptr<RtspFeed>, kCameraViews> feeds_;
   QString rtsp_host_;
   int enlarged_ = -1;
-  bool filling_ = false;  // the editors are being set, not edited
-  double last_link_wall_ = -1.0;
+  bool filling_ = false;          // the editors are being set, not edited
+  double last_link_wall_ = -1.0;  // the bridge's last link report (up or down)
   bool link_up_ = false;
 };
 

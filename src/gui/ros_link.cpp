@@ -132,7 +132,7 @@ void RosLink::onImage(int view, const sensor_msgs::ImageConstPtr& msg)
     return;  // the widgets are behind: this one is dropped, the next will do
   ViewFrame f;
   f.image = imageFromFrame(msg->data.data(), msg->data.size(), static_cast<int>(msg->width),
-                           static_cast<int>(msg->height), msg->step, msg->encoding, &f.error);
+                           static_cast<int>(msg->height), msg->step, msg->encoding, msg->is_bigendian != 0, &f.error);
   f.has_stamp = !msg->header.stamp.isZero();
   if (f.has_stamp)
     f.age_at_convert = (ros::Time::now() - msg->header.stamp).toSec();

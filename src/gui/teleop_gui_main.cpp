@@ -9,7 +9,11 @@
 // --screenshot FILE [--after S]: save the window to FILE after S seconds (5) and quit.
 #include <ros/ros.h>
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <QApplication>
+#include <QSocketNotifier>
 #include <QThread>
 #include <QTimer>
 
@@ -23,6 +27,8 @@
 namespace
 {
 namespace t = servosila_engineer::teleop;
+
+int g_signal_pipe[2] = {-1, -1};  // written by the signal handler, read by the widget thread
 
 // The bars' ranges: the bridge's parameter names over the lab's defaults.
 std::array<std::pair<double, double>, t::kNumJoints> jointRanges(const ros::NodeHandle& pnh)
@@ -52,8 +58,7 @@ t::PadTeleopConfig padConfig(const ros::NodeHandle& pnh)
   c.deadman_button = static_cast<std::size_t>(std::max(0, deadman));
   pnh.param("deadzone", c.deadzone, c.deadzone);
   for (std::size_t i = 0; i < t::kNumJoints; ++i)
-    pnh.param(std::string("joint_scale/") + t::jointName(static_cast<t::Joint>(i)), c.joint_scale[i],
-              c.joint_scale[i]);
+    pnh.param(std::string("joint_scale/") + t::jointName(static_cast<t::Joint>(i)), c.joint_scale[i], c.joint_scale[i]);
   const std::string e = t::validate(c);
   if (!e.empty())
   {
@@ -81,8 +86,25 @@ int main(int argc, char** argv)
     else if (args[i] == "--after")
       after = args[i + 1].toDouble();
   }
-  std::signal(SIGINT, [](int) { QMetaObject::invokeMethod(qApp, "quit", Qt::QueuedConnection); });
-  std::signal(SIGTERM, [](int) { QMetaObject::invokeMethod(qApp, "quit", Qt::QueuedConnection); });
+  // SIGINT (Ctrl-C) and SIGTERM (how roslaunch stops the GUI): the handler only writes
+  // a byte into a pipe (async-signal-safe); the widget thread reads it and closes the
+  // window as a click on its close button would, so the settings are saved and the
+  // controls stop, then the final zero below goes out.
+  if (::pipe2(g_signal_pipe, O_CLOEXEC | O_NONBLOCK) != 0)
+  {
+    std::perror("teleop_gui: pipe2");
+    return 1;
+  }
+  struct sigaction sa = {};
+  sa.sa_handler = [](int)
+  {
+    const char c = 1;
+    const ssize_t n = ::write(g_signal_pipe[1], &c, 1);
+    (void)n;
+  };
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
 
   ros::NodeHandle pnh("~");
   const QString cmd_vel = QString::fromStdString(pnh.param<std::string>("cmd_vel_topic", "cmd_vel"));
@@ -100,6 +122,18 @@ int main(int argc, char** argv)
   QObject::connect(&ros_thread, &QThread::finished, link, &QObject::deleteLater);
   ros_thread.start();
   g::connectWindow(&window, link);
+  QSocketNotifier signal_notifier(g_signal_pipe[0], QSocketNotifier::Read);
+  QObject::connect(&signal_notifier, &QSocketNotifier::activated, &window,
+                   [&window]
+                   {
+                     char buf[16];
+                     while (::read(g_signal_pipe[0], buf, sizeof buf) > 0)
+                     {
+                     }
+                     std::fprintf(stderr, "teleop_gui: signal received, closing the window\n");
+                     window.close();
+                     QApplication::quit();
+                   });
   window.show();
   if (!screenshot.isEmpty())
     QTimer::singleShot(static_cast<int>(after * 1000), &window,

@@ -16,8 +16,17 @@
 #include <QTest>
 #include <QThread>
 
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
 #include <cstdlib>
+#include <cstring>
+#include <fstream>
 #include <mutex>
+#include <sstream>
 #include <vector>
 
 #include <geometry_msgs/Twist.h>
@@ -25,6 +34,8 @@
 
 #include "main_window.h"
 #include "ros_link.h"
+
+extern char** environ;
 
 using namespace servosila_engineer::gui;
 
@@ -70,6 +81,23 @@ protected:
     // The GUI's publisher and this subscriber find each other through the master.
     ASSERT_TRUE(waitQt([&] { return sub_.getNumPublishers() > 0; }, 10.0));
   }
+
+public:
+  /// Polls cond on the wall clock (no Qt events).
+  template <typename F>
+  static bool waitFor(F cond, double seconds)
+  {
+    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
+    while (ros::WallTime::now() < end)
+    {
+      if (cond())
+        return true;
+      ros::WallDuration(0.01).sleep();
+    }
+    return cond();
+  }
+
+protected:
   template <typename F>
   static bool waitQt(F cond, double seconds)
   {
@@ -264,6 +292,74 @@ TEST_F(TeleopGuiRos, ArmPanelMovesTheMocksShoulderAndTheHeadlight)
   QTest::keyClick(window_, Qt::Key_L);
   EXPECT_TRUE(waitQt([&] { return window_->headlightButton()->text().contains("off"); }, 10.0))
       << window_->headlightButton()->text().toStdString();
+}
+
+// The teleop_gui executable itself, stopped by SIGTERM as roslaunch stops it: the
+// window closes as by its close button (its settings saved, the geometry among them,
+// which nothing but the close saves) and a last zero goes out on cmd_vel.
+TEST(TeleopGuiProcess, SigtermSavesTheSettingsAndSendsTheLastZero)
+{
+  const char* tmp = std::getenv("TMPDIR");
+  const std::string config = std::string(tmp ? tmp : "/tmp") + "/servosila_gui_sigterm_config";
+  const std::string file = config + "/servosila_engineer/teleop_gui.conf";
+  std::remove(file.c_str());
+  std::mutex m;
+  std::vector<double> linear;
+  ros::NodeHandle nh;
+  ros::Subscriber sub = nh.subscribe<geometry_msgs::Twist>("/gui_sigterm/cmd_vel", 10,
+                                                           [&](const geometry_msgs::Twist::ConstPtr& t)
+                                                           {
+                                                             std::lock_guard<std::mutex> l(m);
+                                                             linear.push_back(t->linear.x);
+                                                           });
+  // Its own environment: a config directory of its own, Qt offscreen.
+  std::vector<std::string> env{"XDG_CONFIG_HOME=" + config, "QT_QPA_PLATFORM=offscreen"};
+  for (char** e = environ; *e; ++e)
+    if (std::strncmp(*e, "XDG_CONFIG_HOME=", 16) != 0 && std::strncmp(*e, "QT_QPA_PLATFORM=", 16) != 0)
+      env.push_back(*e);
+  std::vector<char*> envp;
+  for (auto& e : env)
+    envp.push_back(&e[0]);
+  envp.push_back(nullptr);
+  std::vector<std::string> args{SERVOSILA_GUI_EXE, "__name:=gui_sigterm", "_cmd_vel_topic:=/gui_sigterm/cmd_vel",
+                                "_gamepad:=false"};
+  std::vector<char*> argv;
+  for (auto& a : args)
+    argv.push_back(&a[0]);
+  argv.push_back(nullptr);
+  pid_t pid = -1;
+  ASSERT_EQ(posix_spawn(&pid, SERVOSILA_GUI_EXE, nullptr, nullptr, argv.data(), envp.data()), 0);
+  const bool connected = TeleopGuiRos::waitFor([&] { return sub.getNumPublishers() > 0; }, 30.0);
+  ros::WallDuration(1.0).sleep();  // the window shown and its event loop running
+  kill(pid, SIGTERM);
+  int status = 0;
+  bool exited = false;
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(20.0);
+  while (!exited && ros::WallTime::now() < end)
+  {
+    exited = waitpid(pid, &status, WNOHANG) == pid;
+    ros::WallDuration(0.02).sleep();
+  }
+  if (!exited)
+  {
+    kill(pid, SIGKILL);
+    waitpid(pid, &status, 0);
+  }
+  ASSERT_TRUE(connected) << "the GUI never advertised /gui_sigterm/cmd_vel";
+  ASSERT_TRUE(exited) << "the GUI did not exit within 20 s of SIGTERM";
+  EXPECT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "status " << status;
+  std::ifstream f(file);
+  std::stringstream text;
+  text << f.rdbuf();
+  EXPECT_NE(text.str().find("geometry"), std::string::npos) << file << ":\n" << text.str();
+  EXPECT_TRUE(TeleopGuiRos::waitFor(
+      [&]
+      {
+        std::lock_guard<std::mutex> l(m);
+        return !linear.empty() && linear.back() == 0.0;
+      },
+      5.0))
+      << "no last zero on cmd_vel";
 }
 
 int main(int argc, char** argv)

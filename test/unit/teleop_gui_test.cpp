@@ -68,6 +68,29 @@ struct Recorder
   }
 };
 
+// A key's release, and the time the window waits before it counts (a press within
+// it would make the pair an auto-repeat).
+template <typename W>
+void releaseKey(W* w, Qt::Key key)
+{
+  QTest::keyRelease(w, key);
+  QTest::qWait(80);
+}
+
+template <typename Pred>
+bool waitQt(Pred p, double seconds)
+{
+  QElapsedTimer t;
+  t.start();
+  while (t.nsecsElapsed() < static_cast<qint64>(seconds * 1e9))
+  {
+    if (p())
+      return true;
+    QTest::qWait(20);
+  }
+  return p();
+}
+
 class TeleopGui : public ::testing::Test
 {
 protected:
@@ -106,7 +129,7 @@ TEST_F(TeleopGui, HeldKeyDrivesAt10HzAndReleaseStops)
     EXPECT_LT(rec->sent[i].t - rec->sent[i - 1].t, 0.5);
     EXPECT_DOUBLE_EQ(rec->sent[i].linear, 0.4);
   }
-  QTest::keyRelease(window.get(), Qt::Key_W);
+  releaseKey(window.get(), Qt::Key_W);
   ASSERT_EQ(rec->sent.size(), n + 1);
   EXPECT_DOUBLE_EQ(rec->sent.back().linear, 0.0);
   EXPECT_DOUBLE_EQ(rec->sent.back().angular, 0.0);
@@ -118,7 +141,7 @@ TEST_F(TeleopGui, HeldKeyDrivesAt10HzAndReleaseStops)
   EXPECT_DOUBLE_EQ(rec->sent.back().angular, 1.0);
   QTest::keyPress(window.get(), Qt::Key_D);
   EXPECT_DOUBLE_EQ(rec->sent.back().angular, 0.0) << "left and right cancel";
-  QTest::keyRelease(window.get(), Qt::Key_Left);
+  releaseKey(window.get(), Qt::Key_Left);
   EXPECT_DOUBLE_EQ(rec->sent.back().angular, -1.0);
   QTest::keyPress(window.get(), Qt::Key_Space);
   EXPECT_DOUBLE_EQ(rec->sent.back().angular, 0.0) << "Space stops";
@@ -167,8 +190,8 @@ TEST_F(TeleopGui, EmergencyStopLatchesUntilAClickRearms)
   QTest::mouseRelease(js, Qt::LeftButton, Qt::NoModifier, QPoint(js->width() / 2, 5));
   QTest::qWait(400);
   EXPECT_EQ(rec->sent.size(), before + 1);
-  QTest::keyRelease(window.get(), Qt::Key_W);
-  QTest::keyRelease(window.get(), Qt::Key_A);
+  releaseKey(window.get(), Qt::Key_W);
+  releaseKey(window.get(), Qt::Key_A);
   QTest::mouseClick(window->estopButton(), Qt::LeftButton);  // re-arm
   EXPECT_FALSE(window->estopButton()->text().contains("LATCHED"));
   QTest::qWait(300);
@@ -233,7 +256,7 @@ TEST_F(TeleopGui, CameraViewShowsEveryEncodingRightAndSaysNoVideo)
     std::size_t step = 0;
     const std::vector<std::uint8_t> f = solidFrame(enc, 200, 120, 40, &step);
     QString error;
-    const QImage img = imageFromFrame(f.data(), f.size(), kW, kH, step, enc, &error);
+    const QImage img = imageFromFrame(f.data(), f.size(), kW, kH, step, enc, false, &error);
     ASSERT_TRUE(error.isEmpty()) << enc << ": " << error.toStdString();
     const QColor c = img.pixelColor(3, 3);  // inside: demosaicing is not defined at the edge
     if (enc == "mono8")
@@ -248,8 +271,17 @@ TEST_F(TeleopGui, CameraViewShowsEveryEncodingRightAndSaysNoVideo)
   }
   QString error;
   const std::uint8_t junk[8] = {};
-  EXPECT_TRUE(imageFromFrame(junk, 8, 4, 2, 4, "32FC1", &error).isNull());
+  EXPECT_TRUE(imageFromFrame(junk, 8, 4, 2, 4, "32FC1", false, &error).isNull());
   EXPECT_TRUE(error.contains("32FC1")) << error.toStdString();
+
+  // mono16 in either byte order (is_bigendian): the sample 0x9A10 shows its high byte,
+  // 0x9A, whichever order it came in. Our driver's Y16 is little-endian.
+  const std::uint8_t le[4] = {0x10, 0x9A, 0x10, 0x9A}, be[4] = {0x9A, 0x10, 0x9A, 0x10};
+  const QImage from_le = imageFromFrame(le, 4, 2, 1, 4, "mono16", false, &error);
+  ASSERT_FALSE(from_le.isNull()) << error.toStdString();
+  EXPECT_EQ(from_le.pixelColor(0, 0), QColor(0x9A, 0x9A, 0x9A)) << "little-endian mono16";
+  const QImage from_be = imageFromFrame(be, 4, 2, 1, 4, "mono16", true, &error);
+  EXPECT_EQ(from_be.pixelColor(1, 0), QColor(0x9A, 0x9A, 0x9A)) << "big-endian mono16";
 
   // A view shows a frame with its rate and latency, and "no video" 2 s after the last.
   QImage red(64, 48, QImage::Format_RGB888);
@@ -312,6 +344,18 @@ TEST_F(TeleopGui, MotorTableAndLinkIndicator)
   EXPECT_TRUE(window->linkLabel()->text().startsWith("link: UP"));
   window->showLink(false, "link down: no telemetry for 1.2 s");
   EXPECT_TRUE(window->linkLabel()->text().startsWith("link: DOWN"));
+  // The bridge keeps reporting DOWN for more than 3 s: its reason stays on the label
+  // (it used to alternate with "no diagnostics", as if the bridge had gone quiet).
+  for (int i = 0; i < 9; ++i)
+  {
+    window->showLink(false, "link down: no telemetry for 2 s");
+    QTest::qWait(450);
+    EXPECT_TRUE(window->linkLabel()->text().contains("no telemetry"))
+        << i << ": " << window->linkLabel()->text().toStdString();
+  }
+  // Silence from the bridge for 3 s: that is said.
+  EXPECT_TRUE(waitQt([&] { return window->linkLabel()->text().contains("no diagnostics"); }, 6.0))
+      << window->linkLabel()->text().toStdString();
 }
 
 TEST_F(TeleopGui, ArmPanelHoldsKeysBarsAndHeadlight)
@@ -339,15 +383,15 @@ TEST_F(TeleopGui, ArmPanelHoldsKeysBarsAndHeadlight)
   // Keys: Q turns the waist left (+), E right; J lowers the flippers; O opens.
   QTest::keyPress(window.get(), Qt::Key_Q);
   EXPECT_DOUBLE_EQ(joints.back()[0], speed);
-  QTest::keyRelease(window.get(), Qt::Key_Q);
+  releaseKey(window.get(), Qt::Key_Q);
   EXPECT_EQ(joints.back()[0], 0.0);
   QTest::keyPress(window.get(), Qt::Key_J);
   EXPECT_DOUBLE_EQ(joints.back()[4], -speed);
-  QTest::keyRelease(window.get(), Qt::Key_J);
+  releaseKey(window.get(), Qt::Key_J);
   QTest::keyPress(window.get(), Qt::Key_O);
   ASSERT_FALSE(gripper.empty());
   EXPECT_EQ(gripper.back(), 1);
-  QTest::keyRelease(window.get(), Qt::Key_O);
+  releaseKey(window.get(), Qt::Key_O);
   EXPECT_EQ(gripper.back(), 0);
   EXPECT_TRUE(rec->sent.empty()) << "the arm keys never drive the tracks";
 
@@ -376,12 +420,47 @@ TEST_F(TeleopGui, ArmPanelHoldsKeysBarsAndHeadlight)
   QTest::keyPress(window.get(), Qt::Key_Escape);
   EXPECT_EQ(joints.back()[1], 0.0);
   const std::size_t n = joints.size();
-  QTest::keyRelease(window.get(), Qt::Key_R);
+  releaseKey(window.get(), Qt::Key_R);
   QTest::keyPress(window.get(), Qt::Key_T);
   QTest::qWait(300);
   EXPECT_EQ(joints.size(), n);
   EXPECT_FALSE(window->jointButton(tj::Joint::kWaist, 1)->isEnabled());
-  QTest::keyRelease(window.get(), Qt::Key_T);
+  releaseKey(window.get(), Qt::Key_T);
+}
+
+TEST_F(TeleopGui, AHeldKeyThroughXAutoRepeatUnderLoadNeverStops)
+{
+  // What X sends for a held key when Qt does not pair the auto-repeat (it happened
+  // under Xvfb in 2 of 7 runs): a real release and a real press, about 30 times a
+  // second. With both cores busy, W is held for 2 s this way: no zero may go out
+  // until the last release, and then one must.
+  std::atomic<bool> burn{true};
+  std::vector<std::thread> burners;
+  for (int i = 0; i < 2; ++i)
+    burners.emplace_back(
+        [&burn]
+        {
+          volatile double x = 0.0;
+          while (burn)
+            x = x + 1.0;
+        });
+  QTest::keyPress(window.get(), Qt::Key_W);
+  ASSERT_FALSE(rec->sent.empty());
+  QElapsedTimer held;
+  held.start();
+  while (held.elapsed() < 2000)
+  {
+    QTest::qWait(33);
+    QTest::keyRelease(window.get(), Qt::Key_W);
+    QTest::keyPress(window.get(), Qt::Key_W);
+  }
+  burn = false;
+  for (auto& t : burners)
+    t.join();
+  for (const auto& s : rec->sent)
+    EXPECT_DOUBLE_EQ(s.linear, 0.5) << "a stop at " << s.t << " while W was held";
+  QTest::keyRelease(window.get(), Qt::Key_W);
+  EXPECT_TRUE(waitQt([&] { return rec->sent.back().linear == 0.0; }, 2.0)) << "the real release did not stop";
 }
 
 TEST_F(TeleopGui, SettingsPersist)
@@ -394,19 +473,6 @@ TEST_F(TeleopGui, SettingsPersist)
 
 namespace
 {
-template <typename Pred>
-bool waitQt(Pred p, double seconds)
-{
-  QElapsedTimer t;
-  t.start();
-  while (t.nsecsElapsed() < static_cast<qint64>(seconds * 1e9))
-  {
-    if (p())
-      return true;
-    QTest::qWait(20);
-  }
-  return p();
-}
 
 using servosila_test::freePort;
 
@@ -522,7 +588,7 @@ TEST_F(TeleopGui, KeysAndClicksEnlargeAViewAndRestoreTheGrid)
 {
   const int grid_width = window->cameraView(1)->width();
   QTest::keyPress(window.get(), Qt::Key_2);
-  QTest::keyRelease(window.get(), Qt::Key_2);
+  releaseKey(window.get(), Qt::Key_2);
   QApplication::processEvents();
   EXPECT_EQ(window->enlargedView(), 1);
   for (int i = 0; i < kCameraViews; ++i)
@@ -530,7 +596,7 @@ TEST_F(TeleopGui, KeysAndClicksEnlargeAViewAndRestoreTheGrid)
   EXPECT_GT(window->cameraView(1)->width(), grid_width * 3 / 2) << "the view takes the whole grid";
   // The same key again: the grid.
   QTest::keyPress(window.get(), Qt::Key_2);
-  QTest::keyRelease(window.get(), Qt::Key_2);
+  releaseKey(window.get(), Qt::Key_2);
   QApplication::processEvents();
   EXPECT_EQ(window->enlargedView(), -1);
   for (int i = 0; i < kCameraViews; ++i)
@@ -736,7 +802,7 @@ TEST(TeleopGuiStartUp, KeysDriveWithoutAClick)
                                << (QApplication::focusWidget() ? QApplication::focusWidget()->metaObject()->className()
                                                                : "none");
     EXPECT_DOUBLE_EQ(sent.back(), 0.5);
-    QTest::keyRelease(w.windowHandle(), Qt::Key_W);
+    releaseKey(w.windowHandle(), Qt::Key_W);
     EXPECT_DOUBLE_EQ(sent.back(), 0.0);
     EXPECT_EQ(edit->text(), text) << "no W typed into the topic";
     QTest::keyClick(w.windowHandle(), Qt::Key_2);
@@ -756,7 +822,7 @@ TEST(TeleopGuiStartUp, KeysDriveWithoutAClick)
     EXPECT_EQ(w.imageTopic(0), "/sw2");
     QTest::keyPress(w.windowHandle(), Qt::Key_W);
     EXPECT_EQ(sent.size(), n + 1);
-    QTest::keyRelease(w.windowHandle(), Qt::Key_W);
+    releaseKey(w.windowHandle(), Qt::Key_W);
     w.close();
   }
 }

@@ -13,9 +13,11 @@ namespace servosila_engineer
 namespace gui
 {
 /// "" on success, else why the frame cannot be shown (an unknown encoding, or a
-/// size that does not fit it).
+/// size that does not fit it). big_endian: sensor_msgs/Image's is_bigendian, the
+/// byte order of mono16's samples (our camera driver's Y16 is little-endian); the
+/// high byte of each sample is shown.
 std::string frameToRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
-                       const std::string& encoding, std::vector<std::uint8_t>* rgb);
+                       const std::string& encoding, bool big_endian, std::vector<std::uint8_t>* rgb);
 
 }  // namespace gui
 }  // namespace servosila_engineer

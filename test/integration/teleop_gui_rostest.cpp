@@ -34,6 +34,8 @@
 
 #include "main_window.h"
 #include "ros_link.h"
+#include "servosila_test/wait_for.h"
+#include "servosila_test/wait_qt.h"
 
 extern char** environ;
 
@@ -82,33 +84,10 @@ protected:
     ASSERT_TRUE(waitQt([&] { return sub_.getNumPublishers() > 0; }, 10.0));
   }
 
-public:
-  /// Polls cond on the wall clock (no Qt events).
-  template <typename F>
-  static bool waitFor(F cond, double seconds)
-  {
-    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
-    while (ros::WallTime::now() < end)
-    {
-      if (cond())
-        return true;
-      ros::WallDuration(0.01).sleep();
-    }
-    return cond();
-  }
-
-protected:
   template <typename F>
   static bool waitQt(F cond, double seconds)
   {
-    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
-    while (ros::WallTime::now() < end)
-    {
-      if (cond())
-        return true;
-      QTest::qWait(10);
-    }
-    return cond();
+    return servosila_test::waitQt(cond, seconds);
   }
   // What arrived, with a Twist seen twice within 10 ms counted once. The GUI's
   // publisher and this subscriber share a process, and under load roscpp can connect
@@ -329,7 +308,7 @@ TEST(TeleopGuiProcess, SigtermSavesTheSettingsAndSendsTheLastZero)
   argv.push_back(nullptr);
   pid_t pid = -1;
   ASSERT_EQ(posix_spawn(&pid, SERVOSILA_GUI_EXE, nullptr, nullptr, argv.data(), envp.data()), 0);
-  const bool connected = TeleopGuiRos::waitFor([&] { return sub.getNumPublishers() > 0; }, 30.0);
+  const bool connected = servosila_test::waitFor([&] { return sub.getNumPublishers() > 0; }, 30.0);
   ros::WallDuration(1.0).sleep();  // the window shown and its event loop running
   kill(pid, SIGTERM);
   int status = 0;
@@ -352,7 +331,7 @@ TEST(TeleopGuiProcess, SigtermSavesTheSettingsAndSendsTheLastZero)
   std::stringstream text;
   text << f.rdbuf();
   EXPECT_NE(text.str().find("geometry"), std::string::npos) << file << ":\n" << text.str();
-  EXPECT_TRUE(TeleopGuiRos::waitFor(
+  EXPECT_TRUE(servosila_test::waitFor(
       [&]
       {
         std::lock_guard<std::mutex> l(m);

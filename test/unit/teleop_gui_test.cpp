@@ -37,6 +37,7 @@
 #include "servosila_engineer/stream/rtsp_streamer.h"
 #include "servosila_engineer/stream/stream_receiver.h"
 #include "servosila_test/free_port.h"
+#include "servosila_test/wait_qt.h"
 
 using namespace servosila_engineer::gui;
 
@@ -77,19 +78,7 @@ void releaseKey(W* w, Qt::Key key)
   QTest::qWait(80);
 }
 
-template <typename Pred>
-bool waitQt(Pred p, double seconds)
-{
-  QElapsedTimer t;
-  t.start();
-  while (t.nsecsElapsed() < static_cast<qint64>(seconds * 1e9))
-  {
-    if (p())
-      return true;
-    QTest::qWait(20);
-  }
-  return p();
-}
+using servosila_test::waitQt;
 
 class TeleopGui : public ::testing::Test
 {

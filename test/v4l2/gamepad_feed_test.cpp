@@ -13,25 +13,14 @@
 
 #include "gamepad_feed.h"
 #include "servosila_test/uinput_pad.h"
+#include "servosila_test/wait_qt.h"
 
 using servosila_engineer::gui::GamepadFeed;
 using servosila_test::UinputPad;
 
 namespace
 {
-template <typename Pred>
-bool waitQt(Pred p, double seconds)
-{
-  QElapsedTimer t;
-  t.start();
-  while (t.nsecsElapsed() < static_cast<qint64>(seconds * 1e9))
-  {
-    if (p())
-      return true;
-    QTest::qWait(10);
-  }
-  return p();
-}
+using servosila_test::waitQt;
 }  // namespace
 
 TEST(GamepadFeed, DrivesWithTheDeadmanAndStopsOnUnplug)

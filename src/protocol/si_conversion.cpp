@@ -86,21 +86,23 @@ DriveUnits driveUnitsOf(const ControlPacket& packet, const DriveMapping& mapping
 std::string validate(const SpeedScaling& s)
 {
   std::ostringstream e;
-  if (!(std::isfinite(s.linear_scale) && s.linear_scale > 0.0))
+  // The upper bounds keep a typo from turning every command into full speed (a floor
+  // of 100 m/s raises each one to saturation).
+  if (!(std::isfinite(s.linear_scale) && s.linear_scale > 0.0 && s.linear_scale <= 1e9))
   {
-    e << "linear_scale = " << s.linear_scale << ": must be a finite number > 0 (API units per m/s)";
+    e << "linear_scale = " << s.linear_scale << ": must be a number in (0, 1e9] (API units per m/s)";
   }
-  else if (!(std::isfinite(s.angular_scale) && s.angular_scale > 0.0))
+  else if (!(std::isfinite(s.angular_scale) && s.angular_scale > 0.0 && s.angular_scale <= 1e9))
   {
-    e << "angular_scale = " << s.angular_scale << ": must be a finite number > 0 (API units per rad/s)";
+    e << "angular_scale = " << s.angular_scale << ": must be a number in (0, 1e9] (API units per rad/s)";
   }
-  else if (!(std::isfinite(s.min_linear) && s.min_linear >= 0.0))
+  else if (!(std::isfinite(s.min_linear) && s.min_linear >= 0.0 && s.min_linear <= 10.0))
   {
-    e << "min_linear = " << s.min_linear << ": must be a finite number >= 0 (m/s; 0 disables the floor)";
+    e << "min_linear = " << s.min_linear << ": must be a number in [0, 10] (m/s; 0 disables the floor)";
   }
-  else if (!(std::isfinite(s.min_angular) && s.min_angular >= 0.0))
+  else if (!(std::isfinite(s.min_angular) && s.min_angular >= 0.0 && s.min_angular <= 10.0))
   {
-    e << "min_angular = " << s.min_angular << ": must be a finite number >= 0 (rad/s; 0 disables the floor)";
+    e << "min_angular = " << s.min_angular << ": must be a number in [0, 10] (rad/s; 0 disables the floor)";
   }
   return e.str();
 }

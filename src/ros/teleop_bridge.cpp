@@ -35,6 +35,16 @@ void requireRange(const ros::NodeHandle& pnh, const std::string& name, double v,
   }
 }
 
+// A core validate()'s verdict ("linear_scale = -1: must be ...") as a parameter
+// error naming ~linear_scale.
+void requireValid(const ros::NodeHandle& pnh, const std::string& error)
+{
+  if (error.empty())
+    return;
+  const std::size_t eq = error.find(" = ");
+  badParam(pnh, error.substr(0, eq), eq == std::string::npos ? error : error.substr(eq + 3));
+}
+
 }  // namespace
 
 TeleopBridge::TeleopBridge(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), private_nh_(private_nh) {}
@@ -79,18 +89,11 @@ TeleopBridgeParams TeleopBridge::readParams() const
   requireRange(p, "rate", r.rate, 0, 100, true, "Hz");
   requireRange(p, "cmd_timeout", r.drive.cmd_timeout, 0, 3600, true, "s");
   requireRange(p, "link_timeout", r.link_timeout, 0, 3600, true, "s");
-  requireRange(p, "linear_scale", s.linear_scale, 0, 1e9, true, "API units per m/s");
-  requireRange(p, "angular_scale", s.angular_scale, 0, 1e9, true, "API units per rad/s");
-  requireRange(p, "min_linear", s.min_linear, 0, 10, false, "m/s");
-  requireRange(p, "min_angular", s.min_angular, 0, 10, false, "rad/s");
-  requireRange(p, "axis_linear", m.axis_linear, 0, protocol::kNumAxes - 1, false, "");
-  requireRange(p, "axis_angular", m.axis_angular, 0, protocol::kNumAxes - 1, false, "");
+  // The scaling and the axes are checked by the core's own (tested) validate().
+  requireValid(p, protocol::validate(s));
+  requireValid(p, protocol::validate(m));
   requireRange(p, "control_frame_type", control_frame_type, 0, 255, false, "");
   requireRange(p, "telemetry_frame_type", r.telemetry_frame_type, 0, 255, false, "");
-  if (m.axis_linear == m.axis_angular)
-  {
-    badParam(p, "axis_angular", "must differ from ~axis_linear (both are " + std::to_string(m.axis_linear) + ")");
-  }
   if (r.robot_address.empty())
   {
     badParam(p, "robot_address", "must not be empty");

@@ -156,6 +156,12 @@ TEST(SiConversion, Validation)
   s = SpeedScaling{};
   s.min_linear = -1;
   EXPECT_NE(validate(s).find("min_linear"), std::string::npos);
+  s = SpeedScaling{};
+  s.min_angular = 11;  // a floor above any real speed would send every command at full speed
+  EXPECT_NE(validate(s).find("min_angular"), std::string::npos);
+  s = SpeedScaling{};
+  s.linear_scale = 2e9;
+  EXPECT_NE(validate(s).find("linear_scale"), std::string::npos);
   DriveMapping m;
   EXPECT_EQ(validate(m), "");
   m.axis_linear = 16;

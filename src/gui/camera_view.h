@@ -33,6 +33,7 @@ struct ViewFrame
   int frames = 1;                 ///< frames received since the last one delivered (this one included)
   std::int64_t bytes = 0;         ///< their bytes: compressed (RTSP) or messages (topics)
   QString encoding, error;
+  QString topic;  ///< the topic it came from ("" over RTSP): a frame of a topic the view left is not shown
 };
 
 /// What feeds a view.

@@ -569,8 +569,11 @@ void MainWindow::closeEvent(QCloseEvent* event)
 
 void MainWindow::showTopicFrame(int view, const ViewFrame& frame)
 {
-  if (view < 0 || view >= kCameraViews || sources_[view].kind != CameraSource::Kind::kTopic)
-    return;  // a frame of a topic this view has left
+  // A frame of a topic this view has left (converted before the switch reached the
+  // ROS side, and queued behind it) is not shown.
+  if (view < 0 || view >= kCameraViews || sources_[view].kind != CameraSource::Kind::kTopic ||
+      frame.topic != imageTopic(view))
+    return;
   views_[view]->showFrame(frame);
 }
 

@@ -115,17 +115,29 @@ void RosLink::subscribeImage(int view, const QString& topic)
   std::lock_guard<std::mutex> l(mutex_);
   View& v = views_[view];
   v.sub.shutdown();
+  const std::uint64_t generation = ++v.generation;
+  v.topic = topic.trimmed();
   v.pending = false;
   v.frames = 0;
   v.bytes = 0;
-  if (!topic.trimmed().isEmpty())
-    v.sub = nh_.subscribe<sensor_msgs::Image>(topic.trimmed().toStdString(), 1,
-                                              [this, view](const sensor_msgs::ImageConstPtr& m) { onImage(view, m); });
+  if (!v.topic.isEmpty())
+    v.sub = nh_.subscribe<sensor_msgs::Image>(v.topic.toStdString(), 1,
+                                              [this, view, generation](const sensor_msgs::ImageConstPtr& m)
+                                              { onImage(view, generation, m); });
 }
 
-void RosLink::onImage(int view, const sensor_msgs::ImageConstPtr& msg)
+void RosLink::onImage(int view, std::uint64_t generation, const sensor_msgs::ImageConstPtr& msg)
 {
   View& v = views_[view];
+  QString topic;
+  {
+    // A callback of the subscription just replaced (already running when it was
+    // shut down) is dropped here.
+    std::lock_guard<std::mutex> l(mutex_);
+    if (generation != v.generation)
+      return;
+    topic = v.topic;
+  }
   ++v.frames;
   v.bytes += static_cast<std::int64_t>(ros::serialization::serializationLength(*msg));
   if (v.pending.exchange(true))
@@ -140,6 +152,7 @@ void RosLink::onImage(int view, const sensor_msgs::ImageConstPtr& msg)
   f.frames = v.frames.exchange(0);
   f.bytes = v.bytes.exchange(0);
   f.encoding = QString::fromStdString(msg->encoding);
+  f.topic = topic;
   emit frameReady(view, f);
 }
 

@@ -71,7 +71,8 @@ signals:
   void jointsReady(const QVector<double>& rad);
 
 private:
-  void onImage(int view, const sensor_msgs::ImageConstPtr& msg);
+  /// generation: the subscription's (a callback of an older one is dropped).
+  void onImage(int view, std::uint64_t generation, const sensor_msgs::ImageConstPtr& msg);
   void onTelemetry(const servosila_engineer::Telemetry::ConstPtr& msg);
   void onJointStates(const sensor_msgs::JointState::ConstPtr& msg);
   void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg);
@@ -83,8 +84,10 @@ private:
     std::atomic<bool> pending{false};
     std::atomic<int> frames{0};
     std::atomic<std::int64_t> bytes{0};  // since the last frame sent
+    std::uint64_t generation = 0;        // of the subscription, under mutex_
+    QString topic;                       // under mutex_
   };
-  std::mutex mutex_;  // the image subscribers
+  std::mutex mutex_;  // the image subscribers, their generations and topics
   ros::NodeHandle nh_;
   ros::Publisher cmd_pub_, e_stop_pub_, joints_pub_, gripper_pub_, headlight_pub_;
   ros::Subscriber telemetry_sub_, diag_sub_, e_stop_state_sub_, joint_states_sub_, headlight_state_sub_;

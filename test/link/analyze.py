@@ -70,7 +70,9 @@ CAMERAS = ['front_zoom', 'stereo/left', 'stereo/right', 'rear']  # link_probe's 
 
 
 def limits():
-    name = os.environ.get('LINK_TEST_LIMITS') or ('guest' if os.environ.get('SERVOSILA_IN_GUEST') == '1' else 'strict')
+    strict = os.environ.get('SERVOSILA_STRICT_LIMITS') == '1'
+    name = os.environ.get('LINK_TEST_LIMITS') or (
+        'guest' if os.environ.get('SERVOSILA_IN_GUEST') == '1' and not strict else 'strict')
     return name, LIMITS[name]
 
 

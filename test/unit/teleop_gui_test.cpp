@@ -284,6 +284,7 @@ TEST_F(TeleopGui, CameraViewShowsEveryEncodingRightAndSaysNoVideo)
     f.converted_ns = steadyNs();
     f.bytes = 64 * 48 * 3;
     f.encoding = "rgb8";
+    f.topic = window->imageTopic(0);
     window->showTopicFrame(0, f);
     QTest::qWait(100);
   }
@@ -298,16 +299,32 @@ TEST_F(TeleopGui, CameraViewShowsEveryEncodingRightAndSaysNoVideo)
   EXPECT_GT(view->kbps(), 0.0) << "bytes of the messages";
   EXPECT_TRUE(view->infoLabel()->text().contains("fps")) << view->infoLabel()->text().toStdString();
   EXPECT_TRUE(view->infoLabel()->text().contains("kbit/s")) << view->infoLabel()->text().toStdString();
-  QTest::qWait(2300);
-  EXPECT_EQ(view->pictureLabel()->text(), "no video");
+  EXPECT_TRUE(waitQt([&] { return view->pictureLabel()->text() == "no video"; }, 5.0));
   EXPECT_EQ(view->statusText(), "no video");
   EXPECT_TRUE(view->pictureLabel()->pixmap(Qt::ReturnByValue).isNull());
   // Frames that cannot be shown say why.
   ViewFrame bad;
   bad.error = "32FC1: unsupported";
+  bad.topic = window->imageTopic(1);
   window->showTopicFrame(1, bad);
   EXPECT_TRUE(window->cameraView(1)->statusText().contains("32FC1"))
       << window->cameraView(1)->statusText().toStdString();
+
+  // A frame of the topic a view just left (converted before the switch reached the ROS
+  // side, queued behind it) is not shown; one of the new topic is.
+  CameraSource src = window->cameraSource(2);
+  const QString old_topic = src.topic;
+  src.topic = "/new/image_raw";
+  window->setCameraSource(2, src);
+  ViewFrame stale;
+  stale.image = red;
+  stale.topic = old_topic;
+  window->showTopicFrame(2, stale);
+  EXPECT_TRUE(window->cameraView(2)->pictureLabel()->pixmap(Qt::ReturnByValue).isNull())
+      << "a frame of " << old_topic.toStdString() << " shown after the switch";
+  stale.topic = "/new/image_raw";
+  window->showTopicFrame(2, stale);
+  EXPECT_FALSE(window->cameraView(2)->pictureLabel()->pixmap(Qt::ReturnByValue).isNull());
 }
 
 TEST_F(TeleopGui, MotorTableAndLinkIndicator)

@@ -103,6 +103,9 @@ GripperPose groundTruthGrasp(const SceneObject& o)
   const double radius = cylinder ? kCylinderRadius : kGlassScale;
   g.x = o.x - (radius * 0.4 + 0.04) * s;
   g.y = kTableTop + height / 2.0;
+  // The cylinder's "+ 0.0041 / 2.0" is the thesis's own, in Appendix A's cylinder
+  // branch ("zgr=zTr- (xsc*0.4+0.04) *cos (yawobj*3.14/180)+0.0041/2.0;", the source
+  // document in ../shared/seeds/); the thesis does not say why. The glass has none.
   g.z = o.z - (radius * 0.4 + 0.04) * c + (cylinder ? 0.0041 / 2.0 : 0.0);
   g.roll = -90.0;
   return g;

@@ -59,6 +59,7 @@ void RosLink::publishVelocity(double linear, double angular)
   t.linear.x = linear;
   t.angular.z = angular;
   cmd_pub_.publish(t);
+  ++velocity_published_;
 }
 
 void RosLink::publishEStop(bool engage)

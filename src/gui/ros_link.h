@@ -46,6 +46,8 @@ class RosLink : public QObject
   Q_OBJECT
 public:
   RosLink(const QString& cmd_vel_topic, const QString& telemetry_topic, QObject* parent = nullptr);
+  /// Twists published on cmd_vel so far (any thread).
+  std::uint64_t velocityPublished() const { return velocity_published_; }
 
 public slots:
   void start();  // advertise and subscribe (in the link's thread)
@@ -94,6 +96,7 @@ private:
   std::mutex joints_mutex_;
   std::map<std::string, double> joint_rad_;  // the bridge's joint_states, by name
   std::array<View, kCameraViews> views_;
+  std::atomic<std::uint64_t> velocity_published_{0};
 };
 
 /// Connects a window and a link (already in its thread) both ways, queued: commands

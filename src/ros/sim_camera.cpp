@@ -93,118 +93,7 @@ void SimCamera::start()
   std::promise<std::string> ready;
   std::future<std::string> started = ready.get_future();
   running_ = true;
-  thread_ = std::thread(
-      [this, &ready]
-      {
-        grasp::SceneRenderer renderer(params_.width, params_.height);
-        if (!renderer.ok())
-        {
-          ready.set_value("cannot render: " + renderer.error());
-          return;
-        }
-        camera::V4L2Output output;
-        if (!params_.output_device.empty())
-        {
-          const std::string e =
-              output.open(params_.output_device, static_cast<std::uint32_t>(params_.width),
-                          static_cast<std::uint32_t>(params_.height), V4L2_PIX_FMT_YUYV, params_.rate);
-          if (!e.empty())
-          {
-            ready.set_value("~output_device: " + e);
-            return;
-          }
-        }
-        ROS_INFO("sim_camera: %s, %dx%d at %.1f Hz%s; %s", renderer.context()->describe().c_str(), params_.width,
-                 params_.height, params_.rate,
-                 params_.output_device.empty() ? "" : (", feeding " + params_.output_device + " (YUYV)").c_str(),
-                 describe(params_.object).c_str());
-        ready.set_value("");
-        std::vector<std::uint8_t> yuyv;
-        using Clock = std::chrono::steady_clock;
-        const auto period =
-            std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / params_.rate));
-        auto next = Clock::now();
-        while (running_)
-        {
-          next += period;
-          const auto now = Clock::now();
-          if (next < now - period)
-            next = now;  // fell behind: do not try to catch up
-          std::this_thread::sleep_until(next);
-          const bool images = image_pub_.getNumSubscribers() > 0, truth = truth_pub_.getNumSubscribers() > 0;
-          if (!images && !truth && !output.isOpen())
-            continue;  // nobody looks: no rendering
-          grasp::SceneObject object;
-          {
-            std::lock_guard<std::mutex> l(mutex_);
-            object = scene_;
-          }
-          const grasp::GripperPose pose = grasp::groundTruthGrasp(object);
-          const auto t0 = Clock::now();
-          grasp::RgbaFrame f;
-          std::string e = renderer.renderRgba(object, params_.gripper ? &pose : nullptr, &f);
-          const ros::Time stamp = ros::Time::now();
-          const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-          if (e.empty() && output.isOpen())
-          {
-            e = grasp::rgbToYuyv(f.data, f.width, f.height, f.stride, 4, &yuyv);
-            if (e.empty())
-              e = output.write(yuyv.data(), yuyv.size());
-          }
-          if (e.empty() && images)
-          {
-            sensor_msgs::ImagePtr img(new sensor_msgs::Image);
-            img->header.stamp = stamp;
-            img->header.frame_id = params_.frame_id;
-            img->width = static_cast<std::uint32_t>(f.width);
-            img->height = static_cast<std::uint32_t>(f.height);
-            img->encoding = sensor_msgs::image_encodings::RGB8;
-            img->step = img->width * 3;
-            img->data.resize(static_cast<std::size_t>(img->step) * img->height);
-            std::uint8_t* out = img->data.data();
-            for (int r = 0; r < f.height; ++r)
-            {
-              const std::uint8_t* in = f.data + static_cast<std::size_t>(r) * f.stride;
-              for (int c = 0; c < f.width; ++c, in += 4, out += 3)
-              {
-                out[0] = in[0];
-                out[1] = in[1];
-                out[2] = in[2];
-              }
-            }
-            // An orthographic camera: no pinhole model, so K and P stay zero (the
-            // scene's projection is in README, "sim_camera").
-            sensor_msgs::CameraInfoPtr info(new sensor_msgs::CameraInfo);
-            info->header = img->header;
-            info->width = img->width;
-            info->height = img->height;
-            image_pub_.publish(img, info);
-          }
-          if (e.empty() && (truth || output.isOpen()))
-          {
-            geometry_msgs::PoseStamped p;
-            p.header.stamp = stamp;
-            p.header.frame_id = params_.world_frame;
-            p.pose.position.x = pose.x;
-            p.pose.position.y = pose.y;
-            p.pose.position.z = pose.z;
-            p.pose.orientation = gripperOrientation(pose.roll, pose.yaw, pose.pitch);
-            truth_pub_.publish(p);
-          }
-          std::lock_guard<std::mutex> l(mutex_);
-          if (!e.empty())
-          {
-            if (e != last_error_)
-              ROS_ERROR("sim_camera: %s", e.c_str());
-            last_error_ = e;
-            continue;
-          }
-          last_error_.clear();
-          ++frames_;
-          output_frames_ += output.isOpen() ? 1 : 0;
-          render_ms_ = ms;
-        }
-      });
+  thread_ = std::thread([this, &ready] { renderLoop(&ready); });
   const std::string e = started.get();
   if (!e.empty())
   {
@@ -214,6 +103,120 @@ void SimCamera::start()
   }
   scene_srv_ = pnh_.advertiseService("set_scene", &SimCamera::setScene, this);
   diag_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });
+}
+
+void SimCamera::renderLoop(std::promise<std::string>* ready_promise)
+{
+  std::promise<std::string>& ready = *ready_promise;
+  grasp::SceneRenderer renderer(params_.width, params_.height);
+  if (!renderer.ok())
+  {
+    ready.set_value("cannot render: " + renderer.error());
+    return;
+  }
+  camera::V4L2Output output;
+  if (!params_.output_device.empty())
+  {
+    const std::string e = output.open(params_.output_device, static_cast<std::uint32_t>(params_.width),
+                                      static_cast<std::uint32_t>(params_.height), V4L2_PIX_FMT_YUYV, params_.rate);
+    if (!e.empty())
+    {
+      ready.set_value("~output_device: " + e);
+      return;
+    }
+  }
+  ROS_INFO("sim_camera: %s, %dx%d at %.1f Hz%s; %s", renderer.context()->describe().c_str(), params_.width,
+           params_.height, params_.rate,
+           params_.output_device.empty() ? "" : (", feeding " + params_.output_device + " (YUYV)").c_str(),
+           describe(params_.object).c_str());
+  ready.set_value("");
+  std::vector<std::uint8_t> yuyv;
+  using Clock = std::chrono::steady_clock;
+  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / params_.rate));
+  auto next = Clock::now();
+  while (running_)
+  {
+    next += period;
+    const auto now = Clock::now();
+    if (next < now - period)
+      next = now;  // fell behind: do not try to catch up
+    std::this_thread::sleep_until(next);
+    const bool images = image_pub_.getNumSubscribers() > 0, truth = truth_pub_.getNumSubscribers() > 0;
+    if (!images && !truth && !output.isOpen())
+      continue;  // nobody looks: no rendering
+    grasp::SceneObject object;
+    {
+      std::lock_guard<std::mutex> l(mutex_);
+      object = scene_;
+    }
+    const grasp::GripperPose pose = grasp::groundTruthGrasp(object);
+    const auto t0 = Clock::now();
+    grasp::RgbaFrame f;
+    std::string e = renderer.renderRgba(object, params_.gripper ? &pose : nullptr, &f);
+    const ros::Time stamp = ros::Time::now();
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    if (e.empty() && output.isOpen())
+    {
+      e = grasp::rgbToYuyv(f.data, f.width, f.height, f.stride, 4, &yuyv);
+      if (e.empty())
+        e = output.write(yuyv.data(), yuyv.size());
+    }
+    if (e.empty() && images)
+      publishImage(f, stamp);
+    if (e.empty() && (truth || output.isOpen()))
+    {
+      geometry_msgs::PoseStamped p;
+      p.header.stamp = stamp;
+      p.header.frame_id = params_.world_frame;
+      p.pose.position.x = pose.x;
+      p.pose.position.y = pose.y;
+      p.pose.position.z = pose.z;
+      p.pose.orientation = gripperOrientation(pose.roll, pose.yaw, pose.pitch);
+      truth_pub_.publish(p);
+    }
+    std::lock_guard<std::mutex> l(mutex_);
+    if (!e.empty())
+    {
+      if (e != last_error_)
+        ROS_ERROR("sim_camera: %s", e.c_str());
+      last_error_ = e;
+      continue;
+    }
+    last_error_.clear();
+    ++frames_;
+    output_frames_ += output.isOpen() ? 1 : 0;
+    render_ms_ = ms;
+  }
+}
+
+void SimCamera::publishImage(const grasp::RgbaFrame& f, const ros::Time& stamp)
+{
+  sensor_msgs::ImagePtr img(new sensor_msgs::Image);
+  img->header.stamp = stamp;
+  img->header.frame_id = params_.frame_id;
+  img->width = static_cast<std::uint32_t>(f.width);
+  img->height = static_cast<std::uint32_t>(f.height);
+  img->encoding = sensor_msgs::image_encodings::RGB8;
+  img->step = img->width * 3;
+  img->data.resize(static_cast<std::size_t>(img->step) * img->height);
+  std::uint8_t* out = img->data.data();
+  for (int r = 0; r < f.height; ++r)
+  {
+    const std::uint8_t* in = f.data + static_cast<std::size_t>(r) * f.stride;
+    for (int c = 0; c < f.width; ++c, in += 4, out += 3)
+    {
+      out[0] = in[0];
+      out[1] = in[1];
+      out[2] = in[2];
+    }
+  }
+  // An orthographic camera: no pinhole model, so K and P stay zero (the scene's
+  // projection is in README, "sim_camera").
+  sensor_msgs::CameraInfoPtr info(new sensor_msgs::CameraInfo);
+  info->header = img->header;
+  info->width = img->width;
+  info->height = img->height;
+  image_pub_.publish(img, info);
 }
 
 void SimCamera::stop()

@@ -49,6 +49,13 @@ struct Received
   double linear, angular;
 };
 
+// Where the counter process writes what it receives on /cmd_vel.
+std::string counterFile()
+{
+  const char* tmp = std::getenv("TMPDIR");
+  return std::string(tmp ? tmp : "/tmp") + "/servosila_gui_cmd_vel_" + std::to_string(getpid()) + ".csv";
+}
+
 class TeleopGuiRos : public ::testing::Test
 {
 protected:
@@ -61,9 +68,27 @@ protected:
     thread_->start();
     connectWindow(window_, link_);
     window_->show();
+    // What reaches /cmd_vel is counted by a subscriber in a process of its own (this
+    // binary again, --count-cmd-vel): in this process roscpp could connect the GUI's
+    // publisher to a subscriber both intra-process and over TCP, and deliver each
+    // message twice.
+    file_ = counterFile();
+    std::remove(file_.c_str());
+    std::vector<std::string> args{"/proc/self/exe", "--count-cmd-vel", file_, "__name:=gui_cmd_vel_counter"};
+    std::vector<char*> argv;
+    for (auto& a : args)
+      argv.push_back(&a[0]);
+    argv.push_back(nullptr);
+    posix_spawn(&counter_, "/proc/self/exe", nullptr, nullptr, argv.data(), environ);
   }
   static void TearDownTestSuite()
   {
+    if (counter_ > 0)
+    {
+      kill(counter_, SIGINT);
+      waitpid(counter_, nullptr, 0);
+    }
+    std::remove(file_.c_str());
     thread_->quit();
     thread_->wait();
     delete link_;
@@ -72,16 +97,10 @@ protected:
   }
   void SetUp() override
   {
-    ros::NodeHandle nh;
-    sub_ =
-        nh.subscribe<geometry_msgs::Twist>("/cmd_vel", 100,
-                                           [this](const geometry_msgs::Twist::ConstPtr& m)
-                                           {
-                                             std::lock_guard<std::mutex> l(mutex_);
-                                             got_.push_back({ros::WallTime::now().toSec(), m->linear.x, m->angular.z});
-                                           });
-    // The GUI's publisher and this subscriber find each other through the master.
-    ASSERT_TRUE(waitQt([&] { return sub_.getNumPublishers() > 0; }, 10.0));
+    ASSERT_GT(counter_, 0) << "the counter process did not start";
+    // The counter writes "ready" once the GUI's publisher is connected to it.
+    ASSERT_TRUE(waitQt([&] { return readCounter(true).ready; }, 30.0)) << "the counter never connected";
+    skip_ = readCounter(true).rows.size();  // what earlier tests sent
   }
 
   template <typename F>
@@ -89,27 +108,49 @@ protected:
   {
     return servosila_test::waitQt(cond, seconds);
   }
-  // What arrived, with a Twist seen twice within 10 ms counted once. The GUI's
-  // publisher and this subscriber share a process, and under load roscpp can connect
-  // them both intra-process and over TCP, which delivers each message twice. (That
-  // the window asks for each command once is teleop_gui_test's to check.)
+  struct Counted
+  {
+    bool ready = false;
+    std::vector<Received> rows;
+  };
+  static Counted readCounter(bool all = false)
+  {
+    Counted c;
+    std::ifstream f(file_);
+    std::string line;
+    while (std::getline(f, line))
+    {
+      if (f.eof())
+        break;  // a line still being written
+      if (line == "ready")
+      {
+        c.ready = true;
+        continue;
+      }
+      Received r{};
+      if (std::sscanf(line.c_str(), "%lf,%lf,%lf", &r.t, &r.linear, &r.angular) == 3)
+        c.rows.push_back(r);
+    }
+    (void)all;
+    return c;
+  }
+  // Every Twist the counter received since this test began, none merged.
   std::vector<Received> received()
   {
-    std::lock_guard<std::mutex> l(mutex_);
-    std::vector<Received> out;
-    for (const auto& r : got_)
-      if (out.empty() || r.t - out.back().t > 0.01 || r.linear != out.back().linear || r.angular != out.back().angular)
-        out.push_back(r);
-    return out;
+    std::vector<Received> rows = readCounter().rows;
+    rows.erase(rows.begin(), rows.begin() + static_cast<std::ptrdiff_t>(std::min(skip_, rows.size())));
+    return rows;
   }
   static MainWindow* window_;
   static RosLink* link_;
   static QThread* thread_;
-  ros::Subscriber sub_;
-  std::mutex mutex_;
-  std::vector<Received> got_;
+  static pid_t counter_;
+  static std::string file_;
+  std::size_t skip_ = 0;
 };
 
+pid_t TeleopGuiRos::counter_ = -1;
+std::string TeleopGuiRos::file_;
 MainWindow* TeleopGuiRos::window_ = nullptr;
 RosLink* TeleopGuiRos::link_ = nullptr;
 QThread* TeleopGuiRos::thread_ = nullptr;
@@ -118,6 +159,11 @@ QThread* TeleopGuiRos::thread_ = nullptr;
 
 TEST_F(TeleopGuiRos, KeysReachCmdVelAt10HzThenOneZero)
 {
+  // Three counts that must agree: what the window asked for, what RosLink published,
+  // and what a subscriber in another process received.
+  std::size_t asked = 0;
+  const auto c = QObject::connect(window_, &MainWindow::velocityCommanded, [&](double, double) { ++asked; });
+  const std::uint64_t published0 = link_->velocityPublished();
   QTest::keyPress(window_, Qt::Key_W);
   ASSERT_TRUE(waitQt([&] { return !received().empty(); }, 2.0)) << "no Twist on /cmd_vel";
   EXPECT_DOUBLE_EQ(received().front().linear, 0.5);
@@ -130,6 +176,9 @@ TEST_F(TeleopGuiRos, KeysReachCmdVelAt10HzThenOneZero)
   EXPECT_LE(during.size(), 14u);
   QTest::qWait(600);
   EXPECT_EQ(received().size(), during.size()) << "one zero, then silence";
+  QObject::disconnect(c);
+  EXPECT_EQ(link_->velocityPublished() - published0, asked) << "RosLink published what the window asked, once each";
+  EXPECT_EQ(received().size(), asked) << "each Twist arrived once";
 }
 
 TEST_F(TeleopGuiRos, EmergencyStopSendsOneZeroAndThenNothing)
@@ -341,8 +390,42 @@ TEST(TeleopGuiProcess, SigtermSavesTheSettingsAndSendsTheLastZero)
       << "no last zero on cmd_vel";
 }
 
+// --count-cmd-vel FILE: the counter process. It writes "ready" once a publisher is
+// connected, then one "wall time,linear,angular" line per Twist, until SIGINT.
+int countCmdVel(int argc, char** argv, const std::string& file)
+{
+  ros::init(argc, argv, "gui_cmd_vel_counter");
+  ros::NodeHandle nh;
+  std::FILE* out = std::fopen(file.c_str(), "w");
+  if (!out)
+    return 1;
+  ros::Subscriber sub = nh.subscribe<geometry_msgs::Twist>(
+      "/cmd_vel", 100,
+      [out](const geometry_msgs::Twist::ConstPtr& m)
+      {
+        std::fprintf(out, "%.6f,%.9g,%.9g\n", ros::WallTime::now().toSec(), m->linear.x, m->angular.z);
+        std::fflush(out);
+      });
+  bool ready = false;
+  while (ros::ok())
+  {
+    ros::spinOnce();
+    if (!ready && sub.getNumPublishers() > 0)
+    {
+      std::fprintf(out, "ready\n");
+      std::fflush(out);
+      ready = true;
+    }
+    ros::WallDuration(0.002).sleep();
+  }
+  std::fclose(out);
+  return 0;
+}
+
 int main(int argc, char** argv)
 {
+  if (argc >= 3 && std::string(argv[1]) == "--count-cmd-vel")
+    return countCmdVel(argc, argv, argv[2]);
   setenv("QT_QPA_PLATFORM", "offscreen", 0);
   const char* tmp = std::getenv("TMPDIR");
   setenv("XDG_CONFIG_HOME", (std::string(tmp ? tmp : "/tmp") + "/servosila_gui_rostest_config").c_str(), 1);

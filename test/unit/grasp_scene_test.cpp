@@ -53,6 +53,7 @@ TEST(GraspRule, TopAndSideGraspsAsAppendixA)
   g = groundTruthGrasp(c);
   EXPECT_DOUBLE_EQ(g.x, 0.5);
   EXPECT_NEAR(g.y, 0.435 + 0.05, 1e-12);
+  // + 0.0041 / 2: Appendix A's cylinder grasp has this term (scene.cpp quotes it).
   EXPECT_NEAR(g.z, 0.6 - (0.015 * 0.4 + 0.04) + 0.0041 / 2, 1e-12);
   EXPECT_DOUBLE_EQ(g.roll, -90.0);
   c.type = ObjectType::kGlass;

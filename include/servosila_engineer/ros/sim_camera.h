@@ -13,6 +13,7 @@
 #include <ros/ros.h>
 
 #include <atomic>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -23,6 +24,7 @@
 #include <image_transport/image_transport.h>
 
 #include "servosila_engineer/SetScene.h"
+#include "servosila_engineer/grasp/renderer.h"
 #include "servosila_engineer/grasp/scene.h"
 
 namespace servosila_engineer
@@ -59,7 +61,10 @@ public:
 
 private:
   SimCameraParams readParams() const;
-  void renderLoop(std::string* startup_error, bool* started);
+  /// The render thread: the GL context and the device are its own; *ready gets ""
+  /// once it has them, or why not (then it returns).
+  void renderLoop(std::promise<std::string>* ready);
+  void publishImage(const grasp::RgbaFrame& frame, const ros::Time& stamp);
   bool setScene(SetScene::Request& req, SetScene::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 

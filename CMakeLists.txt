@@ -405,6 +405,8 @@ if(CATKIN_ENABLE_TESTING)
     ${PROJECT_NAME}_generate_messages_cpp)
   target_link_libraries(teleop_bridge_rostest servosila_engineer_core ${catkin_LIBRARIES})
   add_rostest(test/integration/teleop_bridge_nodelet.test DEPENDENCIES teleop_bridge_rostest)
+  add_rostest(test/integration/teleop_bridge_shutdown_node.test DEPENDENCIES teleop_bridge_rostest)
+  add_rostest(test/integration/teleop_bridge_shutdown_nodelet.test DEPENDENCIES teleop_bridge_rostest)
 
   # The grasp pipeline (launch/grasp_sim.launch) as nodes and as nodelets.
   add_rostest_gtest(grasp_sim_rostest test/integration/grasp_sim_node.test test/integration/grasp_sim_test.cpp)

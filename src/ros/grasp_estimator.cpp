@@ -22,6 +22,11 @@ GraspEstimator::GraspEstimator(ros::NodeHandle nh, ros::NodeHandle private_nh)
 
 GraspEstimator::~GraspEstimator()
 {
+  stop();
+}
+
+void GraspEstimator::stop()
+{
   sub_.shutdown();
   diag_timer_.stop();
 }

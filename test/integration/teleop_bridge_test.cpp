@@ -1029,11 +1029,12 @@ TEST_F(BridgeTest, SigintSendsStopPackets)
   EXPECT_GE(zeros_in_a_row, 3) << "the last packets before exit must be zero-speed";
 }
 
-// Last: kills the bridge under test (rosnode kill in node mode, unload in nodelet
-// mode) while it is driving. The command was sent just before, so the schedule sends
+// Kills the bridge under test (rosnode kill in node mode, unload in nodelet mode)
+// while it is driving; it runs alone (teleop_bridge_shutdown_{node,nodelet}.test), so
+// no other case depends on running before it. The command was sent just before, so the schedule sends
 // non-zero packets and the watchdog's zeros would come 0.2 s apart: a burst of zeros
 // can only be the shutdown's.
-TEST_F(BridgeTest, ZzStopOnShutdown)
+TEST_F(BridgeTest, StopOnShutdown)
 {
   const double t0 = ros::WallTime::now().toSec();
   publish(0.3, 0.0);

@@ -119,11 +119,14 @@ TEST_F(TeleopGui, HeldKeyDrivesAt10HzAndReleaseStops)
     EXPECT_DOUBLE_EQ(rec->sent[i].linear, 0.4);
   }
   releaseKey(window.get(), Qt::Key_W);
-  ASSERT_EQ(rec->sent.size(), n + 1);
+  // The release counts 30 ms later (an auto-repeat's press may follow): one republish
+  // may fall in between, then the zero.
+  EXPECT_LE(rec->sent.size(), n + 2);
   EXPECT_DOUBLE_EQ(rec->sent.back().linear, 0.0);
   EXPECT_DOUBLE_EQ(rec->sent.back().angular, 0.0);
+  const std::size_t stopped = rec->sent.size();
   QTest::qWait(500);
-  EXPECT_EQ(rec->sent.size(), n + 1) << "one zero, then silence";
+  EXPECT_EQ(rec->sent.size(), stopped) << "one zero, then silence";
   EXPECT_GT(rec->sent.back().t - t0, 0.9);
   // Arrows and the other keys: left turns counter-clockwise, right clockwise.
   QTest::keyPress(window.get(), Qt::Key_Left);

@@ -63,8 +63,11 @@ int runNode(int argc, char** argv, const char* name)
   }
   ros::AsyncSpinner spinner(1);  // one thread: callbacks in order, as ros::spin() runs them
   spinner.start();
-  while (!stop_requested && ros::ok())
-    ros::WallDuration(0.05).sleep();
+  // rosnode kill: the adapter stops as soon as roscpp starts shutting down, not after
+  // its teardown, which unregisters every topic with the master first and can take a
+  // second on a loaded machine or a slow link (the bridge's zero-speed packets).
+  while (!stop_requested && ros::ok() && !ros::isShuttingDown())
+    ros::WallDuration(0.01).sleep();
   spinner.stop();  // no callback runs while the adapter stops (it joins the thread)
   adapter.stop();
   ros::shutdown();

@@ -45,6 +45,8 @@ public:
   /// Reads the parameters and loads the model; throws std::runtime_error saying
   /// which parameter or which field of the model file is wrong.
   void start();
+  /// Stops taking images (the destructor does it too).
+  void stop();
 
 private:
   GraspEstimatorParams readParams() const;

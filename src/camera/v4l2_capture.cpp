@@ -401,7 +401,10 @@ FrameSource::GrabResult V4L2Capture::grab(int timeout_ms, const FrameCallback& c
   info.bytes_used = b.bytesused;
   const double buffer_time = static_cast<double>(b.timestamp.tv_sec) + 1e-6 * static_cast<double>(b.timestamp.tv_usec);
   const bool monotonic = (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
-  info.monotonic = (monotonic && buffer_time > 0.0) ? buffer_time : MonotonicToRealtime::monotonicNow();
+  const bool kernel_stamp = monotonic && buffer_time > 0.0;
+  info.monotonic = kernel_stamp ? buffer_time : MonotonicToRealtime::monotonicNow();
+  if (!kernel_stamp)
+    ++stats_.dequeue_stamped;  // later than the capture by the dequeue's delay: counted, not hidden
   info.stamp = info.monotonic + offset + config_.time_offset;
 
   if (have_sequence_ && b.sequence > last_sequence_ + 1)
@@ -429,7 +432,15 @@ FrameSource::GrabResult V4L2Capture::grab(int timeout_ms, const FrameCallback& c
     ++stats_.error_buffers;
     result = GrabResult::kSkipped;
   }
-  else if (b.index >= buffers_.size() || b.bytesused < format_.size_image)
+  else if (b.index >= buffers_.size() || b.bytesused > buffers_[b.index].length ||
+           format_.size_image > buffers_[b.index].length)
+  {
+    // A driver's bytesused (or the negotiated frame size) beyond the buffer it mapped:
+    // handing it on would read past the mapping.
+    ++stats_.oversized_buffers;
+    result = GrabResult::kSkipped;
+  }
+  else if (b.bytesused < format_.size_image)
   {
     ++stats_.short_buffers;
     result = GrabResult::kSkipped;

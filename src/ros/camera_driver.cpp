@@ -334,7 +334,12 @@ void CameraDriver::captureLoop()
     {
       if (source_->streaming())
       {
-        const std::string e = source_->stop();
+        std::string e;
+        {
+          // Under the device lock, as setControl's ioctls: stop() may close the fd.
+          std::lock_guard<std::mutex> l(device_mutex_);
+          e = source_->stop();
+        }
         if (!e.empty())
           ROS_WARN("camera %s: %s", params_.camera_name.c_str(), e.c_str());
       }
@@ -345,7 +350,11 @@ void CameraDriver::captureLoop()
         wake_.wait_for(l, std::chrono::seconds(1), [this] { return !running_ || wanted(); });
       }
       // Idle is not blind: a device unplugged while nobody watches is noticed here.
-      const std::string gone = source_->probe();
+      std::string gone;
+      {
+        std::lock_guard<std::mutex> l(device_mutex_);
+        gone = source_->probe();
+      }
       if (!gone.empty())
       {
         closeSource();
@@ -355,7 +364,11 @@ void CameraDriver::captureLoop()
     }
     if (!source_->streaming())
     {
-      const std::string e = source_->start();
+      std::string e;
+      {
+        std::lock_guard<std::mutex> l(device_mutex_);
+        e = source_->start();
+      }
       if (!e.empty())
       {
         closeSource();
@@ -376,6 +389,8 @@ void CameraDriver::captureLoop()
     dropped_ = st.dropped;
     error_buffers_ = st.error_buffers;
     short_buffers_ = st.short_buffers;
+    oversized_buffers_ = st.oversized_buffers;
+    dequeue_stamped_ = st.dequeue_stamped;
     gaps_ = st.gaps;
     last_gap_ = (static_cast<std::uint64_t>(st.last_gap_from) << 32) | st.last_gap_to;
     if (r == camera::FrameSource::GrabResult::kFrame || r == camera::FrameSource::GrabResult::kSkipped)
@@ -560,6 +575,8 @@ void CameraDriver::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
                                                : std::string("none"));
   status.add("error buffers", error_buffers_.load());
   status.add("short buffers", short_buffers_.load());
+  status.add("oversized buffers", oversized_buffers_.load());
+  status.add("frames stamped at dequeue (no kernel stamp)", dequeue_stamped_.load());
   status.add("reconnects", reconnects_.load());
   status.addf("frame age (s)", "%.3f", age);
   status.add("last error", err.empty() ? std::string("none") : err);

@@ -154,14 +154,18 @@ TEST(V4L2Loopback, PixelExactFramesWithCaptureStamps)
   // The producer paces at 30 fps: so must the stamps (±20 % over 2 s).
   const double rate = (g.stamps.size() - 1) / (g.stamps.back() - g.stamps.front());
   EXPECT_NEAR(rate, 30.0, 6.0);
-  std::printf("loopback GRBG 744x480@30: %zu frames, rate %.2f fps, dropped %llu, median delay %.2f ms\n",
-              g.counters.size(), rate, static_cast<unsigned long long>(cap.stats().dropped),
-              [&]
-              {
-                auto d = g.delays;
-                std::sort(d.begin(), d.end());
-                return d[d.size() / 2] * 1000.0;
-              }());
+  EXPECT_EQ(cap.stats().oversized_buffers, 0u);
+  std::printf(
+      "loopback GRBG 744x480@30: %zu frames, rate %.2f fps, dropped %llu, stamped at dequeue %llu, "
+      "median delay %.2f ms\n",
+      g.counters.size(), rate, static_cast<unsigned long long>(cap.stats().dropped),
+      static_cast<unsigned long long>(cap.stats().dequeue_stamped),
+      [&]
+      {
+        auto d = g.delays;
+        std::sort(d.begin(), d.end());
+        return d[d.size() / 2] * 1000.0;
+      }());
 }
 
 TEST(V4L2Loopback, RestartDiscardsOldFrames)
@@ -250,6 +254,10 @@ TEST(Vivid, CapturesWithMonotonicStamps)
   }
   for (std::size_t i = 1; i < stamps.size(); ++i)
     EXPECT_GT(stamps[i], stamps[i - 1]);
+  // vivid's buffers carry monotonic kernel stamps: none stamped at the dequeue, and
+  // every buffer within its mapping.
+  EXPECT_EQ(cap.stats().dequeue_stamped, 0u);
+  EXPECT_EQ(cap.stats().oversized_buffers, 0u);
   // vivid stamps each frame with its own model of the frame's time, which under
   // emulation was seen up to one frame period (33 ms) ahead of the dequeue: allow
   // 0.1 s. A wrong sign or a missing offset would be off by years.

@@ -44,12 +44,14 @@ struct FrameInfo
 /// Counters since the source was created; they survive reopening.
 struct CaptureStats
 {
-  std::uint64_t frames = 0;                          ///< delivered to the callback
-  std::uint64_t dropped = 0;                         ///< frames missing from the sequence numbers
-  std::uint64_t error_buffers = 0;                   ///< V4L2_BUF_FLAG_ERROR, not delivered
-  std::uint64_t short_buffers = 0;                   ///< bytesused below the frame size, not delivered
-  std::uint64_t timeouts = 0;                        ///< grab() timeouts while streaming
-  std::uint64_t gaps = 0;                            ///< times the sequence jumped (each adds its size to dropped)
+  std::uint64_t frames = 0;             ///< delivered to the callback
+  std::uint64_t dropped = 0;            ///< frames missing from the sequence numbers
+  std::uint64_t error_buffers = 0;      ///< V4L2_BUF_FLAG_ERROR, not delivered
+  std::uint64_t short_buffers = 0;      ///< bytesused below the frame size, not delivered
+  std::uint64_t oversized_buffers = 0;  ///< bytesused or the frame size beyond the mapped buffer, not delivered
+  std::uint64_t dequeue_stamped = 0;    ///< no monotonic kernel stamp: stamped at the dequeue instead
+  std::uint64_t timeouts = 0;           ///< grab() timeouts while streaming
+  std::uint64_t gaps = 0;               ///< times the sequence jumped (each adds its size to dropped)
   std::uint32_t last_gap_from = 0, last_gap_to = 0;  ///< the last jump's sequence numbers
 };
 

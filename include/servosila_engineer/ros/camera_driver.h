@@ -103,6 +103,7 @@ private:
   std::atomic<std::uint64_t> reconnects_{0}, published_{0};
   std::atomic<double> last_stamp_{0.0};
   std::atomic<std::uint64_t> dropped_{0}, error_buffers_{0}, short_buffers_{0}, gaps_{0};
+  std::atomic<std::uint64_t> oversized_buffers_{0}, dequeue_stamped_{0};
   std::atomic<std::uint64_t> last_gap_{0};  // from << 32 | to
 
   struct SkewWindow

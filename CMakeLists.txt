@@ -70,6 +70,7 @@ include_directories(SYSTEM ${catkin_INCLUDE_DIRS})
 # --- ROS-free core: protocol, transport, teleop logic, mock robot -------------------
 add_library(servosila_engineer_core
   src/mock/mock_robot.cpp
+  src/mock/mock_server.cpp
   src/protocol/packets.cpp
   src/protocol/si_conversion.cpp
   src/teleop/arm_controller.cpp

@@ -1,4 +1,5 @@
 #include "servosila_engineer/camera/v4l2_capture.h"
+#include "servosila_engineer/common/clock.h"
 
 #include <fcntl.h>
 #include <linux/videodev2.h>
@@ -23,13 +24,6 @@ namespace camera
 {
 namespace
 {
-double seconds(clockid_t id)
-{
-  timespec ts{};
-  clock_gettime(id, &ts);
-  return static_cast<double>(ts.tv_sec) + 1e-9 * static_cast<double>(ts.tv_nsec);
-}
-
 }  // namespace
 
 std::string controlKey(const char* name)
@@ -52,12 +46,12 @@ std::string controlKey(const char* name)
 
 double MonotonicToRealtime::monotonicNow()
 {
-  return seconds(CLOCK_MONOTONIC);
+  return monotonicSeconds();
 }
 
 double MonotonicToRealtime::realtimeNow()
 {
-  return seconds(CLOCK_REALTIME);
+  return realtimeSeconds();
 }
 
 double MonotonicToRealtime::offsetNow()
@@ -68,9 +62,9 @@ double MonotonicToRealtime::offsetNow()
   double best_gap = 1e9, best = 0.0;
   for (int i = 0; i < 8 && best_gap > 20e-6; ++i)
   {
-    const double m1 = seconds(CLOCK_MONOTONIC);
-    const double r = seconds(CLOCK_REALTIME);
-    const double m2 = seconds(CLOCK_MONOTONIC);
+    const double m1 = monotonicSeconds();
+    const double r = realtimeSeconds();
+    const double m2 = monotonicSeconds();
     if (m2 - m1 < best_gap)
     {
       best_gap = m2 - m1;

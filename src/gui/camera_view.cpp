@@ -10,6 +10,8 @@
 
 #include <chrono>
 
+#include "servosila_engineer/common/clock.h"
+
 namespace servosila_engineer
 {
 namespace gui
@@ -22,8 +24,7 @@ constexpr std::int64_t kRateWindowNs = 2000000000;    // fps and bitrate over th
 
 std::int64_t steadyNs()
 {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return monotonicNs();
 }
 
 CameraView::CameraView(int index, const QString& name, QWidget* parent) : QFrame(parent), index_(index)

@@ -2,6 +2,7 @@
 
 #include <chrono>
 
+#include "servosila_engineer/common/clock.h"
 #include "servosila_engineer/teleop/evdev_gamepad.h"
 
 namespace servosila_engineer
@@ -12,7 +13,7 @@ namespace
 {
 double monotonicNow()
 {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  return monotonicSeconds();
 }
 }  // namespace
 

@@ -7,6 +7,7 @@
 #include <thread>
 #include <vector>
 
+#include "servosila_engineer/common/clock.h"
 #include "servosila_engineer/stream/stream_receiver.h"
 
 namespace servosila_engineer
@@ -17,8 +18,7 @@ namespace
 {
 std::int64_t systemNs()
 {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
+  return realtimeNs();
 }
 
 FeedState feedState(stream::ReceiverState s)

@@ -1,4 +1,5 @@
 #include "servosila_engineer/ros/gamepad_teleop.h"
+#include "servosila_engineer/common/clock.h"
 
 #include <geometry_msgs/Twist.h>
 #include <sensor_msgs/JointState.h>
@@ -15,7 +16,7 @@ namespace
 {
 double monotonicNow()
 {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  return monotonicSeconds();
 }
 }  // namespace
 

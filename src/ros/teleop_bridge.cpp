@@ -1,4 +1,5 @@
 #include "servosila_engineer/ros/teleop_bridge.h"
+#include "servosila_engineer/common/clock.h"
 
 #include <chrono>
 #include <cmath>
@@ -20,7 +21,7 @@ namespace
 {
 double steadyNow()
 {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  return monotonicSeconds();
 }
 
 void requireRange(const ros::NodeHandle& pnh, const std::string& name, double v, double lo, double hi, bool lo_open,

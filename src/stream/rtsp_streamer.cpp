@@ -1,4 +1,5 @@
 #include "servosila_engineer/stream/rtsp_streamer.h"
+#include "servosila_engineer/common/clock.h"
 
 #include <gst/app/gstappsrc.h>
 #include <gst/gst.h>
@@ -29,7 +30,7 @@ namespace
 {
 double steadyNow()
 {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  return monotonicSeconds();
 }
 
 struct EncodingCaps

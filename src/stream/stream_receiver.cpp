@@ -1,4 +1,5 @@
 #include "servosila_engineer/stream/stream_receiver.h"
+#include "servosila_engineer/common/clock.h"
 
 #include <gst/app/gstappsink.h>
 #include <gst/gst.h>
@@ -23,13 +24,11 @@ namespace
 {
 std::uint64_t systemNs()
 {
-  return static_cast<std::uint64_t>(
-      std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-          .count());
+  return static_cast<std::uint64_t>(realtimeNs());
 }
 double steadyNow()
 {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+  return monotonicSeconds();
 }
 
 }  // namespace

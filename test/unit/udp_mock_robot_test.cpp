@@ -223,3 +223,99 @@ TEST(MockRobot, ConfigValidation)
   c.watchdog = 0;
   EXPECT_NE(mock::validate(c).find("watchdog"), std::string::npos);
 }
+
+// mock_robot's program (MockServer): the command line, and the server on a real socket.
+#include <atomic>
+#include <cstdio>
+#include <fstream>
+#include <thread>
+
+#include "servosila_engineer/mock/mock_server.h"
+
+namespace
+{
+mock::ParseResult parse(std::vector<const char*> args, mock::ServerOptions* o, std::string* e)
+{
+  args.insert(args.begin(), "mock_robot");
+  return mock::parseOptions(static_cast<int>(args.size()), args.data(), o, e);
+}
+}  // namespace
+
+TEST(MockServer, TheCommandLine)
+{
+  mock::ServerOptions o;
+  std::string e;
+  ASSERT_EQ(
+      parse({"--port", "15555", "--telemetry-period", "0.2", "__name:=mock", "--log", "--watchdog", "0.5"}, &o, &e),
+      mock::ParseResult::kRun)
+      << e;
+  EXPECT_EQ(o.port, 15555);
+  EXPECT_DOUBLE_EQ(o.telemetry_period, 0.2);
+  EXPECT_DOUBLE_EQ(o.robot.watchdog, 0.5);
+  EXPECT_TRUE(o.log);
+  EXPECT_EQ(parse({"--help"}, &o, &e), mock::ParseResult::kHelp);
+  EXPECT_EQ(parse({"--port", "70000"}, &o, &e), mock::ParseResult::kError);
+  EXPECT_NE(e.find("--port 70000 must be an integer in 1..65535"), std::string::npos) << e;
+  EXPECT_EQ(parse({"--port", "x"}, &o, &e), mock::ParseResult::kError);
+  EXPECT_NE(e.find("is not a number"), std::string::npos) << e;
+  EXPECT_EQ(parse({"--telemetry-period", "0"}, &o, &e), mock::ParseResult::kError);
+  EXPECT_NE(e.find("--telemetry-period"), std::string::npos) << e;
+  EXPECT_EQ(parse({"--bogus", "1"}, &o, &e), mock::ParseResult::kError);
+  EXPECT_NE(e.find("unknown option --bogus"), std::string::npos) << e;
+  EXPECT_EQ(parse({"--record"}, &o, &e), mock::ParseResult::kError);
+  EXPECT_NE(e.find("missing value"), std::string::npos) << e;
+  EXPECT_EQ(parse({"--control-frame-type", "256"}, &o, &e), mock::ParseResult::kError);
+  EXPECT_EQ(parse({"--linear-scale", "-1"}, &o, &e), mock::ParseResult::kError) << "validate(MockConfig)";
+}
+
+TEST(MockServer, AnswersAnOperatorWithTelemetryAndRecordsItsPackets)
+{
+  mock::ServerOptions o;
+  o.port = 0;  // any free port
+  o.telemetry_period = 0.05;
+  o.record_path = std::string(std::getenv("TMPDIR") ? std::getenv("TMPDIR") : "/tmp") + "/mock_server_test.csv";
+  mock::MockServer server(o);
+  ASSERT_EQ(server.open(), "");
+  std::atomic<bool> stop{false};
+  std::FILE* devnull = std::fopen("/dev/null", "w");
+  std::thread t([&] { server.run(stop, devnull, devnull); });
+
+  UdpSocket op;
+  ASSERT_EQ(op.open(loopback(0)), "");
+  protocol::ControlPacket forward;
+  forward.axes[1] = -20000;
+  const auto bytes = bytesOf(forward);
+  bool moving = false;
+  std::uint8_t buf[2048];
+  for (int i = 0; i < 100 && !moving; ++i)  // bounded: at most ~2 s
+  {
+    ASSERT_EQ(op.sendTo(server.localEndpoint(), bytes.data(), bytes.size()), "");
+    std::size_t len = 0;
+    Endpoint from;
+    std::string err;
+    if (op.receive(buf, sizeof buf, &len, &from, 20, &err) != UdpSocket::RecvStatus::kData)
+      continue;
+    const auto tel = protocol::decodeTelemetry(buf, len);
+    ASSERT_TRUE(tel.ok()) << tel.reason;
+    const protocol::MotorState* right = findMotor(tel.value, 8);
+    ASSERT_NE(right, nullptr);
+    moving = right->speed > 0;
+  }
+  stop = true;
+  t.join();
+  std::fclose(devnull);
+  EXPECT_TRUE(moving) << "no telemetry with the right track moving forward";
+  EXPECT_GE(server.robot().controlPackets(), 1u);
+  EXPECT_GE(server.telemetrySent(), 1u);
+  EXPECT_NE(server.summary().find("control packets"), std::string::npos);
+  std::ifstream rec(o.record_path);
+  std::string line;
+  ASSERT_TRUE(static_cast<bool>(std::getline(rec, line))) << "nothing recorded in " << o.record_path;
+  EXPECT_NE(line.find(",1,0,-20000,"), std::string::npos) << line;  // frame type 1, axis0 0, axis1 -20000
+  std::remove(o.record_path.c_str());
+
+  mock::ServerOptions bad;
+  bad.record_path = "/nonexistent/dir/x.csv";
+  bad.port = 0;
+  EXPECT_NE(mock::MockServer(bad).open().find("--record /nonexistent/dir/x.csv"), std::string::npos);
+}

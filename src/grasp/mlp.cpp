@@ -359,6 +359,91 @@ void gaussNewtonSystem(const Mlp& net, const Eigen::MatrixXd& x, const Eigen::Ma
   }
 }
 
+namespace
+{
+// trainbr's Bayesian regularisation (MacKay): the objective is beta * SSE + alpha * SSW,
+// with gamma the effective number of parameters. trainlm is alpha 0, beta 1.
+struct BayesianState
+{
+  double alpha = 0.0, beta = 1.0, gamma = 0.0;
+
+  /// alpha and beta from gamma and this network's errors (q: number of targets).
+  void update(double sse, double ssw, double q)
+  {
+    alpha = ssw > 0.0 ? gamma / (2.0 * ssw) : 1.0;
+    beta = sse > 0.0 ? (q - gamma) / (2.0 * sse) : 1.0;
+    if (beta <= 0.0)
+      beta = 1.0;
+  }
+
+  /// gamma = N - alpha tr((beta J'J + alpha I)^-1), from the regularised J'J of
+  /// this epoch (lower triangle); false if it is not positive definite (kept).
+  bool reestimate(const Eigen::MatrixXd& jj_lower, int np)
+  {
+    Eigen::MatrixXd h = jj_lower.selfadjointView<Eigen::Lower>();
+    const Eigen::LLT<Eigen::MatrixXd> llt(h);
+    if (llt.info() != Eigen::Success)
+      return false;
+    // tr(H^-1) = |L^-1|^2 (Frobenius) for H = L L'.
+    const Eigen::MatrixXd linv = llt.matrixL().solve(Eigen::MatrixXd::Identity(np, np));
+    gamma = std::max(0.0, std::min<double>(np, np - alpha * linv.squaredNorm()));
+    return true;
+  }
+};
+
+// One Levenberg-Marquardt step: solves (J'J + mu I) d = J'e, raising mu by mu_inc
+// until the objective drops. On success *x, *perf and *mu (lowered by mu_dec) are
+// the new ones; false once mu passed mu_max (nothing changed but mu).
+template <typename Objective>
+bool lmStep(Mlp* net, const Eigen::MatrixXd& jj, const Eigen::VectorXd& je, const Eigen::MatrixXd& xt,
+            const Eigen::MatrixXd& tt, const TrainOptions& opt, const Objective& objective, double* mu,
+            Eigen::VectorXd* x, double* perf)
+{
+  const auto np = jj.rows();
+  Eigen::MatrixXd a(np, np);
+  while (*mu <= opt.mu_max)
+  {
+    a = jj.selfadjointView<Eigen::Lower>();
+    a.diagonal().array() += *mu;
+    // J'J + mu I is symmetric positive definite for mu > 0: Cholesky, with LDLT as
+    // the fallback when rounding makes it fail.
+    const Eigen::LLT<Eigen::MatrixXd> llt(a);
+    const Eigen::VectorXd d = llt.info() == Eigen::Success ? Eigen::VectorXd(llt.solve(je))
+                                                           : Eigen::VectorXd(Eigen::LDLT<Eigen::MatrixXd>(a).solve(je));
+    const Eigen::VectorXd x2 = *x + d;
+    net->setParams(x2);
+    const double perf2 = d.allFinite() ? mse(*net, xt, tt) : std::numeric_limits<double>::infinity();
+    if (objective(perf2, x2) < objective(*perf, *x))
+    {
+      *x = x2;
+      *perf = perf2;
+      *mu = std::max(*mu * opt.mu_dec, 1e-20);
+      return true;
+    }
+    *mu *= opt.mu_inc;
+  }
+  return false;
+}
+
+// MATLAB's stopping rules, in its order; "" to go on.
+std::string stopReason(const TrainOptions& opt, bool bayesian, double perf, double gradient, double mu, int fails,
+                       int epoch)
+{
+  if (perf <= opt.goal && !bayesian)
+    return "performance goal met";
+  if (gradient < opt.min_grad)
+    return "minimum gradient reached";
+  if (mu > opt.mu_max)
+    return "mu reached its maximum";
+  if (fails >= opt.max_fail)
+    return "validation stop (" + std::to_string(opt.max_fail) + " failures in a row)";
+  if (epoch >= opt.epochs)
+    return "maximum epochs reached";
+  return "";
+}
+
+}  // namespace
+
 TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd& tn, const std::vector<int>& train,
                                const std::vector<int>& val, const std::vector<int>& test, const TrainOptions& opt,
                                Mlp* net, const std::function<void(const EpochRecord&)>& on_epoch)
@@ -377,26 +462,19 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
   Eigen::VectorXd x = net->params();
   double mu = opt.mu;
   double perf = mse(*net, xt, tt);
-  double best_val = val.empty() ? perf : mse(*net, xv, tv);
-  // The objective is beta * SSE + alpha * SSW: trainlm has beta 1 and alpha 0; trainbr
-  // starts from gamma = all parameters and re-estimates both every epoch.
   const bool bayesian = opt.bayesian;
-  double alpha = 0.0, beta = 1.0, gamma = 0.0;
-  const auto bayesUpdate = [&](double sse, double ssw)
-  {
-    alpha = ssw > 0.0 ? gamma / (2.0 * ssw) : 1.0;
-    beta = sse > 0.0 ? (q - gamma) / (2.0 * sse) : 1.0;
-    if (beta <= 0.0)
-      beta = 1.0;
-  };
+  BayesianState bayes;
   if (bayesian)
   {
-    gamma = np;
-    bayesUpdate(perf * q, x.squaredNorm());
+    bayes.gamma = np;  // trainbr starts from all parameters
+    bayes.update(perf * q, x.squaredNorm(), q);
   }
   const auto objective = [&](double mse_value, const Eigen::VectorXd& w)
-  { return bayesian ? beta * mse_value * q + alpha * w.squaredNorm() : mse_value; };
-  Eigen::VectorXd best = x;
+  { return bayesian ? bayes.beta * mse_value * q + bayes.alpha * w.squaredNorm() : mse_value; };
+  // trainlm returns the network of the lowest validation MSE; trainbr (or no
+  // validation set) the last one.
+  Eigen::VectorXd returned = x;
+  double best_val = val.empty() ? 0.0 : mse(*net, xv, tv), returned_train = perf;
   int fails = 0;
   r.best_epoch = 0;
   for (int epoch = 0;; ++epoch)
@@ -408,107 +486,50 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
     if (bayesian)
     {
       // The objective's Gauss-Newton system: beta J'J + alpha I, beta J'e - alpha w.
-      jj *= beta;
-      jj.diagonal().array() += alpha;
-      je = beta * je - alpha * x;
+      jj *= bayes.beta;
+      jj.diagonal().array() += bayes.alpha;
+      je = bayes.beta * je - bayes.alpha * x;
     }
-    const double gradient = 2.0 * je.norm() / q;
     EpochRecord rec;
     rec.epoch = epoch;
     rec.train_mse = perf;
     rec.val_mse = val.empty() ? perf : mse(*net, xv, tv);
     rec.test_mse = mse(*net, xs, ts);
     rec.mu = mu;
-    rec.gradient = gradient;
-    rec.effective_params = gamma;
-    // Validation: the best network so far is kept; max_fail rises in a row stop.
-    if (epoch > 0 && !val.empty())
+    rec.gradient = 2.0 * je.norm() / q;
+    rec.effective_params = bayes.gamma;
+    const bool better = !val.empty() && epoch > 0 && rec.val_mse < best_val;
+    if (val.empty() || bayesian || better || epoch == 0)
     {
-      if (rec.val_mse < best_val)
-      {
-        best_val = rec.val_mse;
-        best = x;
-        r.best_epoch = epoch;
-        fails = 0;
-      }
-      else
-      {
-        ++fails;
-      }
-    }
-    if (val.empty() || bayesian)
-    {
-      // trainbr returns the last network; validation is only reported.
-      best = x;
-      best_val = val.empty() ? perf : rec.val_mse;
+      returned = x;
+      returned_train = perf;
       r.best_epoch = epoch;
+      if (!val.empty())
+        best_val = rec.val_mse;
       fails = 0;
     }
-    std::string stop;
-    if (perf <= opt.goal && !bayesian)
-      stop = "performance goal met";
-    else if (gradient < opt.min_grad)
-      stop = "minimum gradient reached";
-    else if (mu > opt.mu_max)
-      stop = "mu reached its maximum";
-    else if (fails >= opt.max_fail)
-      stop = "validation stop (" + std::to_string(opt.max_fail) + " failures in a row)";
-    else if (epoch >= opt.epochs)
-      stop = "maximum epochs reached";
-    if (!stop.empty())
+    else
     {
-      rec.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
-      r.history.push_back(rec);
-      if (on_epoch)
-        on_epoch(rec);
-      r.stop_reason = stop;
-      break;
+      ++fails;  // validation: max_fail rises in a row stop trainlm
     }
-    // The step: (J'J + mu I) d = J'e, mu up by mu_inc until the error drops.
-    Eigen::MatrixXd a(np, np);
-    while (mu <= opt.mu_max)
-    {
-      a = jj.selfadjointView<Eigen::Lower>();
-      a.diagonal().array() += mu;
-      // J'J + mu I is symmetric positive definite for mu > 0: Cholesky, with LDLT as
-      // the fallback when rounding makes it fail.
-      const Eigen::LLT<Eigen::MatrixXd> llt(a);
-      const Eigen::VectorXd d = llt.info() == Eigen::Success
-                                    ? Eigen::VectorXd(llt.solve(je))
-                                    : Eigen::VectorXd(Eigen::LDLT<Eigen::MatrixXd>(a).solve(je));
-      const Eigen::VectorXd x2 = x + d;
-      net->setParams(x2);
-      const double perf2 = d.allFinite() ? mse(*net, xt, tt) : std::numeric_limits<double>::infinity();
-      if (objective(perf2, x2) < objective(perf, x))
-      {
-        x = x2;
-        perf = perf2;
-        mu = std::max(mu * opt.mu_dec, 1e-20);
-        break;
-      }
-      mu *= opt.mu_inc;
-    }
-    if (bayesian && mu <= opt.mu_max)
-    {
-      // gamma = N - alpha tr((beta J'J + alpha I)^-1), from this epoch's J'J.
-      Eigen::MatrixXd h = jj.selfadjointView<Eigen::Lower>();
-      const Eigen::LLT<Eigen::MatrixXd> llt(h);
-      if (llt.info() == Eigen::Success)
-      {
-        // tr(H^-1) = |L^-1|^2 (Frobenius) for H = L L'.
-        const Eigen::MatrixXd linv = llt.matrixL().solve(Eigen::MatrixXd::Identity(np, np));
-        gamma = std::max(0.0, std::min<double>(np, np - alpha * linv.squaredNorm()));
-        bayesUpdate(perf * q, x.squaredNorm());
-      }
-    }
+    const std::string stop = stopReason(opt, bayesian, perf, rec.gradient, mu, fails, epoch);
+    if (stop.empty() && lmStep(net, jj, je, xt, tt, opt, objective, &mu, &x, &perf) && bayesian &&
+        bayes.reestimate(jj, np))
+      bayes.update(perf * q, x.squaredNorm(), q);
     net->setParams(x);
     rec.seconds = std::chrono::duration<double>(Clock::now() - t0).count();
     r.history.push_back(rec);
     if (on_epoch)
       on_epoch(rec);
+    if (!stop.empty())
+    {
+      r.stop_reason = stop;
+      break;
+    }
   }
-  net->setParams(best);
-  r.best_val_mse = best_val;
+  net->setParams(returned);
+  r.returned_train_mse = returned_train;
+  r.returned_val_mse = val.empty() ? std::numeric_limits<double>::quiet_NaN() : best_val;
   return r;
 }
 

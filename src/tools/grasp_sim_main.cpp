@@ -276,12 +276,12 @@ int train(Args& a)
                 r.history.back().effective_params, 1e3 * total / static_cast<double>(r.history.size()));
   else
     std::printf("stopped after %zu epochs: %s; best validation MSE %.4e at epoch %d; %.2f ms per epoch\n",
-                r.history.size() - 1, r.stop_reason.c_str(), r.best_val_mse, r.best_epoch,
+                r.history.size() - 1, r.stop_reason.c_str(), r.returned_val_mse, r.best_epoch,
                 1e3 * total / static_cast<double>(r.history.size()));
   e = saveModel(model, a.get("model"),
                 "grasp_sim train --data " + a.get("data") + " --seed " + std::to_string(o.seed) +
                     (o.bayesian ? " --bayesian: " + std::to_string(r.history.size() - 1) + " epochs, " + r.stop_reason
-                                : ": best validation MSE " + std::to_string(r.best_val_mse) + " at epoch " +
+                                : ": best validation MSE " + std::to_string(r.returned_val_mse) + " at epoch " +
                                       std::to_string(r.best_epoch)));
   if (!e.empty())
   {

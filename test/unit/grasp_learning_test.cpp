@@ -180,7 +180,8 @@ TEST(LevenbergMarquardt, FitsASmoothFunctionWithEarlyStopping)
   double best_val = r.history[0].val_mse;
   for (const auto& h : r.history)
     best_val = std::min(best_val, h.val_mse);
-  EXPECT_DOUBLE_EQ(r.best_val_mse, best_val) << "the best validation network is returned";
+  EXPECT_DOUBLE_EQ(r.returned_val_mse, best_val) << "the best validation network is returned";
+  EXPECT_DOUBLE_EQ(r.returned_train_mse, r.history[static_cast<std::size_t>(r.best_epoch)].train_mse);
   EXPECT_LT(r.history[static_cast<std::size_t>(r.best_epoch)].test_mse, 1e-3) << r.stop_reason;
   // The model answers in the data's own units.
   const Eigen::MatrixXd p = model.predict(x);

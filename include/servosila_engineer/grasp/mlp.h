@@ -98,8 +98,11 @@ struct EpochRecord
 struct TrainResult
 {
   std::vector<EpochRecord> history;  ///< epoch 0 is the initial network
-  int best_epoch = 0;
-  double best_val_mse = 0.0;
+  int best_epoch = 0;                ///< the returned network's epoch
+  /// The returned network's validation MSE: the lowest of the run for trainlm, the
+  /// last for trainbr; NaN without a validation set.
+  double returned_val_mse = 0.0;
+  double returned_train_mse = 0.0;  ///< the returned network's training MSE
   std::string stop_reason;
   std::vector<int> train_index, val_index, test_index;
 };

@@ -143,8 +143,40 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
   auto* central = new QWidget(this);
   auto* columns = new QHBoxLayout(central);
 
-  // Driving.
-  auto* driving = new QGroupBox(tr("Drive (W/S/A/D or arrows; Space stops; Esc: e-stop)"), central);
+  auto* driving = buildDrivePanel(central);
+  auto* left = new QVBoxLayout();
+  left->addWidget(driving, 3);
+  left->addWidget(buildArmPanel(central), 2);
+  columns->addLayout(left, 0);
+
+  columns->addLayout(buildCamerasAndRobot(central), 1);
+  setCentralWidget(central);
+
+  // Settings: limits, camera sources and geometry survive a restart.
+  QSettings s;
+  linear_->setValue(static_cast<int>(std::lround(s.value("limits/linear", 0.5).toDouble() / kLinearStep)));
+  angular_->setValue(static_cast<int>(std::lround(s.value("limits/angular", 1.0).toDouble() / kAngularStep)));
+  setUpCameraViews(s);
+  if (s.contains("window/geometry"))
+    restoreGeometry(s.value("window/geometry").toByteArray());
+  else
+    resize(1280, 900);
+
+  connectControls();
+  // Keys reach the window whichever child has the focus, and the window itself takes
+  // the focus (not an editor), so that the keys drive from the start.
+  qApp->installEventFilter(this);
+  setFocusPolicy(Qt::StrongFocus);
+  setFocus(Qt::OtherFocusReason);
+  updateEstop();
+  link_->setText(tr("link: unknown (no diagnostics from the bridge yet)"));
+  link_->setStyleSheet("background: #808080; color: white; padding: 4px;");
+  commanded_->setText(QString::asprintf("commanded: %+.2f m/s, %+.2f rad/s", 0.0, 0.0));
+}
+
+QGroupBox* MainWindow::buildDrivePanel(QWidget* parent)
+{
+  auto* driving = new QGroupBox(tr("Drive (W/S/A/D or arrows; Space stops; Esc: e-stop)"), parent);
   auto* dl = new QVBoxLayout(driving);
   joystick_ = new JoystickWidget(driving);
   dl->addWidget(joystick_, 1);
@@ -168,14 +200,13 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
   estop_->setMinimumHeight(80);
   estop_->setFocusPolicy(Qt::NoFocus);
   dl->addWidget(estop_);
-  auto* left = new QVBoxLayout();
-  left->addWidget(driving, 3);
-  left->addWidget(buildArmPanel(central), 2);
-  columns->addLayout(left, 0);
+  return driving;
+}
 
-  // The cameras and the robot's state.
+QVBoxLayout* MainWindow::buildCamerasAndRobot(QWidget* parent)
+{
   auto* right = new QVBoxLayout();
-  auto* cameras = new QGroupBox(tr("Cameras (a click or 1-4 enlarges a view; again: all four)"), central);
+  auto* cameras = new QGroupBox(tr("Cameras (a click or 1-4 enlarges a view; again: all four)"), parent);
   auto* grid = new QGridLayout(cameras);
   grid->setContentsMargins(4, 4, 4, 4);
   grid->setSpacing(4);
@@ -185,7 +216,7 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
     grid->addWidget(views_[i], i / 2, i % 2);
   }
   right->addWidget(cameras, 3);
-  auto* robot = new QGroupBox(tr("Robot"), central);
+  auto* robot = new QGroupBox(tr("Robot"), parent);
   auto* rl = new QVBoxLayout(robot);
   link_ = new QLabel(robot);
   link_->setMinimumHeight(28);
@@ -201,13 +232,11 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
   motors_->setMinimumHeight(180);
   rl->addWidget(motors_);
   right->addWidget(robot, 1);
-  columns->addLayout(right, 1);
-  setCentralWidget(central);
+  return right;
+}
 
-  // Settings: limits, camera sources and geometry survive a restart.
-  QSettings s;
-  linear_->setValue(static_cast<int>(std::lround(s.value("limits/linear", 0.5).toDouble() / kLinearStep)));
-  angular_->setValue(static_cast<int>(std::lround(s.value("limits/angular", 1.0).toDouble() / kAngularStep)));
+void MainWindow::setUpCameraViews(const QSettings& s)
+{
   for (int i = 0; i < kCameraViews; ++i)
   {
     CameraSource src;
@@ -251,11 +280,10 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
               takeKeyboard();
             });
   }
-  if (s.contains("window/geometry"))
-    restoreGeometry(s.value("window/geometry").toByteArray());
-  else
-    resize(1280, 900);
+}
 
+void MainWindow::connectControls()
+{
   const auto limits_changed = [this]
   {
     drive_->setLimits(linear_->value() * kLinearStep, angular_->value() * kAngularStep);
@@ -306,15 +334,6 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
               setLinkLabel(false, tr("no diagnostics from the bridge for 3 s"));
           });
   video_timer_.start(200);
-  // Keys reach the window whichever child has the focus, and the window itself takes
-  // the focus (not an editor), so that the keys drive from the start.
-  qApp->installEventFilter(this);
-  setFocusPolicy(Qt::StrongFocus);
-  setFocus(Qt::OtherFocusReason);
-  updateEstop();
-  link_->setText(tr("link: unknown (no diagnostics from the bridge yet)"));
-  link_->setStyleSheet("background: #808080; color: white; padding: 4px;");
-  commanded_->setText(QString::asprintf("commanded: %+.2f m/s, %+.2f rad/s", 0.0, 0.0));
 }
 
 MainWindow::~MainWindow()

@@ -25,6 +25,9 @@
 #include "servosila_engineer/teleop/gamepad.h"
 
 class QComboBox;
+class QGroupBox;
+class QSettings;
+class QVBoxLayout;
 class QLabel;
 class QProgressBar;
 class QPushButton;
@@ -144,7 +147,11 @@ private:
   void commitSourceEditor(int view);
   void takeKeyboard();
   void setLinkLabel(bool up, const QString& message);
+  QGroupBox* buildDrivePanel(QWidget* parent);
   QWidget* buildArmPanel(QWidget* parent);
+  QVBoxLayout* buildCamerasAndRobot(QWidget* parent);
+  void setUpCameraViews(const QSettings& settings);
+  void connectControls();
   /// A key that moves something while it is held (drive and arm keys).
   static bool isHoldKey(int key);
   void applyHoldKey(int key, bool down);

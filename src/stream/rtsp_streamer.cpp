@@ -161,6 +161,35 @@ public:
   static void onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpointer self);
 };
 
+namespace
+{
+// The frame as a GstBuffer: its own memory, kept alive by its owner (no copy), or a
+// copy when its rows are padded otherwise than GStreamer's default stride.
+GstBuffer* wrapFrame(const RawFrame& f, const EncodingCaps& ec, std::size_t stride)
+{
+  GstBuffer* buf = nullptr;
+  if (f.step == stride && f.owner)
+  {
+    auto* holder = new std::shared_ptr<const void>(f.owner);
+    buf = gst_buffer_new_wrapped_full(GST_MEMORY_FLAG_READONLY, const_cast<std::uint8_t*>(f.data), stride * f.height, 0,
+                                      stride * f.height, holder,
+                                      [](gpointer p) { delete static_cast<std::shared_ptr<const void>*>(p); });
+  }
+  else
+  {
+    buf = gst_buffer_new_allocate(nullptr, stride * f.height, nullptr);
+    GstMapInfo map;
+    gst_buffer_map(buf, &map, GST_MAP_WRITE);
+    const std::size_t row = static_cast<std::size_t>(f.width) * ec.bytes_per_pixel;
+    for (std::uint32_t y = 0; y < f.height; ++y)
+      std::memcpy(map.data + y * stride, f.data + static_cast<std::size_t>(y) * f.step, row);
+    gst_buffer_unmap(buf, &map);
+  }
+  return buf;
+}
+
+}  // namespace
+
 struct RtspMount::Impl
 {
   RtspServer* server = nullptr;
@@ -208,6 +237,11 @@ struct RtspMount::Impl
   void onUnprepared(GstRTSPMedia* media);
   void releaseMediaLocked();
   bool configureForFrame(const RawFrame& f, const EncodingCaps& caps, std::string* why);
+  /// Under mutex: the frame's checks, max_fps, the first frame's configuration and a
+  /// size change; false (counted, with the reason) if it is not to be pushed.
+  bool admit(const RawFrame& f, const EncodingCaps& ec);
+  /// Under mutex: the pipeline's running time now (as do-timestamp would), unique.
+  GstClockTime nextPts();
   GstPadProbeReturn onEncoded(GstPadProbeInfo* info);
 
   static void mediaConfigureCb(GstRTSPMediaFactory*, GstRTSPMedia* media, gpointer self)
@@ -918,6 +952,96 @@ RtspMount::~RtspMount()
   g_object_unref(m.factory);
 }
 
+bool RtspMount::Impl::admit(const RawFrame& f, const EncodingCaps& ec)
+{
+  if (f.width < 2 || f.height < 2 || f.step < f.width * ec.bytes_per_pixel ||
+      f.size < static_cast<std::size_t>(f.step) * f.height)
+  {
+    ++stats.frames_rejected;
+    stats.last_error = "frame " + std::to_string(f.width) + "x" + std::to_string(f.height) + " step " +
+                       std::to_string(f.step) + " has " + std::to_string(f.size) + " bytes";
+    return false;
+  }
+  // max_fps, by capture time (a little early is on time: the source's jitter).
+  const double t = static_cast<double>(f.stamp_ns) * 1e-9;
+  if (config.max_fps > 0)
+  {
+    const double period = 1.0 / config.max_fps;
+    if (next_due > 0.0 && t < next_due - 0.25 * period)
+    {
+      ++stats.frames_skipped;
+      return false;
+    }
+    next_due = (next_due > 0.0 && t < next_due + period) ? next_due + period : t + period;
+  }
+  if (!configured)
+  {
+    // The caps need a real frame rate: with 0/1 x264enc feeds x264 variable-rate input
+    // and holds every frame until the next one comes (one frame period of latency).
+    // max_fps, or else the source's rate from the first two capture stamps.
+    if (config.max_fps > 0)
+      media_fps = config.max_fps;
+    else if (first_stamp_ns == 0 || f.stamp_ns <= first_stamp_ns)
+    {
+      first_stamp_ns = f.stamp_ns;
+      ++stats.frames_skipped;
+      return false;
+    }
+    else
+    {
+      const double dt = 1e-9 * static_cast<double>(f.stamp_ns - first_stamp_ns);
+      media_fps = std::max(1, std::min(240, static_cast<int>(std::lround(1.0 / dt))));
+    }
+    std::string why;
+    if (!configureForFrame(f, ec, &why))
+    {
+      ++stats.frames_rejected;
+      stats.last_error = why;
+      return false;
+    }
+    configured = true;
+    media_encoding = f.encoding;
+  }
+  else if (f.encoding != media_encoding)
+  {
+    ++stats.frames_rejected;
+    stats.last_error = "the encoding changed from " + media_encoding + " to " + f.encoding +
+                       " while streaming: clients must reconnect to see it";
+    return false;
+  }
+  if (f.width != media_width || f.height != media_height)
+  {
+    GstCaps* caps = gst_caps_new_simple(ec.media, "format", G_TYPE_STRING, ec.format, "width", G_TYPE_INT,
+                                        static_cast<int>(f.width), "height", G_TYPE_INT, static_cast<int>(f.height),
+                                        "framerate", GST_TYPE_FRACTION, media_fps, 1, nullptr);
+    gst_app_src_set_caps(GST_APP_SRC(appsrc), caps);
+    gst_caps_unref(caps);
+    media_width = f.width;
+    media_height = f.height;
+  }
+  stats.encoding = f.encoding;
+  stats.width = f.width;
+  stats.height = f.height;
+  return true;
+}
+
+GstClockTime RtspMount::Impl::nextPts()
+{
+  GstClockTime pts = 0;
+  GstClock* clock = gst_element_get_clock(appsrc);
+  if (clock)
+  {
+    const GstClockTime now = gst_clock_get_time(clock);
+    const GstClockTime base = gst_element_get_base_time(appsrc);
+    pts = now > base ? now - base : 0;
+    gst_object_unref(clock);
+  }
+  if (last_pts != GST_CLOCK_TIME_NONE && pts <= last_pts)
+    pts = last_pts + 1;
+  last_pts = pts;
+  return pts;
+}
+
 void RtspMount::push(const RawFrame& f)
 {
   Impl& m = *impl_;
@@ -932,108 +1056,11 @@ void RtspMount::push(const RawFrame& f)
     m.stats.last_error = "unsupported encoding '" + f.encoding + "' (supported: " + supportedEncodings() + ")";
     return;
   }
+  if (!m.admit(f, *ec))
+    return;
   const std::size_t stride = roundUp4(static_cast<std::size_t>(f.width) * ec->bytes_per_pixel);
-  if (f.width < 2 || f.height < 2 || f.step < f.width * ec->bytes_per_pixel ||
-      f.size < static_cast<std::size_t>(f.step) * f.height)
-  {
-    ++m.stats.frames_rejected;
-    m.stats.last_error = "frame " + std::to_string(f.width) + "x" + std::to_string(f.height) + " step " +
-                         std::to_string(f.step) + " has " + std::to_string(f.size) + " bytes";
-    return;
-  }
-  // max_fps, by capture time (a little early is on time: the source's jitter).
-  const double t = static_cast<double>(f.stamp_ns) * 1e-9;
-  if (m.config.max_fps > 0)
-  {
-    const double period = 1.0 / m.config.max_fps;
-    if (m.next_due > 0.0 && t < m.next_due - 0.25 * period)
-    {
-      ++m.stats.frames_skipped;
-      return;
-    }
-    m.next_due = (m.next_due > 0.0 && t < m.next_due + period) ? m.next_due + period : t + period;
-  }
-  if (!m.configured)
-  {
-    // The caps need a real frame rate: with 0/1 x264enc feeds x264 variable-rate input
-    // and holds every frame until the next one comes (one frame period of latency).
-    // max_fps, or else the source's rate from the first two capture stamps.
-    if (m.config.max_fps > 0)
-      m.media_fps = m.config.max_fps;
-    else if (m.first_stamp_ns == 0 || f.stamp_ns <= m.first_stamp_ns)
-    {
-      m.first_stamp_ns = f.stamp_ns;
-      ++m.stats.frames_skipped;
-      return;
-    }
-    else
-    {
-      const double dt = 1e-9 * static_cast<double>(f.stamp_ns - m.first_stamp_ns);
-      m.media_fps = std::max(1, std::min(240, static_cast<int>(std::lround(1.0 / dt))));
-    }
-    std::string why;
-    if (!m.configureForFrame(f, *ec, &why))
-    {
-      ++m.stats.frames_rejected;
-      m.stats.last_error = why;
-      return;
-    }
-    m.configured = true;
-    m.media_encoding = f.encoding;
-  }
-  else if (f.encoding != m.media_encoding)
-  {
-    ++m.stats.frames_rejected;
-    m.stats.last_error = "the encoding changed from " + m.media_encoding + " to " + f.encoding +
-                         " while streaming: clients must reconnect to see it";
-    return;
-  }
-  if (f.width != m.media_width || f.height != m.media_height)
-  {
-    GstCaps* caps = gst_caps_new_simple(ec->media, "format", G_TYPE_STRING, ec->format, "width", G_TYPE_INT,
-                                        static_cast<int>(f.width), "height", G_TYPE_INT, static_cast<int>(f.height),
-                                        "framerate", GST_TYPE_FRACTION, m.media_fps, 1, nullptr);
-    gst_app_src_set_caps(GST_APP_SRC(m.appsrc), caps);
-    gst_caps_unref(caps);
-    m.media_width = f.width;
-    m.media_height = f.height;
-  }
-  m.stats.encoding = f.encoding;
-  m.stats.width = f.width;
-  m.stats.height = f.height;
-  // The frame's own memory, kept alive by its owner: no copy. Rows padded otherwise
-  // than GStreamer's default stride are the one case that is copied.
-  GstBuffer* buf = nullptr;
-  if (f.step == stride && f.owner)
-  {
-    auto* holder = new std::shared_ptr<const void>(f.owner);
-    buf = gst_buffer_new_wrapped_full(GST_MEMORY_FLAG_READONLY, const_cast<std::uint8_t*>(f.data), stride * f.height, 0,
-                                      stride * f.height, holder,
-                                      [](gpointer p) { delete static_cast<std::shared_ptr<const void>*>(p); });
-  }
-  else
-  {
-    buf = gst_buffer_new_allocate(nullptr, stride * f.height, nullptr);
-    GstMapInfo map;
-    gst_buffer_map(buf, &map, GST_MAP_WRITE);
-    const std::size_t row = static_cast<std::size_t>(f.width) * ec->bytes_per_pixel;
-    for (std::uint32_t y = 0; y < f.height; ++y)
-      std::memcpy(map.data + y * stride, f.data + static_cast<std::size_t>(y) * f.step, row);
-    gst_buffer_unmap(buf, &map);
-  }
-  // PTS: the pipeline's running time now (as do-timestamp would), kept unique.
-  GstClockTime pts = 0;
-  GstClock* clock = gst_element_get_clock(m.appsrc);
-  if (clock)
-  {
-    const GstClockTime now = gst_clock_get_time(clock);
-    const GstClockTime base = gst_element_get_base_time(m.appsrc);
-    pts = now > base ? now - base : 0;
-    gst_object_unref(clock);
-  }
-  if (m.last_pts != GST_CLOCK_TIME_NONE && pts <= m.last_pts)
-    pts = m.last_pts + 1;
-  m.last_pts = pts;
+  GstBuffer* buf = wrapFrame(f, *ec, stride);
+  const GstClockTime pts = m.nextPts();
   GST_BUFFER_PTS(buf) = pts;
   GST_BUFFER_DTS(buf) = pts;
   gst_buffer_add_reference_timestamp_meta(buf, stampCaps(), f.stamp_ns, m.sequence);

@@ -302,114 +302,134 @@ void CameraDriver::captureLoop()
   bool ever_opened = false;
   while (running_)
   {
-    if (!source_->isOpen())
-    {
-      std::string e;
-      {
-        std::lock_guard<std::mutex> l(device_mutex_);
-        e = source_->open();
-        if (e.empty())
-          applyControls();
-      }
-      if (!e.empty())
-      {
-        setState(State::kDisconnected, e);
-        std::unique_lock<std::mutex> l(mutex_);
-        wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
-        continue;
-      }
-      if (ever_opened)
-      {
-        ++reconnects_;
-      }
-      ever_opened = true;
-      if (!source_->notes().empty())
-      {
-        ROS_WARN("camera %s: %s", params_.camera_name.c_str(), source_->notes().c_str());
-      }
-      controls_->refresh();
-      setState(State::kIdle, "");
-    }
+    if (!source_->isOpen() && !openSource(&ever_opened))
+      continue;
     if (!wanted())
     {
-      if (source_->streaming())
-      {
-        std::string e;
-        {
-          // Under the device lock, as setControl's ioctls: stop() may close the fd.
-          std::lock_guard<std::mutex> l(device_mutex_);
-          e = source_->stop();
-        }
-        if (!e.empty())
-          ROS_WARN("camera %s: %s", params_.camera_name.c_str(), e.c_str());
-      }
-      setState(State::kIdle, "");
-      // Nobody listens: sleep until a subscriber comes (no polling, no CPU).
-      {
-        std::unique_lock<std::mutex> l(mutex_);
-        wake_.wait_for(l, std::chrono::seconds(1), [this] { return !running_ || wanted(); });
-      }
-      // Idle is not blind: a device unplugged while nobody watches is noticed here.
-      std::string gone;
-      {
-        std::lock_guard<std::mutex> l(device_mutex_);
-        gone = source_->probe();
-      }
-      if (!gone.empty())
-      {
-        closeSource();
-        setState(State::kDisconnected, gone);
-      }
+      idle();
       continue;
     }
     if (!source_->streaming())
     {
-      std::string e;
-      {
-        std::lock_guard<std::mutex> l(device_mutex_);
-        e = source_->start();
-      }
-      if (!e.empty())
-      {
-        closeSource();
-        setState(State::kDisconnected, e);
-        std::unique_lock<std::mutex> l(mutex_);
-        wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
+      if (!startStreaming())
         continue;
-      }
-      setState(State::kStreaming, "");
       first_frame = true;
     }
-    std::string err;
-    const int timeout_ms = first_frame ? first_frame_ms : stall_ms;
-    const auto r = source_->grab(
-        timeout_ms,
-        [this](const std::uint8_t* d, std::size_t n, const camera::FrameInfo& info) { publish(d, n, info); }, &err);
-    const camera::CaptureStats st = source_->stats();
-    dropped_ = st.dropped;
-    error_buffers_ = st.error_buffers;
-    short_buffers_ = st.short_buffers;
-    oversized_buffers_ = st.oversized_buffers;
-    dequeue_stamped_ = st.dequeue_stamped;
-    gaps_ = st.gaps;
-    last_gap_ = (static_cast<std::uint64_t>(st.last_gap_from) << 32) | st.last_gap_to;
-    if (r == camera::FrameSource::GrabResult::kFrame || r == camera::FrameSource::GrabResult::kSkipped)
+    grabFrame(first_frame ? first_frame_ms : stall_ms, &first_frame);
+  }
+}
+
+bool CameraDriver::openSource(bool* ever_opened)
+{
+  std::string e;
+  {
+    std::lock_guard<std::mutex> l(device_mutex_);
+    e = source_->open();
+    if (e.empty())
+      applyControls();
+  }
+  if (!e.empty())
+  {
+    setState(State::kDisconnected, e);
+    std::unique_lock<std::mutex> l(mutex_);
+    wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
+    return false;
+  }
+  if (*ever_opened)
+  {
+    ++reconnects_;
+  }
+  *ever_opened = true;
+  if (!source_->notes().empty())
+  {
+    ROS_WARN("camera %s: %s", params_.camera_name.c_str(), source_->notes().c_str());
+  }
+  controls_->refresh();
+  setState(State::kIdle, "");
+  return true;
+}
+
+void CameraDriver::idle()
+{
+  if (source_->streaming())
+  {
+    std::string e;
     {
-      first_frame = false;
+      // Under the device lock, as setControl's ioctls: stop() may close the fd.
+      std::lock_guard<std::mutex> l(device_mutex_);
+      e = source_->stop();
     }
-    if (r == camera::FrameSource::GrabResult::kTimeout)
-    {
-      err = "no frame for " + std::to_string(timeout_ms) + " ms";
-    }
-    if (r == camera::FrameSource::GrabResult::kGone || r == camera::FrameSource::GrabResult::kTimeout ||
-        r == camera::FrameSource::GrabResult::kError)
-    {
-      // Close and reopen: the device may have been unplugged and come back.
-      closeSource();
-      setState(State::kDisconnected, err);
-      std::unique_lock<std::mutex> l(mutex_);
-      wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
-    }
+    if (!e.empty())
+      ROS_WARN("camera %s: %s", params_.camera_name.c_str(), e.c_str());
+  }
+  setState(State::kIdle, "");
+  // Nobody listens: sleep until a subscriber comes (no polling, no CPU).
+  {
+    std::unique_lock<std::mutex> l(mutex_);
+    wake_.wait_for(l, std::chrono::seconds(1), [this] { return !running_ || wanted(); });
+  }
+  // Idle is not blind: a device unplugged while nobody watches is noticed here.
+  std::string gone;
+  {
+    std::lock_guard<std::mutex> l(device_mutex_);
+    gone = source_->probe();
+  }
+  if (!gone.empty())
+  {
+    closeSource();
+    setState(State::kDisconnected, gone);
+  }
+}
+
+bool CameraDriver::startStreaming()
+{
+  std::string e;
+  {
+    std::lock_guard<std::mutex> l(device_mutex_);
+    e = source_->start();
+  }
+  if (!e.empty())
+  {
+    closeSource();
+    setState(State::kDisconnected, e);
+    std::unique_lock<std::mutex> l(mutex_);
+    wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
+    return false;
+  }
+  setState(State::kStreaming, "");
+  return true;
+}
+
+void CameraDriver::grabFrame(int timeout_ms, bool* first_frame)
+{
+  std::string err;
+  const auto r = source_->grab(
+      timeout_ms, [this](const std::uint8_t* d, std::size_t n, const camera::FrameInfo& info) { publish(d, n, info); },
+      &err);
+  const camera::CaptureStats st = source_->stats();
+  dropped_ = st.dropped;
+  error_buffers_ = st.error_buffers;
+  short_buffers_ = st.short_buffers;
+  oversized_buffers_ = st.oversized_buffers;
+  dequeue_stamped_ = st.dequeue_stamped;
+  gaps_ = st.gaps;
+  last_gap_ = (static_cast<std::uint64_t>(st.last_gap_from) << 32) | st.last_gap_to;
+  if (r == camera::FrameSource::GrabResult::kFrame || r == camera::FrameSource::GrabResult::kSkipped)
+  {
+    *first_frame = false;
+  }
+  if (r == camera::FrameSource::GrabResult::kTimeout)
+  {
+    err = "no frame for " + std::to_string(timeout_ms) + " ms";
+  }
+  if (r == camera::FrameSource::GrabResult::kGone || r == camera::FrameSource::GrabResult::kTimeout ||
+      r == camera::FrameSource::GrabResult::kError)
+  {
+    // Close and reopen: the device may have been unplugged and come back.
+    closeSource();
+    setState(State::kDisconnected, err);
+    std::unique_lock<std::mutex> l(mutex_);
+    wake_.wait_for(l, std::chrono::duration<double>(params_.reconnect_interval), [this] { return !running_; });
   }
 }
 

@@ -65,6 +65,12 @@ private:
   };
   CameraParams readParams() const;
   void captureLoop();
+  // captureLoop's phases. openSource and startStreaming return false after a failure
+  // (reported, and waited out for reconnect_interval).
+  bool openSource(bool* ever_opened);
+  void idle();  ///< nobody subscribes: stop streaming, sleep until someone does
+  bool startStreaming();
+  void grabFrame(int timeout_ms, bool* first_frame);
   void connectionChanged();
   bool wanted() const;
   void publish(const std::uint8_t* data, std::size_t size, const camera::FrameInfo& info);

@@ -54,7 +54,7 @@ generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_grasp_ros
+  LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_image servosila_engineer_grasp servosila_engineer_grasp_ros
     servosila_engineer_ros servosila_engineer_stream
   CATKIN_DEPENDS
     camera_info_manager cv_bridge diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs image_transport message_runtime nav_msgs
@@ -113,9 +113,16 @@ target_link_libraries(servosila_engineer_stream PUBLIC PkgConfig::GST Threads::T
 #    alignment and kernels must be the same in every file of a binary that includes its
 #    headers (a mix crashes): no binary links both. SERVOSILA_NATIVE=OFF makes the two
 #    the same.
+# ROS-free: camera frames to packed RGB and back (OpenCV), for the grasp pipeline and
+# the GUI's views (which so link no grasp code to show an image).
+add_library(servosila_engineer_image src/image/convert.cpp)
+set_target_properties(servosila_engineer_image PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_compile_options(servosila_engineer_image PRIVATE ${SERVOSILA_WARNINGS})
+target_include_directories(servosila_engineer_image SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+target_link_libraries(servosila_engineer_image opencv_core opencv_imgproc)
+
 set(SERVOSILA_GRASP_SOURCES
   src/grasp/datasets.cpp
-  src/grasp/image_input.cpp
   src/grasp/mlp.cpp
   src/grasp/model_file.cpp
   src/grasp/renderer.cpp
@@ -129,8 +136,8 @@ foreach(lib servosila_engineer_grasp servosila_engineer_grasp_native)
   add_library(${lib} ${SERVOSILA_GRASP_SOURCES})
   target_compile_options(${lib} PRIVATE ${SERVOSILA_WARNINGS})
   target_include_directories(${lib} SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
-  target_link_libraries(${lib} ${YAML_CPP_LIBRARIES} ${OSMESA_LIBRARY} ${GLU_LIBRARY} Threads::Threads
-    opencv_core opencv_imgproc)
+  target_link_libraries(${lib} servosila_engineer_image ${YAML_CPP_LIBRARIES} ${OSMESA_LIBRARY} ${GLU_LIBRARY}
+    Threads::Threads opencv_core opencv_imgproc)
 endforeach()
 if(SERVOSILA_NATIVE AND SERVOSILA_HAVE_MARCH_NATIVE)
   # (GCC 12 warns inside its own AVX-512 intrinsics as Eigen uses them: a known false positive)
@@ -218,23 +225,24 @@ target_link_libraries(mock_robot servosila_engineer_core)
 
 # The operator's GUI: widgets and the driving logic ROS-free (servosila_engineer_gui,
 # tested headless), the ROS side (RosLink) only in the teleop_gui executable.
+# (The Qt headers are listed for AUTOMOC: they live under include/, apart from their sources.)
+set(SERVOSILA_GUI_HEADERS include/servosila_engineer/gui)
 add_library(servosila_engineer_gui STATIC
-  src/gui/camera_view.cpp
   src/gui/arm_input.cpp
+  src/gui/camera_view.cpp ${SERVOSILA_GUI_HEADERS}/camera_view.h
   src/gui/drive_input.cpp
   src/gui/frame_image.cpp
-  src/gui/gamepad_feed.cpp
-  src/gui/joystick_widget.cpp
-  src/gui/main_window.cpp
-  src/gui/rtsp_feed.cpp
+  src/gui/gamepad_feed.cpp ${SERVOSILA_GUI_HEADERS}/gamepad_feed.h
+  src/gui/joystick_widget.cpp ${SERVOSILA_GUI_HEADERS}/joystick_widget.h
+  src/gui/main_window.cpp ${SERVOSILA_GUI_HEADERS}/main_window.h
+  src/gui/rtsp_feed.cpp ${SERVOSILA_GUI_HEADERS}/rtsp_feed.h
 )
 set_target_properties(servosila_engineer_gui PROPERTIES AUTOMOC ON POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_gui PRIVATE ${SERVOSILA_WARNINGS})
-target_include_directories(servosila_engineer_gui PUBLIC src/gui)
 # The views fed over RTSP use the streaming core (ROS-free).
-target_link_libraries(servosila_engineer_gui Qt5::Widgets servosila_engineer_grasp servosila_engineer_stream
+target_link_libraries(servosila_engineer_gui Qt5::Widgets servosila_engineer_image servosila_engineer_stream
   servosila_engineer_core)
-add_library(servosila_engineer_gui_ros STATIC src/gui/ros_link.cpp)
+add_library(servosila_engineer_gui_ros STATIC src/gui/ros_link.cpp ${SERVOSILA_GUI_HEADERS}/ros_link.h)
 set_target_properties(servosila_engineer_gui_ros PROPERTIES AUTOMOC ON POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_gui_ros PRIVATE ${SERVOSILA_WARNINGS})
 add_dependencies(servosila_engineer_gui_ros ${PROJECT_NAME}_generate_messages_cpp)
@@ -288,7 +296,7 @@ foreach(t camera_node gamepad_teleop_node video_streamer_node stream_client_node
 endforeach()
 
 # --- install --------------------------------------------------------------------------
-install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engineer_grasp servosila_engineer_grasp_native
+install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engineer_image servosila_engineer_grasp servosila_engineer_grasp_native
   servosila_engineer_grasp_ros servosila_engineer_stream
   servosila_engineer_nodelets servosila_engineer_ros
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

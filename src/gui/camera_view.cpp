@@ -1,4 +1,4 @@
-#include "camera_view.h"
+#include "servosila_engineer/gui/camera_view.h"
 
 #include <QComboBox>
 #include <QHBoxLayout>

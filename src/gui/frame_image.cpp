@@ -1,6 +1,6 @@
 #include "servosila_engineer/gui/frame_image.h"
 
-#include "servosila_engineer/grasp/image_input.h"
+#include "servosila_engineer/image/convert.h"
 
 namespace servosila_engineer
 {
@@ -11,7 +11,7 @@ std::string frameToRgb(const std::uint8_t* data, std::size_t size, int width, in
 {
   const bool mono8 = encoding == "mono8", mono16 = encoding == "mono16";
   if (!mono8 && !mono16)
-    return grasp::toRgb(data, size, width, height, step, encoding, rgb);
+    return image::toRgb(data, size, width, height, step, encoding, rgb);
   const std::size_t pixel = mono8 ? 1 : 2;
   if (width < 1 || height < 1 || step < pixel * static_cast<std::size_t>(width) ||
       size < step * static_cast<std::size_t>(height))

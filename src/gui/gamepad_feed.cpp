@@ -1,4 +1,4 @@
-#include "gamepad_feed.h"
+#include "servosila_engineer/gui/gamepad_feed.h"
 
 #include <chrono>
 

@@ -1,4 +1,4 @@
-#include "joystick_widget.h"
+#include "servosila_engineer/gui/joystick_widget.h"
 
 #include <QMouseEvent>
 #include <QPainter>

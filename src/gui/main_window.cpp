@@ -1,4 +1,4 @@
-#include "main_window.h"
+#include "servosila_engineer/gui/main_window.h"
 
 #include <QApplication>
 #include <QCloseEvent>
@@ -22,10 +22,10 @@
 #include <cmath>
 #include <cstdlib>
 
-#include "gamepad_feed.h"
-#include "joystick_widget.h"
-#include "rtsp_feed.h"
 #include "servosila_engineer/gui/frame_image.h"
+#include "servosila_engineer/gui/gamepad_feed.h"
+#include "servosila_engineer/gui/joystick_widget.h"
+#include "servosila_engineer/gui/rtsp_feed.h"
 
 namespace servosila_engineer
 {

@@ -1,4 +1,4 @@
-#include "ros_link.h"
+#include "servosila_engineer/gui/ros_link.h"
 
 #include <cmath>
 

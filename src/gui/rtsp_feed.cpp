@@ -1,4 +1,4 @@
-#include "rtsp_feed.h"
+#include "servosila_engineer/gui/rtsp_feed.h"
 
 #include <QUrl>
 

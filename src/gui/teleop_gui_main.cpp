@@ -19,8 +19,8 @@
 
 #include <csignal>
 
-#include "main_window.h"
-#include "ros_link.h"
+#include "servosila_engineer/gui/main_window.h"
+#include "servosila_engineer/gui/ros_link.h"
 #include "servosila_engineer/teleop/arm_controller.h"
 #include "servosila_engineer/teleop/gamepad.h"
 

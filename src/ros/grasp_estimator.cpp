@@ -9,7 +9,7 @@
 #include <sensor_msgs/image_encodings.h>
 
 #include "servosila_engineer/GraspDescriptors.h"
-#include "servosila_engineer/grasp/image_input.h"
+#include "servosila_engineer/image/convert.h"
 #include "servosila_engineer/ros/grasp_pose.h"
 #include "servosila_engineer/ros/params.h"
 
@@ -96,7 +96,7 @@ void GraspEstimator::onImage(const sensor_msgs::ImageConstPtr& msg)
   }
   else
   {
-    e = grasp::toRgb(msg->data.data(), msg->data.size(), w, h, msg->step, msg->encoding, &rgb_);
+    e = image::toRgb(msg->data.data(), msg->data.size(), w, h, msg->step, msg->encoding, &rgb_);
     pixels = rgb_.data();
     stride = static_cast<std::size_t>(w) * 3;
   }

@@ -11,8 +11,8 @@
 #include <sensor_msgs/image_encodings.h>
 
 #include "servosila_engineer/camera/v4l2_output.h"
-#include "servosila_engineer/grasp/image_input.h"
 #include "servosila_engineer/grasp/renderer.h"
+#include "servosila_engineer/image/convert.h"
 #include "servosila_engineer/ros/grasp_pose.h"
 #include "servosila_engineer/ros/params.h"
 
@@ -157,7 +157,7 @@ void SimCamera::renderLoop(std::promise<std::string>* ready_promise)
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     if (e.empty() && output.isOpen())
     {
-      e = grasp::rgbToYuyv(f.data, f.width, f.height, f.stride, 4, &yuyv);
+      e = image::rgbToYuyv(f.data, f.width, f.height, f.stride, 4, &yuyv);
       if (e.empty())
         e = output.write(yuyv.data(), yuyv.size());
     }

@@ -32,8 +32,8 @@
 #include <geometry_msgs/Twist.h>
 #include <std_msgs/Bool.h>
 
-#include "main_window.h"
-#include "ros_link.h"
+#include "servosila_engineer/gui/main_window.h"
+#include "servosila_engineer/gui/ros_link.h"
 #include "servosila_test/wait_for.h"
 #include "servosila_test/wait_qt.h"
 

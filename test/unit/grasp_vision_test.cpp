@@ -6,10 +6,11 @@
 #include <cmath>
 #include <random>
 
-#include "servosila_engineer/grasp/image_input.h"
 #include "servosila_engineer/grasp/vision.h"
+#include "servosila_engineer/image/convert.h"
 
 using namespace servosila_engineer::grasp;
+using namespace servosila_engineer::image;
 
 namespace
 {

@@ -30,10 +30,10 @@
 #include <thread>
 #include <vector>
 
-#include "camera_view.h"
-#include "joystick_widget.h"
-#include "main_window.h"
-#include "rtsp_feed.h"
+#include "servosila_engineer/gui/camera_view.h"
+#include "servosila_engineer/gui/joystick_widget.h"
+#include "servosila_engineer/gui/main_window.h"
+#include "servosila_engineer/gui/rtsp_feed.h"
 #include "servosila_engineer/stream/rtsp_streamer.h"
 #include "servosila_engineer/stream/stream_receiver.h"
 #include "servosila_test/free_port.h"

@@ -11,7 +11,7 @@
 #include <cstdlib>
 #include <vector>
 
-#include "gamepad_feed.h"
+#include "servosila_engineer/gui/gamepad_feed.h"
 #include "servosila_test/uinput_pad.h"
 #include "servosila_test/wait_qt.h"
 

@@ -15,7 +15,7 @@
 #include <memory>
 #include <mutex>
 
-#include "camera_view.h"
+#include "servosila_engineer/gui/camera_view.h"
 
 namespace servosila_engineer
 {

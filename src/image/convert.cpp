@@ -1,10 +1,10 @@
-#include "servosila_engineer/grasp/image_input.h"
+#include "servosila_engineer/image/convert.h"
 
 #include <opencv2/imgproc.hpp>
 
 namespace servosila_engineer
 {
-namespace grasp
+namespace image
 {
 namespace
 {
@@ -109,5 +109,5 @@ std::string rgbToYuyv(const std::uint8_t* pixels, int width, int height, std::si
   return std::string();
 }
 
-}  // namespace grasp
+}  // namespace image
 }  // namespace servosila_engineer

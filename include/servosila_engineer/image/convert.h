@@ -1,4 +1,4 @@
-// Camera frames into the segmentation's RGB: the encodings the project's cameras
+// Camera frames into packed RGB (for the grasp segmentation and the GUI's views): the encodings the project's cameras
 // publish (yuv422 = UYVY, yuv422_yuy2 = YUYV, bayer_* 8-bit) and the plain ones (rgb8,
 // bgr8, rgba8, bgra8), converted with OpenCV. ROS-free: encodings are sensor_msgs'
 // names as strings.
@@ -11,7 +11,7 @@
 
 namespace servosila_engineer
 {
-namespace grasp
+namespace image
 {
 /// The encodings toRgb takes, for messages ("rgb8, bgr8, ...").
 std::string supportedEncodings();
@@ -33,5 +33,5 @@ std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int hei
 std::string rgbToYuyv(const std::uint8_t* pixels, int width, int height, std::size_t stride, int channels,
                       std::vector<std::uint8_t>* yuyv);
 
-}  // namespace grasp
+}  // namespace image
 }  // namespace servosila_engineer

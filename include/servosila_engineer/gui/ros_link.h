@@ -34,8 +34,8 @@
 
 #include <map>
 
-#include "main_window.h"
 #include "servosila_engineer/Telemetry.h"
+#include "servosila_engineer/gui/main_window.h"
 
 namespace servosila_engineer
 {

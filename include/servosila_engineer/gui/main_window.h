@@ -19,9 +19,10 @@
 #include <map>
 #include <memory>
 
-#include "camera_view.h"
 #include "servosila_engineer/gui/arm_input.h"
+#include "servosila_engineer/gui/camera_view.h"
 #include "servosila_engineer/gui/drive_input.h"
+#include "servosila_engineer/gui/motor_row.h"
 #include "servosila_engineer/teleop/gamepad.h"
 
 class QComboBox;
@@ -41,18 +42,6 @@ namespace gui
 class GamepadFeed;
 class JoystickWidget;
 class RtspFeed;
-
-/// One row of the motor table (a MotorState of the telemetry message).
-struct MotorRow
-{
-  int device_id = 0;
-  QString name;
-  int state = 0, mode = 0;
-  quint32 position = 0;
-  int speed = 0, amps = 0;
-  int fault = 0, faults = 0;
-  QString si;  ///< the joint's angle (deg, from the bridge's joint_states) or the track's speed (m/s); "" unknown
-};
 
 /// A camera frame converted for display ("" error), or why it could not be.
 QImage imageFromFrame(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
@@ -196,6 +185,3 @@ private:
 
 }  // namespace gui
 }  // namespace servosila_engineer
-
-Q_DECLARE_METATYPE(servosila_engineer::gui::MotorRow)
-Q_DECLARE_METATYPE(QVector<servosila_engineer::gui::MotorRow>)

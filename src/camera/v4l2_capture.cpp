@@ -93,7 +93,7 @@ int V4L2Capture::xioctl(unsigned long request, void* arg) const
 
 std::string V4L2Capture::fail(const std::string& what)
 {
-  const std::string e = config_.device + ": " + what;
+  std::string e = config_.device + ": " + what;
   close();
   return e;
 }
@@ -148,7 +148,7 @@ std::string V4L2Capture::open()
   fd_ = ::open(config_.device.c_str(), O_RDWR | O_NONBLOCK | O_CLOEXEC);
   if (fd_ < 0)
   {
-    const std::string e = config_.device + ": cannot open: " + std::strerror(errno);
+    std::string e = config_.device + ": cannot open: " + std::strerror(errno);
     fd_ = -1;
     return e;
   }
@@ -298,7 +298,7 @@ std::string V4L2Capture::start()
     b.index = i;
     if (xioctl(VIDIOC_QBUF, &b) != 0)
     {
-      const std::string e = config_.device + ": VIDIOC_QBUF failed: " + std::strerror(errno);
+      std::string e = config_.device + ": VIDIOC_QBUF failed: " + std::strerror(errno);
       releaseQueued();
       return e;
     }
@@ -306,7 +306,7 @@ std::string V4L2Capture::start()
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   if (xioctl(VIDIOC_STREAMON, &type) != 0)
   {
-    const std::string e = config_.device + ": VIDIOC_STREAMON failed: " + std::strerror(errno);
+    std::string e = config_.device + ": VIDIOC_STREAMON failed: " + std::strerror(errno);
     releaseQueued();
     return e;
   }
@@ -334,7 +334,7 @@ std::string V4L2Capture::stop()
   if (xioctl(VIDIOC_STREAMOFF, &type) != 0)
   {
     // The queues are in an unknown state: close, so the next open starts clean.
-    const std::string e = config_.device + ": VIDIOC_STREAMOFF failed: " + std::strerror(errno);
+    std::string e = config_.device + ": VIDIOC_STREAMOFF failed: " + std::strerror(errno);
     close();
     return e;
   }

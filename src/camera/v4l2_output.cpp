@@ -45,7 +45,7 @@ std::string V4L2Output::open(const std::string& device, std::uint32_t width, std
   fmt.fmt.pix.sizeimage = static_cast<std::uint32_t>(frame_size_);
   if (::ioctl(fd_, VIDIOC_S_FMT, &fmt) != 0)
   {
-    const std::string e = device + ": VIDIOC_S_FMT (output) failed: " + std::strerror(errno);
+    std::string e = device + ": VIDIOC_S_FMT (output) failed: " + std::strerror(errno);
     close();
     return e;
   }

@@ -198,7 +198,7 @@ int SceneRenderer::height() const
 
 std::string SceneRenderer::setUp()
 {
-  const std::string e = context_->makeCurrent();
+  std::string e = context_->makeCurrent();
   if (!e.empty())
     return e;
   glEnable(GL_LIGHTING);
@@ -225,7 +225,7 @@ std::string SceneRenderer::setUp()
 std::string SceneRenderer::render(const SceneObject& object, const GripperPose* pose, std::vector<std::uint8_t>* rgb)
 {
   RgbaFrame f;
-  const std::string e = renderRgba(object, pose, &f);
+  std::string e = renderRgba(object, pose, &f);
   if (!e.empty())
     return e;
   rgb->resize(static_cast<std::size_t>(f.width) * f.height * 3);
@@ -245,7 +245,7 @@ std::string SceneRenderer::render(const SceneObject& object, const GripperPose* 
 
 std::string SceneRenderer::renderRgba(const SceneObject& object, const GripperPose* pose, RgbaFrame* frame)
 {
-  const std::string e = draw(object, pose);
+  std::string e = draw(object, pose);
   if (!e.empty())
     return e;
   const int w = context_->width(), h = context_->height();
@@ -273,7 +273,7 @@ std::string SceneRenderer::draw(const SceneObject& object, const GripperPose* po
 {
   if (!ok())
     return error_.empty() ? std::string("no GL context") : error_;
-  const std::string e = context_->makeCurrent();
+  std::string e = context_->makeCurrent();
   if (!e.empty())
     return e;
   const int w = context_->width(), h = context_->height();

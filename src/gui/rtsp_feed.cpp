@@ -112,7 +112,7 @@ bool FeedMailbox::take(ViewFrame* out)
   return true;
 }
 
-RtspFeed::RtspFeed(const QString& url, QObject* context, FrameFn on_frame, StateFn on_state) : url_(url)
+RtspFeed::RtspFeed(const QString& url, QObject* context, const FrameFn& on_frame, const StateFn& on_state) : url_(url)
 {
   // Deleted in its own (the widget) thread, whichever thread lets it go last.
   mailbox_.reset(new FeedMailbox(), [](FeedMailbox* m) { m->deleteLater(); });

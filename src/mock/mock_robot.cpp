@@ -44,7 +44,7 @@ std::string validate(const MockConfig& c)
         std::make_pair("track_width", c.track_width), std::make_pair("watchdog", c.watchdog),
         std::make_pair("track_accel", c.track_accel), std::make_pair("joint_speed", c.joint_speed)})
   {
-    const std::string e = checkPositive(f.first, f.second);
+    std::string e = checkPositive(f.first, f.second);
     if (!e.empty())
     {
       return e;

@@ -141,8 +141,10 @@ Decoded<T> checkHeader(const char* what, const std::uint8_t* data, std::size_t l
 bool ControlPacket::operator==(const ControlPacket& o) const
 {
   // Compare the double bit for bit, so that a NaN round-trips as "equal".
-  return frame_type == o.frame_type && axes == o.axes && buttons == o.buttons &&
-         std::memcmp(&video_bitrate, &o.video_bitrate, sizeof(double)) == 0;
+  std::uint64_t a = 0, b = 0;
+  std::memcpy(&a, &video_bitrate, sizeof a);
+  std::memcpy(&b, &o.video_bitrate, sizeof b);
+  return frame_type == o.frame_type && axes == o.axes && buttons == o.buttons && a == b;
 }
 
 bool MotorState::operator==(const MotorState& o) const

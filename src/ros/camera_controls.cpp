@@ -112,7 +112,7 @@ dynamic_reconfigure::Config controlValues(const std::vector<camera::ControlInfo>
   return configOf(controls, [](const camera::ControlInfo& c) { return c.value; });
 }
 
-CameraControlServer::CameraControlServer(ros::NodeHandle private_nh, SetFn set, QueryFn query)
+CameraControlServer::CameraControlServer(const ros::NodeHandle& private_nh, SetFn set, QueryFn query)
     : nh_(private_nh), set_(std::move(set)), query_(std::move(query))
 {
   descriptions_ = nh_.advertise<dynamic_reconfigure::ConfigDescription>("parameter_descriptions", 1, true);

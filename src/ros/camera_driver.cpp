@@ -21,7 +21,10 @@
 
 namespace servosila_engineer
 {
-CameraDriver::CameraDriver(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), private_nh_(private_nh) {}
+CameraDriver::CameraDriver(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh)
+    : nh_(nh), private_nh_(private_nh)
+{
+}
 
 CameraDriver::~CameraDriver()
 {

@@ -20,8 +20,8 @@ double monotonicNow()
 }
 }  // namespace
 
-GamepadTeleop::GamepadTeleop(ros::NodeHandle nh, ros::NodeHandle private_nh)
-    : nh_(std::move(nh)), private_nh_(std::move(private_nh))
+GamepadTeleop::GamepadTeleop(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh)
+    : nh_(nh), private_nh_(private_nh)
 {
 }
 

@@ -15,7 +15,7 @@
 
 namespace servosila_engineer
 {
-GraspEstimator::GraspEstimator(ros::NodeHandle nh, ros::NodeHandle private_nh)
+GraspEstimator::GraspEstimator(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh)
     : nh_(nh), pnh_(private_nh), it_(nh), pit_(private_nh), updater_(nh, private_nh, private_nh.getNamespace())
 {
 }

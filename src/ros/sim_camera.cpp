@@ -39,7 +39,7 @@ std::string describe(const grasp::GripperPose& p)
 
 }  // namespace
 
-SimCamera::SimCamera(ros::NodeHandle nh, ros::NodeHandle private_nh)
+SimCamera::SimCamera(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh)
     : nh_(nh), pnh_(private_nh), it_(nh), updater_(nh, private_nh, private_nh.getNamespace())
 {
 }

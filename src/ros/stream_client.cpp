@@ -35,7 +35,10 @@ std::string frameIdForUrl(const std::string& url)
   return (path.empty() ? std::string("camera") : path) + "_optical_frame";
 }
 
-StreamClient::StreamClient(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), private_nh_(private_nh) {}
+StreamClient::StreamClient(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh)
+    : nh_(nh), private_nh_(private_nh)
+{
+}
 
 StreamClient::~StreamClient()
 {

@@ -48,7 +48,10 @@ void requireValid(const ros::NodeHandle& pnh, const std::string& error)
 
 }  // namespace
 
-TeleopBridge::TeleopBridge(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), private_nh_(private_nh) {}
+TeleopBridge::TeleopBridge(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh)
+    : nh_(nh), private_nh_(private_nh)
+{
+}
 
 TeleopBridge::~TeleopBridge()
 {

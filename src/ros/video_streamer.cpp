@@ -23,7 +23,10 @@ constexpr int kMaxFps = 240;
 
 }  // namespace
 
-VideoStreamer::VideoStreamer(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), private_nh_(private_nh) {}
+VideoStreamer::VideoStreamer(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh)
+    : nh_(nh), private_nh_(private_nh)
+{
+}
 
 VideoStreamer::~VideoStreamer()
 {

@@ -293,7 +293,7 @@ protected:
         diag_.clear();
         for (const auto& kv : s.values)
           diag_[kv.key] = kv.value;
-        diag_level_ = s.level;
+        diag_level_ = static_cast<unsigned char>(s.level);
         ++diag_count_;
       }
     }

@@ -221,9 +221,9 @@ std::vector<std::uint8_t> solidFrame(const std::string& enc, std::uint8_t r, std
   else if (enc == "yuv422" || enc == "yuv422_yuy2")
   {
     // BT.601 limited range.
-    const auto y = static_cast<std::uint8_t>(16 + 0.257 * r + 0.504 * g + 0.098 * b + 0.5);
-    const auto u = static_cast<std::uint8_t>(128 - 0.148 * r - 0.291 * g + 0.439 * b + 0.5);
-    const auto v = static_cast<std::uint8_t>(128 + 0.439 * r - 0.368 * g - 0.071 * b + 0.5);
+    const auto y = static_cast<std::uint8_t>(std::lround(16 + 0.257 * r + 0.504 * g + 0.098 * b));
+    const auto u = static_cast<std::uint8_t>(std::lround(128 - 0.148 * r - 0.291 * g + 0.439 * b));
+    const auto v = static_cast<std::uint8_t>(std::lround(128 + 0.439 * r - 0.368 * g - 0.071 * b));
     for (int i = 0; i < w * h / 2; ++i)
       d.insert(d.end(), enc == "yuv422" ? std::initializer_list<std::uint8_t>{u, y, v, y}
                                         : std::initializer_list<std::uint8_t>{y, u, y, v});

@@ -27,10 +27,10 @@ bool exists(const char* path)
   return ::stat(path, &st) == 0;
 }
 
-#define REQUIRE_DEVICE(path)                                 \
-  if (!exists(path))                                         \
-  {                                                          \
-    GTEST_SKIP() << path << " is missing: run in the guest"; \
+#define REQUIRE_DEVICE(path)                                   \
+  if (!exists((path)))                                         \
+  {                                                            \
+    GTEST_SKIP() << (path) << " is missing: run in the guest"; \
   }
 
 // Writes test frames into a loopback device at fps on its own thread.

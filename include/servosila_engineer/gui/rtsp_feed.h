@@ -59,7 +59,7 @@ public:
   using StateFn = std::function<void(FeedState, const QString&)>;
   /// on_frame and on_state are called on context's thread (the widget thread), and
   /// never after the feed is destroyed.
-  RtspFeed(const QString& url, QObject* context, FrameFn on_frame, StateFn on_state);
+  RtspFeed(const QString& url, QObject* context, const FrameFn& on_frame, const StateFn& on_state);
   ~RtspFeed();
   RtspFeed(const RtspFeed&) = delete;
   RtspFeed& operator=(const RtspFeed&) = delete;

@@ -37,7 +37,7 @@ public:
   /// The device's controls now (empty while it is not open).
   using QueryFn = std::function<std::vector<camera::ControlInfo>()>;
 
-  CameraControlServer(ros::NodeHandle private_nh, SetFn set, QueryFn query);
+  CameraControlServer(const ros::NodeHandle& private_nh, SetFn set, QueryFn query);
 
   /// Publishes the description and values of a (re)opened device.
   void refresh();

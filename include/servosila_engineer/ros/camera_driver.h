@@ -45,7 +45,7 @@ struct CameraParams
 class CameraDriver
 {
 public:
-  CameraDriver(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  CameraDriver(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh);
   ~CameraDriver();
   CameraDriver(const CameraDriver&) = delete;
   CameraDriver& operator=(const CameraDriver&) = delete;

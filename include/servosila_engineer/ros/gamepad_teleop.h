@@ -31,7 +31,7 @@ struct GamepadTeleopParams
 class GamepadTeleop
 {
 public:
-  GamepadTeleop(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  GamepadTeleop(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh);
   ~GamepadTeleop();
   /// Throws std::runtime_error naming a bad parameter.
   void start();

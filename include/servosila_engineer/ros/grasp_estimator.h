@@ -36,7 +36,7 @@ struct GraspEstimatorParams
 class GraspEstimator
 {
 public:
-  GraspEstimator(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  GraspEstimator(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh);
   /// Unsubscribes first (waiting for a callback in progress), then the rest goes.
   ~GraspEstimator();
   GraspEstimator(const GraspEstimator&) = delete;

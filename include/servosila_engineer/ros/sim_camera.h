@@ -48,7 +48,7 @@ struct SimCameraParams
 class SimCamera
 {
 public:
-  SimCamera(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  SimCamera(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh);
   ~SimCamera();
   SimCamera(const SimCamera&) = delete;
   SimCamera& operator=(const SimCamera&) = delete;

@@ -36,7 +36,7 @@ std::string frameIdForUrl(const std::string& url);
 class StreamClient
 {
 public:
-  StreamClient(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  StreamClient(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh);
   ~StreamClient();
   /// Reads the parameters and starts (or waits for a subscriber, if lazy). Throws
   /// std::runtime_error naming a bad parameter or a missing GStreamer element.

@@ -56,7 +56,7 @@ struct TeleopBridgeParams
 class TeleopBridge
 {
 public:
-  TeleopBridge(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  TeleopBridge(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh);
   ~TeleopBridge();
   TeleopBridge(const TeleopBridge&) = delete;
   TeleopBridge& operator=(const TeleopBridge&) = delete;

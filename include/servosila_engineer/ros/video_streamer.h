@@ -31,7 +31,7 @@ struct VideoStreamerParams
 class VideoStreamer
 {
 public:
-  VideoStreamer(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  VideoStreamer(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh);
   ~VideoStreamer();
   /// Reads the parameters, binds the port and mounts the stream. Throws
   /// std::runtime_error naming a bad parameter, a port in use or an unknown encoder.

@@ -52,7 +52,7 @@ private:
     for (const auto& s : m->status)
     {
       Diag d;
-      d.level = s.level;
+      d.level = static_cast<unsigned char>(s.level);
       d.message = s.message;
       for (const auto& kv : s.values)
         d.values[kv.key] = kv.value;

@@ -10,6 +10,7 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <cmath>
 #include <cstring>
 #include <string>
 
@@ -48,7 +49,7 @@ public:
     ok = ok && ::ioctl(fd_, UI_DEV_SETUP, &setup) == 0 && ::ioctl(fd_, UI_DEV_CREATE) == 0;
     if (!ok)
     {
-      const std::string why = std::string("uinput setup: ") + std::strerror(errno);
+      std::string why = std::string("uinput setup: ") + std::strerror(errno);
       ::close(fd_);
       fd_ = -1;
       return why;
@@ -71,9 +72,8 @@ public:
   void axis(int code, double value)
   {
     const bool trigger = code == ABS_Z || code == ABS_RZ;
-    const int v = trigger ? static_cast<int>(value * 255.0 + 0.5)
-                          : static_cast<int>(value < 0 ? value * 32768.0 - 0.5 : value * 32767.0 + 0.5);
-    send(EV_ABS, code, v);
+    const long v = trigger ? std::lround(value * 255.0) : std::lround(value < 0 ? value * 32768.0 : value * 32767.0);
+    send(EV_ABS, code, static_cast<int>(v));
     send(EV_SYN, SYN_REPORT, 0);
   }
   void button(int code, bool down)

@@ -229,7 +229,12 @@ std::string SceneRenderer::render(const SceneObject& object, const GripperPose* 
   if (!e.empty())
     return e;
   rgb->resize(static_cast<std::size_t>(f.width) * f.height * 3);
-  std::uint8_t* out = rgb->data();
+  rgbaToRgb(f, rgb->data());
+  return std::string();
+}
+
+void rgbaToRgb(const RgbaFrame& f, std::uint8_t* out)
+{
   for (int r = 0; r < f.height; ++r)
   {
     const std::uint8_t* in = f.data + static_cast<std::size_t>(r) * f.stride;
@@ -240,7 +245,6 @@ std::string SceneRenderer::render(const SceneObject& object, const GripperPose* 
       out[2] = in[2];
     }
   }
-  return std::string();
 }
 
 std::string SceneRenderer::renderRgba(const SceneObject& object, const GripperPose* pose, RgbaFrame* frame)

@@ -199,17 +199,7 @@ void SimCamera::publishImage(const grasp::RgbaFrame& f, const ros::Time& stamp)
   img->encoding = sensor_msgs::image_encodings::RGB8;
   img->step = img->width * 3;
   img->data.resize(static_cast<std::size_t>(img->step) * img->height);
-  std::uint8_t* out = img->data.data();
-  for (int r = 0; r < f.height; ++r)
-  {
-    const std::uint8_t* in = f.data + static_cast<std::size_t>(r) * f.stride;
-    for (int c = 0; c < f.width; ++c, in += 4, out += 3)
-    {
-      out[0] = in[0];
-      out[1] = in[1];
-      out[2] = in[2];
-    }
-  }
+  grasp::rgbaToRgb(f, img->data.data());
   // An orthographic camera: no pinhole model, so K and P stay zero (the scene's
   // projection is in README, "sim_camera").
   sensor_msgs::CameraInfoPtr info(new sensor_msgs::CameraInfo);

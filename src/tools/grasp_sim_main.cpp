@@ -204,22 +204,6 @@ int dataset(Args& a)
   return 0;
 }
 
-void toMatrices(const std::vector<DataRow>& rows, Eigen::MatrixXd* x, Eigen::MatrixXd* t)
-{
-  x->resize(7, static_cast<Eigen::Index>(rows.size()));
-  t->resize(4, static_cast<Eigen::Index>(rows.size()));
-  for (std::size_t i = 0; i < rows.size(); ++i)
-  {
-    const auto c = static_cast<Eigen::Index>(i);
-    for (int k = 0; k < 7; ++k)
-      (*x)(k, c) = rows[i].features[static_cast<std::size_t>(k)];
-    (*t)(0, c) = rows[i].pose.x;
-    (*t)(1, c) = rows[i].pose.y;
-    (*t)(2, c) = rows[i].pose.z;
-    (*t)(3, c) = rows[i].pose.roll;
-  }
-}
-
 int train(Args& a)
 {
   if (!a.has("data") || !a.has("model"))

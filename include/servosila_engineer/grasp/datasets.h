@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "servosila_engineer/grasp/scene.h"
 
 namespace servosila_engineer
@@ -41,6 +43,9 @@ struct DataRow
 /// file and the line that is wrong.
 std::string writeDataFile(const std::string& path, const std::vector<DataRow>& rows, const std::string& comment);
 std::string readDataFile(const std::string& path, std::vector<DataRow>* rows);
+
+/// Rows as the network's matrices: the 7 descriptors (x, 7 x N) and x y z roll (t, 4 x N).
+void toMatrices(const std::vector<DataRow>& rows, Eigen::MatrixXd* x, Eigen::MatrixXd* t);
 
 }  // namespace grasp
 }  // namespace servosila_engineer

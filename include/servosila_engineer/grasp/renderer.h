@@ -41,6 +41,9 @@ struct RgbaFrame
   std::size_t stride = 0;  ///< bytes a row
 };
 
+/// The frame as packed RGB, top row first: width * height * 3 bytes into out.
+void rgbaToRgb(const RgbaFrame& frame, std::uint8_t* out);
+
 /// An OSMesa context (OSMesaCreateContextAttribs, RGBA, 24-bit depth, compatibility
 /// profile) of width x height; nullptr and *error if OSMesa refuses.
 std::unique_ptr<GlContext> createOsMesaContext(int width, int height, std::string* error);

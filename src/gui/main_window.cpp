@@ -698,6 +698,7 @@ QWidget* MainWindow::buildArmPanel(QWidget* parent)
             arm_speed_value_->setText(QString::asprintf("%.2f rad/s", arm_->speed()));
           });
   arm_speed_->setValue(static_cast<int>(std::lround(QSettings().value("limits/arm", 0.3).toDouble() / kArmSpeedStep)));
+  arm_->setSpeed(arm_speed_->value() * kArmSpeedStep);  // also when setValue changed nothing (the minimum)
   arm_speed_value_->setText(QString::asprintf("%.2f rad/s", arm_->speed()));
   pad_label_ = new QLabel(tr("pad: off"), box);
   pad_label_->setWordWrap(true);

@@ -113,18 +113,32 @@ void RosLink::subscribeImage(int view, const QString& topic)
 {
   if (view < 0 || view >= kCameraViews)
     return;
-  std::lock_guard<std::mutex> l(mutex_);
   View& v = views_[view];
-  v.sub.shutdown();
-  const std::uint64_t generation = ++v.generation;
-  v.topic = topic.trimmed();
-  v.pending = false;
-  v.frames = 0;
-  v.bytes = 0;
-  if (!v.topic.isEmpty())
-    v.sub = nh_.subscribe<sensor_msgs::Image>(v.topic.toStdString(), 1,
-                                              [this, view, generation](const sensor_msgs::ImageConstPtr& m)
-                                              { onImage(view, generation, m); });
+  ros::Subscriber old;
+  std::uint64_t generation = 0;
+  {
+    // Under the lock only the bookkeeping: shutdown() waits for a running callback,
+    // and onImage takes this lock, so the old subscriber is shut down outside it (a
+    // frame it still delivers carries the old generation and is dropped).
+    std::lock_guard<std::mutex> l(mutex_);
+    old = v.sub;
+    v.sub = ros::Subscriber();
+    generation = ++v.generation;
+    v.topic = topic.trimmed();
+    v.pending = false;
+    v.frames = 0;
+    v.bytes = 0;
+  }
+  old.shutdown();
+  const QString t = topic.trimmed();
+  if (t.isEmpty())
+    return;
+  ros::Subscriber sub = nh_.subscribe<sensor_msgs::Image>(t.toStdString(), 1,
+                                                          [this, view, generation](const sensor_msgs::ImageConstPtr& m)
+                                                          { onImage(view, generation, m); });
+  std::lock_guard<std::mutex> l(mutex_);
+  if (v.generation == generation)
+    v.sub = sub;  // (subscribeImage runs on the link's thread only; the check is for clarity)
 }
 
 void RosLink::onImage(int view, std::uint64_t generation, const sensor_msgs::ImageConstPtr& msg)

@@ -17,6 +17,7 @@
 #include <QThread>
 #include <QTimer>
 
+#include <cerrno>
 #include <csignal>
 
 #include "servosila_engineer/gui/main_window.h"
@@ -55,7 +56,13 @@ t::PadTeleopConfig padConfig(const ros::NodeHandle& pnh)
   t::PadTeleopConfig c;
   int deadman = static_cast<int>(c.deadman_button);
   pnh.param("deadman_button", deadman, deadman);
-  c.deadman_button = static_cast<std::size_t>(std::max(0, deadman));
+  if (deadman < 0)
+  {
+    ROS_ERROR("teleop_gui: invalid game pad parameter ~deadman_button %d (must be 0..%zu); using the defaults", deadman,
+              t::kNumPadButtons - 1);
+    return t::PadTeleopConfig();
+  }
+  c.deadman_button = static_cast<std::size_t>(deadman);
   pnh.param("deadzone", c.deadzone, c.deadzone);
   for (std::size_t i = 0; i < t::kNumJoints; ++i)
     pnh.param(std::string("joint_scale/") + t::jointName(static_cast<t::Joint>(i)), c.joint_scale[i], c.joint_scale[i]);
@@ -98,11 +105,14 @@ int main(int argc, char** argv)
   struct sigaction sa = {};
   sa.sa_handler = [](int)
   {
+    const int saved = errno;
     const char c = 1;
     const ssize_t n = ::write(g_signal_pipe[1], &c, 1);
     (void)n;
+    errno = saved;
   };
   sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;  // the other threads' system calls go on
   sigaction(SIGINT, &sa, nullptr);
   sigaction(SIGTERM, &sa, nullptr);
 

@@ -73,7 +73,8 @@ void GamepadTeleop::start()
                                                      light_on_ = m->data;
                                                      light_known_ = true;
                                                    });
-  updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_));
+  // Named after this adapter, also inside a nodelet manager.
+  updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));
   updater_->setHardwareID(params_.device.empty() ? "gamepad (first found)" : params_.device);
   updater_->add("gamepad", this, &GamepadTeleop::diagnose);
   diagnostics_timer_ =
@@ -91,6 +92,7 @@ void GamepadTeleop::stop()
   if (thread_.joinable())
     thread_.join();
   diagnostics_timer_.stop();
+  light_state_sub_.shutdown();
 }
 
 void GamepadTeleop::run()

@@ -60,6 +60,7 @@ void EvdevGamepad::close()
   if (fd_ >= 0)
     ::close(fd_);
   fd_ = -1;
+  dropping_ = false;
   path_.clear();
   name_.clear();
   state_ = PadState();  // the press counts start again at the next connection
@@ -236,8 +237,18 @@ bool EvdevGamepad::read(bool* changed)
       const input_event& e = events[i];
       if (e.type == EV_SYN && e.code == SYN_DROPPED)
       {
-        readAll();
-        *changed = true;
+        // The kernel's queue overflowed: what follows up to the next SYN_REPORT is
+        // discarded, then the whole state is read from the device (evdev's rule).
+        dropping_ = true;
+      }
+      else if (dropping_)
+      {
+        if (e.type == EV_SYN && e.code == SYN_REPORT)
+        {
+          dropping_ = false;
+          readAll();
+          *changed = true;
+        }
       }
       else if (e.type == EV_KEY || e.type == EV_ABS)
       {

@@ -258,14 +258,19 @@ int train(Args& a)
     std::printf("stopped after %zu epochs: %s; training MSE %.4e, %.1f effective parameters; %.2f ms per epoch\n",
                 r.history.size() - 1, r.stop_reason.c_str(), r.history.back().train_mse,
                 r.history.back().effective_params, 1e3 * total / static_cast<double>(r.history.size()));
-  else
-    std::printf("stopped after %zu epochs: %s; best validation MSE %.4e at epoch %d; %.2f ms per epoch\n",
-                r.history.size() - 1, r.stop_reason.c_str(), r.returned_val_mse, r.best_epoch,
+  // Without a validation set (too few samples) the returned network's figure is its
+  // training MSE.
+  const bool have_val = !std::isnan(r.returned_val_mse);
+  const char* which = have_val ? "best validation MSE" : "training MSE (no validation set)";
+  const double returned = have_val ? r.returned_val_mse : r.returned_train_mse;
+  if (!o.bayesian)
+    std::printf("stopped after %zu epochs: %s; %s %.4e at epoch %d; %.2f ms per epoch\n", r.history.size() - 1,
+                r.stop_reason.c_str(), which, returned, r.best_epoch,
                 1e3 * total / static_cast<double>(r.history.size()));
   e = saveModel(model, a.get("model"),
                 "grasp_sim train --data " + a.get("data") + " --seed " + std::to_string(o.seed) +
                     (o.bayesian ? " --bayesian: " + std::to_string(r.history.size() - 1) + " epochs, " + r.stop_reason
-                                : ": best validation MSE " + std::to_string(r.returned_val_mse) + " at epoch " +
+                                : ": " + std::string(which) + " " + std::to_string(returned) + " at epoch " +
                                       std::to_string(r.best_epoch)));
   if (!e.empty())
   {

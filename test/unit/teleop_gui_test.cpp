@@ -472,6 +472,18 @@ TEST_F(TeleopGui, AHeldKeyThroughXAutoRepeatUnderLoadNeverStops)
   EXPECT_TRUE(waitQt([&] { return rec->sent.back().linear == 0.0; }, 2.0)) << "the real release did not stop";
 }
 
+TEST_F(TeleopGui, TheArmSpeedComesFromTheSettingsEvenAtTheSlidersMinimum)
+{
+  // 0.05 rad/s is the slider's minimum, where setValue changes nothing and emits no
+  // signal: the arm must still move at 0.05, not at the default 0.3.
+  QSettings().setValue("limits/arm", 0.05);
+  MainWindow w;
+  EXPECT_DOUBLE_EQ(w.arm().speed(), 0.05);
+  QSettings().setValue("limits/arm", 0.6);
+  MainWindow w2;
+  EXPECT_DOUBLE_EQ(w2.arm().speed(), 0.6);
+}
+
 TEST_F(TeleopGui, SettingsPersist)
 {
   window->linearSlider()->setValue(12);  // 0.60 m/s

@@ -60,6 +60,7 @@ private:
   double last_scan_ = -1e9;
   int fd_ = -1;
   std::string path_, name_, error_;
+  bool dropping_ = false;  // after SYN_DROPPED, until the next SYN_REPORT
   PadState state_;
   struct AxisRange
   {

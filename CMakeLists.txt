@@ -275,6 +275,11 @@ target_compile_options(opencv_camera_baseline PRIVATE ${SERVOSILA_WARNINGS})
 target_include_directories(opencv_camera_baseline SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(opencv_camera_baseline servosila_engineer_camera ${OpenCV_LIBRARIES} ${catkin_LIBRARIES})
 
+# The zoom camera's loss study (bench/zoom_loss_study): a bare dequeue loop and a stall probe.
+add_executable(v4l2_gap_probe bench/v4l2_gap_probe.cpp)
+target_compile_options(v4l2_gap_probe PRIVATE ${SERVOSILA_WARNINGS})
+target_link_libraries(v4l2_gap_probe servosila_engineer_camera)
+
 # The link test's operator side (test/link/run_link_test): cmd_vel from roscpp, video frame numbers.
 add_executable(link_probe test/link/link_probe.cpp)
 target_compile_options(link_probe PRIVATE ${SERVOSILA_WARNINGS})

@@ -10,10 +10,13 @@
 
 #include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdlib>
 #include <cstring>
 #include <ctime>
+#include <mutex>
 #include <sstream>
 
 #include "servosila_engineer/camera/pixel_format.h"
@@ -22,9 +25,114 @@ namespace servosila_engineer
 {
 namespace camera
 {
+bool parseIoMethod(const std::string& text, IoMethod* method)
+{
+  if (text == "auto")
+    *method = IoMethod::kAuto;
+  else if (text == "userptr")
+    *method = IoMethod::kUserptr;
+  else if (text == "mmap")
+    *method = IoMethod::kMmap;
+  else
+    return false;
+  return true;
+}
+
 namespace
 {
+// Plain heap memory for USERPTR buffers, when the user gives no factory.
+class HeapMemory : public FrameMemory
+{
+public:
+  explicit HeapMemory(std::size_t n) : bytes_(n) {}
+  std::uint8_t* data() override { return bytes_.data(); }
+  std::size_t size() const override { return bytes_.size(); }
+
+private:
+  std::vector<std::uint8_t> bytes_;
+};
+
+int ioctlRetry(int fd, unsigned long request, void* arg)
+{
+  int r = 0;
+  do
+  {
+    r = ::ioctl(fd, request, arg);
+  } while (r < 0 && errno == EINTR);
+  return r;
+}
+
 }  // namespace
+
+// The USERPTR buffers. A slot's memory is either in the pool (queued in the device or
+// waiting to be) or lent out as a frame's FrameInfo::memory; a lent-out frame comes
+// back through Return, from whichever thread lets go of it last, and is queued
+// again at once. Shared with the frames, so it outlives the capture if they do.
+struct V4L2Capture::Pool
+{
+  std::mutex mutex;
+  int fd = -1;                                      // -1 once the capture has closed: frames coming back are freed
+  bool streaming = false;                           // frames coming back are queued only while streaming
+  std::size_t length = 0;                           // bytes in each buffer
+  std::vector<std::unique_ptr<FrameMemory>> slots;  // null while lent out
+  std::vector<bool> queued;
+  unsigned queued_count = 0;
+  std::string queue_error;  // the last QBUF failure of a returning frame
+  int queue_errno = 0;
+  std::condition_variable returned;  // a frame came back
+
+  bool queueLocked(unsigned i)
+  {
+    v4l2_buffer b{};
+    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    b.memory = V4L2_MEMORY_USERPTR;
+    b.index = i;
+    b.m.userptr = reinterpret_cast<unsigned long>(slots[i]->data());
+    b.length = static_cast<std::uint32_t>(length);
+    if (ioctlRetry(fd, VIDIOC_QBUF, &b) != 0)
+    {
+      queue_errno = errno;
+      queue_error = std::string("VIDIOC_QBUF (userptr) failed: ") + std::strerror(errno);
+      return false;
+    }
+    queued[i] = true;
+    ++queued_count;
+    return true;
+  }
+
+  // Queues every slot that is in the pool and not queued; false on the first failure.
+  bool queueAllLocked()
+  {
+    for (unsigned i = 0; i < slots.size(); ++i)
+      if (slots[i] && !queued[i] && !queueLocked(i))
+        return false;
+    return true;
+  }
+
+  struct Return
+  {
+    std::shared_ptr<Pool> pool;
+    unsigned index;
+    void operator()(FrameMemory* m) const
+    {
+      std::unique_ptr<FrameMemory> owned(m);
+      std::lock_guard<std::mutex> l(pool->mutex);
+      if (pool->fd < 0 || index >= pool->slots.size() || pool->slots[index])
+        return;  // the capture closed (or reallocated): the memory is freed here
+      pool->slots[index] = std::move(owned);
+      if (pool->streaming)
+        pool->queueLocked(index);  // a failure is seen by the next grab()
+      pool->returned.notify_all();
+    }
+  };
+};
+
+std::string V4L2Capture::ioMethod() const
+{
+  if (fd_ < 0)
+    return std::string();
+  return pool_ ? "userptr" : "mmap";
+}
 
 std::string controlKey(const char* name)
 {
@@ -215,6 +323,57 @@ std::string V4L2Capture::open()
     notes_ = "the driver does not take a frame rate (VIDIOC_S_PARM); it delivers what its source gives";
   }
 
+  if (config_.io_method != IoMethod::kMmap)
+  {
+    bool refused = false;
+    const std::string e = requestUserptr(&refused);
+    if (e.empty())
+      return std::string();
+    if (!refused || config_.io_method == IoMethod::kUserptr)
+      return fail(e);
+    // kAuto: the device does not take user memory, so frames are copied.
+    notes_ += std::string(notes_.empty() ? "" : "; ") + "the device refused zero-copy capture (" + e +
+              "): mmap buffers and one copy per frame";
+  }
+  return requestMmap();
+}
+
+std::string V4L2Capture::requestUserptr(bool* refused)
+{
+  v4l2_requestbuffers req{};
+  req.count = config_.buffers;
+  req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  req.memory = V4L2_MEMORY_USERPTR;
+  if (xioctl(VIDIOC_REQBUFS, &req) != 0)
+  {
+    *refused = errno == EINVAL || errno == ENOTTY;
+    return std::string("VIDIOC_REQBUFS (userptr) failed: ") + std::strerror(errno);
+  }
+  if (req.count < 2)
+  {
+    *refused = true;
+    return "the driver granted " + std::to_string(req.count) + " user-pointer buffers, at least 2 are needed";
+  }
+  auto pool = std::make_shared<Pool>();
+  pool->fd = fd_;
+  // Whole pages, as some drivers map user memory page by page.
+  const std::size_t page = 4096;
+  pool->length = (format_.size_image + page - 1) / page * page;
+  pool->slots.resize(req.count);
+  pool->queued.assign(req.count, false);
+  for (auto& slot : pool->slots)
+  {
+    slot = config_.memory_factory ? config_.memory_factory(pool->length)
+                                  : std::unique_ptr<FrameMemory>(new HeapMemory(pool->length));
+    if (!slot || slot->data() == nullptr || slot->size() < pool->length)
+      return "the frame memory factory gave no buffer of " + std::to_string(pool->length) + " bytes";
+  }
+  pool_ = pool;
+  return std::string();
+}
+
+std::string V4L2Capture::requestMmap()
+{
   v4l2_requestbuffers req{};
   req.count = config_.buffers;
   req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
@@ -265,10 +424,27 @@ void V4L2Capture::close()
 {
   if (fd_ >= 0)
   {
+    if (pool_)
+    {
+      // Frames still held stay valid (they own their memory) and are freed when let
+      // go; none of them is queued again, and the fd is closed only after this.
+      std::lock_guard<std::mutex> l(pool_->mutex);
+      pool_->fd = -1;
+      pool_->streaming = false;
+    }
     if (streaming_)
     {
       int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
       xioctl(VIDIOC_STREAMOFF, &type);
+    }
+    if (pool_)
+    {
+      // The device lets go of the user memory before the pool frees it.
+      v4l2_requestbuffers req{};
+      req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+      req.memory = V4L2_MEMORY_USERPTR;
+      xioctl(VIDIOC_REQBUFS, &req);
+      pool_.reset();
     }
     unmapBuffers();
     ::close(fd_);
@@ -276,6 +452,7 @@ void V4L2Capture::close()
   fd_ = -1;
   streaming_ = false;
   have_sequence_ = false;
+  last_dequeue_ = 0.0;
 }
 
 std::string V4L2Capture::start()
@@ -287,6 +464,19 @@ std::string V4L2Capture::start()
   if (streaming_)
   {
     return std::string();
+  }
+  if (pool_)
+  {
+    std::lock_guard<std::mutex> l(pool_->mutex);
+    // What is in the pool now; the frames still held are queued as they come back.
+    pool_->streaming = true;
+    if (!pool_->queueAllLocked())
+    {
+      pool_->streaming = false;
+      std::string e = config_.device + ": " + pool_->queue_error;
+      releaseQueued();
+      return e;
+    }
   }
   // STREAMOFF (or a fresh REQBUFS) left every buffer dequeued: queue them all, so
   // nothing captured before this call is ever delivered.
@@ -312,6 +502,7 @@ std::string V4L2Capture::start()
   }
   streaming_ = true;
   have_sequence_ = false;
+  last_dequeue_ = 0.0;
   return std::string();
 }
 
@@ -320,6 +511,15 @@ void V4L2Capture::releaseQueued()
   // STREAMOFF returns every queued buffer, streaming or not, so a failed start()
   // can be retried.
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  if (pool_)
+  {
+    std::lock_guard<std::mutex> l(pool_->mutex);
+    pool_->streaming = false;
+    xioctl(VIDIOC_STREAMOFF, &type);
+    pool_->queued.assign(pool_->queued.size(), false);
+    pool_->queued_count = 0;
+    return;
+  }
   xioctl(VIDIOC_STREAMOFF, &type);
 }
 
@@ -331,7 +531,22 @@ std::string V4L2Capture::stop()
     return std::string();
   }
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  if (xioctl(VIDIOC_STREAMOFF, &type) != 0)
+  int r = 0;
+  if (pool_)
+  {
+    // Under the pool's lock, so no returning frame is queued in between; STREAMOFF
+    // hands every queued buffer back.
+    std::lock_guard<std::mutex> l(pool_->mutex);
+    pool_->streaming = false;
+    r = xioctl(VIDIOC_STREAMOFF, &type);
+    pool_->queued.assign(pool_->queued.size(), false);
+    pool_->queued_count = 0;
+  }
+  else
+  {
+    r = xioctl(VIDIOC_STREAMOFF, &type);
+  }
+  if (r != 0)
   {
     // The queues are in an unknown state: close, so the next open starts clean.
     std::string e = config_.device + ": VIDIOC_STREAMOFF failed: " + std::strerror(errno);
@@ -342,15 +557,14 @@ std::string V4L2Capture::stop()
   return std::string();
 }
 
-FrameSource::GrabResult V4L2Capture::grab(int timeout_ms, const FrameCallback& callback, std::string* error)
+namespace
 {
-  if (fd_ < 0 || !streaming_)
-  {
-    *error = config_.device + ": not streaming";
-    return GrabResult::kError;
-  }
+// Waits for POLLIN on fd; kFrame when a buffer is ready.
+FrameSource::GrabResult waitReadable(int fd, int timeout_ms, const std::string& device, CaptureStats* stats,
+                                     std::string* error)
+{
   pollfd p{};
-  p.fd = fd_;
+  p.fd = fd;
   p.events = POLLIN;
   int r = 0;
   do
@@ -359,36 +573,41 @@ FrameSource::GrabResult V4L2Capture::grab(int timeout_ms, const FrameCallback& c
   } while (r < 0 && errno == EINTR);
   if (r < 0)
   {
-    *error = config_.device + ": poll failed: " + std::strerror(errno);
-    return GrabResult::kError;
+    *error = device + ": poll failed: " + std::strerror(errno);
+    return FrameSource::GrabResult::kError;
   }
   if (r == 0)
   {
-    ++stats_.timeouts;
-    return GrabResult::kTimeout;
+    ++stats->timeouts;
+    return FrameSource::GrabResult::kTimeout;
   }
-  if (p.revents & (POLLERR | POLLHUP | POLLNVAL))
+  if ((p.revents & (POLLERR | POLLHUP | POLLNVAL)) && !(p.revents & POLLIN))
   {
-    if (!(p.revents & POLLIN))
-    {
-      *error = config_.device + ": the device reported an error or hang-up (unplugged?)";
-      return GrabResult::kGone;
-    }
+    *error = device + ": the device reported an error or hang-up (unplugged?)";
+    return FrameSource::GrabResult::kGone;
   }
-  v4l2_buffer b{};
-  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  b.memory = V4L2_MEMORY_MMAP;
-  if (xioctl(VIDIOC_DQBUF, &b) != 0)
-  {
-    if (errno == EAGAIN)
-    {
-      return GrabResult::kTimeout;
-    }
-    *error = config_.device + ": VIDIOC_DQBUF failed: " + std::strerror(errno);
-    return (errno == ENODEV || errno == EIO || errno == ENXIO) ? GrabResult::kGone : GrabResult::kError;
-  }
+  return FrameSource::GrabResult::kFrame;
+}
+
+FrameSource::GrabResult dequeueFailed(const std::string& device, std::string* error)
+{
+  if (errno == EAGAIN)
+    return FrameSource::GrabResult::kTimeout;
+  *error = device + ": VIDIOC_DQBUF failed: " + std::strerror(errno);
+  return (errno == ENODEV || errno == EIO || errno == ENXIO) ? FrameSource::GrabResult::kGone
+                                                             : FrameSource::GrabResult::kError;
+}
+
+}  // namespace
+
+FrameInfo V4L2Capture::frameInfo(const v4l2_buffer& b)
+{
   // Everything about the frame is read from the dequeued buffer now, before it is
   // queued again (re-queueing first gives the next frame's time).
+  const double dequeued = MonotonicToRealtime::monotonicNow();
+  const double dequeue_interval = last_dequeue_ > 0.0 ? dequeued - last_dequeue_ : 0.0;
+  last_dequeue_ = dequeued;
+  stats_.max_dequeue_interval = std::max(stats_.max_dequeue_interval, dequeue_interval);
   const double offset = MonotonicToRealtime::offsetNow();
   FrameInfo info;
   info.sequence = b.sequence;
@@ -396,7 +615,7 @@ FrameSource::GrabResult V4L2Capture::grab(int timeout_ms, const FrameCallback& c
   const double buffer_time = static_cast<double>(b.timestamp.tv_sec) + 1e-6 * static_cast<double>(b.timestamp.tv_usec);
   const bool monotonic = (b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC;
   const bool kernel_stamp = monotonic && buffer_time > 0.0;
-  info.monotonic = kernel_stamp ? buffer_time : MonotonicToRealtime::monotonicNow();
+  info.monotonic = kernel_stamp ? buffer_time : dequeued;
   if (!kernel_stamp)
     ++stats_.dequeue_stamped;  // later than the capture by the dequeue's delay: counted, not hidden
   info.stamp = info.monotonic + offset + config_.time_offset;
@@ -415,35 +634,114 @@ FrameSource::GrabResult V4L2Capture::grab(int timeout_ms, const FrameCallback& c
     ++stats_.gaps;
     stats_.last_gap_from = last_sequence_;
     stats_.last_gap_to = b.sequence;
+    stats_.last_gap_interval = dequeue_interval;
   }
   have_sequence_ = true;
   last_sequence_ = b.sequence;
   last_monotonic_ = info.monotonic;
+  return info;
+}
 
-  GrabResult result = GrabResult::kFrame;
+FrameSource::GrabResult V4L2Capture::checkBuffer(const v4l2_buffer& b, std::size_t length)
+{
   if (b.flags & V4L2_BUF_FLAG_ERROR)
   {
     ++stats_.error_buffers;
-    result = GrabResult::kSkipped;
+    return GrabResult::kSkipped;
   }
-  else if (b.index >= buffers_.size() || b.bytesused > buffers_[b.index].length ||
-           format_.size_image > buffers_[b.index].length)
+  if (b.bytesused > length || format_.size_image > length)
   {
-    // A driver's bytesused (or the negotiated frame size) beyond the buffer it mapped:
-    // handing it on would read past the mapping.
+    // A driver's bytesused (or the negotiated frame size) beyond the buffer:
+    // handing it on would read past the memory.
     ++stats_.oversized_buffers;
-    result = GrabResult::kSkipped;
+    return GrabResult::kSkipped;
   }
-  else if (b.bytesused < format_.size_image)
+  if (b.bytesused < format_.size_image)
   {
     ++stats_.short_buffers;
-    result = GrabResult::kSkipped;
+    return GrabResult::kSkipped;
   }
-  else
+  ++stats_.frames;
+  return GrabResult::kFrame;
+}
+
+FrameSource::GrabResult V4L2Capture::grabUserptr(int timeout_ms, const FrameCallback& callback, std::string* error)
+{
   {
-    ++stats_.frames;
-    callback(static_cast<const std::uint8_t*>(buffers_[b.index].start), format_.size_image, info);
+    std::unique_lock<std::mutex> l(pool_->mutex);
+    // A frame that came back while its QBUF failed (or any not yet queued) first.
+    if (!pool_->queueAllLocked())
+    {
+      const int e = pool_->queue_errno;
+      *error = config_.device + ": " + pool_->queue_error;
+      return (e == ENODEV || e == EIO || e == ENXIO) ? GrabResult::kGone : GrabResult::kError;
+    }
+    if (pool_->queued_count == 0)
+    {
+      // Every buffer is held by the frames' users: wait (at most 100 ms) for one to
+      // come back. The device drops what it captures meanwhile; the sequence numbers
+      // count it.
+      ++stats_.held_waits;
+      const auto wait = std::chrono::milliseconds(std::max(0, std::min(timeout_ms, 100)));
+      if (!pool_->returned.wait_for(l, wait, [this] { return pool_->queued_count > 0 || !pool_->streaming; }))
+        return GrabResult::kHeld;
+    }
   }
+  const GrabResult ready = waitReadable(fd_, timeout_ms, config_.device, &stats_, error);
+  if (ready != GrabResult::kFrame)
+    return ready;
+  v4l2_buffer b{};
+  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  b.memory = V4L2_MEMORY_USERPTR;
+  if (xioctl(VIDIOC_DQBUF, &b) != 0)
+    return dequeueFailed(config_.device, error);
+  std::shared_ptr<FrameMemory> frame;
+  {
+    std::lock_guard<std::mutex> l(pool_->mutex);
+    if (b.index >= pool_->slots.size() || !pool_->slots[b.index] || !pool_->queued[b.index] ||
+        b.m.userptr != reinterpret_cast<unsigned long>(pool_->slots[b.index]->data()))
+    {
+      *error = config_.device + ": VIDIOC_DQBUF returned a buffer that was not queued (index " +
+               std::to_string(b.index) + ")";
+      return GrabResult::kError;
+    }
+    pool_->queued[b.index] = false;
+    --pool_->queued_count;
+    frame.reset(pool_->slots[b.index].release(), Pool::Return{pool_, b.index});
+  }
+  FrameInfo info = frameInfo(b);
+  const GrabResult result = checkBuffer(b, pool_->length);
+  if (result != GrabResult::kFrame)
+    return result;  // `frame` goes back to the pool and is queued again
+  info.memory = frame;
+  frame.reset();
+  callback(info.memory->data(), format_.size_image, info);
+  return result;
+}
+
+FrameSource::GrabResult V4L2Capture::grab(int timeout_ms, const FrameCallback& callback, std::string* error)
+{
+  if (fd_ < 0 || !streaming_)
+  {
+    *error = config_.device + ": not streaming";
+    return GrabResult::kError;
+  }
+  if (pool_)
+    return grabUserptr(timeout_ms, callback, error);
+  const GrabResult ready = waitReadable(fd_, timeout_ms, config_.device, &stats_, error);
+  if (ready != GrabResult::kFrame)
+    return ready;
+  v4l2_buffer b{};
+  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  b.memory = V4L2_MEMORY_MMAP;
+  if (xioctl(VIDIOC_DQBUF, &b) != 0)
+    return dequeueFailed(config_.device, error);
+  const FrameInfo info = frameInfo(b);
+  const GrabResult result = b.index < buffers_.size() ? checkBuffer(b, buffers_[b.index].length) : GrabResult::kSkipped;
+  if (b.index >= buffers_.size())
+    ++stats_.oversized_buffers;
+  if (result == GrabResult::kFrame)
+    callback(static_cast<const std::uint8_t*>(buffers_[b.index].start), format_.size_image, info);
   if (xioctl(VIDIOC_QBUF, &b) != 0)
   {
     *error = config_.device + ": VIDIOC_QBUF failed: " + std::strerror(errno);

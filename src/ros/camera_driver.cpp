@@ -55,6 +55,9 @@ CameraParams CameraDriver::readParams() const
   readParam(p, "stall_timeout", &r.stall_timeout, "a number (s)");
   readParam(p, "stereo_peer", &r.stereo_peer, "a string (camera namespace)");
   readParam(p, "max_stereo_skew", &r.max_stereo_skew, "a number (s)");
+  readParam(p, "io_method", &r.io_method, "a string (auto, userptr or mmap)");
+  if (!camera::parseIoMethod(r.io_method, &r.capture.io_method))
+    badParam(p, "io_method", "'" + r.io_method + "' is not auto, userptr or mmap");
   if (width < 1 || width > 16384)
     badParam(p, "width", std::to_string(width) + " is out of range 1..16384");
   if (height < 1 || height > 16384)
@@ -109,9 +112,37 @@ CameraParams CameraDriver::readParams() const
   return r;
 }
 
+namespace
+{
+// A pooled capture buffer that is a sensor_msgs::Image's data: the device writes the
+// frame into the message, which is published as it is (no copy).
+class ImageMemory : public camera::FrameMemory
+{
+public:
+  explicit ImageMemory(std::size_t n) : image(new sensor_msgs::Image)
+  {
+    image->data.resize(n);
+    data_ = image->data.data();
+    size_ = n;
+  }
+  std::uint8_t* data() override { return data_; }
+  std::size_t size() const override { return size_; }
+
+  // Its data keeps its capacity (never grown), so data_ stays valid.
+  std::unique_ptr<sensor_msgs::Image> image;
+
+private:
+  std::uint8_t* data_ = nullptr;
+  std::size_t size_ = 0;
+};
+
+}  // namespace
+
 void CameraDriver::start()
 {
   params_ = readParams();
+  params_.capture.memory_factory = [](std::size_t n)
+  { return std::unique_ptr<camera::FrameMemory>(new ImageMemory(n)); };
   const auto& c = params_.capture;
   if (params_.replay_file.empty())
   {
@@ -129,7 +160,7 @@ void CameraDriver::start()
                             << " -> " << params_.encoding << ", frame " << params_.frame_id << ", " << c.buffers
                             << " buffers, lazy " << (params_.lazy ? "yes" : "no") << ", time_offset " << c.time_offset
                             << " s, reconnect every " << params_.reconnect_interval << " s, " << params_.controls.size()
-                            << " controls");
+                            << " controls, io_method " << params_.io_method);
 
   // In the camera's namespace, beside image_raw: cameracalibrator calls <ns>/set_camera_info.
   info_manager_.reset(new camera_info_manager::CameraInfoManager(nh_, params_.camera_name));
@@ -343,6 +374,11 @@ bool CameraDriver::openSource(bool* ever_opened)
     ++reconnects_;
   }
   *ever_opened = true;
+  const std::string io = source_->ioMethod();
+  io_method_ = io == "userptr" ? 2 : io == "mmap" ? 1 : 3;
+  ROS_INFO("camera %s: capture I/O %s", params_.camera_name.c_str(),
+           io == "userptr" ? "userptr: zero-copy, frames published in the memory the device wrote"
+                           : (io + ": one copy per frame").c_str());
   if (!source_->notes().empty())
   {
     ROS_WARN("camera %s: %s", params_.camera_name.c_str(), source_->notes().c_str());
@@ -417,10 +453,14 @@ void CameraDriver::grabFrame(int timeout_ms, bool* first_frame)
   dequeue_stamped_ = st.dequeue_stamped;
   gaps_ = st.gaps;
   last_gap_ = (static_cast<std::uint64_t>(st.last_gap_from) << 32) | st.last_gap_to;
+  last_gap_interval_ = st.last_gap_interval;
+  max_dequeue_interval_ = st.max_dequeue_interval;
+  held_waits_ = st.held_waits;
   if (r == camera::FrameSource::GrabResult::kFrame || r == camera::FrameSource::GrabResult::kSkipped)
   {
     *first_frame = false;
   }
+  // kHeld (subscribers hold every buffer) is no fault of the device: grab again.
   if (r == camera::FrameSource::GrabResult::kTimeout)
   {
     err = "no frame for " + std::to_string(timeout_ms) + " ms";
@@ -438,8 +478,30 @@ void CameraDriver::grabFrame(int timeout_ms, bool* first_frame)
 
 void CameraDriver::publish(const std::uint8_t* data, std::size_t size, const camera::FrameInfo& info)
 {
+  const double began = camera::MonotonicToRealtime::monotonicNow();
   const camera::FrameFormat f = source_->format();
-  sensor_msgs::ImagePtr img(new sensor_msgs::Image);
+  const std::size_t n = std::min<std::size_t>(size, static_cast<std::size_t>(f.bytes_per_line) * f.height);
+  sensor_msgs::ImagePtr img;
+  auto* memory = dynamic_cast<ImageMemory*>(info.memory.get());
+  if (memory != nullptr && n <= memory->size())
+  {
+    // Zero-copy: the device wrote the frame into this message's data. Subscribers
+    // share the message; the buffer goes back to the device when the last of them
+    // lets go (the deleter owns the lease), so nobody sees it rewritten.
+    std::shared_ptr<camera::FrameMemory> lease = info.memory;
+    img = sensor_msgs::ImagePtr(memory->image.get(), [lease](sensor_msgs::Image*) mutable { lease.reset(); });
+    if (img->data.size() != n)
+      img->data.resize(n);  // only ever shrinks: the capacity (and the pointer) stay
+    last_copied_ = 0;
+  }
+  else
+  {
+    img.reset(new sensor_msgs::Image);
+    img->data.resize(n);
+    std::memcpy(img->data.data(), data, n);  // the one copy: mmap buffer -> message
+    last_copied_ = n;
+    bytes_copied_ += n;
+  }
   img->header.stamp = ros::Time(info.stamp);
   img->header.frame_id = params_.frame_id;
   img->width = f.width;
@@ -447,9 +509,6 @@ void CameraDriver::publish(const std::uint8_t* data, std::size_t size, const cam
   img->encoding = params_.encoding;
   img->is_bigendian = 0;
   img->step = f.bytes_per_line;
-  const std::size_t n = std::min<std::size_t>(size, static_cast<std::size_t>(f.bytes_per_line) * f.height);
-  img->data.resize(n);
-  std::memcpy(img->data.data(), data, n);  // the one copy: mmap buffer -> message
 
   sensor_msgs::CameraInfoPtr ci(new sensor_msgs::CameraInfo(info_manager_->getCameraInfo()));
   ci->header = img->header;
@@ -467,6 +526,9 @@ void CameraDriver::publish(const std::uint8_t* data, std::size_t size, const cam
   {
     measureSkew(info.stamp);
   }
+  const double took = camera::MonotonicToRealtime::monotonicNow() - began;
+  if (took > max_publish_time_.load())
+    max_publish_time_ = took;  // the capture thread is the only writer
 }
 
 void CameraDriver::measureSkew(double stamp)
@@ -591,11 +653,22 @@ void CameraDriver::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   status.add("format", camera::fourccToString(params_.capture.fourcc) + " " + std::to_string(params_.capture.width) +
                            "x" + std::to_string(params_.capture.height) + " -> " + params_.encoding);
   status.add("frames published", published_.load());
+  const int io = io_method_.load();
+  status.add("capture I/O", io == 2   ? "userptr (zero-copy)"
+                            : io == 1 ? "mmap + one copy"
+                            : io == 3 ? "replay + one copy"
+                                      : "-");
+  status.add("bytes copied per frame", last_copied_.load());
+  status.add("bytes copied in all", bytes_copied_.load());
+  status.add("waits with every buffer held by subscribers", held_waits_.load());
   status.add("dropped frames", dropped_.load());
   const std::uint64_t gap = last_gap_.load();
   status.add("sequence gaps", gaps_.load());
   status.add("last sequence gap", gaps_.load() ? std::to_string(gap >> 32) + " -> " + std::to_string(gap & 0xffffffffu)
                                                : std::string("none"));
+  status.addf("last sequence gap: time between its frames (ms)", "%.1f", 1e3 * last_gap_interval_.load());
+  status.addf("longest time between two frames (ms)", "%.1f", 1e3 * max_dequeue_interval_.load());
+  status.addf("longest publish of a frame since the last report (ms)", "%.1f", 1e3 * max_publish_time_.exchange(0.0));
   status.add("error buffers", error_buffers_.load());
   status.add("short buffers", short_buffers_.load());
   status.add("oversized buffers", oversized_buffers_.load());

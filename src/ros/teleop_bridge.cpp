@@ -470,6 +470,7 @@ void TeleopBridge::sendLoop()
     if (controller_->checkTimeout(now))
     {
       ROS_WARN("teleop_bridge: no cmd_vel for %.3f s: stopping", params_.drive.cmd_timeout);
+      ++watchdog_stops_;
       sendLocked(now, true);
       next_send_ = now + period;
     }
@@ -807,6 +808,7 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   status.addf("commanded angular (rad/s)", "%.4f", w);
   status.addf("commanded units (linear, angular)", "%d, %d", units.linear, units.angular);
   status.add("watchdog", timed_out ? "stopped (no recent cmd_vel)" : "driving");
+  status.add("watchdog stops", watchdog_stops_.load());
   status.add("e-stop", estop ? "engaged" : "released");
   status.add("commands ignored during e-stop", ignored_in_estop_.load());
   status.add("joint commands refused (unknown name, NaN/Inf)", refused_joint_commands_.load());

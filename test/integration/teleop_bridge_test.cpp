@@ -426,6 +426,34 @@ TEST_F(BridgeTest, WatchdogStopsAfterCmdTimeout)
       3.0));
 }
 
+TEST_F(BridgeTest, CommandsAfterNaNKeepWatchdogQuiet)
+{
+  // A NaN stops the robot; the commands that follow it drive again, and the watchdog
+  // stays quiet while they keep coming (3 cmd_timeouts of them), then fires once.
+  auto stops = [&] { return diagValue("watchdog stops"); };
+  // Whatever an earlier test left has timed out and been reported (1 Hz) by now.
+  ros::WallDuration(1.5).sleep();
+  const long stops0 = stops();
+  ASSERT_GE(stops0, 0) << "no 'watchdog stops' in the bridge's diagnostics";
+  const double t0 = ros::WallTime::now().toSec();
+  publish(std::nan(""), 0.0);
+  for (int i = 0; i < 30; ++i)  // 1.5 s at 20 Hz, the first 20 ms after the NaN
+  {
+    ros::WallDuration(i == 0 ? 0.02 : 0.05).sleep();
+    publish(0.26, 0.0);
+  }
+  const double t_end = ros::WallTime::now().toSec();
+  const double t_drive = waitForAxes(t0, 0, -18726, 2.0);
+  ASSERT_GT(t_drive, 0.0);
+  int zeros = 0;
+  for (const auto& r : recordsSince(t_drive))
+    zeros += (r.t < t_end && r.isZero()) ? 1 : 0;
+  EXPECT_EQ(zeros, 0) << "a stop while commands were arriving";
+  ASSERT_TRUE(waitFor([&] { return stops() >= stops0 + 1; }, 3.0)) << "no watchdog stop after the last command";
+  ros::WallDuration(1.2).sleep();
+  EXPECT_EQ(stops(), stops0 + 1) << "the watchdog fired more than once: also while commands were arriving";
+}
+
 TEST_F(BridgeTest, TelemetryAndJointStates)
 {
   publish(0.3, 0.0);

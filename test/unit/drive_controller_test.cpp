@@ -46,6 +46,25 @@ TEST(DriveController, NonFiniteStopsAndReports)
   EXPECT_EQ(c.packet().axes[1], 0);
 }
 
+TEST(DriveController, CommandsAfterNonFiniteKeepWatchdogQuiet)
+{
+  // A NaN is a command that stops (it refreshes the watchdog); the valid commands
+  // after it keep the watchdog quiet, and it fires only once they stop.
+  DriveConfig cfg;
+  cfg.cmd_timeout = 0.5;
+  DriveController c(cfg);
+  c.setCommand(std::numeric_limits<double>::quiet_NaN(), 0.0, 1.0);
+  for (int i = 1; i <= 20; ++i)
+  {
+    const double t = 1.0 + 0.1 * i;
+    c.setCommand(0.25, 0.0, t);
+    EXPECT_FALSE(c.checkTimeout(t + 0.05)) << "at " << t;
+    EXPECT_EQ(c.packet().axes[1], -18005);
+  }
+  EXPECT_FALSE(c.checkTimeout(3.49));
+  EXPECT_TRUE(c.checkTimeout(3.5));
+}
+
 TEST(DriveController, StopZeroesCommand)
 {
   DriveController c(DriveConfig{});

@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <memory>
 #include <thread>
 #include <vector>
 
@@ -193,6 +194,31 @@ TEST(V4L2Loopback, RestartDiscardsOldFrames)
   EXPECT_GT(g.stamps[0], t_start - 0.02);
 }
 
+TEST(V4L2Loopback, RefusesZeroCopySoFramesAreCopied)
+{
+  REQUIRE_DEVICE("/dev/video3");
+  Producer producer("/dev/video3", 744, 480, fourccFromString("GRBG"), 30.0);
+  ASSERT_EQ(producer.error(), "");
+  // v4l2loopback has no USERPTR: auto falls back to mmap and says why ...
+  V4L2Capture cap(config("/dev/video3", 744, 480, "GRBG", 30.0));
+  ASSERT_EQ(cap.open(), "");
+  EXPECT_EQ(cap.ioMethod(), "mmap");
+  EXPECT_NE(cap.notes().find("refused zero-copy"), std::string::npos) << cap.notes();
+  ASSERT_EQ(cap.start(), "");
+  const Grabbed g = grabFrames(cap, 10);
+  EXPECT_EQ(g.counters.size(), 10u);
+  EXPECT_EQ(g.bad_content, 0);
+  cap.close();
+  // ... and userptr, asked for explicitly, is an error that names it.
+  CaptureConfig c = config("/dev/video3", 744, 480, "GRBG", 30.0);
+  c.io_method = IoMethod::kUserptr;
+  V4L2Capture strict(c);
+  const std::string e = strict.open();
+  EXPECT_NE(e.find("/dev/video3"), std::string::npos) << e;
+  EXPECT_NE(e.find("userptr"), std::string::npos) << e;
+  EXPECT_FALSE(strict.isOpen());
+}
+
 TEST(V4L2Loopback, WrongSizeListsWhatTheDeviceOffers)
 {
   REQUIRE_DEVICE("/dev/video2");
@@ -264,6 +290,192 @@ TEST(Vivid, CapturesWithMonotonicStamps)
   const double age = MonotonicToRealtime::realtimeNow() - stamps.back();
   EXPECT_GT(age, -0.1) << "a stamp in the future";
   EXPECT_LT(age, 0.5);
+}
+
+// One frame's bytes, copied out of the callback.
+std::vector<std::uint8_t> grabOne(V4L2Capture& cap, FrameInfo* info_out = nullptr)
+{
+  std::vector<std::uint8_t> bytes;
+  std::string err;
+  FrameSource::GrabResult r = FrameSource::GrabResult::kSkipped;
+  for (int i = 0; i < 5 && r != FrameSource::GrabResult::kFrame; ++i)
+    r = cap.grab(
+        3000,
+        [&](const std::uint8_t* d, std::size_t n, const FrameInfo& info)
+        {
+          bytes.assign(d, d + n);
+          if (info_out)
+            *info_out = info;
+        },
+        &err);
+  EXPECT_EQ(r, FrameSource::GrabResult::kFrame) << err;
+  return bytes;
+}
+
+TEST(Vivid, ZeroCopyFramesMatchTheCopyPath)
+{
+  REQUIRE_DEVICE("/dev/video4");
+  // A still picture (colour bars, no text over them): every frame is the same, so
+  // a frame through user memory must equal one through the mmap'd buffers, byte
+  // for byte.
+  CaptureConfig c = config("/dev/video4", 640, 480, "YUYV", 30.0);
+  c.io_method = IoMethod::kMmap;
+  V4L2Capture copying(c);
+  ASSERT_EQ(copying.open(), "");
+  ASSERT_EQ(copying.setControl("osd_text_mode", 2), "");  // "None"
+  EXPECT_EQ(copying.ioMethod(), "mmap");
+  ASSERT_EQ(copying.start(), "");
+  FrameInfo mmap_info;
+  grabOne(copying, &mmap_info);  // the first may predate the control
+  const std::vector<std::uint8_t> reference = grabOne(copying, &mmap_info);
+  EXPECT_FALSE(mmap_info.memory) << "mmap frames are lent for the callback only";
+  copying.close();
+
+  c.io_method = IoMethod::kUserptr;
+  V4L2Capture zero_copy(c);
+  ASSERT_EQ(zero_copy.open(), "");
+  EXPECT_EQ(zero_copy.ioMethod(), "userptr");
+  ASSERT_EQ(zero_copy.start(), "");
+  for (int i = 0; i < 10; ++i)
+  {
+    const std::uint8_t* seen = nullptr;
+    std::shared_ptr<FrameMemory> memory;
+    std::vector<std::uint8_t> bytes;
+    std::string err;
+    ASSERT_EQ(zero_copy.grab(
+                  3000,
+                  [&](const std::uint8_t* d, std::size_t n, const FrameInfo& info)
+                  {
+                    seen = d;
+                    memory = info.memory;
+                    bytes.assign(d, d + n);
+                  },
+                  &err),
+              FrameSource::GrabResult::kFrame)
+        << err;
+    ASSERT_TRUE(memory) << "a zero-copy frame comes with its memory";
+    EXPECT_EQ(seen, memory->data()) << "the callback's bytes are the pooled memory itself";
+    ASSERT_EQ(bytes.size(), reference.size());
+    EXPECT_TRUE(bytes == reference) << "frame " << i << " differs from the mmap path's";
+  }
+  EXPECT_EQ(zero_copy.stats().oversized_buffers + zero_copy.stats().short_buffers, 0u);
+  ASSERT_EQ(zero_copy.setControl("osd_text_mode", 0), "");  // back to vivid's default
+}
+
+TEST(Vivid, HeldFramesAreNeitherOverwrittenNorLost)
+{
+  REQUIRE_DEVICE("/dev/video4");
+  // vivid writes a frame counter and the time over its picture, so every frame
+  // differs: a held frame that the device wrote again would change.
+  CaptureConfig c = config("/dev/video4", 640, 480, "YUYV", 30.0);
+  c.io_method = IoMethod::kUserptr;
+  c.buffers = 4;
+  V4L2Capture cap(c);
+  ASSERT_EQ(cap.open(), "");
+  ASSERT_EQ(cap.setControl("osd_text_mode", 0), "");
+  ASSERT_EQ(cap.start(), "");
+  std::string err;
+  // Hold one frame while 1 s of capture goes on.
+  std::shared_ptr<FrameMemory> held;
+  std::vector<std::uint8_t> held_copy;
+  std::uint32_t held_sequence = 0;
+  ASSERT_EQ(cap.grab(
+                3000,
+                [&](const std::uint8_t* d, std::size_t n, const FrameInfo& info)
+                {
+                  held = info.memory;
+                  held_copy.assign(d, d + n);
+                  held_sequence = info.sequence;
+                },
+                &err),
+            FrameSource::GrabResult::kFrame)
+      << err;
+  ASSERT_TRUE(held);
+  int frames = 0, differing = 0;
+  std::vector<std::uint8_t> previous = held_copy;
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(1);
+  while (std::chrono::steady_clock::now() < until)
+  {
+    const auto r = cap.grab(
+        3000,
+        [&](const std::uint8_t* d, std::size_t n, const FrameInfo& info)
+        {
+          EXPECT_NE(d, held->data()) << "the held frame's memory was handed out again";
+          EXPECT_GT(info.sequence, held_sequence);
+          differing += std::vector<std::uint8_t>(d, d + n) != previous ? 1 : 0;
+          previous.assign(d, d + n);
+          ++frames;
+        },
+        &err);
+    ASSERT_EQ(r, FrameSource::GrabResult::kFrame) << err;
+  }
+  EXPECT_GT(frames, 5) << "capture went on with the other buffers";
+  EXPECT_GE(differing, frames - 1) << "vivid's frames differ (the check below depends on it)";
+  EXPECT_TRUE(std::equal(held_copy.begin(), held_copy.end(), held->data())) << "the held frame changed";
+
+  // Hold every buffer: capture has nothing to write into, the device drops frames,
+  // and the frames held stay as they were.
+  std::vector<std::shared_ptr<FrameMemory>> all{held};
+  std::vector<std::vector<std::uint8_t>> copies{held_copy};
+  for (int i = 0; i < 8 && all.size() < 4; ++i)
+  {
+    const auto r = cap.grab(
+        3000,
+        [&](const std::uint8_t* d, std::size_t n, const FrameInfo& info)
+        {
+          all.push_back(info.memory);
+          copies.emplace_back(d, d + n);
+        },
+        &err);
+    ASSERT_EQ(r, FrameSource::GrabResult::kFrame) << err;
+  }
+  ASSERT_EQ(all.size(), 4u);
+  const std::uint64_t dropped_before = cap.stats().dropped;
+  EXPECT_EQ(cap.grab(
+                200, [](const std::uint8_t*, std::size_t, const FrameInfo&) {}, &err),
+            FrameSource::GrabResult::kHeld);
+  EXPECT_GE(cap.stats().held_waits, 1u);
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  for (std::size_t i = 0; i < all.size(); ++i)
+    EXPECT_TRUE(std::equal(copies[i].begin(), copies[i].end(), all[i]->data())) << "held frame " << i << " changed";
+  all.clear();
+  held.reset();  // every buffer goes back to the device
+  const auto r = cap.grab(
+      3000, [](const std::uint8_t*, std::size_t, const FrameInfo&) {}, &err);
+  ASSERT_EQ(r, FrameSource::GrabResult::kFrame) << err;
+  // About 30 frames went by while nothing was queued: lost, and counted as lost.
+  const std::uint64_t lost = cap.stats().dropped - dropped_before;
+  EXPECT_GE(lost, 15u) << "frames dropped while every buffer was held were not counted";
+  std::printf("vivid userptr: %d frames while one was held for 1 s; %llu lost while all 4 were held for 1 s\n", frames,
+              static_cast<unsigned long long>(lost));
+}
+
+TEST(Vivid, FrameOutlivesItsCapture)
+{
+  REQUIRE_DEVICE("/dev/video4");
+  CaptureConfig c = config("/dev/video4", 640, 480, "YUYV", 30.0);
+  c.io_method = IoMethod::kUserptr;
+  std::shared_ptr<FrameMemory> kept;
+  std::vector<std::uint8_t> copy;
+  {
+    V4L2Capture cap(c);
+    ASSERT_EQ(cap.open(), "");
+    ASSERT_EQ(cap.start(), "");
+    std::string err;
+    ASSERT_EQ(cap.grab(
+                  3000,
+                  [&](const std::uint8_t* d, std::size_t n, const FrameInfo& info)
+                  {
+                    kept = info.memory;
+                    copy.assign(d, d + n);
+                  },
+                  &err),
+              FrameSource::GrabResult::kFrame)
+        << err;
+  }  // the capture is closed and gone; the frame stays readable and is freed by its holder
+  ASSERT_TRUE(kept);
+  EXPECT_TRUE(std::equal(copy.begin(), copy.end(), kept->data()));
+  kept.reset();
 }
 
 TEST(Vivid, ZzDisconnectIsReportedAsGone)

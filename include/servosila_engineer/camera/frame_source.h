@@ -7,12 +7,36 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 
 namespace servosila_engineer
 {
 namespace camera
 {
+/// Memory a frame is captured into when the device writes into the user's memory
+/// (V4L2 USERPTR). The ROS layer makes it a sensor_msgs::Image's data, so publishing
+/// hands over the bytes the kernel wrote. data() stays the same for the object's life.
+class FrameMemory
+{
+public:
+  virtual ~FrameMemory() = default;
+  virtual std::uint8_t* data() = 0;
+  virtual std::size_t size() const = 0;
+};
+/// Makes the memory for one buffer of `bytes`; called when a source allocates its pool.
+using FrameMemoryFactory = std::function<std::unique_ptr<FrameMemory>(std::size_t bytes)>;
+
+/// How a V4L2 device's frames reach the user.
+enum class IoMethod
+{
+  kAuto,     ///< kUserptr if the device takes it, else kMmap
+  kUserptr,  ///< zero-copy: the device writes into pooled user memory (FrameMemory)
+  kMmap,     ///< the device's mmap'd buffers: the user copies a frame it keeps
+};
+/// "auto", "userptr", "mmap"; false for any other text.
+bool parseIoMethod(const std::string& text, IoMethod* method);
+
 struct CaptureConfig
 {
   std::string device = "/dev/video0";  ///< /dev/videoN or a /dev/v4l/by-path or by-id link
@@ -22,6 +46,8 @@ struct CaptureConfig
   std::uint32_t fourcc = 0x56595559;  ///< 'YUYV'
   unsigned buffers = 4;               ///< mmap buffers, 2..32
   double time_offset = 0.0;           ///< s added to every stamp (exposure / readout)
+  IoMethod io_method = IoMethod::kAuto;
+  FrameMemoryFactory memory_factory;  ///< kUserptr's buffers; empty: plain heap memory
 };
 
 /// The format the source delivers.
@@ -39,6 +65,11 @@ struct FrameInfo
   double stamp = 0.0;          ///< capture time, s since the epoch (CLOCK_REALTIME), time_offset applied
   double monotonic = 0.0;      ///< capture time, CLOCK_MONOTONIC s
   std::size_t bytes_used = 0;
+  /// Zero-copy (kUserptr): the frame's own memory. Keeping a copy of it keeps the
+  /// frame: its buffer goes back to the device only when the last copy is gone, so
+  /// nothing overwrites a frame that is still held. Null: the data is valid only
+  /// during the callback.
+  std::shared_ptr<FrameMemory> memory;
 };
 
 /// Counters since the source was created; they survive reopening.
@@ -53,6 +84,13 @@ struct CaptureStats
   std::uint64_t timeouts = 0;           ///< grab() timeouts while streaming
   std::uint64_t gaps = 0;               ///< times the sequence jumped (each adds its size to dropped)
   std::uint32_t last_gap_from = 0, last_gap_to = 0;  ///< the last jump's sequence numbers
+  /// CLOCK_MONOTONIC s between the dequeues on either side of the last jump: how long
+  /// the reader was away while the frames were lost
+  double last_gap_interval = 0.0;
+  double max_dequeue_interval = 0.0;  ///< the longest time between two dequeued frames, s
+  /// grab() calls that found every buffer held by the frames' users (kHeld): the
+  /// device had nothing to capture into, so it dropped frames (counted in dropped)
+  std::uint64_t held_waits = 0;
 };
 
 /// Called with the frame while its buffer is held; data is valid only during the call.
@@ -79,6 +117,7 @@ public:
     kFrame,    ///< the callback was called
     kTimeout,  ///< no frame within the timeout
     kSkipped,  ///< a buffer came but was bad (error flag, short): counted, not delivered
+    kHeld,     ///< every buffer is held by the frames' users (FrameInfo::memory): nothing to capture into
     kGone,     ///< the device went away or failed (ENODEV, EIO): close and reopen
     kError,    ///< any other failure; *error says what
   };
@@ -92,6 +131,9 @@ public:
   virtual std::string probe() { return std::string(); }
   /// Human-readable notes from open() (e.g. the driver chose another frame rate).
   virtual std::string notes() const { return std::string(); }
+  /// How frames reach the user, for logs and diagnostics: "userptr" (zero-copy),
+  /// "mmap", or the source's own kind ("replay").
+  virtual std::string ioMethod() const { return "memory"; }
 };
 
 /// Converts CLOCK_MONOTONIC times to CLOCK_REALTIME with an offset measured from

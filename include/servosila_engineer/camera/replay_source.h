@@ -28,6 +28,7 @@ public:
   GrabResult grab(int timeout_ms, const FrameCallback& callback, std::string* error) override;
   FrameFormat format() const override { return format_; }
   CaptureStats stats() const override { return stats_; }
+  std::string ioMethod() const override { return "replay"; }
 
   std::size_t frameCount() const { return frames_.size(); }
 

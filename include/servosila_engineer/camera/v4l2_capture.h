@@ -3,10 +3,13 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include "servosila_engineer/camera/frame_source.h"
+
+struct v4l2_buffer;  // <linux/videodev2.h>
 
 namespace servosila_engineer
 {
@@ -33,6 +36,11 @@ struct ControlInfo
 /// '_' ("White Balance Automatic" -> white_balance_automatic).
 std::string controlKey(const char* name);
 
+/// Frames come zero-copy through V4L2 USERPTR when the device takes it (vivid,
+/// uvcvideo): the device writes into a pool of FrameMemory, and a frame is lent out
+/// as FrameInfo::memory until its last holder lets it go. Otherwise (v4l2loopback,
+/// or io_method kMmap) through mmap'd buffers that are queued again right after the
+/// callback.
 class V4L2Capture : public FrameSource
 {
 public:
@@ -53,6 +61,8 @@ public:
   FrameFormat format() const override { return format_; }
   CaptureStats stats() const override { return stats_; }
   std::string notes() const override { return notes_; }
+  /// "userptr" or "mmap", once open; "" before.
+  std::string ioMethod() const override;
   /// VIDIOC_QUERYCAP on the open fd: fails once the device is gone (ENODEV) or no
   /// longer offers capture (a v4l2loopback whose producer left).
   std::string probe() override;
@@ -75,10 +85,16 @@ private:
     void* start = nullptr;
     std::size_t length = 0;
   };
+  struct Pool;  // the USERPTR buffers and who holds them; shared with the lent-out frames
   std::string fail(const std::string& what);
   int xioctl(unsigned long request, void* arg) const;
+  std::string requestUserptr(bool* refused);
+  std::string requestMmap();
   void unmapBuffers();
   void releaseQueued();
+  GrabResult checkBuffer(const ::v4l2_buffer& b, std::size_t length);
+  GrabResult grabUserptr(int timeout_ms, const FrameCallback& callback, std::string* error);
+  FrameInfo frameInfo(const ::v4l2_buffer& b);
 
   CaptureConfig config_;
   int fd_ = -1;
@@ -90,6 +106,8 @@ private:
   bool have_sequence_ = false;
   std::uint32_t last_sequence_ = 0;
   double last_monotonic_ = 0.0;
+  double last_dequeue_ = 0.0;   // CLOCK_MONOTONIC s of the last dequeued frame, 0: none since start
+  std::shared_ptr<Pool> pool_;  // non-null while open with USERPTR
 };
 
 }  // namespace camera

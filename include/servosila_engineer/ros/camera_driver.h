@@ -38,8 +38,9 @@ struct CameraParams
   int realtime_priority = 0;        // SCHED_FIFO priority of the capture thread, 1..99; 0: normal scheduling
   double stall_timeout = 0.0;       // s without a frame while streaming before a reopen; 0: 4 periods, >= 0.1 s
   std::map<std::string, int> controls;
-  std::string stereo_peer;       // camera namespace of the other stereo camera ("left" or "/stereo/left")
-  double max_stereo_skew = 0.0;  // s; 0: half a frame period
+  std::string stereo_peer;         // camera namespace of the other stereo camera ("left" or "/stereo/left")
+  double max_stereo_skew = 0.0;    // s; 0: half a frame period
+  std::string io_method = "auto";  // auto, userptr (zero-copy) or mmap (+ one copy); see capture.io_method
 };
 
 class CameraDriver
@@ -111,6 +112,12 @@ private:
   std::atomic<std::uint64_t> dropped_{0}, error_buffers_{0}, short_buffers_{0}, gaps_{0};
   std::atomic<std::uint64_t> oversized_buffers_{0}, dequeue_stamped_{0};
   std::atomic<std::uint64_t> last_gap_{0};  // from << 32 | to
+  std::atomic<double> last_gap_interval_{0.0}, max_dequeue_interval_{0.0};
+  // The longest publish() of a frame (copy, CameraInfo, in-process delivery) since the
+  // last diagnostics, s: written by the capture thread, taken by diagnose().
+  std::atomic<double> max_publish_time_{0.0};
+  std::atomic<std::uint64_t> last_copied_{0}, bytes_copied_{0}, held_waits_{0};
+  std::atomic<int> io_method_{0};  // 0: not open, 1: mmap, 2: userptr
 
   struct SkewWindow
   {

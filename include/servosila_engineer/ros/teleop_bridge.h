@@ -123,6 +123,7 @@ private:
   double start_time_ = 0.0;
   std::atomic<std::uint64_t> packets_sent_{0}, telemetry_received_{0}, malformed_{0}, rejected_{0};
   std::atomic<std::uint64_t> nonfinite_commands_{0}, refused_joint_commands_{0}, ignored_in_estop_{0};
+  std::atomic<std::uint64_t> watchdog_stops_{0};
 
   std::thread sender_, receiver_;
   ros::Subscriber cmd_vel_sub_, joint_cmd_sub_, gripper_sub_, headlight_sub_, e_stop_sub_;

@@ -156,7 +156,7 @@ add_library(servosila_engineer_ros
 target_compile_options(servosila_engineer_ros PRIVATE ${SERVOSILA_WARNINGS})
 add_dependencies(servosila_engineer_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
 target_link_libraries(servosila_engineer_ros servosila_engineer_camera servosila_engineer_core servosila_engineer_stream
-  ${catkin_LIBRARIES})
+  servosila_engineer_image ${catkin_LIBRARIES})
 
 # The grasp pipeline's ROS adapters (sim_camera, grasp_estimator).
 add_library(servosila_engineer_grasp_ros
@@ -440,6 +440,13 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(video_stream_rostest video_streamer_node stream_client_node camera_node servosila_engineer_nodelets)
   target_link_libraries(video_stream_rostest ${catkin_LIBRARIES})
   add_rostest(test/integration/video_stream_node.test DEPENDENCIES video_stream_rostest)
+
+  # Every encoding the camera driver publishes, through stock cv_bridge (replayed frames).
+  add_rostest_gtest(camera_encodings_rostest test/integration/camera_encodings.test
+    test/integration/camera_encodings_rostest.cpp)
+  target_compile_options(camera_encodings_rostest PRIVATE ${SERVOSILA_WARNINGS})
+  add_dependencies(camera_encodings_rostest servosila_engineer_nodelets)
+  target_link_libraries(camera_encodings_rostest servosila_engineer_image ${catkin_LIBRARIES})
 
   # The GUI's ROS side against the real bridge and mock robot (offscreen Qt).
   add_rostest_gtest(teleop_gui_rostest test/integration/teleop_gui.test test/integration/teleop_gui_rostest.cpp)

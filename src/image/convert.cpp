@@ -109,5 +109,15 @@ std::string rgbToYuyv(const std::uint8_t* pixels, int width, int height, std::si
   return std::string();
 }
 
+void yuyvToUyvy(const std::uint8_t* src, std::uint8_t* dst, std::size_t bytes)
+{
+  for (std::size_t i = 0; i + 1 < bytes; i += 2)
+  {
+    const std::uint8_t a = src[i];
+    dst[i] = src[i + 1];
+    dst[i + 1] = a;
+  }
+}
+
 }  // namespace image
 }  // namespace servosila_engineer

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 #include <stdexcept>
+#include <vector>
 
 #include <pthread.h>
 #include <sched.h>
@@ -16,6 +17,7 @@
 #include "servosila_engineer/camera/pixel_format.h"
 #include "servosila_engineer/camera/replay_source.h"
 #include "servosila_engineer/camera/v4l2_capture.h"
+#include "servosila_engineer/image/convert.h"
 #include "servosila_engineer/ros/params.h"
 #include "servosila_engineer/ros/stamp_board.h"
 
@@ -94,6 +96,9 @@ CameraParams CameraDriver::readParams() const
   {
     r.encoding = info.encoding;
   }
+  // A YUYV camera as yuv422 (UYVY), which Debian 12's cv_bridge decodes and
+  // yuv422_yuy2 it does not: the bytes are reordered in the pass that copies them.
+  r.to_uyvy = r.capture.fourcc == camera::pixelFormatFromName("YUYV") && r.encoding == "yuv422";
   XmlRpc::XmlRpcValue controls;
   if (p.getParam("controls", controls))
   {
@@ -138,9 +143,50 @@ private:
 
 }  // namespace
 
+// The copy path's messages, recycled: a message whose last holder let go comes back
+// here with its data's memory, so the next frame is one memcpy into memory already
+// touched, instead of an allocation, a zero fill and page faults. Shared with the
+// messages' deleters, so it outlives the driver if they do.
+class CameraDriver::MessagePool : public std::enable_shared_from_this<MessagePool>
+{
+public:
+  explicit MessagePool(std::size_t max_free) : max_free_(max_free) {}
+  sensor_msgs::ImagePtr get(std::size_t n)
+  {
+    std::unique_ptr<sensor_msgs::Image> m;
+    {
+      std::lock_guard<std::mutex> l(mutex_);
+      if (!free_.empty())
+      {
+        m = std::move(free_.back());
+        free_.pop_back();
+      }
+    }
+    if (!m)
+      m.reset(new sensor_msgs::Image);
+    if (m->data.size() != n)
+      m->data.resize(n);
+    std::shared_ptr<MessagePool> self = shared_from_this();
+    return sensor_msgs::ImagePtr(m.release(), [self](sensor_msgs::Image* p) { self->put(p); });
+  }
+
+private:
+  void put(sensor_msgs::Image* p)
+  {
+    std::unique_ptr<sensor_msgs::Image> m(p);
+    std::lock_guard<std::mutex> l(mutex_);
+    if (free_.size() < max_free_)
+      free_.push_back(std::move(m));
+  }
+  const std::size_t max_free_;
+  std::mutex mutex_;
+  std::vector<std::unique_ptr<sensor_msgs::Image>> free_;
+};
+
 void CameraDriver::start()
 {
   params_ = readParams();
+  messages_ = std::make_shared<MessagePool>(params_.capture.buffers);
   params_.capture.memory_factory = [](std::size_t n)
   { return std::unique_ptr<camera::FrameMemory>(new ImageMemory(n)); };
   const auto& c = params_.capture;
@@ -222,6 +268,12 @@ void CameraDriver::start()
   running_ = true;
   // A short queue: a slow subscriber loses frames rather than getting old ones.
   pub_ = it_->advertiseCamera("image_raw", 5, cb, cb, info_cb, info_cb);
+  has_color_ = image::isSupportedEncoding(params_.encoding) && params_.encoding != "rgb8";
+  if (has_color_)
+  {
+    color_messages_ = std::make_shared<MessagePool>(4);
+    color_pub_ = it_->advertise("image_color", 2, cb, cb);
+  }
   thread_ = std::thread(&CameraDriver::captureLoop, this);
 }
 
@@ -251,11 +303,12 @@ void CameraDriver::stop()
   }
   StampBoard::instance().forget(board_key_);
   pub_.shutdown();
+  color_pub_.shutdown();
 }
 
 bool CameraDriver::wanted() const
 {
-  return !params_.lazy || pub_.getNumSubscribers() > 0;
+  return !params_.lazy || pub_.getNumSubscribers() > 0 || (has_color_ && color_pub_.getNumSubscribers() > 0);
 }
 
 void CameraDriver::connectionChanged()
@@ -492,13 +545,17 @@ void CameraDriver::publish(const std::uint8_t* data, std::size_t size, const cam
     img = sensor_msgs::ImagePtr(memory->image.get(), [lease](sensor_msgs::Image*) mutable { lease.reset(); });
     if (img->data.size() != n)
       img->data.resize(n);  // only ever shrinks: the capacity (and the pointer) stay
+    if (params_.to_uyvy)
+      image::yuyvToUyvy(img->data.data(), img->data.data(), n);  // in place: the frame is ours until published
     last_copied_ = 0;
   }
   else
   {
-    img.reset(new sensor_msgs::Image);
-    img->data.resize(n);
-    std::memcpy(img->data.data(), data, n);  // the one copy: mmap buffer -> message
+    img = messages_->get(n);
+    if (params_.to_uyvy)
+      image::yuyvToUyvy(data, img->data.data(), n);  // the one copy, reordering as it goes
+    else
+      std::memcpy(img->data.data(), data, n);  // the one copy: mmap buffer -> message
     last_copied_ = n;
     bytes_copied_ += n;
   }
@@ -519,6 +576,8 @@ void CameraDriver::publish(const std::uint8_t* data, std::size_t size, const cam
   }
   pub_.publish(img, ci);
   ++published_;
+  if (has_color_ && color_pub_.getNumSubscribers() > 0)
+    publishColor(*img);
   last_stamp_ = info.stamp;
   frequency_->tick();
   StampBoard::instance().post(board_key_, info.stamp);
@@ -529,6 +588,28 @@ void CameraDriver::publish(const std::uint8_t* data, std::size_t size, const cam
   const double took = camera::MonotonicToRealtime::monotonicNow() - began;
   if (took > max_publish_time_.load())
     max_publish_time_ = took;  // the capture thread is the only writer
+}
+
+void CameraDriver::publishColor(const sensor_msgs::Image& raw)
+{
+  const double began = camera::MonotonicToRealtime::monotonicNow();
+  sensor_msgs::ImagePtr color = color_messages_->get(static_cast<std::size_t>(raw.width) * raw.height * 3);
+  const std::string e = image::toRgb(raw.data.data(), raw.data.size(), static_cast<int>(raw.width),
+                                     static_cast<int>(raw.height), raw.step, raw.encoding, &color->data);
+  if (!e.empty())
+  {
+    ROS_ERROR_THROTTLE(5.0, "camera %s: image_color: %s", params_.camera_name.c_str(), e.c_str());
+    return;
+  }
+  color->header = raw.header;
+  color->width = raw.width;
+  color->height = raw.height;
+  color->encoding = "rgb8";
+  color->is_bigendian = 0;
+  color->step = raw.width * 3;
+  color_pub_.publish(color);
+  ++color_published_;
+  color_time_ = camera::MonotonicToRealtime::monotonicNow() - began;
 }
 
 void CameraDriver::measureSkew(double stamp)
@@ -659,6 +740,11 @@ void CameraDriver::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
                             : io == 3 ? "replay + one copy"
                                       : "-");
   status.add("bytes copied per frame", last_copied_.load());
+  if (has_color_)
+  {
+    status.add("image_color frames (rgb8, while subscribed)", color_published_.load());
+    status.addf("image_color conversion, last (ms)", "%.2f", 1e3 * color_time_.load());
+  }
   status.add("bytes copied in all", bytes_copied_.load());
   status.add("waits with every buffer held by subscribers", held_waits_.load());
   status.add("dropped frames", dropped_.load());

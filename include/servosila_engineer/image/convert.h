@@ -33,5 +33,9 @@ std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int hei
 std::string rgbToYuyv(const std::uint8_t* pixels, int width, int height, std::size_t stride, int channels,
                       std::vector<std::uint8_t>* yuyv);
 
+/// YUYV (yuv422_yuy2) to UYVY (yuv422): each byte pair swapped, `bytes` of them
+/// (even); src may be dst (in place).
+void yuyvToUyvy(const std::uint8_t* src, std::uint8_t* dst, std::size_t bytes);
+
 }  // namespace image
 }  // namespace servosila_engineer

@@ -38,8 +38,9 @@ struct CameraParams
   int realtime_priority = 0;        // SCHED_FIFO priority of the capture thread, 1..99; 0: normal scheduling
   double stall_timeout = 0.0;       // s without a frame while streaming before a reopen; 0: 4 periods, >= 0.1 s
   std::map<std::string, int> controls;
-  std::string stereo_peer;         // camera namespace of the other stereo camera ("left" or "/stereo/left")
-  double max_stereo_skew = 0.0;    // s; 0: half a frame period
+  std::string stereo_peer;       // camera namespace of the other stereo camera ("left" or "/stereo/left")
+  double max_stereo_skew = 0.0;  // s; 0: half a frame period
+  bool to_uyvy = false;          // encoding yuv422 for a YUYV camera: byte pairs swapped in the one pass over the frame
   std::string io_method = "auto";  // auto, userptr (zero-copy) or mmap (+ one copy); see capture.io_method
 };
 
@@ -87,9 +88,20 @@ private:
 
   ros::NodeHandle nh_, private_nh_;
   CameraParams params_;
+  class MessagePool;
+  void publishColor(const sensor_msgs::Image& raw);
+
   std::unique_ptr<camera::FrameSource> source_;
+  std::shared_ptr<MessagePool> messages_;  // the copy path's recycled messages
   std::unique_ptr<image_transport::ImageTransport> it_;
   image_transport::CameraPublisher pub_;
+  // image_color (rgb8), for a colour encoding other than rgb8: converted only while
+  // it has subscribers, so stock tools (cv_bridge) can show every camera.
+  image_transport::Publisher color_pub_;
+  bool has_color_ = false;
+  std::shared_ptr<MessagePool> color_messages_;
+  std::atomic<std::uint64_t> color_published_{0};
+  std::atomic<double> color_time_{0.0};  // s, the last conversion
   std::unique_ptr<camera_info_manager::CameraInfoManager> info_manager_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   std::unique_ptr<diagnostic_updater::FrequencyStatus> frequency_;

@@ -1,14 +1,21 @@
 #!/usr/bin/env python3
 """The camera benchmark, run inside the V4L2 test machine (bench/camera_bench starts
-it there): our camera driver against an OpenCV-capture baseline
-(bench/opencv_camera_baseline.cpp), on the same v4l2loopback devices fed by
-v4l2_test_producer at the configured formats, one run, side by side.
+it there), one run, side by side:
 
-Per case: the driver's CPU (% of one core, from /proc: user + system time of its
-processes) with 0 and with 1 subscriber; with the subscriber (an ImageStats nodelet
-in a process of its own, as any subscriber): frame rate, stamp-to-receipt latency
-p50/p99, frames missing from the producer's counter and frames received twice.
+1. one camera on vivid (YUYV 640x480@30; vivid takes USERPTR): our driver zero-copy
+   and in its mmap + copy fallback, the OpenCV-capture baseline
+   (bench/opencv_camera_baseline.cpp), a sleeping process and an empty nodelet
+   manager (roscpp's own floor). Per case: CPU idle, CPU subscribed by a process of
+   its own and (ours) by a nodelet in the camera's manager, bytes copied per frame
+   (counted by each driver's code), rate, latency p50/p99, frames missing;
+2. the four cameras on four vivid devices in one manager with an in-process
+   subscriber, zero-copy against mmap + copy;
+3. v4l2loopback fed by v4l2_test_producer (no USERPTR, so our driver copies once):
+   one camera against the baseline, and the four cameras at the configured formats.
+
+CPU is % of one core (user + system time from /proc) of the driver's process.
 """
+
 import os
 import subprocess
 import sys
@@ -166,10 +173,200 @@ def run_case(label, impl, cameras, log, in_manager=False):
             "subscriber": "in the manager" if in_manager else "own process"}
 
 
+def find_diag(camera):
+    for k, v in diag.items():
+        if k.endswith(camera + "/driver: capture"):
+            return v
+    return {}
+
+
+VIVID = ("front_zoom", "/dev/video4", "YUYV", 640, 480, 30)
+
+
+def run_vivid_case(impl, io_method, log):
+    """One camera on vivid (USERPTR-capable, so both of our I/O methods run on it):
+    CPU idle, then subscribed by a process of its own, then (ours) by a nodelet in
+    the camera's manager. impl: ours | opencv_raw | sleep | roscpp."""
+    diag.clear()
+    name, dev, fmt, w, h, fps = VIVID
+    procs = []
+    if impl == "ours":
+        procs.append(spawn([NODELET, "manager", "__name:=camera_manager"], log))
+        time.sleep(1.0)
+        procs.append(spawn([NODELET, "load", "servosila_engineer/Camera", "/camera_manager", "__name:=driver",
+                            "__ns:=/" + name, "_device:=" + dev, "_pixel_format:=" + fmt, "_width:=%d" % w,
+                            "_height:=%d" % h, "_fps:=%d" % fps, "_io_method:=" + io_method, "_buffers:=8"], log))
+        wait_for(lambda: find_diag(name).get("state") == "idle", 120.0)
+    elif impl == "opencv_raw":
+        procs.append(spawn([os.path.join(BIN, "opencv_camera_baseline"), "__name:=driver", "__ns:=/" + name,
+                            "_device:=" + dev, "_pixel_format:=" + fmt, "_width:=%d" % w, "_height:=%d" % h,
+                            "_fps:=%d" % fps, "_convert_rgb:=false"], log))
+        wait_for(lambda: "/%s/image_raw" % name in [t for t, _ in rospy.get_published_topics()], 120.0)
+    elif impl == "sleep":
+        procs.append(spawn(["sleep", "3600"], log))
+    else:  # roscpp: an empty nodelet manager, the floor of any roscpp process
+        procs.append(spawn([NODELET, "manager", "__name:=camera_manager"], log))
+    time.sleep(2.0)
+    pid = procs[0].pid  # ours: the manager (the loader only waits)
+    idle = cpu_percent([pid], SECONDS)
+    result = {"impl": impl, "io": io_method, "idle": idle}
+    if impl in ("ours", "opencv_raw"):
+        topic = "/%s/image_raw" % name
+        subscribers = [("own process", ["standalone", "servosila_engineer/ImageStats"])]
+        if impl == "ours":
+            subscribers.append(("in the manager", ["load", "servosila_engineer/ImageStats", "/camera_manager"]))
+        for where, how in subscribers:
+            rospy.set_param("/bench_stats/topics", [topic])
+            stats = spawn([NODELET] + how + ["__name:=bench_stats", "_test_pattern:=false", "_check_every:=0"], log)
+            key = "bench_stats: " + topic
+            wait_for(lambda: num(diag.get(key, {}), "frames") > 10, 120.0)
+            time.sleep(2.0)
+            a, da = dict(diag.get(key, {})), dict(find_diag(name))
+            busy = cpu_percent([pid], SECONDS)
+            time.sleep(1.5)  # the reports that cover the window's end
+            b, db = diag.get(key, {}), find_diag(name)
+            frames = num(b, "frames") - num(a, "frames")
+            span = num(b, "last stamp") - num(a, "last stamp")
+            if impl == "ours":
+                copied = num(db, "bytes copied per frame")
+                missing = num(db, "dropped frames") - num(da, "dropped frames")
+                io = db.get("capture I/O", "?")
+            else:
+                try:
+                    copied = float(rospy.get_param("/%s/driver/bytes_copied_per_frame" % name))
+                except (KeyError, ValueError):
+                    copied = float("nan")
+                missing, io = float("nan"), "OpenCV (V4L2 backend, mmap)"
+            result[where] = {"busy": busy, "rate": frames / span if span > 0 else 0.0,
+                             "p50": num(b, "latency p50 (ms)"), "p99": num(b, "latency p99 (ms)"),
+                             "copied": copied, "missing": missing, "frames": frames, "io": io}
+            stop([stats])
+            time.sleep(1.0)
+    stop(list(reversed(procs)))
+    time.sleep(2.0)
+    return result
+
+
+# The four cameras on four vivid devices (bench_vivid4): vivid's webcam input has no
+# 744x480, so the Bayer cameras run at its nearest size, 640x480.
+VIVID4 = [("front_zoom", "/dev/video4", "YUYV", 1280, 720, 50), ("stereo/left", "/dev/video6", "GRBG", 640, 480, 30),
+          ("stereo/right", "/dev/video7", "GRBG", 640, 480, 30), ("rear", "/dev/video8", "GRBG", 640, 480, 30)]
+
+
+def run_vivid4_case(io_method, log):
+    """The four cameras in one manager with an in-process subscriber: the manager's CPU
+    is the whole capture path (vivid draws its frames in kernel threads of its own)."""
+    diag.clear()
+    procs = [spawn([NODELET, "manager", "__name:=camera_manager"], log)]
+    time.sleep(1.0)
+    for name, dev, fmt, w, h, fps in VIVID4:
+        procs.append(spawn([NODELET, "load", "servosila_engineer/Camera", "/camera_manager", "__name:=driver",
+                            "__ns:=/" + name, "_device:=" + dev, "_pixel_format:=" + fmt, "_width:=%d" % w,
+                            "_height:=%d" % h, "_fps:=%d" % fps, "_io_method:=" + io_method, "_buffers:=8"], log))
+    wait_for(lambda: all(find_diag(c[0]).get("state") == "idle" for c in VIVID4), 180.0)
+    time.sleep(2.0)
+    pid = procs[0].pid
+    idle = cpu_percent([pid], SECONDS)
+    topics = ["/%s/image_raw" % c[0] for c in VIVID4]
+    rospy.set_param("/bench_stats/topics", topics)
+    stats = spawn([NODELET, "load", "servosila_engineer/ImageStats", "/camera_manager", "__name:=bench_stats",
+                   "_test_pattern:=false", "_check_every:=0"], log)
+    wait_for(lambda: all(num(diag.get("bench_stats: " + t, {}), "frames") > 10 for t in topics), 180.0)
+    time.sleep(2.0)
+    before = dict((c[0], dict(find_diag(c[0]))) for c in VIVID4)
+    sb = dict((t, dict(diag.get("bench_stats: " + t, {}))) for t in topics)
+    busy = cpu_percent([pid], SECONDS)
+    time.sleep(1.5)
+    rows = []
+    for c, t in zip(VIVID4, topics):
+        a, b = sb[t], diag.get("bench_stats: " + t, {})
+        frames = num(b, "frames") - num(a, "frames")
+        span = num(b, "last stamp") - num(a, "last stamp")
+        d = find_diag(c[0])
+        rows.append({"camera": c[0], "format": "%s %dx%d@%d" % c[2:], "rate": frames / span if span > 0 else 0.0,
+                     "copied": num(d, "bytes copied per frame"), "io": d.get("capture I/O", "?"),
+                     "missing": num(d, "dropped frames") - num(before[c[0]], "dropped frames"), "frames": frames,
+                     "p50": num(b, "latency p50 (ms)"), "p99": num(b, "latency p99 (ms)")})
+    stop([stats])
+    stop(list(reversed(procs)))
+    time.sleep(2.0)
+    return {"io": io_method, "idle": idle, "busy": busy, "rows": rows}
+
+
+def print_vivid4(results):
+    print()
+    print("Four cameras on vivid in one manager, subscriber in the manager (vivid has no 744x480: GRBG at 640x480):")
+    print()
+    print("| capture I/O | CPU idle | CPU subscribed | camera | format | bytes copied per frame | rate (fps) "
+          "| latency p50 / p99 (ms) | frames missing |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for r in results:
+        for i, x in enumerate(r["rows"]):
+            head = "| %s | %.2f %% | %.1f %% " % (x["io"], r["idle"], r["busy"]) if i == 0 else "| | | "
+            print(head + "| %s | %s | %d | %.1f | %.1f / %.1f | %d of %d |" % (
+                x["camera"], x["format"], x["copied"], x["rate"], x["p50"], x["p99"], x["missing"],
+                x["missing"] + x["frames"]))
+    if len(results) == 2 and results[1]["busy"] > 0:
+        print("ratio zero-copy / mmap + copy, four cameras, subscriber in the manager: CPU %.2f" % (
+            results[0]["busy"] / results[1]["busy"]))
+
+
+def print_vivid(results):
+    names = {("ours", "userptr"): "servosila_engineer, zero-copy (userptr)",
+             ("ours", "mmap"): "servosila_engineer, mmap + copy (the fallback)",
+             ("opencv_raw", ""): "OpenCV baseline, raw", ("sleep", ""): "a sleeping process (sleep)",
+             ("roscpp", ""): "an empty nodelet manager (roscpp's own floor)"}
+    print()
+    print("One camera, vivid YUYV 640x480@30 (the same kernel source for every driver), one run:")
+    print()
+    print("| driver | CPU idle | subscriber | CPU subscribed | bytes copied per frame | rate (fps) "
+          "| latency p50 / p99 (ms) | frames missing |")
+    print("|---|---|---|---|---|---|---|---|")
+    for r in results:
+        head = "| %s | %.2f %% " % (names[(r["impl"], r["io"])], r["idle"])
+        rows = [(w, r[w]) for w in ("own process", "in the manager") if w in r]
+        if not rows:
+            print(head + "| - | - | - | - | - | - |")
+        for i, (where, x) in enumerate(rows):
+            miss = "n/a" if x["missing"] != x["missing"] else "%d of %d" % (x["missing"], x["missing"] + x["frames"])
+            copied = "n/a" if x["copied"] != x["copied"] else "%d" % x["copied"]
+            print((head if i == 0 else "| | ") + "| %s | %.1f %% | %s | %.1f | %.1f / %.1f | %s |" % (
+                where, x["busy"], copied, x["rate"], x["p50"], x["p99"], miss))
+    by = dict(((r["impl"], r["io"]), r) for r in results)
+    z, m = by.get(("ours", "userptr")), by.get(("ours", "mmap"))
+    if z and m:
+        for where in ("own process", "in the manager"):
+            if where in z and where in m and m[where]["busy"] > 0:
+                print("ratio zero-copy / mmap + copy, subscriber %s: CPU %.2f" % (
+                    where, z[where]["busy"] / m[where]["busy"]))
+    o = by.get(("opencv_raw", ""))
+    if z and o and o.get("own process", {}).get("busy", 0) > 0:
+        print("ratio zero-copy / OpenCV baseline, subscriber in its own process: CPU %.2f" % (
+            z["own process"]["busy"] / o["own process"]["busy"]))
+
+
 def main():
     rospy.init_node("camera_bench", anonymous=True, disable_signals=True)
     rospy.Subscriber("/diagnostics", DiagnosticArray, on_diag)
     log = open(os.path.join(os.environ.get("SERVOSILA_GUEST_OUT", "/tmp"), "camera_bench.log"), "w")
+    vivid = []
+    if os.path.exists(VIVID[1]) and os.environ.get("SERVOSILA_BENCH_VIVID", "1") != "0":
+        for impl, io in (("ours", "userptr"), ("ours", "mmap"), ("opencv_raw", ""), ("sleep", ""), ("roscpp", "")):
+            print("bench: vivid, %s %s ..." % (impl, io), flush=True)
+            vivid.append(run_vivid_case(impl, io, log))
+    vivid4 = []
+    if os.environ.get("SERVOSILA_BENCH_VIVID", "1") != "0" and os.path.exists(VIVID[1]):
+        # Four vivid devices instead of one (run_in_guest reloads its own for the tests).
+        subprocess.run(["modprobe", "-r", "vivid"], check=False)
+        r = subprocess.run(["modprobe", "vivid", "n_devs=4", "node_types=0x1,0x1,0x1,0x1", "vid_cap_nr=4,6,7,8"],
+                           check=False)
+        if r.returncode == 0:
+            time.sleep(1.0)
+            for io in ("userptr", "mmap"):
+                print("bench: 4 vivid cameras, %s ..." % io, flush=True)
+                vivid4.append(run_vivid4_case(io, log))
+        else:
+            print("bench: cannot load four vivid devices: the four-camera zero-copy case is left out", flush=True)
     results = []
     # 1: one camera in a format both take (OpenCV's V4L2 backend did not open GRBG).
     one = [("front_zoom", "/dev/video0", "YUYV", 640, 480, 30)]
@@ -196,6 +393,12 @@ def main():
         stop(producers)
     names = {"ours": "servosila_engineer", "opencv_raw": "OpenCV baseline, raw",
              "opencv_bgr": "OpenCV baseline, bgr8"}
+    if vivid:
+        print_vivid(vivid)
+    if vivid4:
+        print_vivid4(vivid4)
+    print()
+    print("v4l2loopback (no USERPTR: our driver copies once), fed by v4l2_test_producer:")
     print()
     print("| case | driver | subscriber | CPU, 0 subscribers | CPU, 1 subscriber | camera | rate (fps) "
           "| latency p50 / p99 (ms) | missing | repeated |")

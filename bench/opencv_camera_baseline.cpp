@@ -56,6 +56,10 @@ int main(int argc, char** argv)
   bool fresh = false;
   std::atomic<bool> running{true};
   std::atomic<long> grabbed{0};
+  // The bytes this program copies itself (not OpenCV's own copies inside read()),
+  // for the benchmark's "bytes copied per frame".
+  std::atomic<unsigned long long> copied{0};
+  long published = 0;
   std::thread grabber(
       [&]
       {
@@ -70,6 +74,7 @@ int main(int argc, char** argv)
           ++grabbed;
           std::lock_guard<std::mutex> l(mutex);
           f.copyTo(latest);
+          copied += f.total() * f.elemSize();
           fresh = true;
         }
       });
@@ -81,7 +86,10 @@ int main(int argc, char** argv)
     {
       std::lock_guard<std::mutex> l(mutex);
       if (fresh)
+      {
         frame = latest.clone();
+        copied += frame.total() * frame.elemSize();
+      }
       fresh = false;
     }
     if (!frame.empty())
@@ -110,7 +118,12 @@ int main(int argc, char** argv)
                           frame.channels());
       }
       if (msg)
+      {
+        copied += msg->data.size();  // toImageMsg copies the Mat into the message
         pub.publish(msg);
+        if (++published % 30 == 0)
+          p.setParam("bytes_copied_per_frame", static_cast<double>(copied.load()) / static_cast<double>(published));
+      }
     }
     ros::spinOnce();
     rate.sleep();

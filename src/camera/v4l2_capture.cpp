@@ -340,6 +340,18 @@ std::string V4L2Capture::open()
 
 std::string V4L2Capture::requestUserptr(bool* refused)
 {
+  // Asked first without allocating (REQBUFS with no buffers): drivers built on
+  // videobuf2 say which memory they take; one that says nothing (v4l2loopback) is
+  // not asked for USERPTR at all, as asking disturbed v4l2loopback's next writer.
+  v4l2_requestbuffers probe{};
+  probe.count = 0;
+  probe.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  probe.memory = V4L2_MEMORY_MMAP;
+  if (xioctl(VIDIOC_REQBUFS, &probe) == 0 && !(probe.capabilities & V4L2_BUF_CAP_SUPPORTS_USERPTR))
+  {
+    *refused = true;
+    return "the driver does not offer USERPTR buffers";
+  }
   v4l2_requestbuffers req{};
   req.count = config_.buffers;
   req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;

@@ -60,50 +60,67 @@ std::uint64_t readCounter(const std::string& path)
 
 }  // namespace
 
-int main(int argc, char** argv)
+struct Options
 {
-  ros::init(argc, argv, "link_probe", ros::init_options::NoSigintHandler);
   std::string cmd_log, video_log, topics, raw_topic, raw_switch, raw_log, net_log, net_dev;
   double rate = 10.0, duration = 120.0, wait = 120.0;
   int subscribers = 1;
+};
+
+// false (after saying why) on an unknown option or a value out of range.
+bool parseOptions(int argc, char** argv, Options* o)
+{
   for (int i = 1; i + 1 < argc; i += 2)
   {
     const std::string a = argv[i], v = argv[i + 1];
     if (a == "--cmd-log")
-      cmd_log = v;
+      o->cmd_log = v;
     else if (a == "--rate")
-      rate = std::stod(v);
+      o->rate = std::stod(v);
     else if (a == "--duration")
-      duration = std::stod(v);
+      o->duration = std::stod(v);
     else if (a == "--wait")
-      wait = std::stod(v);
+      o->wait = std::stod(v);
     else if (a == "--subscribers")
-      subscribers = std::stoi(v);
+      o->subscribers = std::stoi(v);
     else if (a == "--video-log")
-      video_log = v;
+      o->video_log = v;
     else if (a == "--topics")
-      topics = v;
+      o->topics = v;
     else if (a == "--raw-topic")
-      raw_topic = v;
+      o->raw_topic = v;
     else if (a == "--raw-switch")
-      raw_switch = v;
+      o->raw_switch = v;
     else if (a == "--raw-log")
-      raw_log = v;
+      o->raw_log = v;
     else if (a == "--net-log")
-      net_log = v;
+      o->net_log = v;
     else if (a == "--net-dev")
-      net_dev = v;
+      o->net_dev = v;
     else
     {
       std::fprintf(stderr, "link_probe: unknown option %s\n", a.c_str());
-      return 2;
+      return false;
     }
   }
-  if (!(rate > 0 && rate <= 100 && duration > 0 && duration <= 1800 && wait > 0 && wait <= 600))
+  if (!(o->rate > 0 && o->rate <= 100 && o->duration > 0 && o->duration <= 1800 && o->wait > 0 && o->wait <= 600))
   {
     std::fprintf(stderr, "link_probe: rate in (0, 100] Hz, duration in (0, 1800] s, wait in (0, 600] s\n");
-    return 2;
+    return false;
   }
+  return true;
+}
+
+int main(int argc, char** argv)
+{
+  ros::init(argc, argv, "link_probe", ros::init_options::NoSigintHandler);
+  Options o;
+  if (!parseOptions(argc, argv, &o))
+    return 2;
+  const std::string &cmd_log = o.cmd_log, &video_log = o.video_log, &topics = o.topics, &raw_topic = o.raw_topic,
+                    &raw_switch = o.raw_switch, &raw_log = o.raw_log, &net_log = o.net_log, &net_dev = o.net_dev;
+  const double rate = o.rate, duration = o.duration, wait = o.wait;
+  const int subscribers = o.subscribers;
   ros::NodeHandle nh;
   ros::AsyncSpinner spinner(2);
   spinner.start();

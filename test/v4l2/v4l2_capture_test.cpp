@@ -196,26 +196,30 @@ TEST(V4L2Loopback, RestartDiscardsOldFrames)
 
 TEST(V4L2Loopback, RefusesZeroCopySoFramesAreCopied)
 {
-  REQUIRE_DEVICE("/dev/video3");
-  Producer producer("/dev/video3", 744, 480, fourccFromString("GRBG"), 30.0);
+  // /dev/video2, which the next test writes too. On /dev/video3 (which
+  // OutputOnlyDeviceIsNotACamera then opens without a writer) cameras_four's rear
+  // camera later found no capture device, in both runs.
+  REQUIRE_DEVICE("/dev/video2");
+  Producer producer("/dev/video2", 744, 480, fourccFromString("GRBG"), 30.0);
   ASSERT_EQ(producer.error(), "");
   // v4l2loopback has no USERPTR: auto falls back to mmap and says why ...
-  V4L2Capture cap(config("/dev/video3", 744, 480, "GRBG", 30.0));
+  V4L2Capture cap(config("/dev/video2", 744, 480, "GRBG", 30.0));
   ASSERT_EQ(cap.open(), "");
   EXPECT_EQ(cap.ioMethod(), "mmap");
   EXPECT_NE(cap.notes().find("refused zero-copy"), std::string::npos) << cap.notes();
+  EXPECT_NE(cap.notes().find("does not offer USERPTR"), std::string::npos) << cap.notes();
   ASSERT_EQ(cap.start(), "");
   const Grabbed g = grabFrames(cap, 10);
   EXPECT_EQ(g.counters.size(), 10u);
   EXPECT_EQ(g.bad_content, 0);
   cap.close();
   // ... and userptr, asked for explicitly, is an error that names it.
-  CaptureConfig c = config("/dev/video3", 744, 480, "GRBG", 30.0);
+  CaptureConfig c = config("/dev/video2", 744, 480, "GRBG", 30.0);
   c.io_method = IoMethod::kUserptr;
   V4L2Capture strict(c);
   const std::string e = strict.open();
-  EXPECT_NE(e.find("/dev/video3"), std::string::npos) << e;
-  EXPECT_NE(e.find("userptr"), std::string::npos) << e;
+  EXPECT_NE(e.find("/dev/video2"), std::string::npos) << e;
+  EXPECT_NE(e.find("USERPTR"), std::string::npos) << e;
   EXPECT_FALSE(strict.isOpen());
 }
 

@@ -7,6 +7,10 @@
 #include <nodelet/nodelet.h>
 #include <ros/ros.h>
 
+#include <pthread.h>
+#include <signal.h>
+#include <time.h>
+
 #include <csignal>
 #include <memory>
 
@@ -44,13 +48,17 @@ private:
 template <typename T>
 int runNode(int argc, char** argv, const char* name)
 {
-  // SIGINT (roslaunch, Ctrl-C) and SIGTERM only raise a flag: the adapter stops while
-  // roscpp is still up, so what stop() publishes or logs still goes out (after
-  // ros::shutdown rosconsole prints nothing). rosnode kill ends ros::ok() instead.
+  // SIGINT (roslaunch, Ctrl-C) and SIGTERM are blocked in every thread (roscpp's and
+  // the adapter's inherit the mask) and taken here by sigtimedwait: the adapter stops
+  // while roscpp is still up, so what stop() publishes or logs still goes out (after
+  // ros::shutdown rosconsole prints nothing), and an idle node wakes 10 times a
+  // second, not 100. rosnode kill ends ros::ok() instead.
+  sigset_t stop_signals;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGINT);
+  sigaddset(&stop_signals, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   ros::init(argc, argv, name, ros::init_options::NoSigintHandler);
-  static volatile std::sig_atomic_t stop_requested = 0;
-  std::signal(SIGINT, [](int) { stop_requested = 1; });
-  std::signal(SIGTERM, [](int) { stop_requested = 1; });
   T adapter{ros::NodeHandle(), ros::NodeHandle("~")};
   try
   {
@@ -63,11 +71,16 @@ int runNode(int argc, char** argv, const char* name)
   }
   ros::AsyncSpinner spinner(1);  // one thread: callbacks in order, as ros::spin() runs them
   spinner.start();
-  // rosnode kill: the adapter stops as soon as roscpp starts shutting down, not after
-  // its teardown, which unregisters every topic with the master first and can take a
-  // second on a loaded machine or a slow link (the bridge's zero-speed packets).
-  while (!stop_requested && ros::ok() && !ros::isShuttingDown())
-    ros::WallDuration(0.01).sleep();
+  // rosnode kill: the adapter stops within 0.1 s of roscpp starting to shut down, not
+  // after its teardown, which unregisters every topic with the master first and can
+  // take a second on a loaded machine or a slow link (the bridge's zero-speed packets).
+  while (ros::ok() && !ros::isShuttingDown())
+  {
+    const timespec poll{0, 100000000};
+    const int sig = sigtimedwait(&stop_signals, nullptr, &poll);
+    if (sig == SIGINT || sig == SIGTERM)
+      break;
+  }
   spinner.stop();  // no callback runs while the adapter stops (it joins the thread)
   adapter.stop();
   ros::shutdown();

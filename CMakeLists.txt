@@ -308,7 +308,7 @@ install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engi
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS camera_node video_streamer_node stream_client_node link_probe grasp_bench grasp_demo_node grasp_estimator_node teleop_gui grasp_sim mock_robot opencv_camera_baseline sim_camera_node
+install(TARGETS camera_node video_streamer_node stream_client_node link_probe grasp_bench grasp_demo_node grasp_estimator_node teleop_gui grasp_sim mock_robot opencv_camera_baseline v4l2_gap_probe sim_camera_node
   gamepad_teleop_node square_drive_node teleop_bench teleop_bridge_node
   v4l2_test_producer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}

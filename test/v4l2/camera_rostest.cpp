@@ -230,6 +230,11 @@ TEST_F(CameraTest, PixelExactFramesEncodingAndStamps)
               counters.size(), rate, static_cast<long long>(gaps), diag(camera_diag_).values["dropped frames"].c_str());
   EXPECT_GE(gaps, 0);
   EXPECT_LE(gaps, max_missing_) << "frames missing from the producer's sequence";
+  // The copy path (v4l2loopback refuses USERPTR; a replay file is read into memory):
+  // one copy per frame, counted by the driver.
+  auto v = diag(camera_diag_).values;
+  EXPECT_EQ(v["capture I/O"], replay_file_.empty() ? "mmap + one copy" : "replay + one copy");
+  EXPECT_EQ(v["bytes copied per frame"], std::to_string(rx.images.back()->data.size()));
 }
 
 TEST_F(CameraTest, UnplugAndReplugRecovers)

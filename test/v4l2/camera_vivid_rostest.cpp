@@ -195,6 +195,18 @@ TEST_F(VividTest, StreamsWithKernelStamps)
         return stamps.size() >= 20;
       },
       30.0));
+  // vivid takes USERPTR: the driver publishes the memory the device wrote, copying
+  // nothing (reported by its diagnostics while the subscriber above streams).
+  EXPECT_TRUE(waitFor(
+      [&]
+      {
+        auto v = watch_->get(diag_).values;
+        return v["capture I/O"] == "userptr (zero-copy)" && v["bytes copied per frame"] == "0" &&
+               v["state"] == "streaming";
+      },
+      10.0))
+      << "capture I/O '" << watch_->get(diag_).values["capture I/O"] << "', bytes copied per frame '"
+      << watch_->get(diag_).values["bytes copied per frame"] << "'";
   std::lock_guard<std::mutex> l(m);
   for (std::size_t i = 1; i < stamps.size(); ++i)
     EXPECT_GT(stamps[i], stamps[i - 1]);

@@ -5,15 +5,18 @@
 # servosila_engineer/VideoStreamer (H.264 over RTSP on port 8554, mount = the
 # namespace). The four budgets add up to 4.8 Mbit/s of video (about 5 Mbit/s on the
 # wire): they fit a poor 6 Mbit/s link with room for control and telemetry.
+# 8 buffers each: with zero-copy capture (uvcvideo takes USERPTR) a frame's buffer
+# returns to the camera only when every subscriber has let go of it, and the
+# streamer and in-process consumers hold a few at a time.
 front_zoom:
   driver:
     camera_name: front_zoom
     frame_id: front_zoom_optical_frame
-    pixel_format: YUYV          # published as yuv422_yuy2 (encoding: yuv422 gives the lab's old name)
+    pixel_format: YUYV          # published as yuv422_yuy2, the exact bytes (encoding: yuv422 reorders them to UYVY)
     width: 1280
     height: 720
     fps: 50
-    buffers: 4
+    buffers: 8
     lazy: true
     time_offset: 0.0
     reconnect_interval: 1.0
@@ -32,7 +35,7 @@ stereo:
       width: 744
       height: 480
       fps: 30
-      buffers: 4
+      buffers: 8
       lazy: true
       time_offset: 0.0
       reconnect_interval: 1.0
@@ -49,7 +52,7 @@ stereo:
       width: 744
       height: 480
       fps: 30
-      buffers: 4
+      buffers: 8
       lazy: true
       time_offset: 0.0
       reconnect_interval: 1.0
@@ -65,7 +68,7 @@ rear:
     width: 744
     height: 480
     fps: 30
-    buffers: 4
+    buffers: 8
     lazy: true
     time_offset: 0.0
     reconnect_interval: 1.0

@@ -275,6 +275,11 @@ target_compile_options(opencv_camera_baseline PRIVATE ${SERVOSILA_WARNINGS})
 target_include_directories(opencv_camera_baseline SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(opencv_camera_baseline servosila_engineer_camera ${OpenCV_LIBRARIES} ${catkin_LIBRARIES})
 
+# The camera benchmark's floor: a roscpp process that does nothing.
+add_executable(roscpp_idle bench/roscpp_idle.cpp)
+target_compile_options(roscpp_idle PRIVATE ${SERVOSILA_WARNINGS})
+target_link_libraries(roscpp_idle ${catkin_LIBRARIES})
+
 # The zoom camera's loss study (bench/zoom_loss_study): a bare dequeue loop and a stall probe.
 add_executable(v4l2_gap_probe bench/v4l2_gap_probe.cpp)
 target_compile_options(v4l2_gap_probe PRIVATE ${SERVOSILA_WARNINGS})
@@ -308,7 +313,7 @@ install(TARGETS servosila_engineer_camera servosila_engineer_core servosila_engi
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_GLOBAL_BIN_DESTINATION}
 )
-install(TARGETS camera_node video_streamer_node stream_client_node link_probe grasp_bench grasp_demo_node grasp_estimator_node teleop_gui grasp_sim mock_robot opencv_camera_baseline v4l2_gap_probe sim_camera_node
+install(TARGETS camera_node video_streamer_node stream_client_node link_probe grasp_bench grasp_demo_node grasp_estimator_node teleop_gui grasp_sim mock_robot opencv_camera_baseline v4l2_gap_probe roscpp_idle sim_camera_node
   gamepad_teleop_node square_drive_node teleop_bench teleop_bridge_node
   v4l2_test_producer
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}

@@ -65,6 +65,48 @@ def cpu_percent(pids, seconds):
     return 100.0 * (cpu_seconds(pids) - c0) / (time.monotonic() - t0)
 
 
+def thread_sample(pid):
+    """(user s, system s, wakeups, CPU s of the capture threads) of a process: CPU from
+    the process, wakeups (context switches, voluntary and not) summed over its threads,
+    the capture threads being those the driver names "cap <camera>"."""
+    try:
+        with open("/proc/%d/stat" % pid) as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        user, system = int(fields[11]) / HZ, int(fields[12]) / HZ
+        tids = os.listdir("/proc/%d/task" % pid)
+    except OSError:
+        return 0.0, 0.0, 0, 0.0
+    wakeups, capture = 0, 0.0
+    for tid in tids:
+        base = "/proc/%d/task/%s/" % (pid, tid)
+        try:
+            with open(base + "status") as f:
+                for line in f:
+                    if line.startswith(("voluntary_ctxt_switches", "nonvoluntary_ctxt_switches")):
+                        wakeups += int(line.split()[1])
+            with open(base + "comm") as f:
+                named = f.read().startswith("cap ")
+            if named:
+                with open(base + "stat") as f:
+                    t = f.read().rsplit(")", 1)[1].split()
+                capture += (int(t[11]) + int(t[12])) / HZ
+        except OSError:
+            pass
+    return user, system, wakeups, capture
+
+
+def measure(pid, seconds):
+    """CPU of one process over a window, % of one core: total, user, system, the capture
+    threads' share, and wakeups per second of all its threads."""
+    a, t0 = thread_sample(pid), time.monotonic()
+    time.sleep(seconds)
+    b = thread_sample(pid)
+    dt = time.monotonic() - t0
+    user, system = 100.0 * (b[0] - a[0]) / dt, 100.0 * (b[1] - a[1]) / dt
+    return {"cpu": user + system, "user": user, "system": system, "wakeups": (b[2] - a[2]) / dt,
+            "capture": 100.0 * (b[3] - a[3]) / dt}
+
+
 def wait_for(cond, seconds):
     end = time.monotonic() + seconds
     while time.monotonic() < end:
@@ -186,7 +228,9 @@ VIVID = ("front_zoom", "/dev/video4", "YUYV", 640, 480, 30)
 def run_vivid_case(impl, io_method, log):
     """One camera on vivid (USERPTR-capable, so both of our I/O methods run on it):
     CPU idle, then subscribed by a process of its own, then (ours) by a nodelet in
-    the camera's manager. impl: ours | opencv_raw | sleep | roscpp."""
+    the camera's manager. impl: ours (a nodelet in a stock manager) | node (camera_node,
+    a process of its own) | opencv_raw | sleep | roscpp (an empty stock manager) |
+    roscpp_idle (ros::init and a NodeHandle, nothing else)."""
     diag.clear()
     name, dev, fmt, w, h, fps = VIVID
     procs = []
@@ -197,6 +241,11 @@ def run_vivid_case(impl, io_method, log):
                             "__ns:=/" + name, "_device:=" + dev, "_pixel_format:=" + fmt, "_width:=%d" % w,
                             "_height:=%d" % h, "_fps:=%d" % fps, "_io_method:=" + io_method, "_buffers:=8"], log))
         wait_for(lambda: find_diag(name).get("state") == "idle", 120.0)
+    elif impl == "node":
+        procs.append(spawn([os.path.join(BIN, "camera_node"), "__name:=driver", "__ns:=/" + name, "_device:=" + dev,
+                            "_pixel_format:=" + fmt, "_width:=%d" % w, "_height:=%d" % h, "_fps:=%d" % fps,
+                            "_io_method:=" + io_method, "_buffers:=8"], log))
+        wait_for(lambda: find_diag(name).get("state") == "idle", 120.0)
     elif impl == "opencv_raw":
         procs.append(spawn([os.path.join(BIN, "opencv_camera_baseline"), "__name:=driver", "__ns:=/" + name,
                             "_device:=" + dev, "_pixel_format:=" + fmt, "_width:=%d" % w, "_height:=%d" % h,
@@ -204,13 +253,16 @@ def run_vivid_case(impl, io_method, log):
         wait_for(lambda: "/%s/image_raw" % name in [t for t, _ in rospy.get_published_topics()], 120.0)
     elif impl == "sleep":
         procs.append(spawn(["sleep", "3600"], log))
+    elif impl == "roscpp_idle":
+        procs.append(spawn([os.path.join(BIN, "roscpp_idle")], log))
     else:  # roscpp: an empty nodelet manager, the floor of any roscpp process
         procs.append(spawn([NODELET, "manager", "__name:=camera_manager"], log))
     time.sleep(2.0)
     pid = procs[0].pid  # ours: the manager (the loader only waits)
-    idle = cpu_percent([pid], SECONDS)
-    result = {"impl": impl, "io": io_method, "idle": idle}
-    if impl in ("ours", "opencv_raw"):
+    idle_detail = measure(pid, SECONDS)
+    idle = idle_detail["cpu"]
+    result = {"impl": impl, "io": io_method, "idle": idle, "idle_detail": idle_detail}
+    if impl in ("ours", "node", "opencv_raw"):
         topic = "/%s/image_raw" % name
         subscribers = [("own process", ["standalone", "servosila_engineer/ImageStats"])]
         if impl == "ours":
@@ -222,12 +274,13 @@ def run_vivid_case(impl, io_method, log):
             wait_for(lambda: num(diag.get(key, {}), "frames") > 10, 120.0)
             time.sleep(2.0)
             a, da = dict(diag.get(key, {})), dict(find_diag(name))
-            busy = cpu_percent([pid], SECONDS)
+            detail = measure(pid, SECONDS)
+            busy = detail["cpu"]
             time.sleep(1.5)  # the reports that cover the window's end
             b, db = diag.get(key, {}), find_diag(name)
             frames = num(b, "frames") - num(a, "frames")
             span = num(b, "last stamp") - num(a, "last stamp")
-            if impl == "ours":
+            if impl in ("ours", "node"):
                 copied = num(db, "bytes copied per frame")
                 missing = num(db, "dropped frames") - num(da, "dropped frames")
                 io = db.get("capture I/O", "?")
@@ -239,7 +292,7 @@ def run_vivid_case(impl, io_method, log):
                 missing, io = float("nan"), "OpenCV (V4L2 backend, mmap)"
             result[where] = {"busy": busy, "rate": frames / span if span > 0 else 0.0,
                              "p50": num(b, "latency p50 (ms)"), "p99": num(b, "latency p99 (ms)"),
-                             "copied": copied, "missing": missing, "frames": frames, "io": io}
+                             "copied": copied, "missing": missing, "frames": frames, "io": io, "detail": detail}
             stop([stats])
             time.sleep(1.0)
     stop(list(reversed(procs)))
@@ -247,38 +300,55 @@ def run_vivid_case(impl, io_method, log):
     return result
 
 
-# The four cameras on four vivid devices (bench_vivid4): vivid's webcam input has no
-# 744x480, so the Bayer cameras run at its nearest size, 640x480.
-VIVID4 = [("front_zoom", "/dev/video4", "YUYV", 1280, 720, 50), ("stereo/left", "/dev/video6", "GRBG", 640, 480, 30),
-          ("stereo/right", "/dev/video7", "GRBG", 640, 480, 30), ("rear", "/dev/video8", "GRBG", 640, 480, 30)]
+# The four cameras on four vivid devices at the configured formats: the zoom camera on
+# vivid's webcam input (which has 1280x720 at 50 fps), the Bayer cameras on its S-Video
+# input, which scales to any size (744x480) and gives 29.97 fps with NTSC. If that input
+# cannot be set up, the Bayer cameras run at the webcam input's nearest size, 640x480.
+VIVID4 = [("front_zoom", "/dev/video4", "YUYV", 1280, 720, 50), ("stereo/left", "/dev/video6", "GRBG", 744, 480, 30),
+          ("stereo/right", "/dev/video7", "GRBG", 744, 480, 30), ("rear", "/dev/video8", "GRBG", 744, 480, 30)]
 
 
-def run_vivid4_case(io_method, log):
+def vivid4_cameras():
+    ok = True
+    for _, dev, fmt, _, _, _ in VIVID4:
+        if fmt == "GRBG":
+            r = subprocess.run(["v4l2-ctl", "-d", dev, "-i", "2", "-s", "ntsc"], stdout=subprocess.DEVNULL,
+                               stderr=subprocess.STDOUT, check=False)
+            ok = ok and r.returncode == 0
+    if ok:
+        return VIVID4
+    print("bench: vivid's S-Video input could not be set: the Bayer cameras run at 640x480", flush=True)
+    return [c if c[2] != "GRBG" else c[:3] + (640, 480, 30) for c in VIVID4]
+
+
+def run_vivid4_case(io_method, cameras, log):
     """The four cameras in one manager with an in-process subscriber: the manager's CPU
     is the whole capture path (vivid draws its frames in kernel threads of its own)."""
     diag.clear()
     procs = [spawn([NODELET, "manager", "__name:=camera_manager"], log)]
     time.sleep(1.0)
-    for name, dev, fmt, w, h, fps in VIVID4:
+    for name, dev, fmt, w, h, fps in cameras:
         procs.append(spawn([NODELET, "load", "servosila_engineer/Camera", "/camera_manager", "__name:=driver",
                             "__ns:=/" + name, "_device:=" + dev, "_pixel_format:=" + fmt, "_width:=%d" % w,
                             "_height:=%d" % h, "_fps:=%d" % fps, "_io_method:=" + io_method, "_buffers:=8"], log))
-    wait_for(lambda: all(find_diag(c[0]).get("state") == "idle" for c in VIVID4), 180.0)
+    wait_for(lambda: all(find_diag(c[0]).get("state") == "idle" for c in cameras), 180.0)
     time.sleep(2.0)
     pid = procs[0].pid
-    idle = cpu_percent([pid], SECONDS)
-    topics = ["/%s/image_raw" % c[0] for c in VIVID4]
+    idle_detail = measure(pid, SECONDS)
+    idle = idle_detail["cpu"]
+    topics = ["/%s/image_raw" % c[0] for c in cameras]
     rospy.set_param("/bench_stats/topics", topics)
     stats = spawn([NODELET, "load", "servosila_engineer/ImageStats", "/camera_manager", "__name:=bench_stats",
                    "_test_pattern:=false", "_check_every:=0"], log)
     wait_for(lambda: all(num(diag.get("bench_stats: " + t, {}), "frames") > 10 for t in topics), 180.0)
     time.sleep(2.0)
-    before = dict((c[0], dict(find_diag(c[0]))) for c in VIVID4)
+    before = dict((c[0], dict(find_diag(c[0]))) for c in cameras)
     sb = dict((t, dict(diag.get("bench_stats: " + t, {}))) for t in topics)
-    busy = cpu_percent([pid], SECONDS)
+    detail = measure(pid, SECONDS)
+    busy = detail["cpu"]
     time.sleep(1.5)
     rows = []
-    for c, t in zip(VIVID4, topics):
+    for c, t in zip(cameras, topics):
         a, b = sb[t], diag.get("bench_stats: " + t, {})
         frames = num(b, "frames") - num(a, "frames")
         span = num(b, "last stamp") - num(a, "last stamp")
@@ -290,12 +360,12 @@ def run_vivid4_case(io_method, log):
     stop([stats])
     stop(list(reversed(procs)))
     time.sleep(2.0)
-    return {"io": io_method, "idle": idle, "busy": busy, "rows": rows}
+    return {"io": io_method, "idle": idle, "busy": busy, "rows": rows, "idle_detail": idle_detail, "detail": detail}
 
 
 def print_vivid4(results):
     print()
-    print("Four cameras on vivid in one manager, subscriber in the manager (vivid has no 744x480: GRBG at 640x480):")
+    print("Four cameras on vivid in one manager, subscriber in the manager:")
     print()
     print("| capture I/O | CPU idle | CPU subscribed | camera | format | bytes copied per frame | rate (fps) "
           "| latency p50 / p99 (ms) | frames missing |")
@@ -311,11 +381,40 @@ def print_vivid4(results):
             results[0]["busy"] / results[1]["busy"]))
 
 
+VIVID_NAMES = {("ours", "userptr"): "servosila_engineer, zero-copy (userptr)",
+               ("ours", "mmap"): "servosila_engineer, mmap + copy (the fallback)",
+               ("node", "userptr"): "servosila_engineer camera_node (a process of its own), zero-copy",
+               ("opencv_raw", ""): "OpenCV baseline, raw", ("sleep", ""): "a sleeping process (sleep)",
+               ("roscpp", ""): "an empty stock nodelet manager",
+               ("roscpp_idle", ""): "a bare roscpp process (bench/roscpp_idle.cpp)"}
+
+
+def print_where(vivid, vivid4):
+    """Where each case's CPU goes: user against system time, our capture threads'
+    share, and how often the process's threads wake."""
+    print()
+    print("Where the CPU goes (same windows as above; an in-manager subscriber's own work is in the manager's figure):")
+    print()
+    print("| driver | state | CPU | user | system | capture threads | wakeups/s (all threads) |")
+    print("|---|---|---|---|---|---|---|")
+    rows = []
+    for r in vivid:
+        name = VIVID_NAMES[(r["impl"], r["io"])]
+        rows.append((name, "idle", r["idle_detail"]))
+        for where in ("own process", "in the manager"):
+            if where in r:
+                rows.append((name, "subscriber " + where, r[where]["detail"]))
+    for r in vivid4:
+        name = "four vivid cameras in one manager, " + ("zero-copy" if r["io"] == "userptr" else "mmap + copy")
+        rows.append((name, "idle", r["idle_detail"]))
+        rows.append((name, "subscriber in the manager", r["detail"]))
+    for name, state, d in rows:
+        print("| %s | %s | %.2f %% | %.2f %% | %.2f %% | %.2f %% | %.1f |" % (
+            name, state, d["cpu"], d["user"], d["system"], d["capture"], d["wakeups"]))
+
+
 def print_vivid(results):
-    names = {("ours", "userptr"): "servosila_engineer, zero-copy (userptr)",
-             ("ours", "mmap"): "servosila_engineer, mmap + copy (the fallback)",
-             ("opencv_raw", ""): "OpenCV baseline, raw", ("sleep", ""): "a sleeping process (sleep)",
-             ("roscpp", ""): "an empty nodelet manager (roscpp's own floor)"}
+    names = VIVID_NAMES
     print()
     print("One camera, vivid YUYV 640x480@30 (the same kernel source for every driver), one run:")
     print()
@@ -351,7 +450,8 @@ def main():
     log = open(os.path.join(os.environ.get("SERVOSILA_GUEST_OUT", "/tmp"), "camera_bench.log"), "w")
     vivid = []
     if os.path.exists(VIVID[1]) and os.environ.get("SERVOSILA_BENCH_VIVID", "1") != "0":
-        for impl, io in (("ours", "userptr"), ("ours", "mmap"), ("opencv_raw", ""), ("sleep", ""), ("roscpp", "")):
+        for impl, io in (("ours", "userptr"), ("ours", "mmap"), ("node", "userptr"), ("opencv_raw", ""), ("sleep", ""),
+                         ("roscpp_idle", ""), ("roscpp", "")):
             print("bench: vivid, %s %s ..." % (impl, io), flush=True)
             vivid.append(run_vivid_case(impl, io, log))
     vivid4 = []
@@ -362,9 +462,10 @@ def main():
                            check=False)
         if r.returncode == 0:
             time.sleep(1.0)
+            cameras = vivid4_cameras()
             for io in ("userptr", "mmap"):
                 print("bench: 4 vivid cameras, %s ..." % io, flush=True)
-                vivid4.append(run_vivid4_case(io, log))
+                vivid4.append(run_vivid4_case(io, cameras, log))
         else:
             print("bench: cannot load four vivid devices: the four-camera zero-copy case is left out", flush=True)
     results = []
@@ -397,6 +498,8 @@ def main():
         print_vivid(vivid)
     if vivid4:
         print_vivid4(vivid4)
+    if vivid or vivid4:
+        print_where(vivid, vivid4)
     print()
     print("v4l2loopback (no USERPTR: our driver copies once), fed by v4l2_test_producer:")
     print()

@@ -255,11 +255,14 @@ void CameraDriver::start()
   controls_.reset(new CameraControlServer(
       private_nh_, [this](const std::string& n, std::int64_t v) { return setControl(n, v); },
       [this] { return queryControls(); }));
-  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
+  // One wakeup per report (~diagnostic_period, 1 s by default), not the usual 10 Hz
+  // update() poll: an idle camera's only periodic work is this and the capture thread's
+  // presence check.
+  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(updater_->getPeriod()),
                                            [this](const ros::WallTimerEvent&)
                                            {
                                              if (updater_)
-                                               updater_->update();
+                                               updater_->force_update();
                                            });
 
   it_.reset(new image_transport::ImageTransport(nh_));
@@ -370,6 +373,8 @@ void CameraDriver::applyControls()
 
 void CameraDriver::captureLoop()
 {
+  // Named for top -H and the benchmark's per-thread figures (at most 15 characters).
+  pthread_setname_np(pthread_self(), ("cap " + params_.camera_name).substr(0, 15).c_str());
   if (params_.realtime_priority > 0)
   {
     // The thread only waits in poll() and copies a frame: real-time priority keeps

@@ -5,14 +5,18 @@
 #pragma once
 
 #include <nodelet/nodelet.h>
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
+#include <boost/make_shared.hpp>
 
 #include <pthread.h>
 #include <signal.h>
 #include <time.h>
 
+#include <atomic>
 #include <csignal>
 #include <memory>
+#include <thread>
 
 namespace servosila_engineer
 {
@@ -45,18 +49,29 @@ private:
   std::unique_ptr<T> adapter_;
 };
 
+namespace detail
+{
+// A callback that does nothing: queued to wake a thread waiting in callAvailable().
+class WakeCallback : public ros::CallbackInterface
+{
+public:
+  CallResult call() override { return Success; }
+};
+}  // namespace detail
+
 template <typename T>
 int runNode(int argc, char** argv, const char* name)
 {
   // SIGINT (roslaunch, Ctrl-C) and SIGTERM are blocked in every thread (roscpp's and
   // the adapter's inherit the mask) and taken here by sigtimedwait: the adapter stops
   // while roscpp is still up, so what stop() publishes or logs still goes out (after
-  // ros::shutdown rosconsole prints nothing), and an idle node wakes 10 times a
-  // second, not 100. rosnode kill ends ros::ok() instead.
+  // ros::shutdown rosconsole prints nothing). SIGUSR1 is the callback thread telling
+  // this one that roscpp is shutting down (rosnode kill).
   sigset_t stop_signals;
   sigemptyset(&stop_signals);
   sigaddset(&stop_signals, SIGINT);
   sigaddset(&stop_signals, SIGTERM);
+  sigaddset(&stop_signals, SIGUSR1);
   pthread_sigmask(SIG_BLOCK, &stop_signals, nullptr);
   ros::init(argc, argv, name, ros::init_options::NoSigintHandler);
   T adapter{ros::NodeHandle(), ros::NodeHandle("~")};
@@ -69,19 +84,35 @@ int runNode(int argc, char** argv, const char* name)
     ROS_FATAL("%s", e.what());
     return 1;
   }
-  ros::AsyncSpinner spinner(1);  // one thread: callbacks in order, as ros::spin() runs them
-  spinner.start();
-  // rosnode kill: the adapter stops within 0.1 s of roscpp starting to shut down, not
-  // after its teardown, which unregisters every topic with the master first and can
-  // take a second on a loaded machine or a slow link (the bridge's zero-speed packets).
+  // One callback thread, as ros::spin() runs them (in order). It waits on the queue for
+  // up to 1 s, not ros::spin()'s 0.1 s: a callback wakes it at once, and so does
+  // ros::shutdown() (it disables the queue). An idle node thus wakes only in roscpp's
+  // own threads, not in ours.
+  ros::CallbackQueue* queue = ros::getGlobalCallbackQueue();
+  std::atomic<bool> stopping{false};
+  const pthread_t main_thread = pthread_self();
+  std::thread callbacks(
+      [&]
+      {
+        while (!stopping && ros::ok() && !ros::isShuttingDown())
+          queue->callAvailable(ros::WallDuration(1.0));
+        if (!stopping)
+          pthread_kill(main_thread, SIGUSR1);  // rosnode kill: the adapter stops now, not after teardown
+      });
+  // rosnode kill: the adapter stops as soon as roscpp starts to shut down, not after its
+  // teardown, which unregisters every topic with the master first and can take a second
+  // on a loaded machine or a slow link (the bridge's zero-speed packets). The 1 s
+  // timeout is only a safety net.
   while (ros::ok() && !ros::isShuttingDown())
   {
-    const timespec poll{0, 100000000};
-    const int sig = sigtimedwait(&stop_signals, nullptr, &poll);
-    if (sig == SIGINT || sig == SIGTERM)
+    const timespec wait{1, 0};
+    const int sig = sigtimedwait(&stop_signals, nullptr, &wait);
+    if (sig == SIGINT || sig == SIGTERM || sig == SIGUSR1)
       break;
   }
-  spinner.stop();  // no callback runs while the adapter stops (it joins the thread)
+  stopping = true;
+  queue->addCallback(boost::make_shared<detail::WakeCallback>());
+  callbacks.join();  // no callback runs while the adapter stops
   adapter.stop();
   ros::shutdown();
   return 0;

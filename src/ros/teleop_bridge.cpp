@@ -46,6 +46,103 @@ void requireValid(const ros::NodeHandle& pnh, const std::string& error)
   badParam(pnh, error.substr(0, eq), eq == std::string::npos ? error : error.substr(eq + 3));
 }
 
+// The parameters in force, in one line at start.
+void logStartup(const TeleopBridgeParams& p, const transport::Endpoint& robot)
+{
+  const auto& s = p.drive.scaling;
+  const auto& m = p.drive.mapping;
+  ROS_INFO_STREAM(std::setprecision(10) << "teleop_bridge: robot " << robot.toString() << " from local port "
+                                        << p.local_port << ", rate " << p.rate << " Hz, cmd_timeout "
+                                        << p.drive.cmd_timeout << " s, link_timeout " << p.link_timeout
+                                        << " s, linear_scale " << s.linear_scale << " /(m/s), angular_scale "
+                                        << s.angular_scale << " /(rad/s), min_linear " << s.min_linear
+                                        << " m/s, min_angular " << s.min_angular << " rad/s, AXIS[" << m.axis_linear
+                                        << "] = " << (m.invert_linear ? "-" : "+") << "v, AXIS[" << m.axis_angular
+                                        << "] = " << (m.invert_angular ? "-" : "+") << "w, frame types control "
+                                        << static_cast<int>(m.frame_type) << " telemetry " << p.telemetry_frame_type
+                                        << ", joint_timeout " << p.arm.cmd_timeout << " s, cmd_vel over "
+                                        << (p.cmd_vel_transport == "udp" ? "UDPROS (TCP fallback)" : "TCP"));
+}
+
+// The decoded telemetry as it is published, raw values and all.
+servosila_engineer::Telemetry telemetryMessage(const protocol::TelemetryPacket& tel, const ros::Time& stamp,
+                                               const std::string& frame_id)
+{
+  servosila_engineer::Telemetry t;
+  t.header.stamp = stamp;
+  t.header.frame_id = frame_id;
+  t.frame_type = tel.frame_type;
+  t.tick = tel.tick;
+  for (std::size_t i = 0; i < tel.motor_count; ++i)
+  {
+    const protocol::MotorState& m = tel.motors[i];
+    servosila_engineer::MotorState ms;
+    ms.device_id = m.device_id;
+    ms.state = m.state;
+    ms.mode = m.mode;
+    ms.position = m.position;
+    ms.speed = m.speed;
+    ms.amps = m.amps;
+    ms.status_bits = m.status_bits;
+    ms.position_command = m.position_command;
+    ms.speed_command = m.speed_command;
+    ms.amps_command = m.amps_command;
+    ms.fault_detected = m.fault_detected;
+    ms.faults_counter = m.faults_counter;
+    t.motors.push_back(ms);
+  }
+  return t;
+}
+
+// The summary's first word: is telemetry arriving.
+void summarizeLink(diagnostic_updater::DiagnosticStatusWrapper& status, double last, double age, bool up,
+                   const transport::Endpoint& robot)
+{
+  if (up)
+  {
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "link up");
+  }
+  else if (last < 0.0)
+  {
+    status.summaryf(diagnostic_msgs::DiagnosticStatus::ERROR, "link down: no telemetry from %s yet",
+                    robot.toString().c_str());
+  }
+  else
+  {
+    status.summaryf(diagnostic_msgs::DiagnosticStatus::ERROR, "link down: no telemetry for %.1f s", age);
+  }
+}
+
+// "shoulder, elbow": the joints whose motion toward an end is refused.
+std::string jointsAtLimit(const teleop::ArmController::Status& arm)
+{
+  std::string at_limit;
+  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+  {
+    if (arm.at_limit[j])
+      at_limit += std::string(at_limit.empty() ? "" : ", ") + teleop::jointName(static_cast<teleop::Joint>(j));
+  }
+  return at_limit;
+}
+
+// One line per joint: its command, why it is stopped or held, where it is.
+void addJointLines(diagnostic_updater::DiagnosticStatusWrapper& status, const teleop::ArmController::Status& arm)
+{
+  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+  {
+    const std::string name = teleop::jointName(static_cast<teleop::Joint>(j));
+    std::ostringstream o;
+    o << std::fixed << std::setprecision(3) << arm.command[j] << " rad/s";
+    if (arm.at_limit[j])
+      o << " (stopped: at its limit)";
+    else if (arm.held[j])
+      o << " (held: the tracks are moving)";
+    if (arm.have_position[j])
+      o << ", at " << std::setprecision(1) << arm.position[j] * 180.0 / M_PI << " deg";
+    status.add(name, o.str());
+  }
+}
+
 }  // namespace
 
 TeleopBridge::TeleopBridge(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh)
@@ -141,6 +238,28 @@ void TeleopBridge::start()
     return;
   }
   params_ = readParams();
+  openSocket();
+  logStartup(params_, robot_);
+  controller_.reset(new teleop::DriveController(params_.drive));
+  arm_.reset(new teleop::ArmController(params_.arm));
+  advertise();
+  startDiagnostics();
+
+  start_time_ = steadyNow();
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    next_send_ = start_time_;
+  }
+  running_ = true;
+  started_ = true;
+  sender_ = std::thread(&TeleopBridge::sendLoop, this);
+  receiver_ = std::thread(&TeleopBridge::receiveLoop, this);
+  // Subscribe last: a callback may run as soon as this returns.
+  subscribe();
+}
+
+void TeleopBridge::openSocket()
+{
   std::string err =
       transport::resolveIPv4(params_.robot_address, static_cast<std::uint16_t>(params_.robot_port), &robot_);
   if (!err.empty())
@@ -154,22 +273,10 @@ void TeleopBridge::start()
   {
     badParam(private_nh_, "local_port", err);
   }
-  const auto& s = params_.drive.scaling;
-  const auto& m = params_.drive.mapping;
-  ROS_INFO_STREAM(
-      std::setprecision(10) << "teleop_bridge: robot " << robot_.toString() << " from local port " << params_.local_port
-                            << ", rate " << params_.rate << " Hz, cmd_timeout " << params_.drive.cmd_timeout
-                            << " s, link_timeout " << params_.link_timeout << " s, linear_scale " << s.linear_scale
-                            << " /(m/s), angular_scale " << s.angular_scale << " /(rad/s), min_linear " << s.min_linear
-                            << " m/s, min_angular " << s.min_angular << " rad/s, AXIS[" << m.axis_linear
-                            << "] = " << (m.invert_linear ? "-" : "+") << "v, AXIS[" << m.axis_angular
-                            << "] = " << (m.invert_angular ? "-" : "+") << "w, frame types control "
-                            << static_cast<int>(m.frame_type) << " telemetry " << params_.telemetry_frame_type
-                            << ", joint_timeout " << params_.arm.cmd_timeout << " s, cmd_vel over "
-                            << (params_.cmd_vel_transport == "udp" ? "UDPROS (TCP fallback)" : "TCP"));
+}
 
-  controller_.reset(new teleop::DriveController(params_.drive));
-  arm_.reset(new teleop::ArmController(params_.arm));
+void TeleopBridge::advertise()
+{
   telemetry_pub_ = nh_.advertise<servosila_engineer::Telemetry>("telemetry", 10);
   e_stop_state_pub_ = nh_.advertise<std_msgs::Bool>("e_stop_state", 1, true);
   headlight_state_pub_ = nh_.advertise<std_msgs::Bool>("headlight_state", 1, true);
@@ -187,6 +294,10 @@ void TeleopBridge::start()
   {
     tf_.reset(new tf2_ros::TransformBroadcaster());
   }
+}
+
+void TeleopBridge::startDiagnostics()
+{
   // Named after this bridge, not the process: as a nodelet the process is the manager.
   updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));
   updater_->setHardwareID("servosila_engineer@" + robot_.toString());
@@ -197,17 +308,10 @@ void TeleopBridge::start()
                                              if (updater_)
                                                updater_->update();
                                            });
+}
 
-  start_time_ = steadyNow();
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    next_send_ = start_time_;
-  }
-  running_ = true;
-  started_ = true;
-  sender_ = std::thread(&TeleopBridge::sendLoop, this);
-  receiver_ = std::thread(&TeleopBridge::receiveLoop, this);
-  // Subscribe last: a callback may run as soon as this returns.
+void TeleopBridge::subscribe()
+{
   // UDPROS first: over a lossy radio link a lost datagram costs one command (the next
   // one follows within 100 ms), where TCP would hold every later command behind the
   // retransmission. Publishers that cannot do UDPROS (rospy) connect over TCP.
@@ -652,89 +756,74 @@ void TeleopBridge::handleDatagram(const std::uint8_t* data, std::size_t len, con
   ++telemetry_received_;
   const ros::Time stamp = ros::Time::now();
 
-  servosila_engineer::Telemetry t;
-  t.header.stamp = stamp;
-  t.header.frame_id = params_.base_frame;
-  t.frame_type = d.value.frame_type;
-  t.tick = d.value.tick;
-  for (std::size_t i = 0; i < d.value.motor_count; ++i)
-  {
-    const protocol::MotorState& m = d.value.motors[i];
-    servosila_engineer::MotorState ms;
-    ms.device_id = m.device_id;
-    ms.state = m.state;
-    ms.mode = m.mode;
-    ms.position = m.position;
-    ms.speed = m.speed;
-    ms.amps = m.amps;
-    ms.status_bits = m.status_bits;
-    ms.position_command = m.position_command;
-    ms.speed_command = m.speed_command;
-    ms.amps_command = m.amps_command;
-    ms.fault_detected = m.fault_detected;
-    ms.faults_counter = m.faults_counter;
-    t.motors.push_back(ms);
-  }
-  // joint_states: the joints in radians (the lab's ranges), their velocities from
-  // successive readings (the telemetry's tick, ms), and the tracks' wheel angles
-  // from their travel, their velocities from the reported speed. Raw values stay in
-  // telemetry.
+  const servosila_engineer::Telemetry t = telemetryMessage(d.value, stamp, params_.base_frame);
   sensor_msgs::JointState js;
-  js.header.stamp = stamp;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     const double now = steadyNow();
-    const double dt = have_last_joints_ && d.value.tick > last_tick_ ? 1e-3 * (d.value.tick - last_tick_) : 0.0;
-    std::array<bool, teleop::kNumJoints> seen{};
-    std::array<double, teleop::kNumJoints> rad{};
-    for (std::size_t i = 0; i < d.value.motor_count; ++i)
-    {
-      const protocol::MotorState& m = d.value.motors[i];
-      for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
-      {
-        if (params_.arm.joints[j].range.device_id != m.device_id)
-          continue;
-        arm_->setPosition(static_cast<teleop::Joint>(j), m.position, now);
-        seen[j] = true;
-        rad[j] = teleop::radOf(params_.arm.joints[j].range, m.position);
-      }
-      TrackState* track = m.device_id == 9 ? &left_track_ : m.device_id == 8 ? &right_track_ : nullptr;
-      if (track)
-      {
-        if (track->have)
-          track->travel += static_cast<std::int32_t>(m.position - track->last) * params_.track_travel_per_count;
-        track->have = true;
-        track->last = m.position;
-      }
-    }
-    for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
-    {
-      if (!seen[j])
-        continue;
-      js.name.push_back(teleop::jointName(static_cast<teleop::Joint>(j)));
-      js.position.push_back(rad[j]);
-      js.velocity.push_back(dt > 0.0 ? (rad[j] - last_joint_rad_[j]) / dt : 0.0);
-      last_joint_rad_[j] = rad[j];
-    }
-    for (std::size_t i = 0; i < d.value.motor_count; ++i)
-    {
-      const protocol::MotorState& m = d.value.motors[i];
-      const TrackState* track = m.device_id == 9 ? &left_track_ : m.device_id == 8 ? &right_track_ : nullptr;
-      if (!track)
-        continue;
-      js.name.push_back(m.device_id == 9 ? "left_track_wheel" : "right_track_wheel");
-      js.position.push_back(track->travel / params_.sprocket_radius);
-      js.velocity.push_back(m.speed / params_.drive.scaling.linear_scale / params_.sprocket_radius);
-    }
-    have_last_joints_ = true;
-    last_tick_ = d.value.tick;
+    js = jointStatesLocked(d.value, now);
     if (running_)
     {
       sendIfChangedLocked(now);  // a joint that reached its limit stops now, not at the next tick
     }
   }
+  js.header.stamp = stamp;
   telemetry_pub_.publish(t);
   joint_state_pub_.publish(js);
+}
+
+// joint_states: the joints in radians (the lab's ranges), their velocities from
+// successive readings (the telemetry's tick, ms), and the tracks' wheel angles
+// from their travel, their velocities from the reported speed. Raw values stay in
+// telemetry.
+sensor_msgs::JointState TeleopBridge::jointStatesLocked(const protocol::TelemetryPacket& tel, double now)
+{
+  sensor_msgs::JointState js;
+  const double dt = have_last_joints_ && tel.tick > last_tick_ ? 1e-3 * (tel.tick - last_tick_) : 0.0;
+  std::array<bool, teleop::kNumJoints> seen{};
+  std::array<double, teleop::kNumJoints> rad{};
+  for (std::size_t i = 0; i < tel.motor_count; ++i)
+  {
+    const protocol::MotorState& m = tel.motors[i];
+    for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+    {
+      if (params_.arm.joints[j].range.device_id != m.device_id)
+        continue;
+      arm_->setPosition(static_cast<teleop::Joint>(j), m.position, now);
+      seen[j] = true;
+      rad[j] = teleop::radOf(params_.arm.joints[j].range, m.position);
+    }
+    TrackState* track = m.device_id == 9 ? &left_track_ : m.device_id == 8 ? &right_track_ : nullptr;
+    if (track)
+    {
+      if (track->have)
+        track->travel += static_cast<std::int32_t>(m.position - track->last) * params_.track_travel_per_count;
+      track->have = true;
+      track->last = m.position;
+    }
+  }
+  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+  {
+    if (!seen[j])
+      continue;
+    js.name.push_back(teleop::jointName(static_cast<teleop::Joint>(j)));
+    js.position.push_back(rad[j]);
+    js.velocity.push_back(dt > 0.0 ? (rad[j] - last_joint_rad_[j]) / dt : 0.0);
+    last_joint_rad_[j] = rad[j];
+  }
+  for (std::size_t i = 0; i < tel.motor_count; ++i)
+  {
+    const protocol::MotorState& m = tel.motors[i];
+    const TrackState* track = m.device_id == 9 ? &left_track_ : m.device_id == 8 ? &right_track_ : nullptr;
+    if (!track)
+      continue;
+    js.name.push_back(m.device_id == 9 ? "left_track_wheel" : "right_track_wheel");
+    js.position.push_back(track->travel / params_.sprocket_radius);
+    js.velocity.push_back(m.speed / params_.drive.scaling.linear_scale / params_.sprocket_radius);
+  }
+  have_last_joints_ = true;
+  last_tick_ = tel.tick;
+  return js;
 }
 
 void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
@@ -743,19 +832,7 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   const double last = last_telemetry_;
   const double age = last >= 0.0 ? now - last : -1.0;
   const bool up = last >= 0.0 && age <= params_.link_timeout;
-  if (up)
-  {
-    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "link up");
-  }
-  else if (last < 0.0)
-  {
-    status.summaryf(diagnostic_msgs::DiagnosticStatus::ERROR, "link down: no telemetry from %s yet",
-                    robot_.toString().c_str());
-  }
-  else
-  {
-    status.summaryf(diagnostic_msgs::DiagnosticStatus::ERROR, "link down: no telemetry for %.1f s", age);
-  }
+  summarizeLink(status, last, age, up, robot_);
   std::string last_error;
   double v = 0, w = 0;
   protocol::DriveUnits units;
@@ -785,12 +862,7 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   {
     status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "E-STOP engaged");
   }
-  std::string at_limit;
-  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
-  {
-    if (arm.at_limit[j])
-      at_limit += std::string(at_limit.empty() ? "" : ", ") + teleop::jointName(static_cast<teleop::Joint>(j));
-  }
+  const std::string at_limit = jointsAtLimit(arm);
   if (!at_limit.empty())
   {
     status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "at a limit: " + at_limit);
@@ -817,19 +889,7 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
                               (light != light_wanted ? ", pulsing" : ""));
   status.add("headlight pulses sent", pulses);
   status.add("joints at a limit", at_limit.empty() ? std::string("none") : at_limit);
-  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
-  {
-    const std::string name = teleop::jointName(static_cast<teleop::Joint>(j));
-    std::ostringstream o;
-    o << std::fixed << std::setprecision(3) << arm.command[j] << " rad/s";
-    if (arm.at_limit[j])
-      o << " (stopped: at its limit)";
-    else if (arm.held[j])
-      o << " (held: the tracks are moving)";
-    if (arm.have_position[j])
-      o << ", at " << std::setprecision(1) << arm.position[j] * 180.0 / M_PI << " deg";
-    status.add(name, o.str());
-  }
+  addJointLines(status, arm);
   status.add("gripper", arm.gripper > 0 ? "opening" : arm.gripper < 0 ? "closing" : "stopped");
 }
 

@@ -73,6 +73,11 @@ public:
 
 private:
   TeleopBridgeParams readParams() const;
+  // The steps of start(), in order.
+  void openSocket();
+  void advertise();
+  void startDiagnostics();
+  void subscribe();
   void cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg);
   void jointCommandCallback(const sensor_msgs::JointState::ConstPtr& msg);
   void gripperCallback(const std_msgs::Int8::ConstPtr& msg);
@@ -91,6 +96,8 @@ private:
   /// Sends the controller's current packet; caller holds mutex_.
   void sendLocked(double now, bool publish);
   void handleDatagram(const std::uint8_t* data, std::size_t len, const transport::Endpoint& from);
+  /// Tracks the joints and tracks from one telemetry packet; caller holds mutex_.
+  sensor_msgs::JointState jointStatesLocked(const protocol::TelemetryPacket& tel, double now);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, private_nh_;

@@ -34,12 +34,15 @@ void onSignal(int)
   g_stop = 1;
 }
 
-}  // namespace
-
-int main(int argc, char** argv)
+struct Options
 {
   std::string device = "/dev/video0", format = "YUYV", pattern = "counter";
   double width = 640, height = 480, fps = 30, duration = 0, priority = 0;
+};
+
+// Reads and checks the options; false (said on stderr) if they are unusable.
+bool parseOptions(int argc, char** argv, Options* o)
+{
   for (int i = 1; i < argc; ++i)
   {
     const std::string a = argv[i];
@@ -48,50 +51,47 @@ int main(int argc, char** argv)
     if (i + 1 >= argc)
     {
       std::fprintf(stderr, "v4l2_test_producer: missing value for %s\n", a.c_str());
-      return 2;
+      return false;
     }
     const char* v = argv[++i];
     if (a == "--device")
-      device = v;
+      o->device = v;
     else if (a == "--format")
-      format = v;
+      o->format = v;
     else if (a == "--width")
-      width = std::atof(v);
+      o->width = std::atof(v);
     else if (a == "--height")
-      height = std::atof(v);
+      o->height = std::atof(v);
     else if (a == "--fps")
-      fps = std::atof(v);
+      o->fps = std::atof(v);
     else if (a == "--duration")
-      duration = std::atof(v);
+      o->duration = std::atof(v);
     else if (a == "--priority")
-      priority = std::atof(v);
+      o->priority = std::atof(v);
     else if (a == "--pattern")
-      pattern = v;
+      o->pattern = v;
     else
     {
       std::fprintf(stderr, "v4l2_test_producer: unknown option %s\n", a.c_str());
-      return 2;
+      return false;
     }
   }
-  if (!(width >= 1 && height >= 1 && fps > 0 && fps <= 1000 && duration >= 0))
+  if (!(o->width >= 1 && o->height >= 1 && o->fps > 0 && o->fps <= 1000 && o->duration >= 0))
   {
     std::fprintf(stderr, "v4l2_test_producer: width, height >= 1, fps in (0, 1000], duration >= 0\n");
-    return 2;
+    return false;
   }
-  if (pattern != "counter" && pattern != "blocks")
+  if (o->pattern != "counter" && o->pattern != "blocks")
   {
-    std::fprintf(stderr, "v4l2_test_producer: --pattern is counter or blocks, not %s\n", pattern.c_str());
-    return 2;
+    std::fprintf(stderr, "v4l2_test_producer: --pattern is counter or blocks, not %s\n", o->pattern.c_str());
+    return false;
   }
-  using namespace servosila_engineer::camera;
-  V4L2Output out;
-  const std::string e = out.open(device, static_cast<std::uint32_t>(width), static_cast<std::uint32_t>(height),
-                                 pixelFormatFromName(format), fps);
-  if (!e.empty())
-  {
-    std::fprintf(stderr, "v4l2_test_producer: %s\n", e.c_str());
-    return 1;
-  }
+  return true;
+}
+
+// SCHED_FIFO at priority (> 0); a refusal is reported and the producer goes on.
+void raisePriority(double priority)
+{
   if (priority > 0)
   {
     sched_param sp{};
@@ -99,30 +99,31 @@ int main(int argc, char** argv)
     if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0)
       std::fprintf(stderr, "v4l2_test_producer: SCHED_FIFO %d: %s\n", sp.sched_priority, std::strerror(errno));
   }
-  std::signal(SIGINT, onSignal);
-  std::signal(SIGTERM, onSignal);
-  std::printf("v4l2_test_producer: %s %s %.0fx%.0f@%g, pattern %s\n", device.c_str(), format.c_str(), width, height,
-              fps, pattern.c_str());
-  std::fflush(stdout);
+}
+
+// Writes frames until a signal, --duration or a write error; the exit status.
+int produce(servosila_engineer::camera::V4L2Output& out, const Options& o)
+{
+  using namespace servosila_engineer::camera;
   const auto start = std::chrono::steady_clock::now();
   // Frames go out at whole multiples of the period on CLOCK_MONOTONIC, so producers
   // at the same rate (a stereo pair) write within a scheduling jitter of each other.
-  const std::chrono::duration<double> period(1.0 / fps);
-  const double t0 = std::ceil(std::chrono::duration<double>(start.time_since_epoch()).count() * fps) / fps;
+  const std::chrono::duration<double> period(1.0 / o.fps);
+  const double t0 = std::ceil(std::chrono::duration<double>(start.time_since_epoch()).count() * o.fps) / o.fps;
   const auto origin = std::chrono::steady_clock::time_point(
       std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(t0)));
   std::this_thread::sleep_until(origin);
   std::uint32_t n = 0;
-  const bool blocks = pattern == "blocks";
+  const bool blocks = o.pattern == "blocks";
   TestFrameGenerator frames(blocks ? 0 : out.frameSize());
   std::vector<std::uint8_t> coded(blocks ? out.frameSize() : 0);
   while (!g_stop)
   {
-    if (duration > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(duration))
+    if (o.duration > 0 && std::chrono::steady_clock::now() - start > std::chrono::duration<double>(o.duration))
       break;
     if (blocks)
-      drawFrameCode(pixelFormatFromName(format), coded.data(), static_cast<std::uint32_t>(width),
-                    static_cast<std::uint32_t>(height), n);
+      drawFrameCode(pixelFormatFromName(o.format), coded.data(), static_cast<std::uint32_t>(o.width),
+                    static_cast<std::uint32_t>(o.height), n);
     const auto& frame = blocks ? coded : frames.frame(n);
     ++n;
     const std::string we = out.write(frame.data(), frame.size());
@@ -133,6 +134,31 @@ int main(int argc, char** argv)
     }
     std::this_thread::sleep_until(origin + std::chrono::duration_cast<std::chrono::steady_clock::duration>(n * period));
   }
-  std::printf("v4l2_test_producer: %u frames written to %s\n", n, device.c_str());
+  std::printf("v4l2_test_producer: %u frames written to %s\n", n, o.device.c_str());
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  Options o;
+  if (!parseOptions(argc, argv, &o))
+    return 2;
+  using namespace servosila_engineer::camera;
+  V4L2Output out;
+  const std::string e = out.open(o.device, static_cast<std::uint32_t>(o.width), static_cast<std::uint32_t>(o.height),
+                                 pixelFormatFromName(o.format), o.fps);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "v4l2_test_producer: %s\n", e.c_str());
+    return 1;
+  }
+  raisePriority(o.priority);
+  std::signal(SIGINT, onSignal);
+  std::signal(SIGTERM, onSignal);
+  std::printf("v4l2_test_producer: %s %s %.0fx%.0f@%g, pattern %s\n", o.device.c_str(), o.format.c_str(), o.width,
+              o.height, o.fps, o.pattern.c_str());
+  std::fflush(stdout);
+  return produce(out, o);
 }

@@ -537,6 +537,86 @@ void forgetClient(RtspServer* s, GstRTSPClient* client, const std::string& only_
   }
 }
 
+// setup-request: the client watches the mount from now on (max_clients counts it).
+void onSetupRequest(GstRTSPClient* c, GstRTSPContext* ctx, gpointer p)
+{
+  RtspServer* srv = serverOf(p);
+  RtspMount::Impl* m = srv->mountFor(requestPath(ctx), nullptr);
+  if (!m)
+    return;
+  std::lock_guard<std::mutex> lock(m->mutex);
+  m->clients.insert(c);
+  m->stats.clients = static_cast<int>(m->clients.size());
+}
+
+void onTeardownRequest(GstRTSPClient* c, GstRTSPContext* ctx, gpointer p)
+{
+  RtspServer* srv = serverOf(p);
+  std::string path;
+  if (srv->mountFor(requestPath(ctx), &path))
+    forgetClient(srv, c, path);
+}
+
+void onNewSession(GstRTSPClient* c, GstRTSPSession* session, gpointer p)
+{
+  RtspServer* srv = serverOf(p);
+  gst_rtsp_session_set_timeout(session, static_cast<guint>(std::max(1.0, srv->config_.session_timeout)));
+  srv->sessions_[c].push_back(GST_RTSP_SESSION(g_object_ref(session)));
+}
+
+void onClosed(GstRTSPClient* c, gpointer p)
+{
+  RtspServer* srv = serverOf(p);
+  forgetClient(srv, c, "");
+  {
+    std::lock_guard<std::mutex> lock(srv->mutex_);
+    --srv->stats_.connections;
+  }
+  // A client that vanished without TEARDOWN: its sessions go now, not
+  // at their timeout, so the last one frees the encoder at once.
+  auto it = srv->sessions_.find(c);
+  if (it == srv->sessions_.end())
+    return;
+  GstRTSPSessionPool* pool = gst_rtsp_server_get_session_pool(srv->server_);
+  for (GstRTSPSession* session : it->second)
+  {
+    gst_rtsp_session_pool_remove(pool, session);
+    g_object_unref(session);
+  }
+  g_object_unref(pool);
+  srv->sessions_.erase(it);
+}
+
+// send-message: counts the server's 401s to wrong credentials and its 404s.
+void onSendMessage(GstRTSPClient* c, GstRTSPContext* ctx, GstRTSPMessage* message, gpointer p)
+{
+  RtspServer* srv = serverOf(p);
+  if (gst_rtsp_message_get_type(message) != GST_RTSP_MESSAGE_RESPONSE)
+    return;
+  GstRTSPStatusCode code = GST_RTSP_STS_OK;
+  gst_rtsp_message_parse_response(message, &code, nullptr, nullptr);
+  const std::string path = requestPath(ctx);
+  if (code == GST_RTSP_STS_UNAUTHORIZED && ctx && ctx->request)
+  {
+    gchar* value = nullptr;
+    if (gst_rtsp_message_get_header(ctx->request, GST_RTSP_HDR_AUTHORIZATION, &value, 0) == GST_RTSP_OK)
+    {
+      {
+        std::lock_guard<std::mutex> lock(srv->mutex_);
+        ++srv->stats_.auth_failures;
+      }
+      // The peer and the path only: never the credentials.
+      if (srv->log_)
+        srv->log_(1, "rejected wrong credentials from " + peerOf(c) + " for " + path + " (401)");
+    }
+  }
+  else if (code == GST_RTSP_STS_NOT_FOUND)
+  {
+    std::lock_guard<std::mutex> lock(srv->mutex_);
+    ++srv->stats_.not_found;
+  }
+}
+
 }  // namespace
 
 void RtspServer::onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpointer self)
@@ -548,92 +628,11 @@ void RtspServer::onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpoint
   }
   g_signal_connect(client, "pre-describe-request", G_CALLBACK(admit), self);
   g_signal_connect(client, "pre-setup-request", G_CALLBACK(admit), self);
-  g_signal_connect(client, "setup-request",
-                   G_CALLBACK(+[](GstRTSPClient* c, GstRTSPContext* ctx, gpointer p)
-                              {
-                                RtspServer* srv = serverOf(p);
-                                RtspMount::Impl* m = srv->mountFor(requestPath(ctx), nullptr);
-                                if (!m)
-                                  return;
-                                std::lock_guard<std::mutex> lock(m->mutex);
-                                m->clients.insert(c);
-                                m->stats.clients = static_cast<int>(m->clients.size());
-                              }),
-                   self);
-  g_signal_connect(client, "teardown-request",
-                   G_CALLBACK(+[](GstRTSPClient* c, GstRTSPContext* ctx, gpointer p)
-                              {
-                                RtspServer* srv = serverOf(p);
-                                std::string path;
-                                if (srv->mountFor(requestPath(ctx), &path))
-                                  forgetClient(srv, c, path);
-                              }),
-                   self);
-  g_signal_connect(client, "new-session",
-                   G_CALLBACK(+[](GstRTSPClient* c, GstRTSPSession* session, gpointer p)
-                              {
-                                RtspServer* srv = serverOf(p);
-                                gst_rtsp_session_set_timeout(
-                                    session, static_cast<guint>(std::max(1.0, srv->config_.session_timeout)));
-                                srv->sessions_[c].push_back(GST_RTSP_SESSION(g_object_ref(session)));
-                              }),
-                   self);
-  g_signal_connect(client, "closed",
-                   G_CALLBACK(+[](GstRTSPClient* c, gpointer p)
-                              {
-                                RtspServer* srv = serverOf(p);
-                                forgetClient(srv, c, "");
-                                {
-                                  std::lock_guard<std::mutex> lock(srv->mutex_);
-                                  --srv->stats_.connections;
-                                }
-                                // A client that vanished without TEARDOWN: its sessions go now, not
-                                // at their timeout, so the last one frees the encoder at once.
-                                auto it = srv->sessions_.find(c);
-                                if (it == srv->sessions_.end())
-                                  return;
-                                GstRTSPSessionPool* pool = gst_rtsp_server_get_session_pool(srv->server_);
-                                for (GstRTSPSession* session : it->second)
-                                {
-                                  gst_rtsp_session_pool_remove(pool, session);
-                                  g_object_unref(session);
-                                }
-                                g_object_unref(pool);
-                                srv->sessions_.erase(it);
-                              }),
-                   self);
-  g_signal_connect(
-      client, "send-message",
-      G_CALLBACK(+[](GstRTSPClient* c, GstRTSPContext* ctx, GstRTSPMessage* message, gpointer p)
-                 {
-                   RtspServer* srv = serverOf(p);
-                   if (gst_rtsp_message_get_type(message) != GST_RTSP_MESSAGE_RESPONSE)
-                     return;
-                   GstRTSPStatusCode code = GST_RTSP_STS_OK;
-                   gst_rtsp_message_parse_response(message, &code, nullptr, nullptr);
-                   const std::string path = requestPath(ctx);
-                   if (code == GST_RTSP_STS_UNAUTHORIZED && ctx && ctx->request)
-                   {
-                     gchar* value = nullptr;
-                     if (gst_rtsp_message_get_header(ctx->request, GST_RTSP_HDR_AUTHORIZATION, &value, 0) ==
-                         GST_RTSP_OK)
-                     {
-                       {
-                         std::lock_guard<std::mutex> lock(srv->mutex_);
-                         ++srv->stats_.auth_failures;
-                       }
-                       // The peer and the path only: never the credentials.
-                       if (srv->log_)
-                         srv->log_(1, "rejected wrong credentials from " + peerOf(c) + " for " + path + " (401)");
-                     }
-                   }
-                   else if (code == GST_RTSP_STS_NOT_FOUND)
-                   {
-                     std::lock_guard<std::mutex> lock(srv->mutex_);
-                     ++srv->stats_.not_found;
-                   }
-                 }),
-      self);
+  g_signal_connect(client, "setup-request", G_CALLBACK(onSetupRequest), self);
+  g_signal_connect(client, "teardown-request", G_CALLBACK(onTeardownRequest), self);
+  g_signal_connect(client, "new-session", G_CALLBACK(onNewSession), self);
+  g_signal_connect(client, "closed", G_CALLBACK(onClosed), self);
+  g_signal_connect(client, "send-message", G_CALLBACK(onSendMessage), self);
 }
 
 // --- a mount ---------------------------------------------------------------------------

@@ -99,6 +99,11 @@ struct StreamReceiver::Impl
 
   void run();
   std::string playOnce();  // until an error; returns why it ended
+  // playOnce's steps: the pipeline (nullptr: *why says why not), its taps, its watch.
+  GstElement* buildPipeline(std::string* why);
+  void configureSource(GstElement* pipeline);
+  void attachTaps(GstElement* pipeline);
+  std::string watch(GstElement* pipeline);  // until an error, the end or a silence; why it ended
 
   // rtspsrc: the server's SDP, before any SETUP.
   static void sdpCb(GstElement*, GstSDPMessage* sdp, gpointer p)
@@ -355,6 +360,32 @@ void StreamReceiver::Impl::run()
 
 std::string StreamReceiver::Impl::playOnce()
 {
+  std::string why;
+  GstElement* pipeline = buildPipeline(&why);
+  if (!pipeline)
+    return why;
+  configureSource(pipeline);
+  attachTaps(pipeline);
+  {
+    std::lock_guard<std::mutex> lock(mutex);
+    have_sequence = false;
+    last_frame = steadyNow();
+    media_avpf.clear();
+    stats.retransmission = false;
+  }
+  if (gst_element_set_state(pipeline, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE)
+    why = "cannot start playing " + config.url;
+  else
+    why = watch(pipeline);
+  readJitterbuffers();  // the last counts, while the session still holds them
+  gst_element_set_state(pipeline, GST_STATE_NULL);
+  releaseJitterbuffers();
+  gst_object_unref(pipeline);
+  return why;
+}
+
+GstElement* StreamReceiver::Impl::buildPipeline(std::string* why)
+{
   const std::string desc =
       "rtspsrc name=src drop-on-latency=true ! rtph264depay name=depay"
       " ! video/x-h264,stream-format=byte-stream,alignment=au ! avdec_h264 name=dec max-threads=1 output-corrupt=true"
@@ -366,10 +397,16 @@ std::string StreamReceiver::Impl::playOnce()
     std::string m = err ? err->message : "?";
     if (err)
       g_error_free(err);
-    return "cannot build the pipeline: " + m;
+    *why = "cannot build the pipeline: " + m;
+    return nullptr;
   }
   if (err)
     g_error_free(err);
+  return pipeline;
+}
+
+void StreamReceiver::Impl::configureSource(GstElement* pipeline)
+{
   GstElement* src = gst_bin_get_by_name(GST_BIN(pipeline), "src");
   g_object_set(src, "location", config.url.c_str(), "latency", static_cast<guint>(std::max(0, config.latency_ms)),
                "tcp-timeout", static_cast<guint64>(std::max(1.0, config.timeout) * 1e6), "protocols",
@@ -381,6 +418,10 @@ std::string StreamReceiver::Impl::playOnce()
   g_signal_connect(src, "select-stream", G_CALLBACK(&Impl::selectCb), this);
   g_signal_connect(src, "new-manager", G_CALLBACK(&Impl::managerCb), this);
   gst_object_unref(src);
+}
+
+void StreamReceiver::Impl::attachTaps(GstElement* pipeline)
+{
   GstElement* depay = gst_bin_get_by_name(GST_BIN(pipeline), "depay");
   GstPad* pad = gst_element_get_static_pad(depay, "src");
   gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, &Impl::tapCb, this, nullptr);
@@ -391,16 +432,11 @@ std::string StreamReceiver::Impl::playOnce()
   callbacks.new_sample = &Impl::sampleCb;
   gst_app_sink_set_callbacks(GST_APP_SINK(sink), &callbacks, this, nullptr);
   gst_object_unref(sink);
-  {
-    std::lock_guard<std::mutex> lock(mutex);
-    have_sequence = false;
-    last_frame = steadyNow();
-    media_avpf.clear();
-    stats.retransmission = false;
-  }
+}
+
+std::string StreamReceiver::Impl::watch(GstElement* pipeline)
+{
   std::string why;
-  if (gst_element_set_state(pipeline, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE)
-    why = "cannot start playing " + config.url;
   GstBus* bus = gst_element_get_bus(pipeline);
   double jb_read = steadyNow();
   while (running && why.empty())
@@ -444,10 +480,6 @@ std::string StreamReceiver::Impl::playOnce()
     }
   }
   gst_object_unref(bus);
-  readJitterbuffers();  // the last counts, while the session still holds them
-  gst_element_set_state(pipeline, GST_STATE_NULL);
-  releaseJitterbuffers();
-  gst_object_unref(pipeline);
   return why;
 }
 

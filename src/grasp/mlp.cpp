@@ -389,6 +389,45 @@ struct BayesianState
     gamma = std::max(0.0, std::min<double>(np, np - alpha * linv.squaredNorm()));
     return true;
   }
+
+  /// The objective's Gauss-Newton system from the SSE's (J'J, J'e at weights w):
+  /// beta J'J + alpha I, beta J'e - alpha w.
+  void regularise(const Eigen::VectorXd& w, Eigen::MatrixXd* jj, Eigen::VectorXd* je) const
+  {
+    *jj *= beta;
+    jj->diagonal().array() += alpha;
+    *je = beta * *je - alpha * w;
+  }
+};
+
+// trainlm returns the network of the lowest validation MSE; trainbr (or no
+// validation set) the last one.
+struct ReturnedNetwork
+{
+  Eigen::VectorXd x;
+  double train_mse = 0.0, best_val = 0.0;
+  int epoch = 0;
+  int fails = 0;  // validation: max_fail rises in a row stop trainlm
+
+  /// Takes the epoch's network (weights w, training MSE perf) if it is the one to
+  /// return so far, else counts a validation failure.
+  void consider(const EpochRecord& rec, bool have_val, bool bayesian, const Eigen::VectorXd& w, double perf)
+  {
+    const bool better = have_val && rec.epoch > 0 && rec.val_mse < best_val;
+    if (!have_val || bayesian || better || rec.epoch == 0)
+    {
+      x = w;
+      train_mse = perf;
+      epoch = rec.epoch;
+      if (have_val)
+        best_val = rec.val_mse;
+      fails = 0;
+    }
+    else
+    {
+      ++fails;
+    }
+  }
 };
 
 // One Levenberg-Marquardt step: solves (J'J + mu I) d = J'e, raising mu by mu_inc
@@ -471,12 +510,10 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
   }
   const auto objective = [&](double mse_value, const Eigen::VectorXd& w)
   { return bayesian ? bayes.beta * mse_value * q + bayes.alpha * w.squaredNorm() : mse_value; };
-  // trainlm returns the network of the lowest validation MSE; trainbr (or no
-  // validation set) the last one.
-  Eigen::VectorXd returned = x;
-  double best_val = val.empty() ? 0.0 : mse(*net, xv, tv), returned_train = perf;
-  int fails = 0;
-  r.best_epoch = 0;
+  ReturnedNetwork returned;
+  returned.x = x;
+  returned.train_mse = perf;
+  returned.best_val = val.empty() ? 0.0 : mse(*net, xv, tv);
   for (int epoch = 0;; ++epoch)
   {
     const auto t0 = Clock::now();
@@ -484,12 +521,7 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
     Eigen::VectorXd je;
     gaussNewtonSystem(*net, xt, tt, &jj, &je, &y);
     if (bayesian)
-    {
-      // The objective's Gauss-Newton system: beta J'J + alpha I, beta J'e - alpha w.
-      jj *= bayes.beta;
-      jj.diagonal().array() += bayes.alpha;
-      je = bayes.beta * je - bayes.alpha * x;
-    }
+      bayes.regularise(x, &jj, &je);
     EpochRecord rec;
     rec.epoch = epoch;
     rec.train_mse = perf;
@@ -498,21 +530,8 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
     rec.mu = mu;
     rec.gradient = 2.0 * je.norm() / q;
     rec.effective_params = bayes.gamma;
-    const bool better = !val.empty() && epoch > 0 && rec.val_mse < best_val;
-    if (val.empty() || bayesian || better || epoch == 0)
-    {
-      returned = x;
-      returned_train = perf;
-      r.best_epoch = epoch;
-      if (!val.empty())
-        best_val = rec.val_mse;
-      fails = 0;
-    }
-    else
-    {
-      ++fails;  // validation: max_fail rises in a row stop trainlm
-    }
-    const std::string stop = stopReason(opt, bayesian, perf, rec.gradient, mu, fails, epoch);
+    returned.consider(rec, !val.empty(), bayesian, x, perf);
+    const std::string stop = stopReason(opt, bayesian, perf, rec.gradient, mu, returned.fails, epoch);
     if (stop.empty() && lmStep(net, jj, je, xt, tt, opt, objective, &mu, &x, &perf) && bayesian &&
         bayes.reestimate(jj, np))
       bayes.update(perf * q, x.squaredNorm(), q);
@@ -527,9 +546,10 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
       break;
     }
   }
-  net->setParams(returned);
-  r.returned_train_mse = returned_train;
-  r.returned_val_mse = val.empty() ? std::numeric_limits<double>::quiet_NaN() : best_val;
+  net->setParams(returned.x);
+  r.best_epoch = returned.epoch;
+  r.returned_train_mse = returned.train_mse;
+  r.returned_val_mse = val.empty() ? std::numeric_limits<double>::quiet_NaN() : returned.best_val;
   return r;
 }
 

@@ -144,6 +144,98 @@ const GLfloat kSpecular[] = {1.0f, 1.0f, 1.0f, 1.0f};
 const GLfloat kShininess[] = {50.0f};
 const GLfloat kObject[] = {1.0f, 0.93f, 0.0f, 0.1f};
 
+// The projection, the light and the view, for a w x h image.
+void placeCamera(int w, int h)
+{
+  glMatrixMode(GL_PROJECTION);
+  glLoadIdentity();
+  const double scr = 0.3, aspect = static_cast<double>(w) / h;
+  glOrtho(-scr * aspect, scr * aspect, -scr, scr, -10, 100);
+  glMatrixMode(GL_MODELVIEW);
+  glLoadIdentity();
+  // As Appendix A: the light is placed before gluLookAt, so (2, 6, 3) is a direction
+  // in eye coordinates.
+  const GLfloat light_position[] = {2.0f, 6.0f, 3.0f, 0.0f};
+  glLightfv(GL_LIGHT0, GL_POSITION, light_position);
+  gluLookAt(2.0, 0.8, 2.0, 0.0, 0.3, 0.0, 0.0, 1.0, 0.0);
+  glMaterialfv(GL_FRONT, GL_SPECULAR, kSpecular);
+  glMaterialfv(GL_FRONT, GL_SHININESS, kShininess);
+}
+
+// The object on the table: a box, or a standing cylinder or glass.
+void drawObject(const SceneObject& object)
+{
+  glPushMatrix();
+  glMaterialfv(GL_FRONT, GL_DIFFUSE, kObject);
+  glMaterialfv(GL_FRONT, GL_AMBIENT, kObject);
+  const double y = objectCentreY(object);
+  if (object.type == ObjectType::kBox)
+  {
+    glTranslated(object.x, y, object.z);
+    glRotated(object.yaw, 0.0, 1.0, 0.0);
+    glScaled(SceneObject::kBoxWidth, object.height, object.length);
+    solidCube();
+  }
+  else
+  {
+    // Standing quadrics, drawn from their top (as Appendix A: rotated 90 about x).
+    const bool cylinder = object.type == ObjectType::kCylinder;
+    const double height = cylinder ? 0.10 : 0.08, scale = cylinder ? 0.015 : 0.025;
+    glTranslated(object.x, kTableTop + height, object.z);
+    glRotated(90, 1.0, 0.0, 0.0);
+    glScaled(scale, scale, height);
+    glDisable(GL_CULL_FACE);
+    GLUquadric* q = gluNewQuadric();
+    if (cylinder)
+    {
+      gluCylinder(q, 1.0, 1.0, 1.0, 30, 30);
+      gluDisk(q, 0.0, 1.0, 30, 30);
+    }
+    else
+    {
+      gluCylinder(q, 0.7, 0.5, 1.0, 30, 30);
+      glTranslated(0, 0, 0.98);
+      gluDisk(q, 0.0, 0.7, 30, 30);
+    }
+    gluDeleteQuadric(q);
+    glEnable(GL_CULL_FACE);
+  }
+  glPopMatrix();
+}
+
+// The three walls and the table.
+void drawEnvironment()
+{
+  glMaterialfv(GL_FRONT, GL_DIFFUSE, kEnvDiffuse);
+  glMaterialfv(GL_FRONT, GL_AMBIENT, kEnvAmbient);
+  glPushMatrix();
+  wall(0.25);
+  glPopMatrix();
+  glPushMatrix();
+  glRotated(90, 0, 0.0, 1.0);
+  wall(0.25);
+  glPopMatrix();
+  glPushMatrix();
+  glRotated(-90, 1.0, 0, 0);
+  wall(0.25);
+  glPopMatrix();
+  glPushMatrix();
+  glTranslated(0.5, 0, 0.5);
+  table(0.9, 0.02, 0.04, 0.3);
+  glPopMatrix();
+}
+
+void drawGripper(const GripperPose& pose)
+{
+  glPushMatrix();
+  glTranslated(pose.x, pose.y, pose.z);
+  glRotated(pose.yaw, 0.0, 1.0, 0.0);
+  glRotated(pose.roll, 1.0, 0.0, 0.0);
+  glRotated(pose.pitch, 0.0, 0.0, 1.0);
+  gripper(0.05, 0.01, 0.05, 0.005, 0.05);
+  glPopMatrix();
+}
+
 }  // namespace
 
 std::unique_ptr<GlContext> createOsMesaContext(int width, int height, std::string* error)
@@ -280,86 +372,12 @@ std::string SceneRenderer::draw(const SceneObject& object, const GripperPose* po
   std::string e = context_->makeCurrent();
   if (!e.empty())
     return e;
-  const int w = context_->width(), h = context_->height();
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  glMatrixMode(GL_PROJECTION);
-  glLoadIdentity();
-  const double scr = 0.3, aspect = static_cast<double>(w) / h;
-  glOrtho(-scr * aspect, scr * aspect, -scr, scr, -10, 100);
-  glMatrixMode(GL_MODELVIEW);
-  glLoadIdentity();
-  // As Appendix A: the light is placed before gluLookAt, so (2, 6, 3) is a direction
-  // in eye coordinates.
-  const GLfloat light_position[] = {2.0f, 6.0f, 3.0f, 0.0f};
-  glLightfv(GL_LIGHT0, GL_POSITION, light_position);
-  gluLookAt(2.0, 0.8, 2.0, 0.0, 0.3, 0.0, 0.0, 1.0, 0.0);
-  glMaterialfv(GL_FRONT, GL_SPECULAR, kSpecular);
-  glMaterialfv(GL_FRONT, GL_SHININESS, kShininess);
-
-  glPushMatrix();
-  glMaterialfv(GL_FRONT, GL_DIFFUSE, kObject);
-  glMaterialfv(GL_FRONT, GL_AMBIENT, kObject);
-  const double y = objectCentreY(object);
-  if (object.type == ObjectType::kBox)
-  {
-    glTranslated(object.x, y, object.z);
-    glRotated(object.yaw, 0.0, 1.0, 0.0);
-    glScaled(SceneObject::kBoxWidth, object.height, object.length);
-    solidCube();
-  }
-  else
-  {
-    // Standing quadrics, drawn from their top (as Appendix A: rotated 90 about x).
-    const bool cylinder = object.type == ObjectType::kCylinder;
-    const double height = cylinder ? 0.10 : 0.08, scale = cylinder ? 0.015 : 0.025;
-    glTranslated(object.x, kTableTop + height, object.z);
-    glRotated(90, 1.0, 0.0, 0.0);
-    glScaled(scale, scale, height);
-    glDisable(GL_CULL_FACE);
-    GLUquadric* q = gluNewQuadric();
-    if (cylinder)
-    {
-      gluCylinder(q, 1.0, 1.0, 1.0, 30, 30);
-      gluDisk(q, 0.0, 1.0, 30, 30);
-    }
-    else
-    {
-      gluCylinder(q, 0.7, 0.5, 1.0, 30, 30);
-      glTranslated(0, 0, 0.98);
-      gluDisk(q, 0.0, 0.7, 30, 30);
-    }
-    gluDeleteQuadric(q);
-    glEnable(GL_CULL_FACE);
-  }
-  glPopMatrix();
-
-  glMaterialfv(GL_FRONT, GL_DIFFUSE, kEnvDiffuse);
-  glMaterialfv(GL_FRONT, GL_AMBIENT, kEnvAmbient);
-  glPushMatrix();
-  wall(0.25);
-  glPopMatrix();
-  glPushMatrix();
-  glRotated(90, 0, 0.0, 1.0);
-  wall(0.25);
-  glPopMatrix();
-  glPushMatrix();
-  glRotated(-90, 1.0, 0, 0);
-  wall(0.25);
-  glPopMatrix();
-  glPushMatrix();
-  glTranslated(0.5, 0, 0.5);
-  table(0.9, 0.02, 0.04, 0.3);
-  glPopMatrix();
+  placeCamera(context_->width(), context_->height());
+  drawObject(object);
+  drawEnvironment();
   if (pose)
-  {
-    glPushMatrix();
-    glTranslated(pose->x, pose->y, pose->z);
-    glRotated(pose->yaw, 0.0, 1.0, 0.0);
-    glRotated(pose->roll, 1.0, 0.0, 0.0);
-    glRotated(pose->pitch, 0.0, 0.0, 1.0);
-    gripper(0.05, 0.01, 0.05, 0.005, 0.05);
-    glPopMatrix();
-  }
+    drawGripper(*pose);
   glFinish();
   const GLenum err = glGetError();
   if (err != GL_NO_ERROR)

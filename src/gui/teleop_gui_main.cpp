@@ -74,6 +74,62 @@ t::PadTeleopConfig padConfig(const ros::NodeHandle& pnh)
   }
   return c;
 }
+
+// SIGINT (Ctrl-C) and SIGTERM (how roslaunch stops the GUI): the handler only writes
+// a byte into a pipe (async-signal-safe); the widget thread reads it and closes the
+// window as a click on its close button would, so the settings are saved and the
+// controls stop, then main's final zero goes out.
+bool installSignalPipe()
+{
+  if (::pipe2(g_signal_pipe, O_CLOEXEC | O_NONBLOCK) != 0)
+  {
+    std::perror("teleop_gui: pipe2");
+    return false;
+  }
+  struct sigaction sa = {};
+  sa.sa_handler = [](int)
+  {
+    const int saved = errno;
+    const char c = 1;
+    const ssize_t n = ::write(g_signal_pipe[1], &c, 1);
+    (void)n;
+    errno = saved;
+  };
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;  // the other threads' system calls go on
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  return true;
+}
+
+// The widget thread's side of the signal pipe: drain it, close the window, quit.
+void closeOnSignal(QSocketNotifier* notifier, servosila_engineer::gui::MainWindow* window)
+{
+  QObject::connect(notifier, &QSocketNotifier::activated, window,
+                   [window]
+                   {
+                     char buf[16];
+                     while (::read(g_signal_pipe[0], buf, sizeof buf) > 0)
+                     {
+                     }
+                     std::fprintf(stderr, "teleop_gui: signal received, closing the window\n");
+                     window->close();
+                     QApplication::quit();
+                   });
+}
+
+// --screenshot: saves the window to file after the given seconds, then closes it.
+void screenshotAfter(servosila_engineer::gui::MainWindow* window, const QString& file, double after)
+{
+  QTimer::singleShot(static_cast<int>(after * 1000), window,
+                     [window, file]
+                     {
+                       const bool ok = window->grab().save(file);
+                       std::fprintf(stderr, "teleop_gui: %s %s\n", ok ? "saved" : "could not save",
+                                    file.toUtf8().constData());
+                       window->close();
+                     });
+}
 }  // namespace
 
 int main(int argc, char** argv)
@@ -93,28 +149,8 @@ int main(int argc, char** argv)
     else if (args[i] == "--after")
       after = args[i + 1].toDouble();
   }
-  // SIGINT (Ctrl-C) and SIGTERM (how roslaunch stops the GUI): the handler only writes
-  // a byte into a pipe (async-signal-safe); the widget thread reads it and closes the
-  // window as a click on its close button would, so the settings are saved and the
-  // controls stop, then the final zero below goes out.
-  if (::pipe2(g_signal_pipe, O_CLOEXEC | O_NONBLOCK) != 0)
-  {
-    std::perror("teleop_gui: pipe2");
+  if (!installSignalPipe())
     return 1;
-  }
-  struct sigaction sa = {};
-  sa.sa_handler = [](int)
-  {
-    const int saved = errno;
-    const char c = 1;
-    const ssize_t n = ::write(g_signal_pipe[1], &c, 1);
-    (void)n;
-    errno = saved;
-  };
-  sigemptyset(&sa.sa_mask);
-  sa.sa_flags = SA_RESTART;  // the other threads' system calls go on
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
 
   ros::NodeHandle pnh("~");
   const QString cmd_vel = QString::fromStdString(pnh.param<std::string>("cmd_vel_topic", "cmd_vel"));
@@ -133,27 +169,10 @@ int main(int argc, char** argv)
   ros_thread.start();
   g::connectWindow(&window, link);
   QSocketNotifier signal_notifier(g_signal_pipe[0], QSocketNotifier::Read);
-  QObject::connect(&signal_notifier, &QSocketNotifier::activated, &window,
-                   [&window]
-                   {
-                     char buf[16];
-                     while (::read(g_signal_pipe[0], buf, sizeof buf) > 0)
-                     {
-                     }
-                     std::fprintf(stderr, "teleop_gui: signal received, closing the window\n");
-                     window.close();
-                     QApplication::quit();
-                   });
+  closeOnSignal(&signal_notifier, &window);
   window.show();
   if (!screenshot.isEmpty())
-    QTimer::singleShot(static_cast<int>(after * 1000), &window,
-                       [&window, screenshot]
-                       {
-                         const bool ok = window.grab().save(screenshot);
-                         std::fprintf(stderr, "teleop_gui: %s %s\n", ok ? "saved" : "could not save",
-                                      screenshot.toUtf8().constData());
-                         window.close();
-                       });
+    screenshotAfter(&window, screenshot, after);
   const int rc = app.exec();
   // A last zero if this GUI was driving (close() stopped the controls), then ROS goes.
   QMetaObject::invokeMethod(link, "publishVelocity", Qt::BlockingQueuedConnection, Q_ARG(double, 0.0),

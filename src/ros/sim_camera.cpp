@@ -164,16 +164,7 @@ void SimCamera::renderLoop(std::promise<std::string>* ready_promise)
     if (e.empty() && images)
       publishImage(f, stamp);
     if (e.empty() && (truth || output.isOpen()))
-    {
-      geometry_msgs::PoseStamped p;
-      p.header.stamp = stamp;
-      p.header.frame_id = params_.world_frame;
-      p.pose.position.x = pose.x;
-      p.pose.position.y = pose.y;
-      p.pose.position.z = pose.z;
-      p.pose.orientation = gripperOrientation(pose.roll, pose.yaw, pose.pitch);
-      truth_pub_.publish(p);
-    }
+      publishTruth(pose, stamp);
     std::lock_guard<std::mutex> l(mutex_);
     if (!e.empty())
     {
@@ -187,6 +178,18 @@ void SimCamera::renderLoop(std::promise<std::string>* ready_promise)
     output_frames_ += output.isOpen() ? 1 : 0;
     render_ms_ = ms;
   }
+}
+
+void SimCamera::publishTruth(const grasp::GripperPose& pose, const ros::Time& stamp)
+{
+  geometry_msgs::PoseStamped p;
+  p.header.stamp = stamp;
+  p.header.frame_id = params_.world_frame;
+  p.pose.position.x = pose.x;
+  p.pose.position.y = pose.y;
+  p.pose.position.z = pose.z;
+  p.pose.orientation = gripperOrientation(pose.roll, pose.yaw, pose.pitch);
+  truth_pub_.publish(p);
 }
 
 void SimCamera::publishImage(const grasp::RgbaFrame& f, const ros::Time& stamp)

@@ -65,6 +65,8 @@ private:
   /// once it has them, or why not (then it returns).
   void renderLoop(std::promise<std::string>* ready);
   void publishImage(const grasp::RgbaFrame& frame, const ros::Time& stamp);
+  /// grasp_truth: the ground-truth pose of the image of this stamp, in ~world_frame.
+  void publishTruth(const grasp::GripperPose& pose, const ros::Time& stamp);
   bool setScene(SetScene::Request& req, SetScene::Response& res);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 

@@ -274,6 +274,15 @@ std::string V4L2Capture::open()
     return fail(s.str());
   }
 
+  std::string e = setFormat();
+  if (!e.empty())
+    return fail(e);
+  setFrameRate();
+  return requestBuffers();
+}
+
+std::string V4L2Capture::setFormat()
+{
   v4l2_format fmt{};
   fmt.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   fmt.fmt.pix.width = config_.width;
@@ -282,9 +291,9 @@ std::string V4L2Capture::open()
   fmt.fmt.pix.field = V4L2_FIELD_ANY;
   if (xioctl(VIDIOC_S_FMT, &fmt) != 0)
   {
-    return fail("VIDIOC_S_FMT " + fourccToString(config_.fourcc) + " " + std::to_string(config_.width) + "x" +
-                std::to_string(config_.height) + " failed: " + std::strerror(errno) + "; the device offers " +
-                describeFormats());
+    return ("VIDIOC_S_FMT " + fourccToString(config_.fourcc) + " " + std::to_string(config_.width) + "x" +
+            std::to_string(config_.height) + " failed: " + std::strerror(errno) + "; the device offers " +
+            describeFormats());
   }
   if (fmt.fmt.pix.width != config_.width || fmt.fmt.pix.height != config_.height ||
       fmt.fmt.pix.pixelformat != config_.fourcc)
@@ -293,7 +302,7 @@ std::string V4L2Capture::open()
     s << "requested " << fourccToString(config_.fourcc) << ' ' << config_.width << 'x' << config_.height
       << ", the driver chose " << fourccToString(fmt.fmt.pix.pixelformat) << ' ' << fmt.fmt.pix.width << 'x'
       << fmt.fmt.pix.height << "; the device offers " << describeFormats();
-    return fail(s.str());
+    return s.str();
   }
   format_.width = fmt.fmt.pix.width;
   format_.height = fmt.fmt.pix.height;
@@ -301,7 +310,11 @@ std::string V4L2Capture::open()
   format_.bytes_per_line =
       std::max<std::uint32_t>(fmt.fmt.pix.bytesperline, packedBytesPerLine(config_.fourcc, config_.width));
   format_.size_image = std::max<std::uint32_t>(fmt.fmt.pix.sizeimage, format_.bytes_per_line * format_.height);
+  return std::string();
+}
 
+void V4L2Capture::setFrameRate()
+{
   v4l2_streamparm parm{};
   parm.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   parm.parm.capture.timeperframe.numerator = 1000;
@@ -322,7 +335,10 @@ std::string V4L2Capture::open()
   {
     notes_ = "the driver does not take a frame rate (VIDIOC_S_PARM); it delivers what its source gives";
   }
+}
 
+std::string V4L2Capture::requestBuffers()
+{
   if (config_.io_method != IoMethod::kMmap)
   {
     bool refused = false;
@@ -363,6 +379,11 @@ std::string V4L2Capture::requestUserptr(bool* refused)
   }
   if (req.count < 2)
   {
+    // Given back first: the mmap fallback's REQBUFS would find them allocated (EBUSY).
+    v4l2_requestbuffers none{};
+    none.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    none.memory = V4L2_MEMORY_USERPTR;
+    xioctl(VIDIOC_REQBUFS, &none);
     *refused = true;
     return "the driver granted " + std::to_string(req.count) + " user-pointer buffers, at least 2 are needed";
   }
@@ -612,6 +633,19 @@ FrameSource::GrabResult dequeueFailed(const std::string& device, std::string* er
 
 }  // namespace
 
+FrameSource::GrabResult V4L2Capture::dequeue(std::uint32_t memory, int timeout_ms, v4l2_buffer* b, std::string* error)
+{
+  const GrabResult ready = waitReadable(fd_, timeout_ms, config_.device, &stats_, error);
+  if (ready != GrabResult::kFrame)
+    return ready;
+  *b = v4l2_buffer{};
+  b->type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  b->memory = memory;
+  if (xioctl(VIDIOC_DQBUF, b) != 0)
+    return dequeueFailed(config_.device, error);
+  return GrabResult::kFrame;
+}
+
 FrameInfo V4L2Capture::frameInfo(const v4l2_buffer& b)
 {
   // Everything about the frame is read from the dequeued buffer now, before it is
@@ -699,14 +733,10 @@ FrameSource::GrabResult V4L2Capture::grabUserptr(int timeout_ms, const FrameCall
         return GrabResult::kHeld;
     }
   }
-  const GrabResult ready = waitReadable(fd_, timeout_ms, config_.device, &stats_, error);
+  v4l2_buffer b{};
+  const GrabResult ready = dequeue(V4L2_MEMORY_USERPTR, timeout_ms, &b, error);
   if (ready != GrabResult::kFrame)
     return ready;
-  v4l2_buffer b{};
-  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  b.memory = V4L2_MEMORY_USERPTR;
-  if (xioctl(VIDIOC_DQBUF, &b) != 0)
-    return dequeueFailed(config_.device, error);
   std::shared_ptr<FrameMemory> frame;
   {
     std::lock_guard<std::mutex> l(pool_->mutex);
@@ -740,14 +770,10 @@ FrameSource::GrabResult V4L2Capture::grab(int timeout_ms, const FrameCallback& c
   }
   if (pool_)
     return grabUserptr(timeout_ms, callback, error);
-  const GrabResult ready = waitReadable(fd_, timeout_ms, config_.device, &stats_, error);
+  v4l2_buffer b{};
+  const GrabResult ready = dequeue(V4L2_MEMORY_MMAP, timeout_ms, &b, error);
   if (ready != GrabResult::kFrame)
     return ready;
-  v4l2_buffer b{};
-  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
-  b.memory = V4L2_MEMORY_MMAP;
-  if (xioctl(VIDIOC_DQBUF, &b) != 0)
-    return dequeueFailed(config_.device, error);
   const FrameInfo info = frameInfo(b);
   const GrabResult result = b.index < buffers_.size() ? checkBuffer(b, buffers_[b.index].length) : GrabResult::kSkipped;
   if (b.index >= buffers_.size())

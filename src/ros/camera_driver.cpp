@@ -33,6 +33,60 @@ CameraDriver::~CameraDriver()
   stop();
 }
 
+namespace
+{
+// The numeric parameters' ranges; 0 for stall_timeout and max_stereo_skew becomes the
+// default derived from fps.
+void checkRanges(const ros::NodeHandle& p, int width, int height, int buffers, CameraParams* params)
+{
+  CameraParams& r = *params;
+  if (width < 1 || width > 16384)
+    badParam(p, "width", std::to_string(width) + " is out of range 1..16384");
+  if (height < 1 || height > 16384)
+    badParam(p, "height", std::to_string(height) + " is out of range 1..16384");
+  if (!(r.capture.fps > 0.0 && r.capture.fps <= 1000.0))
+    badParam(p, "fps", std::to_string(r.capture.fps) + " is out of range (0, 1000]");
+  if (buffers < 2 || buffers > 32)
+    badParam(p, "buffers", std::to_string(buffers) + " is out of range 2..32");
+  if (!std::isfinite(r.capture.time_offset) || std::fabs(r.capture.time_offset) > 10.0)
+    badParam(p, "time_offset", "must be within [-10, 10] s");
+  if (!(r.reconnect_interval > 0.0 && r.reconnect_interval <= 3600.0))
+    badParam(p, "reconnect_interval", "must be in (0, 3600] s");
+  if (r.realtime_priority < 0 || r.realtime_priority > 99)
+    badParam(p, "realtime_priority", std::to_string(r.realtime_priority) + " is out of range 0..99");
+  if (!std::isfinite(r.stall_timeout) || r.stall_timeout < 0.0 || r.stall_timeout > 60.0)
+    badParam(p, "stall_timeout", "must be within [0, 60] s (0: four frame periods, at least 0.1 s)");
+  if (r.stall_timeout == 0.0)
+    r.stall_timeout = std::max(0.1, 4.0 / r.capture.fps);
+  if (!std::isfinite(r.max_stereo_skew) || r.max_stereo_skew < 0.0 || r.max_stereo_skew > 10.0)
+    badParam(p, "max_stereo_skew", "must be within [0, 10] s (0: half a frame period)");
+  if (r.max_stereo_skew == 0.0)
+    r.max_stereo_skew = 0.5 / r.capture.fps;
+}
+
+// ~controls: a map of V4L2 control name to an integer or a boolean.
+std::map<std::string, int> readControls(const ros::NodeHandle& p)
+{
+  std::map<std::string, int> r;
+  XmlRpc::XmlRpcValue controls;
+  if (p.getParam("controls", controls))
+  {
+    if (controls.getType() != XmlRpc::XmlRpcValue::TypeStruct)
+      badParam(p, "controls", "must be a map of control name to integer value");
+    for (auto& kv : controls)
+    {
+      if (kv.second.getType() == XmlRpc::XmlRpcValue::TypeInt)
+        r[kv.first] = static_cast<int>(kv.second);
+      else if (kv.second.getType() == XmlRpc::XmlRpcValue::TypeBoolean)
+        r[kv.first] = static_cast<bool>(kv.second) ? 1 : 0;
+      else
+        badParam(p, "controls/" + kv.first, "must be an integer or a boolean");
+    }
+  }
+  return r;
+}
+}  // namespace
+
 CameraParams CameraDriver::readParams() const
 {
   const ros::NodeHandle& p = private_nh_;
@@ -60,28 +114,7 @@ CameraParams CameraDriver::readParams() const
   readParam(p, "io_method", &r.io_method, "a string (auto, userptr or mmap)");
   if (!camera::parseIoMethod(r.io_method, &r.capture.io_method))
     badParam(p, "io_method", "'" + r.io_method + "' is not auto, userptr or mmap");
-  if (width < 1 || width > 16384)
-    badParam(p, "width", std::to_string(width) + " is out of range 1..16384");
-  if (height < 1 || height > 16384)
-    badParam(p, "height", std::to_string(height) + " is out of range 1..16384");
-  if (!(r.capture.fps > 0.0 && r.capture.fps <= 1000.0))
-    badParam(p, "fps", std::to_string(r.capture.fps) + " is out of range (0, 1000]");
-  if (buffers < 2 || buffers > 32)
-    badParam(p, "buffers", std::to_string(buffers) + " is out of range 2..32");
-  if (!std::isfinite(r.capture.time_offset) || std::fabs(r.capture.time_offset) > 10.0)
-    badParam(p, "time_offset", "must be within [-10, 10] s");
-  if (!(r.reconnect_interval > 0.0 && r.reconnect_interval <= 3600.0))
-    badParam(p, "reconnect_interval", "must be in (0, 3600] s");
-  if (r.realtime_priority < 0 || r.realtime_priority > 99)
-    badParam(p, "realtime_priority", std::to_string(r.realtime_priority) + " is out of range 0..99");
-  if (!std::isfinite(r.stall_timeout) || r.stall_timeout < 0.0 || r.stall_timeout > 60.0)
-    badParam(p, "stall_timeout", "must be within [0, 60] s (0: four frame periods, at least 0.1 s)");
-  if (r.stall_timeout == 0.0)
-    r.stall_timeout = std::max(0.1, 4.0 / r.capture.fps);
-  if (!std::isfinite(r.max_stereo_skew) || r.max_stereo_skew < 0.0 || r.max_stereo_skew > 10.0)
-    badParam(p, "max_stereo_skew", "must be within [0, 10] s (0: half a frame period)");
-  if (r.max_stereo_skew == 0.0)
-    r.max_stereo_skew = 0.5 / r.capture.fps;
+  checkRanges(p, width, height, buffers, &r);
   r.capture.width = static_cast<std::uint32_t>(width);
   r.capture.height = static_cast<std::uint32_t>(height);
   r.capture.buffers = static_cast<unsigned>(buffers);
@@ -99,21 +132,7 @@ CameraParams CameraDriver::readParams() const
   // A YUYV camera as yuv422 (UYVY), which Debian 12's cv_bridge decodes and
   // yuv422_yuy2 it does not: the bytes are reordered in the pass that copies them.
   r.to_uyvy = r.capture.fourcc == camera::pixelFormatFromName("YUYV") && r.encoding == "yuv422";
-  XmlRpc::XmlRpcValue controls;
-  if (p.getParam("controls", controls))
-  {
-    if (controls.getType() != XmlRpc::XmlRpcValue::TypeStruct)
-      badParam(p, "controls", "must be a map of control name to integer value");
-    for (auto& kv : controls)
-    {
-      if (kv.second.getType() == XmlRpc::XmlRpcValue::TypeInt)
-        r.controls[kv.first] = static_cast<int>(kv.second);
-      else if (kv.second.getType() == XmlRpc::XmlRpcValue::TypeBoolean)
-        r.controls[kv.first] = static_cast<bool>(kv.second) ? 1 : 0;
-      else
-        badParam(p, "controls/" + kv.first, "must be an integer or a boolean");
-    }
-  }
+  r.controls = readControls(p);
   return r;
 }
 
@@ -183,6 +202,53 @@ private:
   std::vector<std::unique_ptr<sensor_msgs::Image>> free_;
 };
 
+void CameraDriver::setUpDiagnostics()
+{
+  const auto& c = params_.capture;
+  updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));
+  updater_->setHardwareID(c.device);
+  min_freq_ = max_freq_ = c.fps;
+  frequency_.reset(new diagnostic_updater::FrequencyStatus(
+      diagnostic_updater::FrequencyStatusParam(&min_freq_, &max_freq_, 0.1, 5)));
+  updater_->add("frequency",
+                [this](diagnostic_updater::DiagnosticStatusWrapper& status)
+                {
+                  bool streaming = false;
+                  {
+                    std::lock_guard<std::mutex> l(mutex_);
+                    streaming = state_ == State::kStreaming;
+                  }
+                  if (streaming)
+                  {
+                    frequency_->run(status);
+                  }
+                  else
+                  {
+                    // Lazy and idle (or disconnected, reported by "capture"): no rate to judge.
+                    frequency_->clear();
+                    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "not streaming");
+                  }
+                });
+  updater_->add("capture", this, &CameraDriver::diagnose);
+  board_key_ = nh_.getNamespace();
+  if (!params_.stereo_peer.empty())
+  {
+    peer_key_ = params_.stereo_peer[0] == '/'
+                    ? params_.stereo_peer
+                    : ros::names::clean(ros::names::parentNamespace(board_key_) + "/" + params_.stereo_peer);
+    updater_->add("stereo skew", this, &CameraDriver::diagnoseSkew);
+  }
+  // One wakeup per report (~diagnostic_period, 1 s by default), not the usual 10 Hz
+  // update() poll: an idle camera's only periodic work is this and the capture thread's
+  // presence check.
+  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(updater_->getPeriod()),
+                                           [this](const ros::WallTimerEvent&)
+                                           {
+                                             if (updater_)
+                                               updater_->force_update();
+                                           });
+}
+
 void CameraDriver::start()
 {
   params_ = readParams();
@@ -219,52 +285,10 @@ void CameraDriver::start()
     info_manager_->loadCameraInfo(params_.camera_info_url);
   }
 
-  updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));
-  updater_->setHardwareID(c.device);
-  min_freq_ = max_freq_ = c.fps;
-  frequency_.reset(new diagnostic_updater::FrequencyStatus(
-      diagnostic_updater::FrequencyStatusParam(&min_freq_, &max_freq_, 0.1, 5)));
-  updater_->add("frequency",
-                [this](diagnostic_updater::DiagnosticStatusWrapper& status)
-                {
-                  bool streaming = false;
-                  {
-                    std::lock_guard<std::mutex> l(mutex_);
-                    streaming = state_ == State::kStreaming;
-                  }
-                  if (streaming)
-                  {
-                    frequency_->run(status);
-                  }
-                  else
-                  {
-                    // Lazy and idle (or disconnected, reported by "capture"): no rate to judge.
-                    frequency_->clear();
-                    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "not streaming");
-                  }
-                });
-  updater_->add("capture", this, &CameraDriver::diagnose);
-  board_key_ = nh_.getNamespace();
-  if (!params_.stereo_peer.empty())
-  {
-    peer_key_ = params_.stereo_peer[0] == '/'
-                    ? params_.stereo_peer
-                    : ros::names::clean(ros::names::parentNamespace(board_key_) + "/" + params_.stereo_peer);
-    updater_->add("stereo skew", this, &CameraDriver::diagnoseSkew);
-  }
+  setUpDiagnostics();
   controls_.reset(new CameraControlServer(
       private_nh_, [this](const std::string& n, std::int64_t v) { return setControl(n, v); },
       [this] { return queryControls(); }));
-  // One wakeup per report (~diagnostic_period, 1 s by default), not the usual 10 Hz
-  // update() poll: an idle camera's only periodic work is this and the capture thread's
-  // presence check.
-  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(updater_->getPeriod()),
-                                           [this](const ros::WallTimerEvent&)
-                                           {
-                                             if (updater_)
-                                               updater_->force_update();
-                                           });
-
   it_.reset(new image_transport::ImageTransport(nh_));
   auto cb = [this](const image_transport::SingleSubscriberPublisher&) { connectionChanged(); };
   auto info_cb = [this](const ros::SingleSubscriberPublisher&) { connectionChanged(); };

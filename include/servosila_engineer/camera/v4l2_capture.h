@@ -88,12 +88,17 @@ private:
   struct Pool;  // the USERPTR buffers and who holds them; shared with the lent-out frames
   std::string fail(const std::string& what);
   int xioctl(unsigned long request, void* arg) const;
+  std::string setFormat();       // VIDIOC_S_FMT: exactly the configured format, or the reason
+  void setFrameRate();           // VIDIOC_S_PARM: what the driver does not take goes to notes_
+  std::string requestBuffers();  // USERPTR where config_.io_method and the driver allow, else mmap
   std::string requestUserptr(bool* refused);
   std::string requestMmap();
   void unmapBuffers();
   void releaseQueued();
   GrabResult checkBuffer(const ::v4l2_buffer& b, std::size_t length);
   GrabResult grabUserptr(int timeout_ms, const FrameCallback& callback, std::string* error);
+  // Waits for a frame and dequeues its buffer (memory: V4L2_MEMORY_MMAP or _USERPTR).
+  GrabResult dequeue(std::uint32_t memory, int timeout_ms, ::v4l2_buffer* b, std::string* error);
   FrameInfo frameInfo(const ::v4l2_buffer& b);
 
   CaptureConfig config_;

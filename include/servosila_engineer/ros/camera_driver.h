@@ -66,6 +66,7 @@ private:
     kStreaming
   };
   CameraParams readParams() const;
+  void setUpDiagnostics();  ///< the updater, its tasks and the timer that publishes them
   void captureLoop();
   // captureLoop's phases. openSource and startStreaming return false after a failure
   // (reported, and waited out for reconnect_interval).

@@ -194,6 +194,7 @@ double GraspSimTest::settle_ = 0.0, GraspSimTest::timeout_ = 10.0;
 TEST_F(GraspSimTest, RandomObjectsWithinTheThesisTolerances)
 {
   int ok = 0;
+  GraspDescriptors last_descriptors;
   std::printf("%-44s %8s %8s %8s %7s\n", "object", "dx (m)", "dy (m)", "dz (m)", "droll");
   // Table 5's shapes (the default model's training shapes), cylinders and glasses.
   for (const auto& o : grasp::randomSceneObjects(objects_, static_cast<std::uint64_t>(seed_), false))
@@ -203,6 +204,22 @@ TEST_F(GraspSimTest, RandomObjectsWithinTheThesisTolerances)
     const grasp::GripperPose want = grasp::groundTruthGrasp(o);
     geometry_msgs::PoseStamped truth, est;
     ASSERT_TRUE(truthAndEstimate(want, timeout_, &truth, &est)) << "no estimate for the new scene";
+    // The estimator publishes an image's descriptors just after its pose: waited for,
+    // not assumed (checking at once failed when the last one was still on its way).
+    ASSERT_TRUE(waitFor(
+        [&]
+        {
+          std::lock_guard<std::mutex> l(mutex_);
+          for (const auto& d : descriptors_)
+            if (d.header.stamp == est.header.stamp)
+            {
+              last_descriptors = d;
+              return true;
+            }
+          return false;
+        },
+        timeout_))
+        << "no grasp_descriptors for the estimate's image";
     EXPECT_EQ(est.header.frame_id, "grasp_world");
     EXPECT_NEAR(rollOf(truth.pose.orientation), want.roll, 1e-6);
     const double dx = est.pose.position.x - want.x, dy = est.pose.position.y - want.y,
@@ -219,11 +236,9 @@ TEST_F(GraspSimTest, RandomObjectsWithinTheThesisTolerances)
   }
   std::printf("grasp success %d of %d (|error| < 0.01 m on x y z, < 4 deg on roll)\n", ok, objects_);
   std::fflush(stdout);
-  std::lock_guard<std::mutex> l(mutex_);
-  ASSERT_FALSE(descriptors_.empty());
-  EXPECT_GT(descriptors_.back().area, 500u);
-  EXPECT_GE(descriptors_.back().orientation, 0.0);
-  EXPECT_LT(descriptors_.back().orientation, 180.0);
+  EXPECT_GT(last_descriptors.area, 500u);
+  EXPECT_GE(last_descriptors.orientation, 0.0);
+  EXPECT_LT(last_descriptors.orientation, 180.0);
 }
 
 TEST_F(GraspSimTest, SetSceneRefusesWhatDoesNotFitAndKeepsTheScene)

@@ -482,23 +482,42 @@ TEST(Vivid, FrameOutlivesItsCapture)
   kept.reset();
 }
 
-TEST(Vivid, ZzDisconnectIsReportedAsGone)
+// Unplugging removes vivid's device: the test puts it back (reloads vivid with the
+// options the guest loaded it with), so it leaves the device as it found it and the
+// other tests do not depend on running before it.
+TEST(Vivid, DisconnectIsReportedAsGone)
 {
   REQUIRE_DEVICE("/dev/video4");
-  V4L2Capture cap(config("/dev/video4", 640, 480, "YUYV", 30.0));
-  ASSERT_EQ(cap.open(), "");
-  ASSERT_EQ(cap.start(), "");
-  std::string err;
-  ASSERT_EQ(cap.grab(
-                3000, [](const std::uint8_t*, std::size_t, const FrameInfo&) {}, &err),
-            FrameSource::GrabResult::kFrame)
-      << err;
-  // vivid's "Disconnect" button control emulates unplugging the device.
-  ASSERT_EQ(cap.setControl("disconnect", 0), "");
-  FrameSource::GrabResult r = FrameSource::GrabResult::kFrame;
-  for (int i = 0; i < 10 && r != FrameSource::GrabResult::kGone; ++i)
-    r = cap.grab(
-        500, [](const std::uint8_t*, std::size_t, const FrameInfo&) {}, &err);
-  EXPECT_EQ(r, FrameSource::GrabResult::kGone) << err;
-  cap.close();
+  {
+    V4L2Capture cap(config("/dev/video4", 640, 480, "YUYV", 30.0));
+    ASSERT_EQ(cap.open(), "");
+    ASSERT_EQ(cap.start(), "");
+    std::string err;
+    ASSERT_EQ(cap.grab(
+                  3000, [](const std::uint8_t*, std::size_t, const FrameInfo&) {}, &err),
+              FrameSource::GrabResult::kFrame)
+        << err;
+    // vivid's "Disconnect" button control emulates unplugging the device.
+    ASSERT_EQ(cap.setControl("disconnect", 0), "");
+    FrameSource::GrabResult r = FrameSource::GrabResult::kFrame;
+    for (int i = 0; i < 10 && r != FrameSource::GrabResult::kGone; ++i)
+      r = cap.grab(
+          500, [](const std::uint8_t*, std::size_t, const FrameInfo&) {}, &err);
+    EXPECT_EQ(r, FrameSource::GrabResult::kGone) << err;
+    cap.close();
+  }
+  const char* opts = std::getenv("SERVOSILA_VIVID_OPTS");  // scripts/v4l2-guest sets it
+  const std::string reload = std::string("modprobe -r vivid && modprobe vivid ") +
+                             (opts != nullptr && *opts != '\0' ? opts : "n_devs=1 node_types=0x1 vid_cap_nr=4");
+  ASSERT_EQ(std::system(reload.c_str()), 0) << reload;
+  bool back = false;
+  for (int i = 0; i < 50 && !back; ++i)
+  {
+    back = exists("/dev/video4");
+    if (!back)
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ASSERT_TRUE(back) << "/dev/video4 did not come back after: " << reload;
+  V4L2Capture again(config("/dev/video4", 640, 480, "YUYV", 30.0));
+  EXPECT_EQ(again.open(), "") << "the reloaded vivid";
 }

@@ -66,45 +66,57 @@ def cpu_percent(pids, seconds):
 
 
 def thread_sample(pid):
-    """(user s, system s, wakeups, CPU s of the capture threads) of a process: CPU from
-    the process, wakeups (context switches, voluntary and not) summed over its threads,
-    the capture threads being those the driver names "cap <camera>"."""
+    """(user s, system s, {tid: wakeups}, {tid: CPU s} of the capture threads) of a
+    process, or None once it is gone: CPU from the process, wakeups (voluntary context
+    switches: each is a sleep that ended) per thread, the capture threads being those
+    the driver names "cap <camera>"."""
     try:
         with open("/proc/%d/stat" % pid) as f:
             fields = f.read().rsplit(")", 1)[1].split()
         user, system = int(fields[11]) / HZ, int(fields[12]) / HZ
         tids = os.listdir("/proc/%d/task" % pid)
     except OSError:
-        return 0.0, 0.0, 0, 0.0
-    wakeups, capture = 0, 0.0
+        return None
+    wakeups, capture = {}, {}
     for tid in tids:
         base = "/proc/%d/task/%s/" % (pid, tid)
         try:
             with open(base + "status") as f:
                 for line in f:
-                    if line.startswith(("voluntary_ctxt_switches", "nonvoluntary_ctxt_switches")):
-                        wakeups += int(line.split()[1])
+                    if line.startswith("voluntary_ctxt_switches"):
+                        wakeups[tid] = int(line.split()[1])
             with open(base + "comm") as f:
                 named = f.read().startswith("cap ")
             if named:
                 with open(base + "stat") as f:
                     t = f.read().rsplit(")", 1)[1].split()
-                capture += (int(t[11]) + int(t[12])) / HZ
+                capture[tid] = (int(t[11]) + int(t[12])) / HZ
         except OSError:
             pass
     return user, system, wakeups, capture
 
 
+NAN = float("nan")
+
+
 def measure(pid, seconds):
     """CPU of one process over a window, % of one core: total, user, system, the capture
-    threads' share, and wakeups per second of all its threads."""
+    threads' share, and wakeups per second of its threads (those alive at both ends of
+    the window). NaN throughout if the process was gone at either end."""
     a, t0 = thread_sample(pid), time.monotonic()
     time.sleep(seconds)
     b = thread_sample(pid)
     dt = time.monotonic() - t0
+    if a is None or b is None:
+        print("bench: process %d ended during a measuring window" % pid, flush=True)
+        return {"cpu": NAN, "user": NAN, "system": NAN, "wakeups": NAN, "capture": NAN}
+
+    def delta(x, y):
+        return sum(y[t] - x[t] for t in y if t in x)
+
     user, system = 100.0 * (b[0] - a[0]) / dt, 100.0 * (b[1] - a[1]) / dt
-    return {"cpu": user + system, "user": user, "system": system, "wakeups": (b[2] - a[2]) / dt,
-            "capture": 100.0 * (b[3] - a[3]) / dt}
+    return {"cpu": user + system, "user": user, "system": system, "wakeups": delta(a[2], b[2]) / dt,
+            "capture": 100.0 * delta(a[3], b[3]) / dt}
 
 
 def wait_for(cond, seconds):
@@ -317,7 +329,11 @@ def vivid4_cameras():
             ok = ok and r.returncode == 0
     if ok:
         return VIVID4
-    print("bench: vivid's S-Video input could not be set: the Bayer cameras run at 640x480", flush=True)
+    print("bench: vivid's S-Video input could not be set: the Bayer cameras run at 640x480 (webcam input)", flush=True)
+    for _, dev, fmt, _, _, _ in VIVID4:
+        if fmt == "GRBG":
+            subprocess.run(["v4l2-ctl", "-d", dev, "-i", "0"], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT,
+                           check=False)
     return [c if c[2] != "GRBG" else c[:3] + (640, 480, 30) for c in VIVID4]
 
 
@@ -395,7 +411,7 @@ def print_where(vivid, vivid4):
     print()
     print("Where the CPU goes (same windows as above; an in-manager subscriber's own work is in the manager's figure):")
     print()
-    print("| driver | state | CPU | user | system | capture threads | wakeups/s (all threads) |")
+    print("| driver | state | CPU | user | system | capture threads | wakeups/s (voluntary context switches) |")
     print("|---|---|---|---|---|---|---|")
     rows = []
     for r in vivid:

@@ -241,11 +241,20 @@ void CameraDriver::setUpDiagnostics()
   // One wakeup per report (~diagnostic_period, 1 s by default), not the usual 10 Hz
   // update() poll: an idle camera's only periodic work is this and the capture thread's
   // presence check.
-  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(updater_->getPeriod()),
-                                           [this](const ros::WallTimerEvent&)
+  // At least 0.1 s, as update()'s usual 10 Hz poll allowed: a ~diagnostic_period of 0
+  // must not make the timer spin. A changed period takes effect at the next report.
+  const auto period = [this] { return std::max(0.1, updater_->getPeriod()); };
+  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(period()),
+                                           [this, period, last = period()](const ros::WallTimerEvent&) mutable
                                            {
-                                             if (updater_)
-                                               updater_->force_update();
+                                             if (!updater_)
+                                               return;
+                                             updater_->force_update();  // re-reads ~diagnostic_period
+                                             if (period() != last)
+                                             {
+                                               last = period();
+                                               diagnostics_timer_.setPeriod(ros::WallDuration(last), false);
+                                             }
                                            });
 }
 

@@ -111,30 +111,19 @@ bool parseOptions(int argc, char** argv, Options* o)
   return true;
 }
 
-int main(int argc, char** argv)
+namespace
 {
-  ros::init(argc, argv, "link_probe", ros::init_options::NoSigintHandler);
-  Options o;
-  if (!parseOptions(argc, argv, &o))
-    return 2;
-  const std::string &cmd_log = o.cmd_log, &video_log = o.video_log, &topics = o.topics, &raw_topic = o.raw_topic,
-                    &raw_switch = o.raw_switch, &raw_log = o.raw_log, &net_log = o.net_log, &net_dev = o.net_dev;
-  const double rate = o.rate, duration = o.duration, wait = o.wait;
-  const int subscribers = o.subscribers;
-  ros::NodeHandle nh;
-  ros::AsyncSpinner spinner(2);
-  spinner.start();
-
-  // Video: one subscriber per operator image topic.
-  std::mutex video_mutex;
-  std::FILE* video = video_log.empty() ? nullptr : std::fopen(video_log.c_str(), "w");
+// Video: one subscriber per operator image topic.
+std::vector<ros::Subscriber> subscribeVideo(ros::NodeHandle& nh, const std::string& topics, std::mutex& video_mutex,
+                                            std::FILE* video)
+{
   std::vector<ros::Subscriber> subs;
   const std::vector<std::string> topic_list = split(topics);
   for (std::size_t i = 0; i < topic_list.size(); ++i)
   {
     subs.push_back(nh.subscribe<sensor_msgs::Image>(
         topic_list[i], 2,
-        [&, i](const sensor_msgs::ImageConstPtr& m)
+        [&video_mutex, video, i](const sensor_msgs::ImageConstPtr& m)
         {
           const double t = wallNow();
           std::int64_t n = -1;
@@ -149,6 +138,65 @@ int main(int argc, char** argv)
           }
         }));
   }
+  return subs;
+}
+
+// false (and says so) when fewer than `subscribers` subscribe to pub within `wait` s.
+bool waitForSubscribers(const ros::Publisher& pub, int subscribers, double wait)
+{
+  const double deadline = wallNow() + wait;
+  while (static_cast<int>(pub.getNumSubscribers()) < subscribers)
+  {
+    if (wallNow() > deadline)
+    {
+      std::fprintf(stderr, "link_probe: %u of %d subscribers to cmd_vel within %.0f s\n", pub.getNumSubscribers(),
+                   subscribers, wait);
+      return false;
+    }
+    ros::WallDuration(0.05).sleep();
+  }
+  return true;
+}
+
+// One "time,rx_bytes,tx_bytes" line of net_dev's counters.
+void logNetCounters(std::FILE* net, const std::string& net_dev, double now)
+{
+  const std::string base = "/sys/class/net/" + net_dev + "/statistics/";
+  std::fprintf(net, "%.6f,%llu,%llu\n", now, static_cast<unsigned long long>(readCounter(base + "rx_bytes")),
+               static_cast<unsigned long long>(readCounter(base + "tx_bytes")));
+  std::fflush(net);
+}
+
+// The raw-topic baseline: subscribed while the switch file exists.
+template <class Callback>
+void followRawSwitch(ros::NodeHandle& nh, const Options& o, const Callback& raw_cb, ros::Subscriber* raw_sub)
+{
+  struct stat st;
+  const bool on = stat(o.raw_switch.c_str(), &st) == 0;
+  if (on && !*raw_sub)
+    *raw_sub = nh.subscribe<sensor_msgs::Image>(o.raw_topic, 2, raw_cb);
+  else if (!on && *raw_sub)
+    raw_sub->shutdown();
+}
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  ros::init(argc, argv, "link_probe", ros::init_options::NoSigintHandler);
+  Options o;
+  if (!parseOptions(argc, argv, &o))
+    return 2;
+  const std::string &cmd_log = o.cmd_log, &video_log = o.video_log, &topics = o.topics, &raw_topic = o.raw_topic,
+                    &raw_log = o.raw_log, &net_log = o.net_log, &net_dev = o.net_dev;
+  const double rate = o.rate, duration = o.duration, wait = o.wait;
+  const int subscribers = o.subscribers;
+  ros::NodeHandle nh;
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+
+  std::mutex video_mutex;
+  std::FILE* video = video_log.empty() ? nullptr : std::fopen(video_log.c_str(), "w");
+  const std::vector<ros::Subscriber> subs = subscribeVideo(nh, topics, video_mutex, video);
   // The raw-topic baseline, while the switch file exists.
   std::FILE* raw = raw_log.empty() ? nullptr : std::fopen(raw_log.c_str(), "w");
   ros::Subscriber raw_sub;
@@ -169,17 +217,8 @@ int main(int argc, char** argv)
   {
     pub = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
     cmd = std::fopen(cmd_log.c_str(), "w");
-    const double deadline = wallNow() + wait;
-    while (static_cast<int>(pub.getNumSubscribers()) < subscribers)
-    {
-      if (wallNow() > deadline)
-      {
-        std::fprintf(stderr, "link_probe: %u of %d subscribers to cmd_vel within %.0f s\n", pub.getNumSubscribers(),
-                     subscribers, wait);
-        return 1;
-      }
-      ros::WallDuration(0.05).sleep();
-    }
+    if (!waitForSubscribers(pub, subscribers, wait))
+      return 1;
   }
   std::printf("link_probe: connected\n");
   std::fflush(stdout);
@@ -195,20 +234,12 @@ int main(int argc, char** argv)
       const double now = wallNow();
       if (net && now >= next_net)
       {
-        const std::string base = "/sys/class/net/" + net_dev + "/statistics/";
-        std::fprintf(net, "%.6f,%llu,%llu\n", now, static_cast<unsigned long long>(readCounter(base + "rx_bytes")),
-                     static_cast<unsigned long long>(readCounter(base + "tx_bytes")));
-        std::fflush(net);
+        logNetCounters(net, net_dev, now);
         next_net += 0.5;
       }
       if (!raw_topic.empty() && now >= next_switch)
       {
-        struct stat st;
-        const bool on = stat(raw_switch.c_str(), &st) == 0;
-        if (on && !raw_sub)
-          raw_sub = nh.subscribe<sensor_msgs::Image>(raw_topic, 2, raw_cb);
-        else if (!on && raw_sub)
-          raw_sub.shutdown();
+        followRawSwitch(nh, o, raw_cb, &raw_sub);
         next_switch += 0.05;
       }
       ros::WallDuration(0.002).sleep();

@@ -19,6 +19,68 @@
 
 #include "servosila_engineer/camera/pixel_format.h"
 
+namespace
+{
+// cap opened on the V4L2 device and asked for the format, size, rate and conversion.
+bool openCapture(cv::VideoCapture* cap, const std::string& device, const std::string& format, int width, int height,
+                 double fps, bool convert_rgb)
+{
+  cap->open(device, cv::CAP_V4L2);
+  if (!cap->isOpened())
+  {
+    ROS_FATAL("opencv_camera_baseline: cannot open %s", device.c_str());
+    return false;
+  }
+  cap->set(cv::CAP_PROP_FOURCC, cv::VideoWriter::fourcc(format[0], format[1], format[2], format[3]));
+  cap->set(cv::CAP_PROP_FRAME_WIDTH, width);
+  cap->set(cv::CAP_PROP_FRAME_HEIGHT, height);
+  cap->set(cv::CAP_PROP_FPS, fps);
+  cap->set(cv::CAP_PROP_CONVERT_RGB, convert_rgb ? 1 : 0);
+  return true;
+}
+
+// A copy of the latest grabbed frame if it is new since the last call, else an empty Mat.
+cv::Mat takeFresh(std::mutex& mutex, const cv::Mat& latest, bool* fresh, std::atomic<unsigned long long>* copied)
+{
+  cv::Mat frame;
+  std::lock_guard<std::mutex> l(mutex);
+  if (*fresh)
+  {
+    frame = latest.clone();
+    *copied += frame.total() * frame.elemSize();
+  }
+  *fresh = false;
+  return frame;
+}
+
+// The message for a grabbed frame (null, with a warning, for a frame of neither shape).
+sensor_msgs::ImagePtr toMessage(const cv::Mat& frame, const std_msgs::Header& header, std::size_t raw_size, int width,
+                                int height, const std::string& encoding)
+{
+  sensor_msgs::ImagePtr msg;
+  if (frame.channels() == 3)
+  {
+    msg = cv_bridge::CvImage(header, "bgr8", frame).toImageMsg();
+  }
+  else if (frame.total() * frame.elemSize() == raw_size)
+  {
+    // Raw bytes (convert_rgb false): reshaped to the image it is.
+    const int bytes_per_row = static_cast<int>(raw_size / height);
+    cv::Mat rows = frame.reshape(1, height);
+    msg = cv_bridge::CvImage(header, "mono8", rows).toImageMsg();
+    msg->encoding = encoding;
+    msg->width = static_cast<std::uint32_t>(width);
+    msg->step = static_cast<std::uint32_t>(bytes_per_row);
+  }
+  else
+  {
+    ROS_WARN_THROTTLE(5, "opencv_camera_baseline: unexpected frame %dx%d, %d channels", frame.cols, frame.rows,
+                      frame.channels());
+  }
+  return msg;
+}
+}  // namespace
+
 int main(int argc, char** argv)
 {
   ros::init(argc, argv, "opencv_camera_baseline");
@@ -37,17 +99,9 @@ int main(int argc, char** argv)
     return 1;
   }
 
-  cv::VideoCapture cap(device, cv::CAP_V4L2);
-  if (!cap.isOpened())
-  {
-    ROS_FATAL("opencv_camera_baseline: cannot open %s", device.c_str());
+  cv::VideoCapture cap;
+  if (!openCapture(&cap, device, format, width, height, fps, convert_rgb))
     return 1;
-  }
-  cap.set(cv::CAP_PROP_FOURCC, cv::VideoWriter::fourcc(format[0], format[1], format[2], format[3]));
-  cap.set(cv::CAP_PROP_FRAME_WIDTH, width);
-  cap.set(cv::CAP_PROP_FRAME_HEIGHT, height);
-  cap.set(cv::CAP_PROP_FPS, fps);
-  cap.set(cv::CAP_PROP_CONVERT_RGB, convert_rgb ? 1 : 0);
 
   image_transport::ImageTransport it(nh);
   image_transport::Publisher pub = it.advertise("image_raw", 1);
@@ -82,41 +136,13 @@ int main(int argc, char** argv)
   ros::Rate rate(fps);
   while (ros::ok())
   {
-    cv::Mat frame;
-    {
-      std::lock_guard<std::mutex> l(mutex);
-      if (fresh)
-      {
-        frame = latest.clone();
-        copied += frame.total() * frame.elemSize();
-      }
-      fresh = false;
-    }
+    const cv::Mat frame = takeFresh(mutex, latest, &fresh, &copied);
     if (!frame.empty())
     {
       std_msgs::Header header;
       header.stamp = ros::Time::now();  // at publish, as these drivers do
       header.frame_id = frame_id;
-      sensor_msgs::ImagePtr msg;
-      if (frame.channels() == 3)
-      {
-        msg = cv_bridge::CvImage(header, "bgr8", frame).toImageMsg();
-      }
-      else if (frame.total() * frame.elemSize() == raw_size)
-      {
-        // Raw bytes (convert_rgb false): reshaped to the image it is.
-        const int bytes_per_row = static_cast<int>(raw_size / height);
-        cv::Mat rows = frame.reshape(1, height);
-        msg = cv_bridge::CvImage(header, "mono8", rows).toImageMsg();
-        msg->encoding = info.encoding;
-        msg->width = static_cast<std::uint32_t>(width);
-        msg->step = static_cast<std::uint32_t>(bytes_per_row);
-      }
-      else
-      {
-        ROS_WARN_THROTTLE(5, "opencv_camera_baseline: unexpected frame %dx%d, %d channels", frame.cols, frame.rows,
-                          frame.channels());
-      }
+      const sensor_msgs::ImagePtr msg = toMessage(frame, header, raw_size, width, height, info.encoding);
       if (msg)
       {
         copied += msg->data.size();  // toImageMsg copies the Mat into the message

@@ -52,23 +52,11 @@ int number(const std::map<std::string, std::string>& o, const std::string& k, in
   return it == o.end() ? fallback : std::stoi(it->second);
 }
 
-int speed(const std::map<std::string, std::string>& o)
+// Dataset generation, `runs` times over `objects`; *rows gets the last run's rows.
+void benchGeneration(SceneRenderer& renderer, const std::vector<SceneObject>& objects, int runs,
+                     std::vector<DataRow>* rows)
 {
-  const int runs = number(o, "runs", 5), samples = number(o, "samples", 1225);
-  std::vector<SceneObject> objects;
-  std::string e;
-  datasetObjects("train", 1, 5, &objects, &e);
-  if (samples < static_cast<int>(objects.size()))
-    objects.resize(static_cast<std::size_t>(samples));
-  SceneRenderer renderer;
-  if (!renderer.ok())
-  {
-    std::fprintf(stderr, "grasp_bench: %s\n", renderer.error().c_str());
-    return 1;
-  }
-  std::printf("renderer: %s\n", renderer.context()->describe().c_str());
   RegionFinder finder;
-  std::vector<DataRow> rows;
   std::vector<double> rates, render_ms, describe_ms;
   std::printf(
       "dataset generation, %zu samples of the training set (render + readback + segmentation + "
@@ -76,18 +64,18 @@ int speed(const std::map<std::string, std::string>& o)
       objects.size());
   for (int run = 0; run < runs; ++run)
   {
-    rows.clear();
+    rows->clear();
     std::vector<double> r_ms, d_ms;
     const auto t0 = Clock::now();
     for (const auto& obj : objects)
     {
       const auto a = Clock::now();
       RgbaFrame f;
-      e = renderer.renderRgba(obj, nullptr, &f);
+      const std::string e = renderer.renderRgba(obj, nullptr, &f);
       const auto b = Clock::now();
       Descriptors d;
       if (e.empty() && finder.describe(f.data, f.width, f.height, f.stride, &d, nullptr, 4))
-        rows.push_back(DataRow{d.features(), groundTruthGrasp(obj)});
+        rows->push_back(DataRow{d.features(), groundTruthGrasp(obj)});
       r_ms.push_back(1e3 * std::chrono::duration<double>(b - a).count());
       d_ms.push_back(1e3 * since(b));
     }
@@ -100,13 +88,11 @@ int speed(const std::map<std::string, std::string>& o)
   }
   std::printf("  median: %.0f samples/s (render %.2f ms, describe %.2f ms); target >= 200\n", median(rates),
               median(render_ms), median(describe_ms));
-  if (rows.size() != objects.size())
-  {
-    std::fprintf(stderr, "grasp_bench: %zu of %zu samples had no region\n", objects.size() - rows.size(),
-                 objects.size());
-    return 1;
-  }
+}
 
+// Levenberg-Marquardt training on rows, seeds 1..runs.
+void benchTraining(const std::vector<DataRow>& rows, int runs)
+{
   Eigen::MatrixXd x, t;
   toMatrices(rows, &x, &t);
   std::printf("Levenberg-Marquardt, 7-15-10-4 on %zu samples (70/15/15), seeds 1..%d:\n", rows.size(), runs);
@@ -155,6 +141,32 @@ int speed(const std::map<std::string, std::string>& o)
   }
   std::printf("  median: %.2f ms per epoch (J'J and J'e %.2f ms, damped step %.2f ms); target <= 10\n",
               median(per_epoch), median(gn_ms), median(solve_ms));
+}
+
+int speed(const std::map<std::string, std::string>& o)
+{
+  const int runs = number(o, "runs", 5), samples = number(o, "samples", 1225);
+  std::vector<SceneObject> objects;
+  std::string e;
+  datasetObjects("train", 1, 5, &objects, &e);
+  if (samples < static_cast<int>(objects.size()))
+    objects.resize(static_cast<std::size_t>(samples));
+  SceneRenderer renderer;
+  if (!renderer.ok())
+  {
+    std::fprintf(stderr, "grasp_bench: %s\n", renderer.error().c_str());
+    return 1;
+  }
+  std::printf("renderer: %s\n", renderer.context()->describe().c_str());
+  std::vector<DataRow> rows;
+  benchGeneration(renderer, objects, runs, &rows);
+  if (rows.size() != objects.size())
+  {
+    std::fprintf(stderr, "grasp_bench: %zu of %zu samples had no region\n", objects.size() - rows.size(),
+                 objects.size());
+    return 1;
+  }
+  benchTraining(rows, runs);
   return 0;
 }
 

@@ -123,40 +123,10 @@ void serve(transport::UdpSocket& sock, double seconds, ros::Publisher* pub, doub
   }
 }
 
-}  // namespace
-
-int main(int argc, char** argv)
+// Command-to-wire latency: runs of n Twists, each timed until its control datagram
+// arrives.
+void benchLatency(transport::UdpSocket& sock, const ros::Publisher& pub, int n, int runs)
 {
-  ros::init(argc, argv, "teleop_bench");
-  ros::NodeHandle nh, pnh("~");
-  const int robot_port = pnh.param("robot_port", 16000);
-  const int n = pnh.param("n", 1000);
-  const int runs = pnh.param("runs", 3);
-  const double cpu_seconds = pnh.param("cpu_seconds", 10.0);
-  const std::string bridge = pnh.param<std::string>("bridge", "/teleop_bridge");
-
-  transport::UdpSocket sock;
-  transport::Endpoint local;
-  transport::resolveIPv4("127.0.0.1", static_cast<std::uint16_t>(robot_port), &local);
-  const std::string err = sock.open(local);
-  if (!err.empty())
-  {
-    ROS_FATAL("teleop_bench: %s", err.c_str());
-    return 1;
-  }
-  ros::Publisher pub = nh.advertise<geometry_msgs::Twist>("cmd_vel", 100);
-  ros::AsyncSpinner spinner(1);
-  spinner.start();
-  const double give_up = now() + 20.0;
-  while (ros::ok() && pub.getNumSubscribers() == 0 && now() < give_up)
-    ros::WallDuration(0.05).sleep();
-  if (pub.getNumSubscribers() == 0)
-  {
-    ROS_FATAL("teleop_bench: teleop_bridge never subscribed cmd_vel");
-    return 1;
-  }
-  serve(sock, 1.0, nullptr, 0.0);  // settle
-
   std::printf("\ncommand-to-wire latency (publish Twist -> control datagram received), N = %d per run\n", n);
   std::vector<double> p50s, p99s, maxes;
   for (int run = 0; run < runs && ros::ok(); ++run)
@@ -201,13 +171,11 @@ int main(int argc, char** argv)
   if (!p50s.empty())
     std::printf("  median of %zu runs: p50 %.3f ms  p99 %.3f ms  max %.3f ms\n", p50s.size(), median(p50s),
                 median(p99s), median(maxes));
+}
 
-  const int pid = pidOfNode(bridge);
-  if (pid <= 0)
-  {
-    ROS_FATAL("teleop_bench: cannot find the pid of %s", bridge.c_str());
-    return 1;
-  }
+// teleop_bridge's CPU use, idle and with cmd_vel at 100 Hz.
+void benchCpu(transport::UdpSocket& sock, ros::Publisher& pub, int pid, int runs, double cpu_seconds)
+{
   std::printf("\nteleop_bridge CPU use (pid %d, utime+stime over %.0f s windows, %% of one core)\n", pid, cpu_seconds);
   std::vector<double> idle, busy;
   for (int run = 0; run < runs && ros::ok(); ++run)
@@ -226,5 +194,50 @@ int main(int argc, char** argv)
   std::printf("  median of %zu runs: idle %.2f %%   cmd_vel at 100 Hz %.2f %%\n", idle.size(), median(idle),
               median(busy));
   std::fflush(stdout);
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  ros::init(argc, argv, "teleop_bench");
+  ros::NodeHandle nh, pnh("~");
+  const int robot_port = pnh.param("robot_port", 16000);
+  const int n = pnh.param("n", 1000);
+  const int runs = pnh.param("runs", 3);
+  const double cpu_seconds = pnh.param("cpu_seconds", 10.0);
+  const std::string bridge = pnh.param<std::string>("bridge", "/teleop_bridge");
+
+  transport::UdpSocket sock;
+  transport::Endpoint local;
+  transport::resolveIPv4("127.0.0.1", static_cast<std::uint16_t>(robot_port), &local);
+  const std::string err = sock.open(local);
+  if (!err.empty())
+  {
+    ROS_FATAL("teleop_bench: %s", err.c_str());
+    return 1;
+  }
+  ros::Publisher pub = nh.advertise<geometry_msgs::Twist>("cmd_vel", 100);
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+  const double give_up = now() + 20.0;
+  while (ros::ok() && pub.getNumSubscribers() == 0 && now() < give_up)
+    ros::WallDuration(0.05).sleep();
+  if (pub.getNumSubscribers() == 0)
+  {
+    ROS_FATAL("teleop_bench: teleop_bridge never subscribed cmd_vel");
+    return 1;
+  }
+  serve(sock, 1.0, nullptr, 0.0);  // settle
+
+  benchLatency(sock, pub, n, runs);
+
+  const int pid = pidOfNode(bridge);
+  if (pid <= 0)
+  {
+    ROS_FATAL("teleop_bench: cannot find the pid of %s", bridge.c_str());
+    return 1;
+  }
+  benchCpu(sock, pub, pid, runs, cpu_seconds);
   return 0;
 }

@@ -550,6 +550,77 @@ void plotLatency(const std::vector<Sample>& s, const std::string& title, const s
     std::fprintf(stderr, "receive: cannot write %s\n", file.c_str());
 }
 
+// Stream k: its receiver, started, recording into its samples while phase is 1.
+std::unique_ptr<Stream> startStream(std::size_t k, const std::string& url, std::atomic<int>& phase,
+                                    std::atomic<double>& t0)
+{
+  auto stream = std::make_unique<Stream>();
+  Stream* s = stream.get();
+  s->url = url;
+  ReceiverConfig rc;
+  rc.url = url;
+  s->receiver = std::make_unique<StreamReceiver>(
+      rc,
+      [s, k, &phase, &t0](const DecodedFrame& f)
+      {
+        if (!s->seen.exchange(true))
+          emit("playing " + std::to_string(k) + " " + s->url + " " + std::to_string(f.width) + "x" +
+               std::to_string(f.height));
+        if (phase != 1)
+          return;
+        std::lock_guard<std::mutex> lock(s->m);
+        if (!f.has_stamp)
+        {
+          ++s->without_stamp;
+          return;
+        }
+        const double lat = (static_cast<double>(f.decoded_ns) - static_cast<double>(f.stamp_ns)) * 1e-6;
+        s->samples.push_back({monoNow() - t0, lat, f.access_unit_bytes});
+      },
+      [k](ReceiverState st, const std::string& why)
+      {
+        if (st == ReceiverState::kReconnecting)
+          std::fprintf(stderr, "receive %zu: reconnecting: %s\n", k, why.c_str());
+      });
+  s->receiver->start();
+  return stream;
+}
+
+// Stream k's result line over the recording's span (s), and for stream 0 the plot and the CSV if asked for.
+void reportStream(std::size_t k, Stream& s, double span, const std::string& plot, const std::string& plot_title,
+                  const std::string& csv)
+{
+  std::lock_guard<std::mutex> lock(s.m);
+  std::vector<double> lat;
+  std::size_t bytes = 0;
+  for (const auto& x : s.samples)
+  {
+    lat.push_back(x.latency);
+    bytes += x.bytes;
+  }
+  double mean = 0.0;
+  for (double v : lat)
+    mean += v / static_cast<double>(lat.size());
+  const ReceiverStats rs = s.receiver->stats();
+  std::ostringstream o;
+  o << "result stream=" << k << " frames=" << lat.size() << " seconds=" << fmt("%.3f", span)
+    << " fps=" << fmt("%.2f", static_cast<double>(lat.size()) / span) << " p50_ms=" << fmt("%.2f", percentile(lat, 0.5))
+    << " p99_ms=" << fmt("%.2f", percentile(lat, 0.99))
+    << " max_ms=" << fmt("%.2f", lat.empty() ? NAN : *std::max_element(lat.begin(), lat.end()))
+    << " mean_ms=" << fmt("%.2f", mean) << " kbps=" << fmt("%.1f", 8e-3 * static_cast<double>(bytes) / span)
+    << " without_stamp=" << s.without_stamp << " gaps=" << rs.sequence_gaps << " reconnects=" << rs.reconnects;
+  emit(o.str());
+  if (k == 0 && !plot.empty())
+    plotLatency(s.samples, plot_title, plot);
+  if (k == 0 && !csv.empty())
+  {
+    std::ofstream out(csv);
+    out << "t_s,latency_ms,access_unit_bytes\n";
+    for (const auto& x : s.samples)
+      out << fmt("%.6f", x.t) << "," << fmt("%.3f", x.latency) << "," << x.bytes << "\n";
+  }
+}
+
 int receive(const std::vector<std::string>& urls, const std::string& plot, const std::string& plot_title,
             const std::string& csv, double max_seconds, const sigset_t& signals)
 {
@@ -559,85 +630,23 @@ int receive(const std::vector<std::string>& urls, const std::string& plot, const
   std::atomic<double> t0{0.0};
   std::vector<std::unique_ptr<Stream>> streams;
   for (std::size_t k = 0; k < urls.size(); ++k)
-  {
-    streams.push_back(std::make_unique<Stream>());
-    Stream* s = streams.back().get();
-    s->url = urls[k];
-    ReceiverConfig rc;
-    rc.url = urls[k];
-    s->receiver = std::make_unique<StreamReceiver>(
-        rc,
-        [s, k, &phase, &t0](const DecodedFrame& f)
-        {
-          if (!s->seen.exchange(true))
-            emit("playing " + std::to_string(k) + " " + s->url + " " + std::to_string(f.width) + "x" +
-                 std::to_string(f.height));
-          if (phase != 1)
-            return;
-          std::lock_guard<std::mutex> lock(s->m);
-          if (!f.has_stamp)
-          {
-            ++s->without_stamp;
-            return;
-          }
-          const double lat = (static_cast<double>(f.decoded_ns) - static_cast<double>(f.stamp_ns)) * 1e-6;
-          s->samples.push_back({monoNow() - t0, lat, f.access_unit_bytes});
-        },
-        [k](ReceiverState st, const std::string& why)
-        {
-          if (st == ReceiverState::kReconnecting)
-            std::fprintf(stderr, "receive %zu: reconnecting: %s\n", k, why.c_str());
-        });
-    s->receiver->start();
-  }
-  waitSignals(
-      signals, deadline,
-      [&]
-      {
-        if (phase == 0)
-        {
-          t0 = monoNow();
-          phase = 1;
-          return true;
-        }
-        phase = 2;
-        const double span = monoNow() - t0;
-        for (std::size_t k = 0; k < streams.size(); ++k)
-        {
-          Stream& s = *streams[k];
-          std::lock_guard<std::mutex> lock(s.m);
-          std::vector<double> lat;
-          std::size_t bytes = 0;
-          for (const auto& x : s.samples)
-          {
-            lat.push_back(x.latency);
-            bytes += x.bytes;
-          }
-          double mean = 0.0;
-          for (double v : lat)
-            mean += v / static_cast<double>(lat.size());
-          const ReceiverStats rs = s.receiver->stats();
-          std::ostringstream o;
-          o << "result stream=" << k << " frames=" << lat.size() << " seconds=" << fmt("%.3f", span)
-            << " fps=" << fmt("%.2f", static_cast<double>(lat.size()) / span)
-            << " p50_ms=" << fmt("%.2f", percentile(lat, 0.5)) << " p99_ms=" << fmt("%.2f", percentile(lat, 0.99))
-            << " max_ms=" << fmt("%.2f", lat.empty() ? NAN : *std::max_element(lat.begin(), lat.end()))
-            << " mean_ms=" << fmt("%.2f", mean) << " kbps=" << fmt("%.1f", 8e-3 * static_cast<double>(bytes) / span)
-            << " without_stamp=" << s.without_stamp << " gaps=" << rs.sequence_gaps << " reconnects=" << rs.reconnects;
-          emit(o.str());
-          if (k == 0 && !plot.empty())
-            plotLatency(s.samples, plot_title, plot);
-          if (k == 0 && !csv.empty())
-          {
-            std::ofstream out(csv);
-            out << "t_s,latency_ms,access_unit_bytes\n";
-            for (const auto& x : s.samples)
-              out << fmt("%.6f", x.t) << "," << fmt("%.3f", x.latency) << "," << x.bytes << "\n";
-          }
-        }
-        emit("done");
-        return false;
-      });
+    streams.push_back(startStream(k, urls[k], phase, t0));
+  waitSignals(signals, deadline,
+              [&]
+              {
+                if (phase == 0)
+                {
+                  t0 = monoNow();
+                  phase = 1;
+                  return true;
+                }
+                phase = 2;
+                const double span = monoNow() - t0;
+                for (std::size_t k = 0; k < streams.size(); ++k)
+                  reportStream(k, *streams[k], span, plot, plot_title, csv);
+                emit("done");
+                return false;
+              });
   for (auto& s : streams)
     s->receiver->stop();
   streams.clear();

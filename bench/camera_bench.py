@@ -460,62 +460,72 @@ def print_vivid(results):
             z["own process"]["busy"] / o["own process"]["busy"]))
 
 
-def main():
-    rospy.init_node("camera_bench", anonymous=True, disable_signals=True)
-    rospy.Subscriber("/diagnostics", DiagnosticArray, on_diag)
-    log = open(os.path.join(os.environ.get("SERVOSILA_GUEST_OUT", "/tmp"), "camera_bench.log"), "w")
-    vivid = []
-    if os.path.exists(VIVID[1]) and os.environ.get("SERVOSILA_BENCH_VIVID", "1") != "0":
-        for impl, io in (("ours", "userptr"), ("ours", "mmap"), ("node", "userptr"), ("opencv_raw", ""), ("sleep", ""),
-                         ("roscpp_idle", ""), ("roscpp", "")):
-            print("bench: vivid, %s %s ..." % (impl, io), flush=True)
-            vivid.append(run_vivid_case(impl, io, log))
-    vivid4 = []
-    if os.environ.get("SERVOSILA_BENCH_VIVID", "1") != "0" and os.path.exists(VIVID[1]):
-        # Four vivid devices instead of one (run_in_guest reloads its own for the tests).
-        subprocess.run(["modprobe", "-r", "vivid"], check=False)
-        r = subprocess.run(["modprobe", "vivid", "n_devs=4", "node_types=0x1,0x1,0x1,0x1", "vid_cap_nr=4,6,7,8"],
-                           check=False)
-        if r.returncode == 0:
-            time.sleep(1.0)
-            cameras = vivid4_cameras()
-            for io in ("userptr", "mmap"):
-                print("bench: 4 vivid cameras, %s ..." % io, flush=True)
-                vivid4.append(run_vivid4_case(io, cameras, log))
-        else:
-            print("bench: cannot load four vivid devices: the four-camera zero-copy case is left out", flush=True)
-    results = []
-    # 1: one camera in a format both take (OpenCV's V4L2 backend did not open GRBG).
-    one = [("front_zoom", "/dev/video0", "YUYV", 640, 480, 30)]
+def run_vivid_all(log):
+    """The vivid cases: one camera (every driver and floor), then four cameras."""
+    vivid, vivid4 = [], []
+    if not os.path.exists(VIVID[1]) or os.environ.get("SERVOSILA_BENCH_VIVID", "1") == "0":
+        return vivid, vivid4
+    for impl, io in (("ours", "userptr"), ("ours", "mmap"), ("node", "userptr"), ("opencv_raw", ""), ("sleep", ""),
+                     ("roscpp_idle", ""), ("roscpp", "")):
+        print("bench: vivid, %s %s ..." % (impl, io), flush=True)
+        vivid.append(run_vivid_case(impl, io, log))
+    # Four vivid devices instead of one (run_in_guest reloads its own for the tests).
+    subprocess.run(["modprobe", "-r", "vivid"], check=False)
+    r = subprocess.run(["modprobe", "vivid", "n_devs=4", "node_types=0x1,0x1,0x1,0x1", "vid_cap_nr=4,6,7,8"],
+                       check=False)
+    if r.returncode != 0:
+        print("bench: cannot load four vivid devices: the four-camera zero-copy case is left out", flush=True)
+        return vivid, vivid4
+    time.sleep(1.0)
+    cameras = vivid4_cameras()
+    for io in ("userptr", "mmap"):
+        print("bench: 4 vivid cameras, %s ..." % io, flush=True)
+        vivid4.append(run_vivid4_case(io, cameras, log))
+    return vivid, vivid4
+
+
+def with_producers(cameras, log, cases):
+    """Runs cases() while v4l2_test_producer feeds each camera's loopback device."""
     producers = [spawn([os.path.join(BIN, "v4l2_test_producer"), "--device", dev, "--format", fmt, "--width", str(w),
-                        "--height", str(h), "--fps", str(fps)], log) for _, dev, fmt, w, h, fps in one]
+                        "--height", str(h), "--fps", str(fps)], log) for _, dev, fmt, w, h, fps in cameras]
     time.sleep(2.0)
     try:
+        return cases()
+    finally:
+        stop(producers)
+        time.sleep(2.0)
+
+
+def run_loopback_all(log):
+    """v4l2loopback: one camera in a format both drivers take (OpenCV's V4L2 backend did
+    not open GRBG), then the four cameras at their configured formats."""
+    if os.environ.get("SERVOSILA_BENCH_LOOPBACK", "1") == "0":
+        return []
+    one = [("front_zoom", "/dev/video0", "YUYV", 640, 480, 30)]
+
+    def single():
+        out = []
         for impl in ("ours", "opencv_raw", "opencv_bgr"):
             print("bench: 1 camera, %s ..." % impl, flush=True)
-            results.append(run_case("1 camera, YUYV 640x480@30", impl, one, log))
-    finally:
-        stop(producers)
-    time.sleep(2.0)
-    # 2: the four cameras at their configured formats.
-    producers = [spawn([os.path.join(BIN, "v4l2_test_producer"), "--device", dev, "--format", fmt, "--width", str(w),
-                        "--height", str(h), "--fps", str(fps)], log) for _, dev, fmt, w, h, fps in CAMERAS]
-    time.sleep(2.0)
-    try:
+            out.append(run_case("1 camera, YUYV 640x480@30", impl, one, log))
+        return out
+
+    def four():
         print("bench: 4 cameras, ours ...", flush=True)
-        results.append(run_case("4 cameras, configured", "ours", CAMERAS, log, in_manager=True))
+        out = [run_case("4 cameras, configured", "ours", CAMERAS, log, in_manager=True)]
         print("bench: 4 cameras, opencv_bgr ...", flush=True)
-        results.append(run_case("4 cameras, configured", "opencv_bgr", CAMERAS, log))
-    finally:
-        stop(producers)
-    names = {"ours": "servosila_engineer", "opencv_raw": "OpenCV baseline, raw",
-             "opencv_bgr": "OpenCV baseline, bgr8"}
-    if vivid:
-        print_vivid(vivid)
-    if vivid4:
-        print_vivid4(vivid4)
-    if vivid or vivid4:
-        print_where(vivid, vivid4)
+        out.append(run_case("4 cameras, configured", "opencv_bgr", CAMERAS, log))
+        return out
+
+    return with_producers(one, log, single) + with_producers(CAMERAS, log, four)
+
+
+LOOPBACK_NAMES = {"ours": "servosila_engineer", "opencv_raw": "OpenCV baseline, raw",
+                  "opencv_bgr": "OpenCV baseline, bgr8"}
+
+
+def print_loopback(results):
+    names = LOOPBACK_NAMES
     print()
     print("v4l2loopback (no USERPTR: our driver copies once), fed by v4l2_test_producer:")
     print()
@@ -542,10 +552,25 @@ def main():
         print("ratio ours / %s, %s: CPU with 0 subscribers %s, with 1 subscriber %s" % (
             names[impl], label, "%.3f" % (o["idle"] / b["idle"]) if b["idle"] > 0 else "n/a",
             "%.2f" % (o["busy"] / b["busy"]) if b["busy"] > 0 else "n/a"))
+
+
+def main():
+    rospy.init_node("camera_bench", anonymous=True, disable_signals=True)
+    rospy.Subscriber("/diagnostics", DiagnosticArray, on_diag)
+    log = open(os.path.join(os.environ.get("SERVOSILA_GUEST_OUT", "/tmp"), "camera_bench.log"), "w")
+    vivid, vivid4 = run_vivid_all(log)
+    results = run_loopback_all(log)
+    if vivid:
+        print_vivid(vivid)
+    if vivid4:
+        print_vivid4(vivid4)
+    if vivid or vivid4:
+        print_where(vivid, vivid4)
+    if results:
+        print_loopback(results)
     print("CPU: %% of one core (user + system) of the driver's processes over %.0f s windows." % SECONDS)
     print("latency: header stamp to receipt by a subscriber process; ours stamps at capture,")
     print("the baseline at publish, so its figure leaves out the time a frame waits in it.")
-
 
 if __name__ == "__main__":
     sys.exit(main())

@@ -187,6 +187,104 @@ def stalled_seconds(stalls, a, b):
     return total
 
 
+def video_fps_check(name, a, b, frames, settings, stalls, lim, limit_name, report, figures):
+    """Decoded fps, frame numbers and capture-to-received latency of each stream
+    within [a, b) of phase name."""
+    lines, ok = [], True
+    ran = (b - a) - (stalled_seconds(stalls, a, b) if lim['exclude_stalls'] else 0.0)
+    for i, cam in enumerate(CAMERAS):
+        fs = [f for f in frames if int(f[0]) == i and a <= f[2] < b]
+        fps_all = len(fs) / (b - a)
+        fps = len(fs) / max(ran, 1e-3)
+        numbers = [int(f[3]) for f in fs if f[3] >= 0]
+        backwards = sum(1 for x, y in zip(numbers, numbers[1:]) if y < x)
+        # the same number twice: the camera delivered one frame twice (v4l2loopback's
+        # reader can see a slot again); a figure, not a failure of the link
+        repeated = sum(1 for x, y in zip(numbers, numbers[1:]) if y == x)
+        lat = [(f[2] - f[1]) * 1000.0 for f in fs]
+        want = lim['video_fps_fraction'] * settings[i][0]
+        # Under the guest's limits also a floor over the whole phase, stalls and all,
+        # so that a stream losing a quarter of its frames still fails.
+        floor = lim['video_fps_floor_fraction'] * settings[i][0]
+        good = fps >= want and fps_all >= floor and backwards == 0 and len(numbers) >= 0.5 * len(fs) > 0
+        ok = ok and good
+        over = ' (%.1f over the whole phase, >= %.1f)' % (fps_all, floor) if ran < (b - a) - 1e-9 else ''
+        lines.append('%s %.1f fps (>= %.1f)%s, %d of %d numbers read, %d backwards, %d repeated, latency p50 %.0f '
+                     'p99 %.0f ms' % (cam, fps, want, over, len(numbers), len(fs), backwards, repeated,
+                                      percentile(lat, 50), percentile(lat, 99)))
+    if ran < (b - a) - 1e-9:
+        lines.append('fps over the %.1f s of %.1f s the guest ran (stalls left out)' % (ran, b - a))
+    report.add('video_%s' % name, ok, '%s: ' % name + '; '.join(lines),
+               'limits (%s): >= %.0f %% of max_fps, frame numbers increasing, at least half readable' % (
+                   limit_name, 100 * lim['video_fps_fraction']))
+    figures.append('video %s: ' % name + ', '.join(l.split(',')[0] for l in lines))
+
+
+def bitrate_check(name, a, b, net, lim, report, figures):
+    """Bitrate into the operator's side within [a, b]: what the streams (and RTSP, RTCP,
+    ROS) use of the link."""
+    ns = [r for r in net if a <= r[0] <= b]
+    if len(ns) >= 2:
+        bps = 8.0 * (ns[-1][1] - ns[0][1]) / (ns[-1][0] - ns[0][0])
+        cap = lim['video_bitrate_fraction'] * LINK_RATE[name]
+        report.add('bitrate_%s' % name, bps <= cap,
+                   '%s: %.2f Mbit/s received by the operator (%.0f %% of the link\'s %.0f Mbit/s)' % (
+                       name, bps / 1e6, 100 * bps / LINK_RATE[name], LINK_RATE[name] / 1e6),
+                   'limit: <= %.0f %% of the link rate' % (100 * lim['video_bitrate_fraction']))
+        figures.append('%s %.2f Mbit/s' % (name, bps / 1e6))
+    else:
+        report.add('bitrate_%s' % name, False, 'no byte counts of the operator\'s interface in %s' % name)
+
+
+def video_resume_check(ob, frames, lim, report, figures):
+    """Each stream's first frame captured after the link came back at ob."""
+    lines, ok = [], True
+    for i, cam in enumerate(CAMERAS):
+        first = next((f for f in frames if int(f[0]) == i and f[2] >= ob and f[1] >= ob - 0.2), None)
+        dt = first[2] - ob if first else float('nan')
+        ok = ok and first is not None and dt <= lim['video_resume_s']
+        lines.append('%s %.2f s' % (cam, dt))
+    report.add('video_resume', ok, 'first frame captured after the link came back: ' + ', '.join(lines),
+               'limit: <= %.1f s' % lim['video_resume_s'])
+    figures.append('video resume ' + ', '.join(lines))
+
+
+def stream_summary(path):
+    """The last summary line of a stream_client's log: frames, reconnects, profile, lost,
+    asked for again, back in time; None without one."""
+    summary = None
+    if os.path.exists(path):
+        with open(path, errors='replace') as f:
+            for line in f:
+                m = re.search(r'summary: (\d+) frames, (\d+) reconnects, (RTP/AVPF?), RTP packets lost (\d+), '
+                              r'retransmissions asked for (\d+), in time (\d+)', line)
+                if m:
+                    summary = m.groups()
+    return summary
+
+
+def retransmission_check(d, lim, report, figures):
+    """Retransmission: each stream_client's summary line at its end (the whole run)."""
+    lines, ok, total_in_time = [], True, 0
+    for cam in CAMERAS:
+        path = os.path.join(d, 'stream_client_%s.log' % cam.replace('/', '_'))
+        summary = stream_summary(path)
+        if summary is None:
+            ok = False
+            lines.append('%s: no summary in %s' % (cam, os.path.basename(path)))
+            continue
+        frames_n, reconnects, profile, lost, asked, in_time = summary
+        total_in_time += int(in_time)
+        ok = ok and profile == 'RTP/AVPF' and int(asked) > 0 and (int(in_time) > 0 or not lim['rtx_each_stream'])
+        lines.append('%s %s, %s asked for again, %s back in time, %s lost for good' % (cam, profile, asked, in_time,
+                                                                                      lost))
+    ok = ok and total_in_time > 0
+    report.add('video_retransmission', ok, 'RTP over the whole run: ' + '; '.join(lines),
+               'each stream negotiated RTP/AVPF and asked for lost packets again, and %s got packets back in time'
+               % ('each' if lim['rtx_each_stream'] else 'at least one'))
+    figures.append('retransmission ' + ', '.join(l.split(',')[1].strip() if ',' in l else l for l in lines))
+
+
 def video_checks(d, phases, lim, limit_name, report, figures, stalls=()):
     """Decoded fps and frame numbers per stream, capture-to-received latency, the
     operator's received bitrate, resume after the outage, and the raw-topic baseline."""
@@ -203,83 +301,11 @@ def video_checks(d, phases, lim, limit_name, report, figures, stalls=()):
             continue
         _, a, b = phases[name]
         a, b = a + 1.0, b - 0.5
-        lines, ok = [], True
-        ran = (b - a) - (stalled_seconds(stalls, a, b) if lim['exclude_stalls'] else 0.0)
-        for i, cam in enumerate(CAMERAS):
-            fs = [f for f in frames if int(f[0]) == i and a <= f[2] < b]
-            fps_all = len(fs) / (b - a)
-            fps = len(fs) / max(ran, 1e-3)
-            numbers = [int(f[3]) for f in fs if f[3] >= 0]
-            backwards = sum(1 for x, y in zip(numbers, numbers[1:]) if y < x)
-            # the same number twice: the camera delivered one frame twice (v4l2loopback's
-            # reader can see a slot again); a figure, not a failure of the link
-            repeated = sum(1 for x, y in zip(numbers, numbers[1:]) if y == x)
-            lat = [(f[2] - f[1]) * 1000.0 for f in fs]
-            want = lim['video_fps_fraction'] * settings[i][0]
-            # Under the guest's limits also a floor over the whole phase, stalls and all,
-            # so that a stream losing a quarter of its frames still fails.
-            floor = lim['video_fps_floor_fraction'] * settings[i][0]
-            good = fps >= want and fps_all >= floor and backwards == 0 and len(numbers) >= 0.5 * len(fs) > 0
-            ok = ok and good
-            over = ' (%.1f over the whole phase, >= %.1f)' % (fps_all, floor) if ran < (b - a) - 1e-9 else ''
-            lines.append('%s %.1f fps (>= %.1f)%s, %d of %d numbers read, %d backwards, %d repeated, latency p50 %.0f '
-                         'p99 %.0f ms' % (cam, fps, want, over, len(numbers), len(fs), backwards, repeated,
-                                          percentile(lat, 50), percentile(lat, 99)))
-        if ran < (b - a) - 1e-9:
-            lines.append('fps over the %.1f s of %.1f s the guest ran (stalls left out)' % (ran, b - a))
-        report.add('video_%s' % name, ok, '%s: ' % name + '; '.join(lines),
-                   'limits (%s): >= %.0f %% of max_fps, frame numbers increasing, at least half readable' % (
-                       limit_name, 100 * lim['video_fps_fraction']))
-        figures.append('video %s: ' % name + ', '.join(l.split(',')[0] for l in lines))
-        # Bitrate into the operator's side: what the streams (and RTSP, RTCP, ROS) use of the link.
-        ns = [r for r in net if a <= r[0] <= b]
-        if len(ns) >= 2:
-            bps = 8.0 * (ns[-1][1] - ns[0][1]) / (ns[-1][0] - ns[0][0])
-            cap = lim['video_bitrate_fraction'] * LINK_RATE[name]
-            report.add('bitrate_%s' % name, bps <= cap,
-                       '%s: %.2f Mbit/s received by the operator (%.0f %% of the link\'s %.0f Mbit/s)' % (
-                           name, bps / 1e6, 100 * bps / LINK_RATE[name], LINK_RATE[name] / 1e6),
-                       'limit: <= %.0f %% of the link rate' % (100 * lim['video_bitrate_fraction']))
-            figures.append('%s %.2f Mbit/s' % (name, bps / 1e6))
-        else:
-            report.add('bitrate_%s' % name, False, 'no byte counts of the operator\'s interface in %s' % name)
+        video_fps_check(name, a, b, frames, settings, stalls, lim, limit_name, report, figures)
+        bitrate_check(name, a, b, net, lim, report, figures)
     if 'good_after' in phases:
-        ob = phases['good_after'][1]
-        lines, ok = [], True
-        for i, cam in enumerate(CAMERAS):
-            first = next((f for f in frames if int(f[0]) == i and f[2] >= ob and f[1] >= ob - 0.2), None)
-            dt = first[2] - ob if first else float('nan')
-            ok = ok and first is not None and dt <= lim['video_resume_s']
-            lines.append('%s %.2f s' % (cam, dt))
-        report.add('video_resume', ok, 'first frame captured after the link came back: ' + ', '.join(lines),
-                   'limit: <= %.1f s' % lim['video_resume_s'])
-        figures.append('video resume ' + ', '.join(lines))
-    # Retransmission: each stream_client's summary line at its end (the whole run).
-    lines, ok, total_in_time = [], True, 0
-    for cam in CAMERAS:
-        path = os.path.join(d, 'stream_client_%s.log' % cam.replace('/', '_'))
-        summary = None
-        if os.path.exists(path):
-            with open(path, errors='replace') as f:
-                for line in f:
-                    m = re.search(r'summary: (\d+) frames, (\d+) reconnects, (RTP/AVPF?), RTP packets lost (\d+), '
-                                  r'retransmissions asked for (\d+), in time (\d+)', line)
-                    if m:
-                        summary = m.groups()
-        if summary is None:
-            ok = False
-            lines.append('%s: no summary in %s' % (cam, os.path.basename(path)))
-            continue
-        frames_n, reconnects, profile, lost, asked, in_time = summary
-        total_in_time += int(in_time)
-        ok = ok and profile == 'RTP/AVPF' and int(asked) > 0 and (int(in_time) > 0 or not lim['rtx_each_stream'])
-        lines.append('%s %s, %s asked for again, %s back in time, %s lost for good' % (cam, profile, asked, in_time,
-                                                                                      lost))
-    ok = ok and total_in_time > 0
-    report.add('video_retransmission', ok, 'RTP over the whole run: ' + '; '.join(lines),
-               'each stream negotiated RTP/AVPF and asked for lost packets again, and %s got packets back in time'
-               % ('each' if lim['rtx_each_stream'] else 'at least one'))
-    figures.append('retransmission ' + ', '.join(l.split(',')[1].strip() if ',' in l else l for l in lines))
+        video_resume_check(phases['good_after'][1], frames, lim, report, figures)
+    retransmission_check(d, lim, report, figures)
     if 'raw' in phases:
         _, a, b = phases['raw']
         raw = [r for r in read_csv(os.path.join(d, 'raw.csv')) if len(r) >= 3 and a + 1.0 <= r[0] < b]
@@ -333,23 +359,20 @@ def read_stalls(path):
     return out
 
 
-def main():
-    d, xml_path = sys.argv[1], sys.argv[2]
-    limit_name, lim = limits()
-    report = Report()
-    cmds = read_csv(os.path.join(d, 'cmd_vel.csv'))  # k, t, v
-    phases = read_phases(os.path.join(d, 'phases.txt'))
-    recs = records(os.path.join(d, 'mock.csv'))
-    delivered = deliveries(cmds, recs)
-    recs_tcp = records(os.path.join(d, 'mock_tcp.csv'))
-    delivered_tcp = deliveries(cmds, recs_tcp)
-    figures = []
-    t_of = {int(k): t for k, t, v in cmds}
-    stalls = read_stalls(os.path.join(d, 'stalls.txt'))
+def stall_figure(stalls, phases, lim, figures):
+    """The machine's stalls from the start of the first phase on, with their figure."""
     in_run = [(sa, sb) for sa, sb in stalls if phases and min(p[0] for p in phases.values()) <= sa]
     figures.append('machine stalls (a wake-up > 100 ms late): %d, longest %.0f ms%s' % (
         len(in_run), max([1000.0 * (sb - sa) for sa, sb in in_run] or [0.0]),
         ' (commands they overlapped are left out of the latency checks)' if lim['exclude_stalls'] else ''))
+    return in_run
+
+
+def latency_checks(cmds, phases, recs, recs_tcp, stalls, lim, limit_name, report, figures):
+    """cmd_vel -> control packet at the mock over UDPROS and over TCP, per phase."""
+    delivered = deliveries(cmds, recs)
+    delivered_tcp = deliveries(cmds, recs_tcp)
+    t_of = {int(k): t for k, t, v in cmds}
     for name in ('clear', 'good', 'poor'):
         if name not in phases:
             report.add('latency_%s' % name, False, 'phase %s did not run' % name)
@@ -378,40 +401,46 @@ def main():
         report.add('latency_%s' % name, ok, fig, 'limits (%s): p50 <= %g ms, p99 <= %g ms, >= 90 %% delivered' % (
             limit_name, lim['%s_p50_ms' % name], lim['%s_p99_ms' % name]))
         figures.append('%s p50 %.1f p99 %.1f ms (TCP p99 %.1f)' % (name, p50, p99, percentile(lat_tcp, 99)))
-    # The outage: the first zero-speed packet after it began, the last new command before
-    # that (the bridge's last cmd_vel: each new one is sent at once), and the first
-    # non-zero packet after it ended.
-    if 'outage' in phases and 'good_after' in phases:
-        # The outage began at the latest when its profile was applied, and the link was
-        # back when good_after's was (the switch itself takes some 0.1 s).
-        oa, ob = phases['outage'][1], phases['good_after'][1]
-        stop = next((r for r in recs if r[0] >= oa - 0.1 and r[1] == 0 and r[2] == 0), None)
-        if stop is None:
-            report.add('outage_stop', False, 'the robot never got zero speeds after the outage began')
-            report.add('outage_resume', False, 'no stop, no resume')
-            figures.append('outage: no stop')
-        else:
-            last_new = None
-            for i in range(1, len(recs)):
-                if recs[i][0] >= stop[0]:
-                    break
-                if recs[i][1] != recs[i - 1][1] and recs[i][1] != 0:
-                    last_new = recs[i][0]
-            after = stop[0] - last_new if last_new is not None else float('nan')
-            fig = ('outage: zero speeds %.3f s after the last cmd_vel delivered (%.3f s after the outage was applied; '
-                   'the link was out %.2f..%.2f s)' % (after, stop[0] - oa, ob - phases['outage'][0], ob - oa))
-            report.add('outage_stop', after <= lim['stop_after_last_s'] and stop[0] < ob, fig,
-                       'limit: <= cmd_timeout %.1f s + 0.3 s = %.1f s, during the outage' % (
-                           CMD_TIMEOUT, lim['stop_after_last_s']))
-            resume = next((r for r in recs if r[0] >= ob and r[1] != 0), None)
-            ra = resume[0] - ob if resume else float('nan')
-            report.add('outage_resume', resume is not None and ra <= lim['resume_after_outage_s'],
-                       'outage: commands reach the robot again %.3f s after the link came back' % ra,
-                       'limit: <= %.1f s' % lim['resume_after_outage_s'])
-            figures.append('outage stop %.3f s after last cmd_vel, resume %.3f s' % (after, ra))
-    else:
+
+
+def outage_checks(phases, recs, lim, report, figures):
+    """The outage: the first zero-speed packet after it began, the last new command before
+    that (the bridge's last cmd_vel: each new one is sent at once), and the first
+    non-zero packet after it ended."""
+    if 'outage' not in phases or 'good_after' not in phases:
         report.add('outage_stop', False, 'the outage did not run')
-    video_checks(d, phases, lim, limit_name, report, figures, in_run)
+        return
+    # The outage began at the latest when its profile was applied, and the link was
+    # back when good_after's was (the switch itself takes some 0.1 s).
+    oa, ob = phases['outage'][1], phases['good_after'][1]
+    stop = next((r for r in recs if r[0] >= oa - 0.1 and r[1] == 0 and r[2] == 0), None)
+    if stop is None:
+        report.add('outage_stop', False, 'the robot never got zero speeds after the outage began')
+        report.add('outage_resume', False, 'no stop, no resume')
+        figures.append('outage: no stop')
+        return
+    last_new = None
+    for i in range(1, len(recs)):
+        if recs[i][0] >= stop[0]:
+            break
+        if recs[i][1] != recs[i - 1][1] and recs[i][1] != 0:
+            last_new = recs[i][0]
+    after = stop[0] - last_new if last_new is not None else float('nan')
+    fig = ('outage: zero speeds %.3f s after the last cmd_vel delivered (%.3f s after the outage was applied; '
+           'the link was out %.2f..%.2f s)' % (after, stop[0] - oa, ob - phases['outage'][0], ob - oa))
+    report.add('outage_stop', after <= lim['stop_after_last_s'] and stop[0] < ob, fig,
+               'limit: <= cmd_timeout %.1f s + 0.3 s = %.1f s, during the outage' % (
+                   CMD_TIMEOUT, lim['stop_after_last_s']))
+    resume = next((r for r in recs if r[0] >= ob and r[1] != 0), None)
+    ra = resume[0] - ob if resume else float('nan')
+    report.add('outage_resume', resume is not None and ra <= lim['resume_after_outage_s'],
+               'outage: commands reach the robot again %.3f s after the link came back' % ra,
+               'limit: <= %.1f s' % lim['resume_after_outage_s'])
+    figures.append('outage stop %.3f s after last cmd_vel, resume %.3f s' % (after, ra))
+
+
+def process_checks(d, report, figures):
+    """Which processes were alive after the outage (alive.txt), and how they ended (exit.txt)."""
     alive = []
     if os.path.exists(os.path.join(d, 'alive.txt')):
         with open(os.path.join(d, 'alive.txt')) as f:
@@ -425,8 +454,10 @@ def main():
     if os.path.exists(os.path.join(d, 'exit.txt')):  # how they ended at SIGINT (a figure, not a check)
         with open(os.path.join(d, 'exit.txt')) as f:
             figures.append('exit codes at SIGINT: ' + ', '.join(' '.join(line.split()[::2]) for line in f))
-    cpu_lines = cpu_figures(d, figures)
-    report.write(xml_path, 'link_test')
+
+
+def print_report(limit_name, report, figures, cpu_lines):
+    """The line of figures, one line per check and the CPU figures; the exit status."""
     failed = [c[0] for c in report.cases if not c[1]]
     print('link test (%s limits): %s; %s' % (limit_name, '; '.join(figures),
                                              'all %d checks passed' % len(report.cases) if not failed else
@@ -436,6 +467,26 @@ def main():
     for line in cpu_lines:
         print('  ' + line)
     return 1 if failed else 0
+
+
+def main():
+    d, xml_path = sys.argv[1], sys.argv[2]
+    limit_name, lim = limits()
+    report = Report()
+    cmds = read_csv(os.path.join(d, 'cmd_vel.csv'))  # k, t, v
+    phases = read_phases(os.path.join(d, 'phases.txt'))
+    recs = records(os.path.join(d, 'mock.csv'))
+    recs_tcp = records(os.path.join(d, 'mock_tcp.csv'))
+    figures = []
+    stalls = read_stalls(os.path.join(d, 'stalls.txt'))
+    in_run = stall_figure(stalls, phases, lim, figures)
+    latency_checks(cmds, phases, recs, recs_tcp, stalls, lim, limit_name, report, figures)
+    outage_checks(phases, recs, lim, report, figures)
+    video_checks(d, phases, lim, limit_name, report, figures, in_run)
+    process_checks(d, report, figures)
+    cpu_lines = cpu_figures(d, figures)
+    report.write(xml_path, 'link_test')
+    return print_report(limit_name, report, figures, cpu_lines)
 
 
 if __name__ == '__main__':

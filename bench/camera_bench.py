@@ -16,6 +16,7 @@ it there), one run, side by side:
 CPU is % of one core (user + system time from /proc) of the driver's process.
 """
 
+import json
 import os
 import subprocess
 import sys
@@ -117,6 +118,12 @@ def measure(pid, seconds):
     user, system = 100.0 * (b[0] - a[0]) / dt, 100.0 * (b[1] - a[1]) / dt
     return {"cpu": user + system, "user": user, "system": system, "wakeups": delta(a[2], b[2]) / dt,
             "capture": 100.0 * delta(a[3], b[3]) / dt}
+
+
+def missing_of(x):
+    """ "M of N" frames, or n/a where either count is unknown (NaN)."""
+    m, f = x["missing"], x["frames"]
+    return "n/a" if m != m or f != f else "%d of %d" % (m, m + f)
 
 
 def wait_for(cond, seconds):
@@ -389,9 +396,9 @@ def print_vivid4(results):
     for r in results:
         for i, x in enumerate(r["rows"]):
             head = "| %s | %.2f %% | %.1f %% " % (x["io"], r["idle"], r["busy"]) if i == 0 else "| | | "
-            print(head + "| %s | %s | %d | %.1f | %.1f / %.1f | %d of %d |" % (
-                x["camera"], x["format"], x["copied"], x["rate"], x["p50"], x["p99"], x["missing"],
-                x["missing"] + x["frames"]))
+            copied = "n/a" if x["copied"] != x["copied"] else "%d" % x["copied"]
+            print(head + "| %s | %s | %s | %.1f | %.1f / %.1f | %s |" % (
+                x["camera"], x["format"], copied, x["rate"], x["p50"], x["p99"], missing_of(x)))
     if len(results) == 2 and results[1]["busy"] > 0:
         print("ratio zero-copy / mmap + copy, four cameras, subscriber in the manager: CPU %.2f" % (
             results[0]["busy"] / results[1]["busy"]))
@@ -443,7 +450,7 @@ def print_vivid(results):
         if not rows:
             print(head + "| - | - | - | - | - | - |")
         for i, (where, x) in enumerate(rows):
-            miss = "n/a" if x["missing"] != x["missing"] else "%d of %d" % (x["missing"], x["missing"] + x["frames"])
+            miss = missing_of(x)
             copied = "n/a" if x["copied"] != x["copied"] else "%d" % x["copied"]
             print((head if i == 0 else "| | ") + "| %s | %.1f %% | %s | %.1f | %.1f / %.1f | %s |" % (
                 where, x["busy"], copied, x["rate"], x["p50"], x["p99"], miss))
@@ -539,7 +546,7 @@ def print_loopback(results):
             if not x["opened"]:
                 print(head + "| %s | did not open | | | |" % x["camera"])
                 continue
-            miss = "n/a" if x["missing"] != x["missing"] else "%d of %d" % (x["missing"], x["missing"] + x["frames"])
+            miss = missing_of(x)
             rep = "n/a" if x["repeated"] != x["repeated"] else "%d" % x["repeated"]
             print(head + "| %s | %.1f | %.1f / %.1f | %s | %s |" % (x["camera"], x["rate"], x["p50"], x["p99"], miss,
                                                                     rep))
@@ -560,6 +567,9 @@ def main():
     log = open(os.path.join(os.environ.get("SERVOSILA_GUEST_OUT", "/tmp"), "camera_bench.log"), "w")
     vivid, vivid4 = run_vivid_all(log)
     results = run_loopback_all(log)
+    # The raw figures first, so that a report that cannot be printed loses nothing.
+    with open(os.path.join(os.environ.get("SERVOSILA_GUEST_OUT", "/tmp"), "camera_bench.json"), "w") as f:
+        json.dump({"vivid": vivid, "vivid4": vivid4, "loopback": results}, f, indent=1)
     if vivid:
         print_vivid(vivid)
     if vivid4:

@@ -105,6 +105,12 @@ protected:
     spinner_->start();
     diag_sub_ = nh_.subscribe("/diagnostics", 50, &EncodingsTest::onDiag, this);
   }
+  // No callback may run once the members it uses are being destroyed.
+  void TearDown() override
+  {
+    spinner_->stop();
+    diag_sub_.shutdown();
+  }
 
   sensor_msgs::ImageConstPtr waitImage(const std::string& topic, double timeout = 20.0)
   {

@@ -165,6 +165,16 @@ protected:
         seconds);
   }
 
+  // The subscriptions end before the members their callbacks use are destroyed
+  // (the spinner is main's and keeps running between tests).
+  void TearDown() override
+  {
+    pose_sub_.shutdown();
+    truth_sub_.shutdown();
+    desc_sub_.shutdown();
+    diag_sub_.shutdown();
+  }
+
   void clear()
   {
     std::lock_guard<std::mutex> l(mutex_);

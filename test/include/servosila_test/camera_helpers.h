@@ -59,9 +59,11 @@ private:
       diag_[s.name] = d;
     }
   }
-  ros::Subscriber sub_;
+  // Declared last, so destroyed first: its callback (on a spinner thread) can run
+  // until the subscription is gone, and must not find mutex_ and diag_ destroyed.
   std::mutex mutex_;
   std::map<std::string, Diag> diag_;
+  ros::Subscriber sub_;
 };
 
 /// v4l2_test_producer writing test frames into a v4l2loopback device.

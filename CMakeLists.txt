@@ -74,6 +74,8 @@ add_library(servosila_engineer_core
   src/protocol/packets.cpp
   src/protocol/si_conversion.cpp
   src/teleop/arm_controller.cpp
+  src/teleop/command_mux.cpp
+  src/teleop/safety.cpp
   src/teleop/drive_controller.cpp
   src/teleop/evdev_gamepad.cpp
   src/teleop/gamepad.cpp
@@ -151,6 +153,7 @@ add_library(servosila_engineer_ros
   src/ros/stamp_board.cpp
   src/ros/stream_client.cpp
   src/ros/teleop_bridge.cpp
+  src/ros/teleop_bridge_params.cpp
   src/ros/video_streamer.cpp
 )
 target_compile_options(servosila_engineer_ros PRIVATE ${SERVOSILA_WARNINGS})
@@ -344,6 +347,9 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(arm_controller_test test/unit/arm_controller_test.cpp)
   target_link_libraries(arm_controller_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
+  catkin_add_gtest(safety_test test/unit/safety_test.cpp)
+  target_link_libraries(safety_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
+
   catkin_add_gtest(gamepad_test test/unit/gamepad_test.cpp)
   target_link_libraries(gamepad_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
@@ -409,7 +415,7 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(gamepad_feed_test servosila_engineer_gui Qt5::Test ${GTEST_LIBRARIES})
   add_dependencies(tests gamepad_feed_test)
 
-  foreach(t evdev_gamepad_test gamepad_feed_test gamepad_rostest stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t evdev_gamepad_test gamepad_feed_test gamepad_rostest stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test safety_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()
@@ -426,6 +432,16 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/integration/teleop_bridge_nodelet.test DEPENDENCIES teleop_bridge_rostest)
   add_rostest(test/integration/teleop_bridge_shutdown_node.test DEPENDENCIES teleop_bridge_rostest)
   add_rostest(test/integration/teleop_bridge_shutdown_nodelet.test DEPENDENCIES teleop_bridge_rostest)
+
+  # The hazard table (docs/safety.md): the bridge's stop rules on mock_robot's motors.
+  add_rostest_gtest(safety_rostest test/integration/safety_node.test test/integration/safety_rostest.cpp)
+  target_compile_options(safety_rostest PRIVATE ${SERVOSILA_WARNINGS})
+  target_compile_definitions(safety_rostest PRIVATE SERVOSILA_BRIDGE_EXE="$<TARGET_FILE:teleop_bridge_node>"
+    SERVOSILA_MOCK_EXE="$<TARGET_FILE:mock_robot>")
+  add_dependencies(safety_rostest teleop_bridge_node mock_robot servosila_engineer_nodelets
+    ${PROJECT_NAME}_generate_messages_cpp)
+  target_link_libraries(safety_rostest ${catkin_LIBRARIES})
+  add_rostest(test/integration/safety_nodelet.test DEPENDENCIES safety_rostest)
 
   # The grasp pipeline (launch/grasp_sim.launch) as nodes and as nodelets.
   add_rostest_gtest(grasp_sim_rostest test/integration/grasp_sim_node.test test/integration/grasp_sim_test.cpp)

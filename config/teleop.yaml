@@ -4,7 +4,7 @@ robot_port: 10000
 local_port: 10001
 rate: 5.0                    # Hz, the stock clients' 200 ms period
 cmd_timeout: 0.5             # s without cmd_vel -> zero speeds
-link_timeout: 2.5            # s without telemetry -> link down (diagnostics error)
+link_timeout: 2.5            # s without telemetry -> link down: tracks and joints stop (stop_on_link_down)
 linear_scale: 72021.73913    # API units per m/s (paper, Tables 4-5)
 angular_scale: 24000.0       # API units per rad/s (paper, Tables 6-7)
 min_linear: 0.2              # m/s floor for non-zero commands (paper); 0 disables
@@ -35,3 +35,20 @@ joints:
   elbow:    {count_min: 23500, count_max: 63000, deg_at_min: -216.9, deg_at_max: 0.0,   units_per_rad_s: 57000, invert: true,  margin_deg: 3.0}
   neck:     {count_min: 7900,  count_max: 42000, deg_at_min: 188.8,  deg_at_max: 0.0,   units_per_rad_s: 57000, invert: false, margin_deg: 3.0}
   flippers: {count_min: 1070,  count_max: 64300, deg_at_min: 230.0,  deg_at_max: -93.0, units_per_rad_s: 0.01,  invert: true,  margin_deg: 3.0}
+# Safety (docs/safety.md). Only the ~release service releases the e-stop; a false on
+# e_stop never does. The engaged state survives a restart of the bridge (~e_stop_latched).
+e_stop_heartbeat_timeout: 0.0  # s; > 0: a station must publish false on e_stop every half of it, or the e-stop engages
+stop_on_link_down: true        # no telemetry for link_timeout (or none yet): nothing moves until a new command
+# joint_position_timeout: 2.5  # s: a joint whose position reading is older does not move (default: link_timeout)
+flipper_speed: 0.535           # rad/s the flippers really move at (mock_robot's; their limit look-ahead uses it)
+# Command sources, in twist_mux's format (a twist_mux config works unchanged): the
+# highest priority that has published within its timeout owns the robot; the others
+# are dropped and counted, never mixed. joint_topic / gripper_topic: that source's
+# joint_velocity_cmd and gripper_cmd. The owner is on the latched active_source.
+topics:
+  - {name: gamepad,  topic: joy_vel, joint_topic: joy_joint_velocity_cmd, gripper_topic: joy_gripper_cmd, timeout: 0.5, priority: 100}
+  - {name: gui,      topic: gui_vel, joint_topic: gui_joint_velocity_cmd, gripper_topic: gui_gripper_cmd, timeout: 0.5, priority: 90}
+  - {name: autonomy, topic: cmd_vel, joint_topic: joint_velocity_cmd,     gripper_topic: gripper_cmd,     timeout: 0.5, priority: 10}
+# Locks (std_msgs/Bool, true locks): each silences the sources of its priority and
+# below, e.g. {name: pause, topic: pause_navigation, timeout: 0.0, priority: 10}.
+locks: []

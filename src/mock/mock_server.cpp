@@ -51,6 +51,8 @@ bool setOption(const std::string& a, const char* v, ServerOptions* o, bool* widt
     o->address = v;
   else if (a == "--record")
     o->record_path = v;
+  else if (a == "--record-motors")
+    o->motors_path = v;
   else if (a == "--port")
   {
     if (!parseInteger(a, v, 1, 65535, &x, error))
@@ -100,7 +102,10 @@ const char* usage()
          "  --duration S              exit after S s (default 0 = run until SIGINT/SIGTERM)\n"
          "  --log                     print every decoded control packet\n"
          "  --record FILE             write every decoded control packet to FILE as CSV\n"
-         "                            (wall-clock receive time, frame type, axis0..15, button0..15, double)\n";
+         "                            (wall-clock receive time, frame type, axis0..15, button0..15, double)\n"
+         "  --record-motors FILE      write what the motors do to FILE as CSV every 20 ms (wall-clock time,\n"
+         "                            then speed and position of device ids 1..10; speeds as in the telemetry)\n"
+         "Signals: SIGUSR1 mutes the telemetry (a lost downlink), SIGUSR2 resumes it.\n";
 }
 
 ParseResult parseOptions(int argc, const char* const* argv, ServerOptions* o, std::string* error)
@@ -144,6 +149,8 @@ MockServer::~MockServer()
 {
   if (record_ != nullptr)
     std::fclose(record_);
+  if (motors_ != nullptr)
+    std::fclose(motors_);
 }
 
 std::string MockServer::open()
@@ -160,21 +167,53 @@ std::string MockServer::open()
     if (record_ == nullptr)
       return "--record " + options_.record_path + ": " + std::strerror(errno);
   }
+  if (!options_.motors_path.empty())
+  {
+    motors_ = std::fopen(options_.motors_path.c_str(), "w");
+    if (motors_ == nullptr)
+      return "--record-motors " + options_.motors_path + ": " + std::strerror(errno);
+  }
   return "";
 }
 
 void MockServer::run(const volatile std::sig_atomic_t* stop, std::FILE* out, std::FILE* err)
 {
-  serve([stop] { return *stop != 0; }, out, err);
+  serve([stop] { return *stop != 0; }, [] { return false; }, out, err);
+}
+
+void MockServer::run(const volatile std::sig_atomic_t* stop, const volatile std::sig_atomic_t* mute, std::FILE* out,
+                     std::FILE* err)
+{
+  serve([stop] { return *stop != 0; }, [mute] { return *mute != 0; }, out, err);
+}
+
+void MockServer::recordMotors(double wall)
+{
+  const protocol::TelemetryPacket t = robot_.telemetry();
+  std::fprintf(motors_, "%.6f", wall);
+  for (std::uint8_t id = 1; id <= 10; ++id)
+  {
+    int speed = 0;
+    std::uint32_t position = 0;
+    for (std::size_t i = 0; i < t.motor_count; ++i)
+      if (t.motors[i].device_id == id)
+      {
+        speed = t.motors[i].speed;
+        position = t.motors[i].position;
+      }
+    std::fprintf(motors_, ",%d,%u", speed, position);
+  }
+  std::fprintf(motors_, "\n");
+  std::fflush(motors_);
 }
 
 void MockServer::run(const std::atomic<bool>& stop, std::FILE* out, std::FILE* err)
 {
-  serve([&stop] { return stop.load(); }, out, err);
+  serve([&stop] { return stop.load(); }, [] { return false; }, out, err);
 }
 
-template <typename Stop>
-void MockServer::serve(const Stop& stopped, std::FILE* out, std::FILE* err)
+template <typename Stop, typename Mute>
+void MockServer::serve(const Stop& stopped, const Mute& muted, std::FILE* out, std::FILE* err)
 {
   const double period = options_.telemetry_period;
   std::fprintf(out, "mock_robot: listening on %s, telemetry every %.3f s, watchdog %.3f s\n",
@@ -186,6 +225,8 @@ void MockServer::serve(const Stop& stopped, std::FILE* out, std::FILE* err)
   std::uint8_t buffer[2048];
   std::string error;
   robot_.step(start);
+  double next_motors = start;
+  bool was_muted = false;
   while (!stopped())
   {
     double now = monotonicSeconds();
@@ -201,8 +242,13 @@ void MockServer::serve(const Stop& stopped, std::FILE* out, std::FILE* err)
     if (status == transport::UdpSocket::RecvStatus::kData)
     {
       const double wall = realtimeSeconds();
+      const bool new_operator = !have_operator_ || from != operator_;
       if (robot_.handleDatagram(buffer, std::min(len, sizeof(buffer)), now, &error))
+      {
         onControl(from, wall, out, err);
+        if (new_operator)
+          next_telemetry = now;  // the first telemetry at once: the operator's link comes up
+      }
       else
         std::fprintf(err, "mock_robot: malformed datagram #%llu from %s: %s\n",
                      static_cast<unsigned long long>(robot_.malformedPackets()), from.toString().c_str(),
@@ -221,10 +267,21 @@ void MockServer::serve(const Stop& stopped, std::FILE* out, std::FILE* err)
         std::fprintf(out, "mock_robot: control packets from %s\n", operator_.toString().c_str());
       std::fflush(out);
     }
+    if (motors_ != nullptr && now >= next_motors)
+    {
+      recordMotors(realtimeSeconds());
+      next_motors = now + 0.02;
+    }
+    if (muted() != was_muted)
+    {
+      was_muted = muted();
+      std::fprintf(out, "mock_robot: telemetry %s\n", was_muted ? "muted (SIGUSR1)" : "resumed (SIGUSR2)");
+      std::fflush(out);
+    }
     if (now < next_telemetry)
       continue;
     next_telemetry += period * std::max(1.0, std::floor((now - next_telemetry) / period) + 1.0);
-    if (!have_operator_)
+    if (!have_operator_ || was_muted)
       continue;
     const auto bytes = protocol::encodeTelemetry(robot_.telemetry());
     error = socket_.sendTo(operator_, bytes.data(), bytes.size());

@@ -10,6 +10,7 @@
 namespace
 {
 volatile std::sig_atomic_t g_stop = 0;
+volatile std::sig_atomic_t g_mute = 0;
 }  // namespace
 
 int main(int argc, char** argv)
@@ -37,7 +38,9 @@ int main(int argc, char** argv)
   }
   std::signal(SIGINT, [](int) { g_stop = 1; });
   std::signal(SIGTERM, [](int) { g_stop = 1; });
-  server.run(&g_stop, stdout, stderr);
+  std::signal(SIGUSR1, [](int) { g_mute = 1; });
+  std::signal(SIGUSR2, [](int) { g_mute = 0; });
+  server.run(&g_stop, &g_mute, stdout, stderr);
   std::printf("%s\n", server.summary().c_str());
   return 0;
 }

@@ -63,9 +63,11 @@ void GamepadTeleop::start()
   if (running_)
     return;
   params_ = readParams();
-  twist_pub_ = nh_.advertise<geometry_msgs::Twist>("cmd_vel", 10);
-  joints_pub_ = nh_.advertise<sensor_msgs::JointState>("joint_velocity_cmd", 10);
-  gripper_pub_ = nh_.advertise<std_msgs::Int8>("gripper_cmd", 10);
+  // The pad's own topics: the bridge arbitrates them against the GUI's and autonomy's
+  // (config/teleop.yaml, ~topics), so no two sources share one topic.
+  twist_pub_ = nh_.advertise<geometry_msgs::Twist>("joy_vel", 10);
+  joints_pub_ = nh_.advertise<sensor_msgs::JointState>("joy_joint_velocity_cmd", 10);
+  gripper_pub_ = nh_.advertise<std_msgs::Int8>("joy_gripper_cmd", 10);
   light_pub_ = nh_.advertise<std_msgs::Bool>("headlight", 10);
   light_state_sub_ = nh_.subscribe<std_msgs::Bool>("headlight_state", 1,
                                                    [this](const std_msgs::Bool::ConstPtr& m)
@@ -120,8 +122,12 @@ void GamepadTeleop::run()
       last_error = pad.lastError();
       ROS_INFO_THROTTLE(10.0, "gamepad_teleop: %s", last_error.c_str());
     }
-    const bool was_active = teleop.active(), was_arm = teleop.armMode();
+    const bool was_active = teleop.active(), was_arm = teleop.armMode(), was_held = teleop.heldBack();
     const teleop::PadOutput out = teleop.update(pad.state(), monotonicNow());
+    if (teleop.active() && teleop.heldBack() && !was_held)
+      ROS_INFO(
+          "gamepad_teleop: a stick or RT was off centre at a mode switch or the dead-man press: "
+          "it does nothing until it has been centred");
     if (teleop.armMode() != was_arm)
       ROS_INFO("gamepad_teleop: %s mode (the left stick moves %s)", teleop.armMode() ? "arm" : "drive",
                teleop.armMode() ? "the waist and shoulder" : "the tracks");
@@ -134,6 +140,7 @@ void GamepadTeleop::run()
     connected_ = pad.connected();
     active_ = teleop.active();
     arm_mode_ = teleop.armMode();
+    held_back_ = teleop.active() && teleop.heldBack();
   }
   // Stopping while something moved: the same zero as letting go of the dead-man.
   if (teleop.active())
@@ -191,6 +198,7 @@ void GamepadTeleop::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   status.add("connected", connected_);
   status.add("dead-man held", active_);
   status.add("arm mode", arm_mode_);
+  status.add("waiting for a stick to be centred", held_back_);
   status.add("plugged in", plugs_);
   status.add("unplugged", unplugs_);
   status.add("headlight toggles", toggles_);

@@ -1,6 +1,7 @@
 #include "servosila_engineer/ros/teleop_bridge.h"
 #include "servosila_engineer/common/clock.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <iomanip>
@@ -9,6 +10,7 @@
 
 #include <geometry_msgs/TransformStamped.h>
 #include <nav_msgs/Odometry.h>
+#include <ros/master.h>
 #include <sensor_msgs/JointState.h>
 #include <tf2/LinearMath/Quaternion.h>
 
@@ -22,46 +24,6 @@ namespace
 double steadyNow()
 {
   return monotonicSeconds();
-}
-
-void requireRange(const ros::NodeHandle& pnh, const std::string& name, double v, double lo, double hi, bool lo_open,
-                  const char* unit)
-{
-  const bool ok = std::isfinite(v) && (lo_open ? v > lo : v >= lo) && v <= hi;
-  if (!ok)
-  {
-    std::ostringstream s;
-    s << v << " is out of range " << (lo_open ? "(" : "[") << lo << ", " << hi << "] " << unit;
-    badParam(pnh, name, s.str());
-  }
-}
-
-// A core validate()'s verdict ("linear_scale = -1: must be ...") as a parameter
-// error naming ~linear_scale.
-void requireValid(const ros::NodeHandle& pnh, const std::string& error)
-{
-  if (error.empty())
-    return;
-  const std::size_t eq = error.find(" = ");
-  badParam(pnh, error.substr(0, eq), eq == std::string::npos ? error : error.substr(eq + 3));
-}
-
-// The parameters in force, in one line at start.
-void logStartup(const TeleopBridgeParams& p, const transport::Endpoint& robot)
-{
-  const auto& s = p.drive.scaling;
-  const auto& m = p.drive.mapping;
-  ROS_INFO_STREAM(std::setprecision(10) << "teleop_bridge: robot " << robot.toString() << " from local port "
-                                        << p.local_port << ", rate " << p.rate << " Hz, cmd_timeout "
-                                        << p.drive.cmd_timeout << " s, link_timeout " << p.link_timeout
-                                        << " s, linear_scale " << s.linear_scale << " /(m/s), angular_scale "
-                                        << s.angular_scale << " /(rad/s), min_linear " << s.min_linear
-                                        << " m/s, min_angular " << s.min_angular << " rad/s, AXIS[" << m.axis_linear
-                                        << "] = " << (m.invert_linear ? "-" : "+") << "v, AXIS[" << m.axis_angular
-                                        << "] = " << (m.invert_angular ? "-" : "+") << "w, frame types control "
-                                        << static_cast<int>(m.frame_type) << " telemetry " << p.telemetry_frame_type
-                                        << ", joint_timeout " << p.arm.cmd_timeout << " s, cmd_vel over "
-                                        << (p.cmd_vel_transport == "udp" ? "UDPROS (TCP fallback)" : "TCP"));
 }
 
 // The decoded telemetry as it is published, raw values and all.
@@ -95,16 +57,16 @@ servosila_engineer::Telemetry telemetryMessage(const protocol::TelemetryPacket& 
 }
 
 // The summary's first word: is telemetry arriving.
-void summarizeLink(diagnostic_updater::DiagnosticStatusWrapper& status, double last, double age, bool up,
+void summarizeLink(diagnostic_updater::DiagnosticStatusWrapper& status, teleop::LinkMonitor::State state, double age,
                    const transport::Endpoint& robot)
 {
-  if (up)
+  if (state == teleop::LinkMonitor::State::kUp)
   {
     status.summary(diagnostic_msgs::DiagnosticStatus::OK, "link up");
   }
-  else if (last < 0.0)
+  else if (state == teleop::LinkMonitor::State::kWaiting)
   {
-    status.summaryf(diagnostic_msgs::DiagnosticStatus::ERROR, "link down: no telemetry from %s yet",
+    status.summaryf(diagnostic_msgs::DiagnosticStatus::ERROR, "waiting for telemetry from %s: nothing moves yet",
                     robot.toString().c_str());
   }
   else
@@ -125,6 +87,22 @@ std::string jointsAtLimit(const teleop::ArmController::Status& arm)
   return at_limit;
 }
 
+// "waist (no position reading)": commanded joints that do not move for want of a
+// fresh position.
+std::string jointsWithoutPosition(const teleop::ArmController::Status& arm)
+{
+  std::string out;
+  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+  {
+    const teleop::JointStop why = arm.stopped[j];
+    if (why != teleop::JointStop::kNoPosition && why != teleop::JointStop::kStalePosition)
+      continue;
+    out += std::string(out.empty() ? "" : ", ") + teleop::jointName(static_cast<teleop::Joint>(j)) + " (" +
+           teleop::jointStopText(why) + ")";
+  }
+  return out;
+}
+
 // One line per joint: its command, why it is stopped or held, where it is.
 void addJointLines(diagnostic_updater::DiagnosticStatusWrapper& status, const teleop::ArmController::Status& arm)
 {
@@ -133,12 +111,15 @@ void addJointLines(diagnostic_updater::DiagnosticStatusWrapper& status, const te
     const std::string name = teleop::jointName(static_cast<teleop::Joint>(j));
     std::ostringstream o;
     o << std::fixed << std::setprecision(3) << arm.command[j] << " rad/s";
-    if (arm.at_limit[j])
-      o << " (stopped: at its limit)";
+    if (arm.stopped[j] != teleop::JointStop::kNone)
+      o << " (stopped: " << teleop::jointStopText(arm.stopped[j]) << ")";
     else if (arm.held[j])
       o << " (held: the tracks are moving)";
     if (arm.have_position[j])
-      o << ", at " << std::setprecision(1) << arm.position[j] * 180.0 / M_PI << " deg";
+      o << ", at " << std::setprecision(1) << arm.position[j] * 180.0 / M_PI << " deg, read " << std::setprecision(2)
+        << arm.position_age[j] << " s ago";
+    else
+      o << ", no position reading";
     status.add(name, o.str());
   }
 }
@@ -157,78 +138,7 @@ TeleopBridge::~TeleopBridge()
 
 TeleopBridgeParams TeleopBridge::readParams() const
 {
-  const ros::NodeHandle& p = private_nh_;
-  TeleopBridgeParams r;
-  auto& s = r.drive.scaling;
-  auto& m = r.drive.mapping;
-  int control_frame_type = m.frame_type;
-  readParam(p, "robot_address", &r.robot_address, "a string (IPv4 address or host name)");
-  readParam(p, "robot_port", &r.robot_port, "an integer");
-  readParam(p, "local_port", &r.local_port, "an integer");
-  readParam(p, "rate", &r.rate, "a number (Hz)");
-  readParam(p, "cmd_timeout", &r.drive.cmd_timeout, "a number (s)");
-  readParam(p, "link_timeout", &r.link_timeout, "a number (s)");
-  readParam(p, "linear_scale", &s.linear_scale, "a number (API units per m/s)");
-  readParam(p, "angular_scale", &s.angular_scale, "a number (API units per rad/s)");
-  readParam(p, "min_linear", &s.min_linear, "a number (m/s)");
-  readParam(p, "min_angular", &s.min_angular, "a number (rad/s)");
-  readParam(p, "axis_linear", &m.axis_linear, "an integer");
-  readParam(p, "axis_angular", &m.axis_angular, "an integer");
-  readParam(p, "invert_linear", &m.invert_linear, "a boolean");
-  readParam(p, "invert_angular", &m.invert_angular, "a boolean");
-  readParam(p, "control_frame_type", &control_frame_type, "an integer");
-  readParam(p, "telemetry_frame_type", &r.telemetry_frame_type, "an integer");
-  readParam(p, "odom_frame", &r.odom_frame, "a string");
-  readParam(p, "base_frame", &r.base_frame, "a string");
-  readParam(p, "publish_tf", &r.publish_tf, "a boolean");
-  readParam(p, "cmd_vel_transport", &r.cmd_vel_transport, "a string (udp or tcp)");
-  if (r.cmd_vel_transport != "udp" && r.cmd_vel_transport != "tcp")
-    badParam(p, "cmd_vel_transport", "'" + r.cmd_vel_transport + "' is neither udp (UDPROS, TCP fallback) nor tcp");
-
-  requireRange(p, "robot_port", r.robot_port, 1, 65535, false, "");
-  requireRange(p, "local_port", r.local_port, 1, 65535, false, "");
-  requireRange(p, "rate", r.rate, 0, 100, true, "Hz");
-  requireRange(p, "cmd_timeout", r.drive.cmd_timeout, 0, 3600, true, "s");
-  requireRange(p, "link_timeout", r.link_timeout, 0, 3600, true, "s");
-  // The scaling and the axes are checked by the core's own (tested) validate().
-  requireValid(p, protocol::validate(s));
-  requireValid(p, protocol::validate(m));
-  requireRange(p, "control_frame_type", control_frame_type, 0, 255, false, "");
-  requireRange(p, "telemetry_frame_type", r.telemetry_frame_type, 0, 255, false, "");
-  if (r.robot_address.empty())
-  {
-    badParam(p, "robot_address", "must not be empty");
-  }
-  if (r.odom_frame.empty() || r.base_frame.empty() || r.odom_frame == r.base_frame)
-  {
-    badParam(p, "base_frame", "~odom_frame and ~base_frame must be non-empty and different");
-  }
-  m.frame_type = static_cast<std::uint8_t>(control_frame_type);
-
-  // The joints: ~joint_timeout, and ~joints/<name>/... over the lab's defaults.
-  readParam(p, "joint_timeout", &r.arm.cmd_timeout, "a number (s)");
-  for (std::size_t i = 0; i < teleop::kNumJoints; ++i)
-  {
-    const std::string base = std::string("joints/") + teleop::jointName(static_cast<teleop::Joint>(i)) + "/";
-    teleop::JointConfig& j = r.arm.joints[i];
-    readParam(p, base + "count_min", &j.range.count_min, "a number (encoder counts)");
-    readParam(p, base + "count_max", &j.range.count_max, "a number (encoder counts)");
-    readParam(p, base + "deg_at_min", &j.range.deg_at_min, "a number (degrees at count_min)");
-    readParam(p, base + "deg_at_max", &j.range.deg_at_max, "a number (degrees at count_max)");
-    readParam(p, base + "units_per_rad_s", &j.units_per_rad_s, "a number (axis units per rad/s)");
-    readParam(p, base + "invert", &j.invert, "a boolean");
-    readParam(p, base + "margin_deg", &j.margin_deg, "a number (degrees)");
-  }
-  const std::string arm_error = teleop::validate(r.arm);
-  if (!arm_error.empty())
-  {
-    badParam(p, "joints", arm_error);
-  }
-  readParam(p, "sprocket_radius", &r.sprocket_radius, "a number (m)");
-  readParam(p, "track_travel_per_count", &r.track_travel_per_count, "a number (m per count)");
-  requireRange(p, "sprocket_radius", r.sprocket_radius, 0, 10, true, "m");
-  requireRange(p, "track_travel_per_count", r.track_travel_per_count, 0, 1, true, "m");
-  return r;
+  return readTeleopBridgeParams(private_nh_);
 }
 
 void TeleopBridge::start()
@@ -239,13 +149,17 @@ void TeleopBridge::start()
   }
   params_ = readParams();
   openSocket();
-  logStartup(params_, robot_);
+  logTeleopBridgeStartup(params_, robot_);
+  start_time_ = steadyNow();
   controller_.reset(new teleop::DriveController(params_.drive));
   arm_.reset(new teleop::ArmController(params_.arm));
+  mux_.reset(new teleop::CommandMux(params_.mux));
+  estop_.reset(new teleop::EStopLatch(params_.e_stop_heartbeat_timeout, start_time_));
+  link_.reset(new teleop::LinkMonitor(params_.link_timeout));
+  restoreEStop();
   advertise();
   startDiagnostics();
 
-  start_time_ = steadyNow();
   {
     std::lock_guard<std::mutex> lock(mutex_);
     next_send_ = start_time_;
@@ -280,10 +194,16 @@ void TeleopBridge::advertise()
   telemetry_pub_ = nh_.advertise<servosila_engineer::Telemetry>("telemetry", 10);
   e_stop_state_pub_ = nh_.advertise<std_msgs::Bool>("e_stop_state", 1, true);
   headlight_state_pub_ = nh_.advertise<std_msgs::Bool>("headlight_state", 1, true);
+  active_source_pub_ = nh_.advertise<std_msgs::String>("active_source", 1, true);
   {
+    std_msgs::Bool engaged;
+    engaged.data = estop_->engaged();  // engaged when it was before a restart
+    e_stop_state_pub_.publish(engaged);
+    std_msgs::String none;
+    none.data = teleop::kNoSource;
+    active_source_pub_.publish(none);
     std_msgs::Bool off;
     off.data = false;
-    e_stop_state_pub_.publish(off);
     headlight_state_pub_.publish(off);  // assumed off at start: the robot does not report it
     published_light_ = false;
     have_published_light_ = true;
@@ -305,9 +225,12 @@ void TeleopBridge::startDiagnostics()
   diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
                                            [this](const ros::WallTimerEvent&)
                                            {
+                                             persistEStop();
                                              if (updater_)
                                                updater_->update();
                                            });
+  // The master's view of the sources' topics, for publishers of the wrong type.
+  type_timer_ = nh_.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { checkTopicTypes(); });
 }
 
 void TeleopBridge::subscribe()
@@ -322,11 +245,33 @@ void TeleopBridge::subscribe()
   e_stop_sub_ = nh_.subscribe("e_stop", 10, &TeleopBridge::eStopCallback, this, ros::TransportHints().tcpNoDelay());
   e_stop_srv_ = private_nh_.advertiseService("e_stop", &TeleopBridge::eStopService, this);
   release_srv_ = private_nh_.advertiseService("release", &TeleopBridge::releaseService, this);
-  cmd_vel_sub_ = nh_.subscribe("cmd_vel", 10, &TeleopBridge::cmdVelCallback, this, hints);
-  joint_cmd_sub_ = nh_.subscribe("joint_velocity_cmd", 10, &TeleopBridge::jointCommandCallback, this, hints);
-  gripper_sub_ = nh_.subscribe("gripper_cmd", 10, &TeleopBridge::gripperCallback, this, hints);
+  subscribeSources(hints);
   headlight_sub_ =
       nh_.subscribe("headlight", 10, &TeleopBridge::headlightCallback, this, ros::TransportHints().tcpNoDelay());
+}
+
+void TeleopBridge::subscribeSources(const ros::TransportHints& hints)
+{
+  const auto& sources = params_.mux.sources;
+  for (std::size_t i = 0; i < sources.size(); ++i)
+  {
+    source_subs_.push_back(nh_.subscribe<geometry_msgs::Twist>(
+        sources[i].topic, 10, [this, i](const geometry_msgs::Twist::ConstPtr& m) { twistCallback(i, m); },
+        ros::VoidConstPtr(), hints));
+    if (!sources[i].joint_topic.empty())
+      source_subs_.push_back(nh_.subscribe<sensor_msgs::JointState>(
+          sources[i].joint_topic, 10,
+          [this, i](const sensor_msgs::JointState::ConstPtr& m) { jointCommandCallback(i, m); }, ros::VoidConstPtr(),
+          hints));
+    if (!sources[i].gripper_topic.empty())
+      source_subs_.push_back(nh_.subscribe<std_msgs::Int8>(
+          sources[i].gripper_topic, 10, [this, i](const std_msgs::Int8::ConstPtr& m) { gripperCallback(i, m); },
+          ros::VoidConstPtr(), hints));
+  }
+  for (std::size_t i = 0; i < params_.mux.locks.size(); ++i)
+    source_subs_.push_back(nh_.subscribe<std_msgs::Bool>(
+        params_.mux.locks[i].topic, 10, [this, i](const std_msgs::Bool::ConstPtr& m) { lockCallback(i, m); },
+        ros::VoidConstPtr(), ros::TransportHints().tcpNoDelay()));
 }
 
 void TeleopBridge::stop()
@@ -361,14 +306,16 @@ void TeleopBridge::stop()
   }
   // Only now the ROS side: the zero-speed packets must not wait for it (stop() can
   // run while roscpp shuts down). Commands are ignored since running_ fell.
-  cmd_vel_sub_.shutdown();
-  joint_cmd_sub_.shutdown();
-  gripper_sub_.shutdown();
+  for (ros::Subscriber& sub : source_subs_)
+    sub.shutdown();
   headlight_sub_.shutdown();
   e_stop_sub_.shutdown();
   e_stop_srv_.shutdown();
   release_srv_.shutdown();
   diagnostics_timer_.stop();
+  type_timer_.stop();
+  if (ros::ok())
+    persistEStop();  // an engagement of the last 0.1 s, too (never waits on a master that is gone)
   if (receiver_.joinable())
   {
     receiver_.join();
@@ -378,25 +325,58 @@ void TeleopBridge::stop()
            static_cast<unsigned long long>(packets_sent_.load()));
 }
 
-void TeleopBridge::cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg)
+bool TeleopBridge::admitLocked(std::size_t source, double now, const char* what)
+{
+  if (!running_)
+    return false;
+  if (estop_->engaged())
+  {
+    ++ignored_in_estop_;
+    return false;
+  }
+  if (params_.stop_on_link_down && !link_->up(now))
+  {
+    ++refused_link_;
+    last_error_ = std::string(what) + " refused: link " + teleop::linkStateText(link_->state(now));
+    return false;
+  }
+  const teleop::CommandMux::Verdict v = mux_->offer(source, now);
+  updateOwnerLocked(now);
+  return v == teleop::CommandMux::Verdict::kAccepted;
+}
+
+void TeleopBridge::updateOwnerLocked(double now)
+{
+  const int owner = mux_->owner(now);
+  if (owner == owner_)
+    return;
+  const std::string was = owner_ < 0 ? teleop::kNoSource : params_.mux.sources[static_cast<std::size_t>(owner_)].name;
+  owner_ = owner;
+  // The new owner starts from a stop: nothing of the old one's commands remains.
+  controller_->stop();
+  arm_->clearCommands();
+  std_msgs::String m;
+  m.data = mux_->ownerName(now);
+  active_source_pub_.publish(m);
+  if (params_.mux.sources.size() > 1 || params_.mux_configured)
+    ROS_INFO("teleop_bridge: active source: %s (was %s)", m.data.c_str(), was.c_str());
+}
+
+void TeleopBridge::twistCallback(std::size_t source, const geometry_msgs::Twist::ConstPtr& msg)
 {
   teleop::CommandOutcome out;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!running_)
-    {
-      return;
-    }
-    if (arm_->engaged())
-    {
-      ++ignored_in_estop_;
-      return;
-    }
     const double now = steadyNow();
+    if (!admitLocked(source, now, "cmd_vel"))
+    {
+      sendIfChangedLocked(now);  // an owner change may have stopped something
+      return;
+    }
     out = controller_->setCommand(msg->linear.x, msg->angular.z, now);
     if (out.rejected)
     {
-      last_error_ = "non-finite cmd_vel: stopped";
+      last_error_ = "non-finite " + params_.mux.sources[source].topic + ": stopped";
     }
     sendIfChangedLocked(now);
   }
@@ -404,37 +384,34 @@ void TeleopBridge::cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg)
   if (out.rejected)
   {
     ++nonfinite_commands_;
-    ROS_ERROR_THROTTLE(1.0, "teleop_bridge: cmd_vel has a non-finite value (linear.x=%g, angular.z=%g): stopping",
-                       msg->linear.x, msg->angular.z);
+    ROS_ERROR_THROTTLE(1.0, "teleop_bridge: %s has a non-finite value (linear.x=%g, angular.z=%g): stopping",
+                       params_.mux.sources[source].topic.c_str(), msg->linear.x, msg->angular.z);
   }
 }
 
-void TeleopBridge::jointCommandCallback(const sensor_msgs::JointState::ConstPtr& msg)
+void TeleopBridge::jointCommandCallback(std::size_t source, const sensor_msgs::JointState::ConstPtr& msg)
 {
+  const std::string& topic = params_.mux.sources[source].joint_topic;
   if (msg->velocity.size() != msg->name.size())
   {
     ++refused_joint_commands_;
-    ROS_ERROR_THROTTLE(1.0, "teleop_bridge: joint_velocity_cmd has %zu names and %zu velocities: ignored",
+    ROS_ERROR_THROTTLE(1.0, "teleop_bridge: %s has %zu names and %zu velocities: ignored", topic.c_str(),
                        msg->name.size(), msg->velocity.size());
     return;
   }
   std::vector<std::string> problems;
-  bool in_estop = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!running_)
+    const double now = steadyNow();
+    if (!admitLocked(source, now, "joint_velocity_cmd"))
     {
+      sendIfChangedLocked(now);
       return;
     }
-    const double now = steadyNow();
     for (std::size_t i = 0; i < msg->name.size(); ++i)
     {
       const teleop::Refusal r = arm_->setJointVelocity(msg->name[i], msg->velocity[i], now);
-      if (r == teleop::Refusal::kEStop)
-      {
-        in_estop = true;
-      }
-      else if (r == teleop::Refusal::kUnknownJoint)
+      if (r == teleop::Refusal::kUnknownJoint)
       {
         problems.push_back("unknown joint '" + msg->name[i] + "'");
       }
@@ -447,16 +424,11 @@ void TeleopBridge::jointCommandCallback(const sensor_msgs::JointState::ConstPtr&
     }
     if (!problems.empty())
     {
-      last_error_ = "joint_velocity_cmd: " + problems.front();
+      last_error_ = topic + ": " + problems.front();
     }
     sendIfChangedLocked(now);
   }
   wake_.notify_all();  // a watchdog deadline moved
-  if (in_estop)
-  {
-    ++ignored_in_estop_;
-    ROS_WARN_THROTTLE(1.0, "teleop_bridge: joint_velocity_cmd ignored: e-stop engaged (~release to release)");
-  }
   if (!problems.empty())
   {
     refused_joint_commands_ += problems.size();
@@ -464,31 +436,35 @@ void TeleopBridge::jointCommandCallback(const sensor_msgs::JointState::ConstPtr&
     for (const auto& p : problems)
       all += (all.empty() ? "" : ", ") + p;
     ROS_ERROR_THROTTLE(1.0,
-                       "teleop_bridge: joint_velocity_cmd refused: %s (joints: waist, shoulder, elbow, neck, "
-                       "flippers; finite rad/s)",
-                       all.c_str());
+                       "teleop_bridge: %s refused: %s (joints: waist, shoulder, elbow, neck, flippers; finite rad/s)",
+                       topic.c_str(), all.c_str());
   }
 }
 
-void TeleopBridge::gripperCallback(const std_msgs::Int8::ConstPtr& msg)
+void TeleopBridge::gripperCallback(std::size_t source, const std_msgs::Int8::ConstPtr& msg)
 {
-  bool in_estop = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    if (!running_)
-    {
-      return;
-    }
     const double now = steadyNow();
-    in_estop = arm_->setGripper(msg->data, now) == teleop::Refusal::kEStop;
+    if (admitLocked(source, now, "gripper_cmd"))
+      arm_->setGripper(msg->data, now);
     sendIfChangedLocked(now);
   }
   wake_.notify_all();
-  if (in_estop)
+}
+
+void TeleopBridge::lockCallback(std::size_t lock_index, const std_msgs::Bool::ConstPtr& msg)
+{
   {
-    ++ignored_in_estop_;
-    ROS_WARN_THROTTLE(1.0, "teleop_bridge: gripper_cmd ignored: e-stop engaged");
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!running_)
+      return;
+    const double now = steadyNow();
+    mux_->setLock(lock_index, msg->data, now);
+    updateOwnerLocked(now);
+    sendIfChangedLocked(now);
   }
+  wake_.notify_all();
 }
 
 void TeleopBridge::headlightCallback(const std_msgs::Bool::ConstPtr& msg)
@@ -502,61 +478,212 @@ void TeleopBridge::headlightCallback(const std_msgs::Bool::ConstPtr& msg)
   sendIfChangedLocked(steadyNow());
 }
 
-void TeleopBridge::setEStop(bool engage, const std::string& why)
+bool TeleopBridge::engageLocked(const std::string& why, double now)
 {
-  bool changed = false;
+  const bool newly = estop_->engage(why);
+  arm_->engage();
+  controller_->stop();  // a release restores no command
+  mux_->reset();        // nor does any source's earlier activity
+  updateOwnerLocked(now);
+  if (newly)
+  {
+    sendLocked(now, true);  // the zeros, at once
+    next_send_ = now + 1.0 / params_.rate;
+    std_msgs::Bool b;
+    b.data = true;
+    e_stop_state_pub_.publish(b);
+    ROS_WARN("teleop_bridge: E-STOP engaged (%s): every packet is all zero until ~release", why.c_str());
+  }
+  return newly;
+}
+
+void TeleopBridge::engage(const std::string& why)
+{
   {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!running_)
-    {
       return;
-    }
-    changed = arm_->engaged() != engage;
-    if (engage)
-    {
-      arm_->engage();
-      controller_->stop();  // a release restores no command
-    }
-    else
+    engageLocked(why, steadyNow());
+  }
+  wake_.notify_all();
+}
+
+void TeleopBridge::eStopCallback(const ros::MessageEvent<std_msgs::Bool const>& event)
+{
+  const std::string from = event.getPublisherName();
+  if (event.getMessage()->data)
+  {
+    engage("true on e_stop from " + from);
+    return;
+  }
+  teleop::EStopLatch::FalseMessage what;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!running_)
+      return;
+    what = estop_->onFalse(steadyNow());
+    if (what == teleop::EStopLatch::FalseMessage::kRefusedRelease)
+      refused_release_from_ = from;
+  }
+  if (what == teleop::EStopLatch::FalseMessage::kRefusedRelease)
+    ROS_WARN_THROTTLE(1.0,
+                      "teleop_bridge: false on e_stop from %s refused: it does not release the e-stop (only the "
+                      "~release service does)",
+                      from.c_str());
+}
+
+bool TeleopBridge::eStopService(TriggerEvent& event)
+{
+  engage("~e_stop service, called by " + event.getCallerName());
+  event.getResponse().success = true;
+  event.getResponse().message = "e-stop engaged";
+  return true;
+}
+
+bool TeleopBridge::releaseService(TriggerEvent& event)
+{
+  const std::string caller = event.getCallerName();
+  std::string refused;
+  bool was_engaged = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!running_)
+      return false;
+    const double now = steadyNow();
+    was_engaged = estop_->engaged();
+    refused = estop_->release(now);
+    if (refused.empty())
     {
       arm_->release();
       controller_->stop();
-    }
-    if (changed)
-    {
-      sendLocked(steadyNow(), true);  // at once: the zeros (or the first packet after)
-      next_send_ = steadyNow() + 1.0 / params_.rate;
-      std_msgs::Bool b;
-      b.data = engage;
-      e_stop_state_pub_.publish(b);
+      mux_->reset();  // only a command sent after the release moves the robot
+      updateOwnerLocked(now);
+      if (was_engaged)
+      {
+        sendLocked(now, true);
+        next_send_ = now + 1.0 / params_.rate;
+        std_msgs::Bool b;
+        b.data = false;
+        e_stop_state_pub_.publish(b);
+      }
     }
   }
-  if (changed && engage)
-    ROS_WARN("teleop_bridge: E-STOP engaged (%s): every packet is all zero until ~release or false on e_stop",
-             why.c_str());
-  else if (changed)
-    ROS_WARN("teleop_bridge: e-stop released (%s)", why.c_str());
-}
-
-void TeleopBridge::eStopCallback(const std_msgs::Bool::ConstPtr& msg)
-{
-  setEStop(msg->data, msg->data ? "e_stop topic" : "false on e_stop");
-}
-
-bool TeleopBridge::eStopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
-{
-  setEStop(true, "~e_stop service");
-  res.success = true;
-  res.message = "e-stop engaged";
+  std_srvs::Trigger::Response& res = event.getResponse();
+  res.success = refused.empty();
+  if (!refused.empty())
+  {
+    res.message = "e-stop stays engaged: " + refused;
+    ROS_WARN("teleop_bridge: ~release by %s refused: %s", caller.c_str(), refused.c_str());
+  }
+  else if (was_engaged)
+  {
+    res.message = "e-stop released; the robot moves again on a new command";
+    ROS_WARN("teleop_bridge: e-stop released by %s (~release service); nothing moves until a new command",
+             caller.c_str());
+  }
+  else
+  {
+    res.message = "e-stop was not engaged";
+  }
   return true;
 }
 
-bool TeleopBridge::releaseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
+void TeleopBridge::restoreEStop()
 {
-  setEStop(false, "~release service");
-  res.success = true;
-  res.message = "e-stop released";
-  return true;
+  bool engaged = false;
+  std::string reason;
+  private_nh_.param("e_stop_latched", engaged, false);
+  private_nh_.param<std::string>("e_stop_reason", reason, "");
+  persisted_engaged_ = engaged;
+  if (!engaged)
+    return;
+  estop_->engage("engaged before this bridge started (" + (reason.empty() ? std::string("unknown") : reason) +
+                 "); ~release to release");
+  arm_->engage();
+  ROS_WARN(
+      "teleop_bridge: E-STOP engaged at start: %s was set: it was engaged before this bridge (re)started (%s); "
+      "~release releases it",
+      private_nh_.resolveName("e_stop_latched").c_str(), reason.c_str());
+}
+
+void TeleopBridge::persistEStop()
+{
+  bool engaged = false;
+  std::string reason;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (!estop_)
+      return;
+    engaged = estop_->engaged();
+    reason = estop_->reason();
+  }
+  if (engaged == persisted_engaged_)
+    return;
+  private_nh_.setParam("e_stop_reason", reason);
+  private_nh_.setParam("e_stop_latched", engaged);
+  persisted_engaged_ = engaged;
+}
+
+void TeleopBridge::checkTopicTypes()
+{
+  ros::master::V_TopicInfo topics;
+  if (!ros::master::getTopics(topics))
+    return;
+  auto check = [&](const std::string& name, const std::string& topic, const char* expected)
+  {
+    const std::string resolved = nh_.resolveName(topic);
+    for (const auto& t : topics)
+    {
+      if (t.name != resolved || t.datatype == expected || t.datatype == "*")
+        continue;
+      const std::string error = name + ": " + resolved + " carries " + t.datatype + ", not " + expected + ": refused";
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (std::find(type_errors_.begin(), type_errors_.end(), error) == type_errors_.end())
+      {
+        type_errors_.push_back(error);
+        last_error_ = error;
+        ROS_ERROR("teleop_bridge: %s (its publishers cannot connect: fix the publisher or the source's topic)",
+                  error.c_str());
+      }
+    }
+  };
+  for (const auto& src : params_.mux.sources)
+  {
+    check("source " + src.name, src.topic, "geometry_msgs/Twist");
+    if (!src.joint_topic.empty())
+      check("source " + src.name, src.joint_topic, "sensor_msgs/JointState");
+    if (!src.gripper_topic.empty())
+      check("source " + src.name, src.gripper_topic, "std_msgs/Int8");
+  }
+  for (const auto& l : params_.mux.locks)
+    check("lock " + l.name, l.topic, "std_msgs/Bool");
+  check("e-stop", "e_stop", "std_msgs/Bool");
+}
+
+void TeleopBridge::applyStopRulesLocked(double now)
+{
+  std::string why;
+  if (estop_->checkHeartbeat(now, &why))
+  {
+    engageLocked(why, now);
+  }
+  if (link_->checkDown(now))
+  {
+    ++link_stops_;
+    if (params_.stop_on_link_down)
+    {
+      // Everything stops; the zero packets go on, so the robot's own watchdog stays
+      // fed, and only a new command after the link is back moves anything.
+      controller_->stop();
+      arm_->clearCommands();
+      mux_->reset();
+      ROS_WARN(
+          "teleop_bridge: link down: no telemetry for %.1f s: tracks and joints stopped until a new command "
+          "after the link is back",
+          params_.link_timeout);
+    }
+  }
+  updateOwnerLocked(now);
 }
 
 void TeleopBridge::sendLoop()
@@ -566,6 +693,7 @@ void TeleopBridge::sendLoop()
   while (running_)
   {
     const double now = steadyNow();
+    applyStopRulesLocked(now);
     const std::vector<std::string> timed_out = arm_->checkTimeouts(now);
     for (const std::string& name : timed_out)
     {
@@ -578,8 +706,10 @@ void TeleopBridge::sendLoop()
       sendLocked(now, true);
       next_send_ = now + period;
     }
-    else if (!timed_out.empty() && packetLocked() != last_sent_)
+    else if (packetLocked(now) != last_sent_)
     {
+      // A change without a new command (a timeout, a lost link, a stale joint
+      // position): out at once.
       sendLocked(now, true);
       next_send_ = now + period;
     }
@@ -599,14 +729,18 @@ void TeleopBridge::sendLoop()
     {
       deadline = std::min(deadline, controller_->timeoutDeadline());
     }
+    // Just past a timeout, so that it has expired when the loop looks.
+    deadline = std::min(deadline, mux_->nextChange(now) + 1e-3);
+    deadline = std::min(deadline, estop_->heartbeatDeadline() + 1e-3);
+    deadline = std::min(deadline, link_->deadline(now) + 1e-3);
     const auto wait = std::chrono::duration<double>(std::max(0.0, deadline - steadyNow()));
     wake_.wait_for(lock, wait);
   }
 }
 
-protocol::ControlPacket TeleopBridge::packetLocked() const
+protocol::ControlPacket TeleopBridge::packetLocked(double now) const
 {
-  return arm_->compose(controller_->packet());
+  return arm_->compose(controller_->packet(), now);
 }
 
 void TeleopBridge::sendIfChangedLocked(double now)
@@ -614,7 +748,7 @@ void TeleopBridge::sendIfChangedLocked(double now)
   // A changed packet goes out at once; a repeated command only refreshes its
   // watchdog and rides the ~rate schedule, so a 100 Hz cmd_vel stream does not
   // become a 100 Hz packet stream unless the command really changes that fast.
-  if (packetLocked() != last_sent_)
+  if (packetLocked(now) != last_sent_)
   {
     sendLocked(now, true);
     next_send_ = now + 1.0 / params_.rate;
@@ -623,7 +757,7 @@ void TeleopBridge::sendIfChangedLocked(double now)
 
 void TeleopBridge::sendLocked(double now, bool publish)
 {
-  const protocol::ControlPacket packet = packetLocked();
+  const protocol::ControlPacket packet = packetLocked(now);
   const auto bytes = protocol::encodeControl(packet);
   const std::string err = socket_.sendTo(robot_, bytes.data(), bytes.size());
   if (err.empty())
@@ -716,8 +850,11 @@ void TeleopBridge::receiveLoop()
       }
       ROS_WARN_THROTTLE(5.0, "teleop_bridge: %s", err.c_str());
     }
-    const double last = last_telemetry_;
-    const bool up = last >= 0.0 && steadyNow() - last <= params_.link_timeout;
+    bool up = false;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      up = link_->up(steadyNow());
+    }
     if (up != link_up)
     {
       link_up = up;
@@ -752,7 +889,6 @@ void TeleopBridge::handleDatagram(const std::uint8_t* data, std::size_t len, con
                       d.reason.c_str(), static_cast<unsigned long long>(n));
     return;
   }
-  last_telemetry_ = steadyNow();
   ++telemetry_received_;
   const ros::Time stamp = ros::Time::now();
 
@@ -761,6 +897,7 @@ void TeleopBridge::handleDatagram(const std::uint8_t* data, std::size_t len, con
   {
     std::lock_guard<std::mutex> lock(mutex_);
     const double now = steadyNow();
+    link_->telemetry(now);
     js = jointStatesLocked(d.value, now);
     if (running_)
     {
@@ -829,35 +966,31 @@ sensor_msgs::JointState TeleopBridge::jointStatesLocked(const protocol::Telemetr
 void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
 {
   const double now = steadyNow();
-  const double last = last_telemetry_;
-  const double age = last >= 0.0 ? now - last : -1.0;
-  const bool up = last >= 0.0 && age <= params_.link_timeout;
-  summarizeLink(status, last, age, up, robot_);
   std::string last_error;
-  double v = 0, w = 0;
+  double v = 0, w = 0, age = -1.0;
   protocol::DriveUnits units;
   bool timed_out = true, estop = false, light = false, light_wanted = false;
+  teleop::LinkMonitor::State link_state = teleop::LinkMonitor::State::kWaiting;
   std::uint64_t pulses = 0;
   teleop::ArmController::Status arm;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!controller_ || !arm_ || !link_)
+      return;
     last_error = last_error_;
-    if (controller_)
-    {
-      v = controller_->sentLinear();
-      w = controller_->sentAngular();
-      units = controller_->units();
-      timed_out = controller_->timedOut();
-    }
-    if (arm_)
-    {
-      estop = arm_->engaged();
-      light = arm_->headlightOn();
-      light_wanted = arm_->headlightWanted();
-      pulses = arm_->headlightPulses();
-      arm = arm_->status(controller_->packet());
-    }
+    v = controller_->sentLinear();
+    w = controller_->sentAngular();
+    units = controller_->units();
+    timed_out = controller_->timedOut();
+    estop = arm_->engaged();
+    light = arm_->headlightOn();
+    light_wanted = arm_->headlightWanted();
+    pulses = arm_->headlightPulses();
+    arm = arm_->status(controller_->packet(), now);
+    link_state = link_->state(now);
+    age = link_->age(now);
   }
+  summarizeLink(status, link_state, age, robot_);
   if (estop)
   {
     status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "E-STOP engaged");
@@ -867,7 +1000,13 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   {
     status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "at a limit: " + at_limit);
   }
-  status.add("link", up ? "up" : "down");
+  const std::string unsure = jointsWithoutPosition(arm);
+  if (!unsure.empty())
+  {
+    status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "no fresh position, not moving: " + unsure);
+  }
+  diagnoseSafety(status, now);
+  status.add("link", teleop::linkStateText(link_state));
   status.add("robot", robot_.toString());
   status.addf("telemetry age (s)", "%.3f", age);
   status.add("packets sent", packets_sent_.load());
@@ -891,6 +1030,48 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   status.add("joints at a limit", at_limit.empty() ? std::string("none") : at_limit);
   addJointLines(status, arm);
   status.add("gripper", arm.gripper > 0 ? "opening" : arm.gripper < 0 ? "closing" : "stopped");
+}
+
+void TeleopBridge::diagnoseSafety(diagnostic_updater::DiagnosticStatusWrapper& status, double now)
+{
+  std::lock_guard<std::mutex> lock(mutex_);
+  const std::string owner = mux_->ownerName(now);
+  status.add("active source", owner);
+  for (std::size_t i = 0; i < params_.mux.sources.size(); ++i)
+  {
+    const auto& src = params_.mux.sources[i];
+    std::ostringstream o;
+    o << src.topic << ", priority " << src.priority << ": " << mux_->accepted(i) << " accepted, " << mux_->dropped(i)
+      << " dropped";
+    status.add("source " + src.name, o.str());
+  }
+  for (std::size_t i = 0; i < params_.mux.locks.size(); ++i)
+  {
+    const auto& l = params_.mux.locks[i];
+    status.add("lock " + l.name, std::string(mux_->lockEngaged(i, now) ? "engaged" : "free") + " (" + l.topic +
+                                     ", priority " + std::to_string(l.priority) + ")");
+  }
+  if (estop_->engaged())
+    status.add("e-stop reason", estop_->reason());
+  status.add("releases refused (false on e_stop)", estop_->refusedReleases());
+  if (!refused_release_from_.empty())
+    status.add("last refused release from", refused_release_from_);
+  if (estop_->heartbeatEnabled())
+  {
+    status.addf("e-stop heartbeat age (s)", "%.3f", estop_->heartbeatAge(now));
+    status.add("e-stop heartbeat stops", estop_->heartbeatStops());
+  }
+  else
+  {
+    status.add("e-stop heartbeat", "off");
+  }
+  status.add("commands refused: link not up", refused_link_);
+  status.add("link-down stops", link_stops_);
+  for (const std::string& e : type_errors_)
+  {
+    status.mergeSummary(diagnostic_msgs::DiagnosticStatus::ERROR, "wrong message type");
+    status.add("type error", e);
+  }
 }
 
 }  // namespace servosila_engineer

@@ -25,6 +25,22 @@ const char* jointName(Joint j)
   return kNames[idx(j)];
 }
 
+const char* jointStopText(JointStop s)
+{
+  switch (s)
+  {
+    case JointStop::kAtLimit:
+      return "at its limit";
+    case JointStop::kNoPosition:
+      return "no position reading";
+    case JointStop::kStalePosition:
+      return "stale position reading";
+    case JointStop::kNone:
+      break;
+  }
+  return "moving";
+}
+
 bool jointFromName(const std::string& name, Joint* j)
 {
   for (std::size_t i = 0; i < kNumJoints; ++i)
@@ -88,6 +104,16 @@ std::string validate(const ArmConfig& c)
   if (!(std::isfinite(c.cmd_timeout) && c.cmd_timeout > 0.0))
   {
     s << "cmd_timeout = " << c.cmd_timeout << ": must be > 0";
+    return s.str();
+  }
+  if (!(std::isfinite(c.position_timeout) && c.position_timeout > 0.0))
+  {
+    s << "position_timeout = " << c.position_timeout << ": must be > 0";
+    return s.str();
+  }
+  if (!(std::isfinite(c.flipper_speed) && c.flipper_speed > 0.0))
+  {
+    s << "flipper_speed = " << c.flipper_speed << ": must be > 0";
     return s.str();
   }
   for (std::size_t i = 0; i < kNumJoints; ++i)
@@ -199,29 +225,61 @@ void ArmController::engage()
 void ArmController::release()
 {
   estop_ = false;
+  clearCommands();
+}
+
+void ArmController::clearCommands()
+{
   joints_ = {};
   gripper_ = Command{};
 }
 
-bool ArmController::wouldPassMargin(Joint j, double rad_s) const
+JointStop ArmController::freshness(Joint j, double now) const
+{
+  if (!have_position_[idx(j)])
+    return JointStop::kNoPosition;
+  if (now - position_time_[idx(j)] > config_.position_timeout)
+    return JointStop::kStalePosition;
+  return JointStop::kNone;
+}
+
+bool ArmController::wouldPassMargin(Joint j, double rad_s, double now) const
 {
   if (!have_position_[idx(j)] || rad_s == 0.0)
     return false;
   const JointConfig& jc = config_.joints[idx(j)];
-  // Where it will be by the next reading, at that speed.
-  const double ahead = interval_[idx(j)] > 0.0 ? std::min(2.0, interval_[idx(j)]) : 1.0;
+  // The flippers are on or off: they move at their own speed, whatever was asked.
+  // The other joints move at most as fast as the saturated axis asks.
+  if (j == Joint::kFlippers)
+    rad_s = std::copysign(config_.flipper_speed, rad_s);
+  else
+    rad_s = std::copysign(std::min(std::fabs(rad_s), 32767.0 / jc.units_per_rad_s), rad_s);
+  // Where it will be by the next reading, at that speed: it may have moved since the
+  // last one was taken (age), and the next comes one interval after it.
+  const double age = std::max(0.0, now - position_time_[idx(j)]);
+  const double ahead = age + (interval_[idx(j)] > 0.0 ? std::min(2.0, interval_[idx(j)]) : 1.0);
   const double rad = radOf(jc.range, position_[idx(j)]) + rad_s * ahead;
   const double margin = jc.margin_deg * kDegToRad;
   return (rad_s > 0.0 && rad >= radHi(jc.range) - margin) || (rad_s < 0.0 && rad <= radLo(jc.range) + margin);
 }
 
-double ArmController::effective(Joint j, bool* at_limit) const
+double ArmController::effective(Joint j, double now, JointStop* why) const
 {
-  *at_limit = false;
+  *why = JointStop::kNone;
   const Command& c = joints_[idx(j)];
   if (!c.active || c.value == 0.0)
     return 0.0;
-  bool stop = wouldPassMargin(j, c.value);
+  // No limit can be enforced without a fresh reading: such a joint does not move.
+  // The elbow carries the neck, so it needs the neck's reading too.
+  JointStop fresh = freshness(j, now);
+  if (fresh == JointStop::kNone && j == Joint::kElbow)
+    fresh = freshness(Joint::kNeck, now);
+  if (fresh != JointStop::kNone)
+  {
+    *why = fresh;
+    return 0.0;
+  }
+  bool stop = wouldPassMargin(j, c.value, now);
   if (j == Joint::kElbow)
   {
     // AXIS[4] without BUTTON[10] moves the neck with the elbow, count for count (as
@@ -231,11 +289,11 @@ double ArmController::effective(Joint j, bool* at_limit) const
     const JointRange& n = config_.joints[idx(Joint::kNeck)].range;
     const double e_per_count = (e.deg_at_max - e.deg_at_min) / (e.count_max - e.count_min);
     const double n_per_count = (n.deg_at_max - n.deg_at_min) / (n.count_max - n.count_min);
-    stop = stop || wouldPassMargin(Joint::kNeck, c.value * n_per_count / e_per_count);
+    stop = stop || wouldPassMargin(Joint::kNeck, c.value * n_per_count / e_per_count, now);
   }
   if (stop)
   {
-    *at_limit = true;
+    *why = JointStop::kAtLimit;
     return 0.0;
   }
   return c.value;
@@ -253,7 +311,7 @@ bool mixesModes(const protocol::ControlPacket& previous, const protocol::Control
   return drive_axes_with_neck_flag || switch_while_driving;
 }
 
-protocol::ControlPacket ArmController::compose(const protocol::ControlPacket& drive) const
+protocol::ControlPacket ArmController::compose(const protocol::ControlPacket& drive, double now) const
 {
   protocol::ControlPacket p;
   p.frame_type = drive.frame_type;
@@ -267,10 +325,10 @@ protocol::ControlPacket ArmController::compose(const protocol::ControlPacket& dr
     const double u = (jc.invert ? -1.0 : 1.0) * jc.units_per_rad_s * v;
     return static_cast<std::int16_t>(std::lround(std::max(-32767.0, std::min(32767.0, u))));
   };
-  bool lim = false;
-  const double waist = effective(Joint::kWaist, &lim), shoulder = effective(Joint::kShoulder, &lim);
-  const double elbow = effective(Joint::kElbow, &lim), neck = effective(Joint::kNeck, &lim);
-  const double flippers = effective(Joint::kFlippers, &lim);
+  JointStop why = JointStop::kNone;
+  const double waist = effective(Joint::kWaist, now, &why), shoulder = effective(Joint::kShoulder, now, &why);
+  const double elbow = effective(Joint::kElbow, now, &why), neck = effective(Joint::kNeck, now, &why);
+  const double flippers = effective(Joint::kFlippers, now, &why);
   // Arm mode only with the tracks stopped, and never right after a packet that
   // drove them.
   const bool arm_mode_free = !drivesTracks(p) && !drivesTracks(last_sent_);
@@ -317,17 +375,19 @@ void ArmController::sent(const protocol::ControlPacket& packet)
   last_sent_ = packet;
 }
 
-ArmController::Status ArmController::status(const protocol::ControlPacket& drive) const
+ArmController::Status ArmController::status(const protocol::ControlPacket& drive, double now) const
 {
   Status s;
-  const protocol::ControlPacket p = compose(drive);
+  const protocol::ControlPacket p = compose(drive, now);
   for (std::size_t i = 0; i < kNumJoints; ++i)
   {
     const Joint j = static_cast<Joint>(i);
-    bool lim = false;
-    const double v = effective(j, &lim);
+    JointStop why = JointStop::kNone;
+    const double v = effective(j, now, &why);
     s.command[i] = joints_[i].active ? joints_[i].value : 0.0;
-    s.at_limit[i] = lim;
+    s.at_limit[i] = why == JointStop::kAtLimit;
+    s.stopped[i] = why;
+    s.position_age[i] = have_position_[i] ? now - position_time_[i] : -1.0;
     s.have_position[i] = have_position_[i];
     s.position[i] = have_position_[i] ? radOf(config_.joints[i].range, position_[i]) : 0.0;
     const bool moving_in_packet = (j == Joint::kWaist || j == Joint::kShoulder) ? p.buttons[9] != 0

@@ -11,11 +11,13 @@ double applyDeadzone(double v, double deadzone)
 {
   if (!std::isfinite(v))
     return 0.0;
-  v = std::max(-1.0, std::min(1.0, v));
-  const double a = std::fabs(v);
-  if (a <= deadzone)
+  const double a = std::min(1.0, std::fabs(v));
+  if (!(a > deadzone))  // also with a NaN deadzone
     return 0.0;
-  return std::copysign((a - deadzone) / (1.0 - deadzone), v);
+  const double r = std::min(1.0, (a - deadzone) / (1.0 - deadzone));
+  if (r < kMinPadOutput)
+    return 0.0;
+  return std::copysign(r, v);
 }
 
 std::string validate(const PadTeleopConfig& c)
@@ -50,8 +52,8 @@ PadOutput PadTeleop::command(const PadState& s) const
 {
   PadOutput c;
   const double dz = config_.deadzone;
-  const double lx = applyDeadzone(s.axes[kPadLeftX], dz), ly = applyDeadzone(s.axes[kPadLeftY], dz);
-  const double ry = applyDeadzone(s.axes[kPadRightY], dz);
+  const auto axis = [&](std::size_t a) { return held_back_[a] ? 0.0 : applyDeadzone(s.axes[a], dz); };
+  const double lx = axis(kPadLeftX), ly = axis(kPadLeftY), ry = axis(kPadRightY);
   const auto scale = [this](Joint j) { return config_.joint_scale[static_cast<std::size_t>(j)]; };
   auto& v = c.joint_velocity;
   if (arm_mode_)
@@ -66,7 +68,7 @@ PadOutput PadTeleop::command(const PadState& s) const
   }
   const Joint right = s.buttons[kPadRightStick] ? Joint::kNeck : Joint::kElbow;
   v[static_cast<std::size_t>(right)] = -ry * scale(right);
-  const bool up = s.axes[kPadRightTrigger] > 0.5, down = s.buttons[kPadRB];
+  const bool up = !held_back_[kPadRightTrigger] && s.axes[kPadRightTrigger] > 0.5, down = s.buttons[kPadRB];
   v[static_cast<std::size_t>(Joint::kFlippers)] = (up == down ? 0.0 : (up ? 1.0 : -1.0)) * scale(Joint::kFlippers);
   const bool open = s.buttons[kPadA], close = s.buttons[kPadY];
   c.gripper_direction = open == close ? 0 : (open ? 1 : -1);
@@ -89,15 +91,47 @@ std::uint32_t PadTeleop::pressed(const PadState& s, std::size_t b) const
   return s.buttons[b] && !last_.buttons[b] ? 1 : 0;
 }
 
+bool PadTeleop::heldBack() const
+{
+  return std::find(held_back_.begin(), held_back_.end(), true) != held_back_.end();
+}
+
+bool PadTeleop::centred(const PadState& s, std::size_t a) const
+{
+  // A NaN or infinite reading is no centre: the axis stays held back.
+  const double v = s.axes[a];
+  if (!std::isfinite(v))
+    return false;
+  return a == kPadRightTrigger ? v <= 0.5 : applyDeadzone(v, config_.deadzone) == 0.0;
+}
+
+void PadTeleop::holdBackChangedAxes(const PadState& s, bool deadman_down, bool left_click)
+{
+  const bool right_change =
+      s.buttons[kPadRightStick] != last_.buttons[kPadRightStick] || pressed(s, kPadRightStick) > 0;
+  if (deadman_down)
+    held_back_[kPadLeftX] = held_back_[kPadLeftY] = held_back_[kPadRightY] = held_back_[kPadRightTrigger] = true;
+  if (left_click)
+    held_back_[kPadLeftX] = held_back_[kPadLeftY] = true;
+  if (right_change)
+    held_back_[kPadRightY] = true;
+  for (std::size_t a = 0; a < kNumPadAxes; ++a)
+    if (held_back_[a] && centred(s, a))
+      held_back_[a] = false;
+}
+
 PadOutput PadTeleop::update(const PadState& s, double now)
 {
   PadOutput out;
+  const std::uint32_t left_clicks = pressed(s, kPadLeftStick);
   if (!s.connected)
     arm_mode_ = false;
-  else if (pressed(s, kPadLeftStick) % 2 == 1)
-    arm_mode_ = !arm_mode_;  // the mode moves nothing by itself
+  else if (left_clicks % 2 == 1)
+    arm_mode_ = !arm_mode_;  // the mode moves nothing by itself: holdBackChangedAxes
   const bool deadman = s.connected && s.buttons[config_.deadman_button];
   const bool light_pressed = pressed(s, kPadB) % 2 == 1;
+  if (s.connected)
+    holdBackChangedAxes(s, deadman && !active_, left_clicks > 0);
   last_ = s;
   if (deadman)
   {

@@ -758,8 +758,8 @@ TEST_F(BridgeTest, TheTracksComeFirstThenTheWaist)
 
 // The e-stop from each source: the ~e_stop service and the e_stop topic. While it is
 // engaged every packet is all zero whatever is published, the state is latched on
-// e_stop_state and in diagnostics; only an explicit release ends it (false on
-// e_stop, or ~release), and a release restores no command.
+// e_stop_state and in diagnostics; only the ~release service ends it (a false on
+// e_stop is refused and counted), and a release restores no command.
 TEST_F(BridgeTest, EStopFromEachSourceAndRelease)
 {
   struct Source
@@ -774,9 +774,19 @@ TEST_F(BridgeTest, EStopFromEachSourceAndRelease)
     estop_pub_.publish(b);
   };
   const std::vector<Source> sources{
-      {"~e_stop service, released by false on e_stop", [&] { EXPECT_TRUE(callService("e_stop")); },
-       [&] { topic(false); }},
-      {"e_stop topic, released by ~release", [&] { topic(true); }, [&] { EXPECT_TRUE(callService("release")); }}};
+      {"~e_stop service", [&] { EXPECT_TRUE(callService("e_stop")); },
+       [&]
+       {
+         // A false on e_stop does not release: refused and counted.
+         const long refused0 = diagValue("releases refused (false on e_stop)");
+         topic(false);
+         EXPECT_TRUE(waitFor([&] { return diagValue("releases refused (false on e_stop)") > refused0; }, 3.0))
+             << "the false on e_stop was not counted as a refused release";
+         EXPECT_EQ(estopState(), 1) << "a false on e_stop released the e-stop";
+         EXPECT_EQ(diagString("last refused release from"), ros::this_node::getName());
+         EXPECT_TRUE(callService("release"));
+       }},
+      {"e_stop topic", [&] { topic(true); }, [&] { EXPECT_TRUE(callService("release")); }}};
   for (const Source& src : sources)
   {
     SCOPED_TRACE(src.name);
@@ -1024,10 +1034,14 @@ TEST_F(BridgeTest, SigintSendsStopPackets)
   std::string err;
   bool driving = false;
   const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(5.0);
+  const auto telemetry = protocol::encodeTelemetry(protocol::TelemetryPacket{});
   while (!driving && ros::WallTime::now() < end)
   {
+    pub.publish(t);  // again until it drives: the first may come before the link is up
     if (robot.receive(buf, sizeof(buf), &len, &from, 100, &err) == transport::UdpSocket::RecvStatus::kData)
     {
+      // This robot answers every packet: nothing moves before the first telemetry.
+      EXPECT_EQ(robot.sendTo(from, telemetry.data(), telemetry.size()), "");
       const auto d = protocol::decodeControl(buf, len);
       driving = d.ok() && d.value.axes[1] == -21607;
     }

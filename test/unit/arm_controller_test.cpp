@@ -48,6 +48,16 @@ double countsOf(const protocol::TelemetryPacket& t, std::uint8_t id)
   return 0.0;
 }
 
+// Every joint at mid-range, read at time t: fresh positions for the limits.
+void readAllAtMid(ArmController* arm, const teleop::ArmConfig& cfg, double t)
+{
+  for (std::size_t i = 0; i < teleop::kNumJoints; ++i)
+  {
+    const auto& r = cfg.joints[i].range;
+    arm->setPosition(static_cast<Joint>(i), (r.count_min + r.count_max) / 2.0, t);
+  }
+}
+
 }  // namespace
 
 TEST(ArmUnits, TheLabsRangesInRadians)
@@ -85,18 +95,21 @@ TEST(ArmRule, EachJointMovesTheWayItsVelocitySays)
       mock::MockRobot m{mock::MockConfig{}};
       ArmController arm(cfg);
       double t = 0.0;
-      const auto before = runMock(&m, arm.compose(drive(0, 0)), &t, 0.1);
+      const auto before = runMock(&m, arm.compose(drive(0, 0), t), &t, 0.1);
       const auto& range = cfg.joints[static_cast<int>(j)].range;
       const double a0 = teleop::radOf(range, countsOf(before, range.device_id));
+      for (std::size_t k = 0; k < teleop::kNumJoints; ++k)  // the mock's readings, now
+        arm.setPosition(static_cast<Joint>(k), countsOf(before, cfg.joints[k].range.device_id), t);
       ASSERT_EQ(arm.setJointVelocity(teleop::jointName(j), v, t), Refusal::kNone);
-      const auto p = arm.compose(drive(0, 0));
+      const auto p = arm.compose(drive(0, 0), t);
       arm.sent(p);
       EXPECT_FALSE(teleop::drivesTracks(p)) << teleop::jointName(j);
       const auto after = runMock(&m, p, &t, 0.5);
       const double a1 = teleop::radOf(range, countsOf(after, range.device_id));
-      if (a0 == a1)  // at an end of its range already: the other sign must move it
+      if (a0 == a1)  // near an end of its range already (margin and look-ahead): the other sign must move it
       {
-        EXPECT_TRUE((v > 0 && a0 >= teleop::radHi(range) - 0.06) || (v < 0 && a0 <= teleop::radLo(range) + 0.06))
+        const double near = 3.0 * M_PI / 180.0 + std::fabs(v) * 1.0;  // margin + 1 s look-ahead
+        EXPECT_TRUE((v > 0 && a0 >= teleop::radHi(range) - near) || (v < 0 && a0 <= teleop::radLo(range) + near))
             << teleop::jointName(j) << " did not move at " << deg(a0) << " deg";
         continue;
       }
@@ -110,28 +123,29 @@ TEST(ArmRule, EachJointMovesTheWayItsVelocitySays)
 TEST(ArmRule, TheTracksComeFirstAndNoPacketMixesModes)
 {
   ArmController arm(teleop::defaultArmConfig());
+  readAllAtMid(&arm, teleop::defaultArmConfig(), 0.0);
   ASSERT_EQ(arm.setJointVelocity("waist", 0.2, 0.0), Refusal::kNone);
   ASSERT_EQ(arm.setJointVelocity("neck", -0.2, 0.0), Refusal::kNone);
   ASSERT_EQ(arm.setJointVelocity("flippers", 0.2, 0.0), Refusal::kNone);
   // Driving: waist and neck wait, the flippers move, BUTTON[9] and BUTTON[10] are 0.
-  auto p = arm.compose(drive(0.5, 0.0));
+  auto p = arm.compose(drive(0.5, 0.0), 0.0);
   EXPECT_TRUE(teleop::drivesTracks(p));
   EXPECT_EQ(p.buttons[9], 0);
   EXPECT_EQ(p.buttons[10], 0);
   EXPECT_EQ(p.axes[4], 0);
   EXPECT_TRUE(p.axes[5] == 1 || p.buttons[5] == 1);
-  auto st = arm.status(drive(0.5, 0.0));
+  auto st = arm.status(drive(0.5, 0.0), 0.0);
   EXPECT_TRUE(st.held[static_cast<int>(Joint::kWaist)]);
   EXPECT_TRUE(st.held[static_cast<int>(Joint::kNeck)]);
   EXPECT_FALSE(st.held[static_cast<int>(Joint::kFlippers)]);
   arm.sent(p);
   // The drive stops: one packet with neither button first, then arm mode.
-  const auto stop = arm.compose(drive(0.0, 0.0));
+  const auto stop = arm.compose(drive(0.0, 0.0), 0.0);
   EXPECT_FALSE(teleop::mixesModes(p, stop));
   EXPECT_EQ(stop.buttons[9], 0);
   EXPECT_EQ(stop.buttons[10], 0);
   arm.sent(stop);
-  const auto armp = arm.compose(drive(0.0, 0.0));
+  const auto armp = arm.compose(drive(0.0, 0.0), 0.0);
   EXPECT_FALSE(teleop::mixesModes(stop, armp));
   EXPECT_EQ(armp.buttons[9], 1);
   EXPECT_EQ(armp.buttons[10], 1);
@@ -140,7 +154,7 @@ TEST(ArmRule, TheTracksComeFirstAndNoPacketMixesModes)
   EXPECT_NE(armp.axes[4], 0) << "neck";
   arm.sent(armp);
   // Driving again: straight back to drive mode; the waist waits again.
-  const auto again = arm.compose(drive(-0.3, 0.4));
+  const auto again = arm.compose(drive(-0.3, 0.4), 0.0);
   EXPECT_TRUE(teleop::drivesTracks(again));
   EXPECT_FALSE(teleop::mixesModes(armp, again));
   // mixesModes itself catches both kinds of mixing.
@@ -150,7 +164,7 @@ TEST(ArmRule, TheTracksComeFirstAndNoPacketMixesModes)
   EXPECT_TRUE(teleop::mixesModes(again, armp));
   // The elbow moves while driving, and takes AXIS[4] before the neck alone.
   ASSERT_EQ(arm.setJointVelocity("elbow", 0.1, 0.0), Refusal::kNone);
-  const auto with_elbow = arm.compose(drive(0.5, 0.0));
+  const auto with_elbow = arm.compose(drive(0.5, 0.0), 0.0);
   EXPECT_NE(with_elbow.axes[4], 0);
   EXPECT_EQ(with_elbow.buttons[10], 0);
 }
@@ -159,12 +173,13 @@ TEST(ArmRule, ScaleAndSaturation)
 {
   auto cfg = teleop::defaultArmConfig();
   ArmController arm(cfg);
-  arm.sent(arm.compose(drive(0, 0)));
+  readAllAtMid(&arm, cfg, 0.0);
+  arm.sent(arm.compose(drive(0, 0), 0.0));
   ASSERT_EQ(arm.setJointVelocity("shoulder", 0.1, 0.0), Refusal::kNone);
-  auto p = arm.compose(drive(0, 0));
+  auto p = arm.compose(drive(0, 0), 0.0);
   EXPECT_EQ(p.axes[1], -5700);  // invert: counts grow with a negative axis
   ASSERT_EQ(arm.setJointVelocity("shoulder", 100.0, 0.0), Refusal::kNone);
-  p = arm.compose(drive(0, 0));
+  p = arm.compose(drive(0, 0), 0.0);
   EXPECT_EQ(p.axes[1], -32767);
 }
 
@@ -172,21 +187,22 @@ TEST(ArmLimits, NoMotionTowardAnEndWithinTheMargin)
 {
   const auto cfg = teleop::defaultArmConfig();
   ArmController arm(cfg);
+  readAllAtMid(&arm, cfg, 0.0);
   // Elbow at 1 degree below its upper end (0 deg = 63000 counts), margin 3 deg.
   arm.setPosition(Joint::kElbow, 63000 - 182.1, 0.0);
   ASSERT_EQ(arm.setJointVelocity("elbow", 0.2, 0.0), Refusal::kNone);
-  EXPECT_EQ(arm.compose(drive(0, 0)).axes[4], 0) << "toward the end: refused";
-  EXPECT_TRUE(arm.status(drive(0, 0)).at_limit[static_cast<int>(Joint::kElbow)]);
+  EXPECT_EQ(arm.compose(drive(0, 0), 0.0).axes[4], 0) << "toward the end: refused";
+  EXPECT_TRUE(arm.status(drive(0, 0), 0.0).at_limit[static_cast<int>(Joint::kElbow)]);
   ASSERT_EQ(arm.setJointVelocity("elbow", -0.2, 0.0), Refusal::kNone);
-  EXPECT_NE(arm.compose(drive(0, 0)).axes[4], 0) << "away from the end: allowed";
-  EXPECT_FALSE(arm.status(drive(0, 0)).at_limit[static_cast<int>(Joint::kElbow)]);
+  EXPECT_NE(arm.compose(drive(0, 0), 0.0).axes[4], 0) << "away from the end: allowed";
+  EXPECT_FALSE(arm.status(drive(0, 0), 0.0).at_limit[static_cast<int>(Joint::kElbow)]);
   // The neck's angle falls as counts grow: its lower end (0 deg) is at 42000 counts.
   arm.setPosition(Joint::kNeck, 42000, 0.0);
   ASSERT_EQ(arm.setJointVelocity("neck", -0.2, 0.0), Refusal::kNone);
   ASSERT_EQ(arm.setJointVelocity("elbow", 0.0, 0.0), Refusal::kNone);
-  EXPECT_EQ(arm.compose(drive(0, 0)).axes[4], 0);
+  EXPECT_EQ(arm.compose(drive(0, 0), 0.0).axes[4], 0);
   ASSERT_EQ(arm.setJointVelocity("neck", 0.2, 0.0), Refusal::kNone);
-  EXPECT_NE(arm.compose(drive(0, 0)).axes[4], 0);
+  EXPECT_NE(arm.compose(drive(0, 0), 0.0).axes[4], 0);
 }
 
 // Closed loop with the mock: a joint driven into its end stops within the margin,
@@ -198,10 +214,11 @@ TEST(ArmLimits, ClosedLoopWithTheMockStopsBeforeTheEnd)
   ArmController arm(cfg);
   double t = 0.0;
   const auto& range = cfg.joints[static_cast<int>(Joint::kShoulder)].range;
+  arm.setPosition(Joint::kShoulder, countsOf(m.telemetry(), range.device_id), t);
   for (int i = 0; i < 1000; ++i)  // 20 s at 50 Hz: far more than the way to the end
   {
     ASSERT_EQ(arm.setJointVelocity("shoulder", 0.5, t), Refusal::kNone);
-    const auto p = arm.compose(drive(0, 0));
+    const auto p = arm.compose(drive(0, 0), t);
     arm.sent(p);
     const auto tel = runMock(&m, p, &t, 0.02);
     arm.setPosition(Joint::kShoulder, countsOf(tel, range.device_id), t);
@@ -209,7 +226,7 @@ TEST(ArmLimits, ClosedLoopWithTheMockStopsBeforeTheEnd)
   const double a = deg(teleop::radOf(range, countsOf(m.telemetry(), range.device_id)));
   EXPECT_LT(a, 114.2 - 3.0 + 0.5) << "past the margin";
   EXPECT_GT(a, 114.2 - 3.0 - 1.0) << "stopped too early";
-  EXPECT_TRUE(arm.status(drive(0, 0)).at_limit[static_cast<int>(Joint::kShoulder)]);
+  EXPECT_TRUE(arm.status(drive(0, 0), t).at_limit[static_cast<int>(Joint::kShoulder)]);
 }
 
 // The neck moves with the elbow (AXIS[4] without BUTTON[10]): the elbow stops where it
@@ -218,20 +235,20 @@ TEST(ArmLimits, TheElbowStopsForTheNeckItCarries)
 {
   const auto cfg = teleop::defaultArmConfig();
   ArmController arm(cfg);
-  arm.sent(arm.compose(drive(0, 0)));
+  arm.sent(arm.compose(drive(0, 0), 0.0));
   arm.setPosition(Joint::kElbow, (23500 + 63000) / 2.0, 0.0);  // mid-range
   arm.setPosition(Joint::kNeck, 42000 - 2 * 180.6, 0.0);       // 2 deg above its lower end (0 deg)
   // Elbow up (counts grow): the neck's counts grow too, its angle falls: refused.
   ASSERT_EQ(arm.setJointVelocity("elbow", 0.2, 0.0), Refusal::kNone);
-  EXPECT_EQ(arm.compose(drive(0, 0)).axes[4], 0);
-  EXPECT_TRUE(arm.status(drive(0, 0)).at_limit[static_cast<int>(Joint::kElbow)]);
+  EXPECT_EQ(arm.compose(drive(0, 0), 0.0).axes[4], 0);
+  EXPECT_TRUE(arm.status(drive(0, 0), 0.0).at_limit[static_cast<int>(Joint::kElbow)]);
   // Elbow down: the neck's angle grows, away from its end: allowed.
   ASSERT_EQ(arm.setJointVelocity("elbow", -0.2, 0.0), Refusal::kNone);
-  EXPECT_NE(arm.compose(drive(0, 0)).axes[4], 0);
+  EXPECT_NE(arm.compose(drive(0, 0), 0.0).axes[4], 0);
   // With the neck in mid-range the elbow goes up.
   arm.setPosition(Joint::kNeck, (7900 + 42000) / 2.0, 0.0);
   ASSERT_EQ(arm.setJointVelocity("elbow", 0.2, 0.0), Refusal::kNone);
-  EXPECT_NE(arm.compose(drive(0, 0)).axes[4], 0);
+  EXPECT_NE(arm.compose(drive(0, 0), 0.0).axes[4], 0);
 }
 
 // The stop comes one telemetry interval ahead: with readings 1 s apart a joint at
@@ -245,11 +262,11 @@ TEST(ArmLimits, LooksOneTelemetryIntervalAhead)
   for (double interval : {1.0, 0.1})
   {
     ArmController arm(cfg);
-    arm.sent(arm.compose(drive(0, 0)));
+    arm.sent(arm.compose(drive(0, 0), 0.0));
     arm.setPosition(Joint::kShoulder, at100 - 1.0, 0.0);
     arm.setPosition(Joint::kShoulder, at100, interval);
     ASSERT_EQ(arm.setJointVelocity("shoulder", 0.2, interval), Refusal::kNone);
-    const auto p = arm.compose(drive(0, 0));
+    const auto p = arm.compose(drive(0, 0), interval);
     if (interval > 0.5)
       EXPECT_EQ(p.axes[1], 0) << "readings 1 s apart: it would pass the margin before the next one";
     else
@@ -260,47 +277,50 @@ TEST(ArmLimits, LooksOneTelemetryIntervalAhead)
 TEST(ArmWatchdog, EachCommandHasItsOwn)
 {
   ArmController arm(teleop::defaultArmConfig());
-  arm.sent(arm.compose(drive(0, 0)));
+  readAllAtMid(&arm, teleop::defaultArmConfig(), 0.0);
+  arm.sent(arm.compose(drive(0, 0), 0.0));
   ASSERT_EQ(arm.setJointVelocity("waist", 0.2, 0.0), Refusal::kNone);
   ASSERT_EQ(arm.setGripper(1, 0.3), Refusal::kNone);
   EXPECT_TRUE(arm.checkTimeouts(0.4).empty());
   EXPECT_EQ(arm.checkTimeouts(0.5), std::vector<std::string>{"waist"});
-  auto p = arm.compose(drive(0, 0));
+  auto p = arm.compose(drive(0, 0), 0.0);
   EXPECT_EQ(p.axes[0], 0);
   EXPECT_EQ(p.buttons[9], 0);
   EXPECT_EQ(p.buttons[0], 1) << "the gripper's command is younger";
   EXPECT_EQ(arm.checkTimeouts(0.8), std::vector<std::string>{"gripper"});
-  EXPECT_EQ(arm.compose(drive(0, 0)), protocol::ControlPacket{});
+  EXPECT_EQ(arm.compose(drive(0, 0), 0.0), protocol::ControlPacket{});
 }
 
 TEST(ArmBadInput, UnknownNamesAndNonFiniteValues)
 {
   ArmController arm(teleop::defaultArmConfig());
-  arm.sent(arm.compose(drive(0, 0)));
+  readAllAtMid(&arm, teleop::defaultArmConfig(), 0.0);
+  arm.sent(arm.compose(drive(0, 0), 0.0));
   EXPECT_EQ(arm.setJointVelocity("wrist", 0.2, 0.0), Refusal::kUnknownJoint);
   ASSERT_EQ(arm.setJointVelocity("shoulder", 0.2, 0.0), Refusal::kNone);
-  EXPECT_NE(arm.compose(drive(0, 0)).axes[1], 0);
+  EXPECT_NE(arm.compose(drive(0, 0), 0.0).axes[1], 0);
   EXPECT_EQ(arm.setJointVelocity("shoulder", NAN, 0.0), Refusal::kNonFinite);
-  EXPECT_EQ(arm.compose(drive(0, 0)).axes[1], 0) << "a NaN stops that joint";
+  EXPECT_EQ(arm.compose(drive(0, 0), 0.0).axes[1], 0) << "a NaN stops that joint";
   EXPECT_EQ(arm.setJointVelocity("elbow", INFINITY, 0.0), Refusal::kNonFinite);
-  EXPECT_EQ(arm.compose(drive(0, 0)).axes[4], 0);
+  EXPECT_EQ(arm.compose(drive(0, 0), 0.0).axes[4], 0);
 }
 
 TEST(ArmEStop, EverythingZeroUntilReleased)
 {
   ArmController arm(teleop::defaultArmConfig());
-  arm.sent(arm.compose(drive(0, 0)));
+  readAllAtMid(&arm, teleop::defaultArmConfig(), 0.0);
+  arm.sent(arm.compose(drive(0, 0), 0.0));
   ASSERT_EQ(arm.setJointVelocity("elbow", 0.2, 0.0), Refusal::kNone);
   arm.setHeadlight(true);
   arm.engage();
-  const auto p = arm.compose(drive(0.5, 0.3));
+  const auto p = arm.compose(drive(0.5, 0.3), 0.0);
   EXPECT_EQ(p, protocol::ControlPacket{}) << "all zero, whatever the drive says";
   EXPECT_EQ(arm.setJointVelocity("elbow", 0.2, 0.1), Refusal::kEStop);
   EXPECT_EQ(arm.setGripper(-1, 0.1), Refusal::kEStop);
   arm.sent(p);
   EXPECT_FALSE(arm.headlightOn()) << "no pulse during the e-stop";
   arm.release();
-  auto q = arm.compose(drive(0, 0));
+  auto q = arm.compose(drive(0, 0), 0.0);
   EXPECT_EQ(q.axes[4], 0) << "release restores no command";
   EXPECT_EQ(q.buttons[1], 1) << "the headlight pulse, now";
 }
@@ -314,7 +334,7 @@ TEST(ArmHeadlight, PulsesUntilTheTrackedStateAgrees)
   double t = 0.0;
   auto send = [&]
   {
-    const auto p = arm.compose(drive(0, 0));
+    const auto p = arm.compose(drive(0, 0), 0.0);
     arm.sent(p);
     runMock(&m, p, &t, 0.01);
     return p.buttons[1];

@@ -1,5 +1,6 @@
 // The GUI's game pad (GamepadFeed, Qt offscreen, no ROS) on a virtual uinput pad in the
-// V4L2 test machine: the window's signals carry what the pad asks for, and the stops.
+// V4L2 test machine: the window's signals carry what the pad asks for, the stops, and
+// no motion from a stick pushed before the dead-man.
 #include <gtest/gtest.h>
 
 #include <linux/input.h>
@@ -40,7 +41,16 @@ TEST(GamepadFeed, DrivesWithTheDeadmanAndStopsOnUnplug)
   pad.axis(ABS_Y, -1.0);
   QTest::qWait(300);
   EXPECT_TRUE(linear.empty()) << "moved without the dead-man";
+  // The dead-man pressed with the stick already pushed: a stop, and nothing more until
+  // the stick has been centred (teleop/gamepad.h).
   pad.button(BTN_TL, true);
+  ASSERT_TRUE(waitQt([&] { return !linear.empty(); }, 5.0)) << "nothing after the dead-man press";
+  QTest::qWait(300);
+  for (double v : linear)
+    EXPECT_EQ(v, 0.0) << "drove with the stick off centre at the dead-man press";
+  pad.axis(ABS_Y, 0.0);
+  QTest::qWait(200);  // the feed's 20 ms timer runs meanwhile: it sees the centre
+  pad.axis(ABS_Y, -1.0);
   ASSERT_TRUE(waitQt([&] { return !linear.empty() && linear.back() > 0.39; }, 5.0));
   EXPECT_TRUE(feed.status().contains("DEAD-MAN HELD")) << feed.status().toStdString();
   ASSERT_FALSE(joints.empty());

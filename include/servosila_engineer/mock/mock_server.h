@@ -25,6 +25,7 @@ struct ServerOptions
   double duration = 0.0;          ///< s; 0 runs until stopped
   bool log = false;               ///< print every decoded control packet
   std::string record_path;        ///< CSV of every decoded control packet ("" none)
+  std::string motors_path;        ///< CSV of the motors' speeds and positions every 20 ms ("" none)
   MockConfig robot;
 };
 
@@ -50,7 +51,11 @@ public:
   /// Binds the socket and opens the record file: "" or why, naming the option.
   std::string open();
   /// Serves until *stop is set or the duration ends; log lines go to out, errors to err.
+  /// The first telemetry packet goes out at once to a new operator, then every period.
   void run(const volatile std::sig_atomic_t* stop, std::FILE* out, std::FILE* err);
+  /// As run(); no telemetry goes out while *mute is set (a lost downlink, for tests).
+  void run(const volatile std::sig_atomic_t* stop, const volatile std::sig_atomic_t* mute, std::FILE* out,
+           std::FILE* err);
   /// As run(), with an atomic flag (tests, from another thread).
   void run(const std::atomic<bool>& stop, std::FILE* out, std::FILE* err);
 
@@ -61,14 +66,16 @@ public:
   std::string summary() const;
 
 private:
-  template <typename Stop>
-  void serve(const Stop& stopped, std::FILE* out, std::FILE* err);
+  template <typename Stop, typename Mute>
+  void serve(const Stop& stopped, const Mute& muted, std::FILE* out, std::FILE* err);
+  void recordMotors(double wall);
   void onControl(const transport::Endpoint& from, double wall, std::FILE* out, std::FILE* err);
 
   ServerOptions options_;
   MockRobot robot_;
   transport::UdpSocket socket_;
   std::FILE* record_ = nullptr;
+  std::FILE* motors_ = nullptr;
   bool have_operator_ = false;
   transport::Endpoint operator_;
   std::uint64_t telemetry_sent_ = 0, headlight_toggles_ = 0;

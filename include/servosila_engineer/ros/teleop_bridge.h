@@ -1,9 +1,12 @@
-// ROS adapter of the teleop bridge: cmd_vel, joint_velocity_cmd, gripper_cmd and
-// headlight -> control packets over UDP (teleop/arm_controller.h's rule merges them),
-// the e-stop (topic e_stop, services ~e_stop and ~release, latched e_stop_state),
-// telemetry -> telemetry / joint_states (radians), dead-reckoned odom, diagnostics. All protocol and
-// command logic lives in the ROS-free cores (protocol/, teleop/, transport/); this
-// class only reads parameters, moves messages and owns the threads:
+// ROS adapter of the teleop bridge: the command sources (~topics, twist_mux's format:
+// each a Twist topic with optional joint_velocity_cmd and gripper topics; one
+// cmd_vel source without it), the locks (~locks) and headlight -> control packets over
+// UDP (teleop/command_mux.h picks the owner, teleop/arm_controller.h's rule merges
+// drive and arm), the latched e-stop (true on e_stop or ~e_stop engages, only
+// ~release releases; teleop/safety.h), telemetry -> telemetry / joint_states
+// (radians), dead-reckoned odom, active_source, diagnostics. All protocol and command
+// logic lives in the ROS-free cores (protocol/, teleop/, transport/); this class only
+// reads parameters, moves messages and owns the threads:
 //  - a sender thread that sends at ~rate and applies the watchdog (not a ros::Timer,
 //    so a busy callback queue cannot delay the stop),
 //  - a receiver thread blocked in poll() on the socket,
@@ -20,17 +23,21 @@
 #include <mutex>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <geometry_msgs/Twist.h>
 #include <sensor_msgs/JointState.h>
 #include <std_msgs/Bool.h>
 #include <std_msgs/Int8.h>
+#include <std_msgs/String.h>
 #include <std_srvs/Trigger.h>
 #include <tf2_ros/transform_broadcaster.h>
 
 #include "servosila_engineer/teleop/arm_controller.h"
+#include "servosila_engineer/teleop/command_mux.h"
 #include "servosila_engineer/teleop/drive_controller.h"
+#include "servosila_engineer/teleop/safety.h"
 #include "servosila_engineer/transport/udp_socket.h"
 
 namespace servosila_engineer
@@ -51,7 +58,17 @@ struct TeleopBridgeParams
   teleop::ArmConfig arm = teleop::defaultArmConfig();
   double sprocket_radius = 0.1;           // m: the tracks' wheel angle = travel / radius
   double track_travel_per_count = 0.001;  // m of track per position count (mock_robot: mm)
+  teleop::MuxConfig mux;                  // ~topics and ~locks (one cmd_vel source without)
+  bool mux_configured = false;            // ~topics was given
+  double e_stop_heartbeat_timeout = 0.0;  // s, 0 = off
+  bool stop_on_link_down = true;
 };
+
+/// Reads and checks the bridge's private parameters (src/ros/teleop_bridge_params.cpp).
+/// Throws std::runtime_error naming the offending parameter (or list entry).
+TeleopBridgeParams readTeleopBridgeParams(const ros::NodeHandle& private_nh);
+/// The parameters in force, logged at start.
+void logTeleopBridgeStartup(const TeleopBridgeParams& params, const transport::Endpoint& robot);
 
 class TeleopBridge
 {
@@ -78,19 +95,37 @@ private:
   void advertise();
   void startDiagnostics();
   void subscribe();
-  void cmdVelCallback(const geometry_msgs::Twist::ConstPtr& msg);
-  void jointCommandCallback(const sensor_msgs::JointState::ConstPtr& msg);
-  void gripperCallback(const std_msgs::Int8::ConstPtr& msg);
+  void subscribeSources(const ros::TransportHints& hints);
+  using TriggerEvent = ros::ServiceEvent<std_srvs::Trigger::Request, std_srvs::Trigger::Response>;
+  void twistCallback(std::size_t source, const geometry_msgs::Twist::ConstPtr& msg);
+  void jointCommandCallback(std::size_t source, const sensor_msgs::JointState::ConstPtr& msg);
+  void gripperCallback(std::size_t source, const std_msgs::Int8::ConstPtr& msg);
+  void lockCallback(std::size_t lock, const std_msgs::Bool::ConstPtr& msg);
   void headlightCallback(const std_msgs::Bool::ConstPtr& msg);
-  void eStopCallback(const std_msgs::Bool::ConstPtr& msg);
-  bool eStopService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
-  bool releaseService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
-  /// Engages or releases the e-stop (caller does not hold mutex_); why is logged.
-  void setEStop(bool engage, const std::string& why);
+  void eStopCallback(const ros::MessageEvent<std_msgs::Bool const>& event);
+  bool eStopService(TriggerEvent& event);
+  bool releaseService(TriggerEvent& event);
+  /// May a command of this source act now (not e-stopped, the link up, the source
+  /// owns the robot)? Counts and notes why not. Caller holds mutex_.
+  bool admitLocked(std::size_t source, double now, const char* what);
+  /// Follows a change of owner (a new one, a timeout, a lock): every pending command
+  /// is dropped and active_source published. Caller holds mutex_.
+  void updateOwnerLocked(double now);
+  /// Engages the e-stop (caller holds mutex_); returns true if it was released.
+  bool engageLocked(const std::string& why, double now);
+  void engage(const std::string& why);
+  /// The e-stop's state goes to the parameter server (it survives a restart), from
+  /// the diagnostics timer: never from the send path, which must not wait on the master.
+  void persistEStop();
+  void restoreEStop();
+  /// Warns once per topic whose publishers carry the wrong type (from the master).
+  void checkTopicTypes();
   /// Sends at once if the packet to send changed; caller holds mutex_.
   void sendIfChangedLocked(double now);
+  /// The link and heartbeat rules at now (sender thread); caller holds mutex_.
+  void applyStopRulesLocked(double now);
   /// The packet that goes out now; caller holds mutex_.
-  protocol::ControlPacket packetLocked() const;
+  protocol::ControlPacket packetLocked(double now) const;
   void sendLoop();
   void receiveLoop();
   /// Sends the controller's current packet; caller holds mutex_.
@@ -99,17 +134,28 @@ private:
   /// Tracks the joints and tracks from one telemetry packet; caller holds mutex_.
   sensor_msgs::JointState jointStatesLocked(const protocol::TelemetryPacket& tel, double now);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+  void diagnoseSafety(diagnostic_updater::DiagnosticStatusWrapper& status, double now);
 
   ros::NodeHandle nh_, private_nh_;
   TeleopBridgeParams params_;
   transport::Endpoint robot_;
   transport::UdpSocket socket_;
 
-  std::mutex mutex_;  // guards controller_, arm_, odometry_, next_send_, last_sent_, last_error_, tracks_, sends
+  std::mutex mutex_;  // guards the cores (controller_, arm_, mux_, estop_, link_), owner_, odometry_,
+                      // next_send_, last_sent_, last_error_, the tracks, the counters below, sends
   std::condition_variable wake_;
   std::unique_ptr<teleop::DriveController> controller_;
   std::unique_ptr<teleop::ArmController> arm_;
-  struct TrackState  // a track's wheel angle from its travel (position counts wrap at 2^32)
+  std::unique_ptr<teleop::CommandMux> mux_;
+  std::unique_ptr<teleop::EStopLatch> estop_;
+  std::unique_ptr<teleop::LinkMonitor> link_;
+  int owner_ = -1;                        // mux_'s owner as last followed
+  bool persisted_engaged_ = false;        // what the parameter server says (timer thread)
+  std::string refused_release_from_;      // the last node whose false on e_stop was refused
+  std::uint64_t refused_link_ = 0;        // commands refused: link not up
+  std::uint64_t link_stops_ = 0;          // times the link went down while up
+  std::vector<std::string> type_errors_;  // wrong-type topics seen (timer thread)
+  struct TrackState                       // a track's wheel angle from its travel (position counts wrap at 2^32)
   {
     bool have = false;
     std::uint32_t last = 0;
@@ -126,16 +172,18 @@ private:
 
   std::atomic<bool> running_{false};
   std::atomic<bool> started_{false};
-  std::atomic<double> last_telemetry_{-1.0};  // steady seconds, < 0: never
   double start_time_ = 0.0;
   std::atomic<std::uint64_t> packets_sent_{0}, telemetry_received_{0}, malformed_{0}, rejected_{0};
   std::atomic<std::uint64_t> nonfinite_commands_{0}, refused_joint_commands_{0}, ignored_in_estop_{0};
   std::atomic<std::uint64_t> watchdog_stops_{0};
 
   std::thread sender_, receiver_;
-  ros::Subscriber cmd_vel_sub_, joint_cmd_sub_, gripper_sub_, headlight_sub_, e_stop_sub_;
+  std::vector<ros::Subscriber> source_subs_;  // the sources' and locks' topics
+  ros::Subscriber headlight_sub_, e_stop_sub_;
   ros::ServiceServer e_stop_srv_, release_srv_;
   ros::Publisher telemetry_pub_, joint_state_pub_, odom_pub_, e_stop_state_pub_, headlight_state_pub_;
+  ros::Publisher active_source_pub_;
+  ros::WallTimer type_timer_;
   bool published_light_ = false, have_published_light_ = false;  // guarded by mutex_
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;

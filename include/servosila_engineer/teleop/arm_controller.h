@@ -80,6 +80,13 @@ struct ArmConfig
 {
   std::array<JointConfig, kNumJoints> joints;  ///< by Joint
   double cmd_timeout = 0.5;                    ///< s: each joint's and the gripper's watchdog, > 0
+  /// s: a joint whose last position reading is older than this (or that has none)
+  /// does not move; > 0. The bridge's default is its ~link_timeout.
+  double position_timeout = 2.5;
+  /// rad/s: how fast the flippers really move when switched on (they have no speed
+  /// in the packet). Their limit look-ahead uses it, not the commanded rad/s. > 0.
+  /// mock_robot: 6000 counts/s over the lab's 195.8 counts per degree = 0.535 rad/s.
+  double flipper_speed = 0.535;
 };
 
 /// The lab's ranges and device ids, with the defaults that match mock_robot (whose
@@ -97,6 +104,16 @@ enum class Refusal
   kEStop,
 };
 
+/// Why a joint does not move although it is commanded (Status::stopped).
+enum class JointStop
+{
+  kNone = 0,
+  kAtLimit,        ///< motion toward an end within the margin refused
+  kNoPosition,     ///< no position reading yet (or its device id never appears)
+  kStalePosition,  ///< the last reading is older than position_timeout
+};
+const char* jointStopText(JointStop s);
+
 class ArmController
 {
 public:
@@ -112,10 +129,13 @@ public:
   void setHeadlight(bool on);
 
   /// Telemetry: a joint's encoder reading at time now, for the limits. A joint
-  /// moving toward an end stops when, at its commanded speed, it would be within
-  /// the margin by the next reading (one telemetry interval ahead, as measured; 1 s
-  /// until two readings came, at most 2 s). The elbow also stops where the neck,
-  /// which moves with it count for count, would pass its margin.
+  /// moves only while its reading is fresh (younger than position_timeout; the
+  /// elbow also needs the neck's, which it carries). A joint moving toward an end
+  /// stops when, at its speed (commanded; the flippers' real flipper_speed), it would
+  /// be within the margin by the next reading: the time since the last reading plus
+  /// one telemetry interval (as measured; 1 s until two readings came, at most 2 s).
+  /// The elbow also stops where the neck, which moves with it count for count, would
+  /// pass its margin.
   void setPosition(Joint j, double counts, double now);
 
   /// Watchdogs at time now: the commands older than cmd_timeout become stops.
@@ -130,11 +150,14 @@ public:
   void engage();
   void release();
   bool engaged() const { return estop_; }
+  /// Drops every pending joint and gripper command (a change of the commanding
+  /// source, a lost link): only a new command moves anything again.
+  void clearCommands();
 
   /// The packet to send: the drive packet's axes (BUTTON[9] and BUTTON[10] must be 0
   /// in it) merged with the arm's commands by the rule above. All zero while
-  /// engaged.
-  protocol::ControlPacket compose(const protocol::ControlPacket& drive) const;
+  /// engaged. now: for the freshness of the position readings.
+  protocol::ControlPacket compose(const protocol::ControlPacket& drive, double now) const;
   /// The packet composed from drive went out: a headlight pulse in it counts.
   void sent(const protocol::ControlPacket& packet);
 
@@ -145,14 +168,16 @@ public:
   /// Joints stopped at a limit in the last compose(), and those held by the drive.
   struct Status
   {
-    std::array<double, kNumJoints> command{};  ///< rad/s in force (0 after a timeout)
-    std::array<bool, kNumJoints> at_limit{};   ///< motion toward an end refused
-    std::array<bool, kNumJoints> held{};       ///< waiting for the drive to stop
+    std::array<double, kNumJoints> command{};       ///< rad/s in force (0 after a timeout)
+    std::array<bool, kNumJoints> at_limit{};        ///< motion toward an end refused
+    std::array<JointStop, kNumJoints> stopped{};    ///< why a commanded joint does not move
+    std::array<double, kNumJoints> position_age{};  ///< s since the last reading (-1: none)
+    std::array<bool, kNumJoints> held{};            ///< waiting for the drive to stop
     std::array<bool, kNumJoints> have_position{};
     std::array<double, kNumJoints> position{};  ///< rad, from telemetry
     int gripper = 0;
   };
-  Status status(const protocol::ControlPacket& drive) const;
+  Status status(const protocol::ControlPacket& drive, double now) const;
 
   const ArmConfig& config() const { return config_; }
 
@@ -163,8 +188,9 @@ private:
     double time = 0.0;
     bool active = false;  // false: stopped (no command yet, timed out, e-stop)
   };
-  double effective(Joint j, bool* at_limit) const;
-  bool wouldPassMargin(Joint j, double rad_s) const;
+  double effective(Joint j, double now, JointStop* why) const;
+  JointStop freshness(Joint j, double now) const;
+  bool wouldPassMargin(Joint j, double rad_s, double now) const;
 
   ArmConfig config_;
   std::array<Command, kNumJoints> joints_{};

@@ -75,8 +75,10 @@ struct PadTeleopConfig
   double max_angular = 1.0;  ///< rad/s at full stick
   /// rad/s at full deflection, by Joint (the flippers: on or off, this speed).
   std::array<double, kNumJoints> joint_scale = {0.3, 0.3, 0.3, 0.3, 0.5};
-  double deadzone = 0.15;  ///< |stick| below this is 0; the rest is rescaled to 0..1
-  double period = 0.1;     ///< s: an active command is published again this often
+  /// Of the stick's travel, per axis: |stick| <= this gives exactly 0 (applyDeadzone);
+  /// it is also what "centred" means after a mode switch or a dead-man press.
+  double deadzone = 0.15;
+  double period = 0.1;  ///< s: an active command is published again this often
 };
 
 /// Empty if valid, else the first bad field and why.
@@ -101,6 +103,25 @@ struct PadOutput
 ///    all five joints, gripper) goes out, then nothing, so other sources can take
 ///    over;
 ///  - arm mode is dropped when the pad is unplugged.
+///
+/// No motion from a change of meaning. Clicking a stick deflects it, and a stick can
+/// be off centre when the dead-man goes down, so after such a change an axis gives
+/// exactly 0 until it has been back inside the deadzone (a finite reading that
+/// applyDeadzone makes 0) at least once since; from then on it works as usual. An
+/// axis centred in the update of the change is not held back at all; one pushed in
+/// that same update (one poll) is, as the state cannot tell it from one pushed before.
+/// The changes, and the axes they hold back:
+///  - the dead-man going down (also: the pad plugged in, or the first update, with it
+///    held): every axis used (both of the left stick, the right stick's Y, RT);
+///  - a click of the left stick (the arm-mode toggle; any click, also two within one
+///    poll that leave the mode as it was): the left stick's X and Y;
+///  - the right stick pressed or released (its Y between the elbow and the neck),
+///    or clicked within one poll: the right stick's Y.
+/// For RT (the flippers up, on above 0.5), "centred" is "at or below 0.5": a trigger
+/// held at the change does nothing until it is let go. A NaN reading is never
+/// centred. An axis whose meaning a change does not touch keeps working (the left
+/// stick keeps driving across a right-stick click). Buttons (RB, A, Y) are not held
+/// back: a button is pressed on purpose, and pressing one does not move a stick.
 class PadTeleop
 {
 public:
@@ -111,6 +132,9 @@ public:
 
   bool active() const { return active_; }
   bool armMode() const { return arm_mode_; }
+  /// Whether an axis is held back now, waiting to be centred after a change (while the
+  /// dead-man is up nothing moves anyway; this is then the state at the last change).
+  bool heldBack() const;
   const PadTeleopConfig& config() const { return config_; }
   /// The drive limits (the GUI's sliders); values < 0 or non-finite are ignored.
   void setDriveLimits(double max_linear, double max_angular);
@@ -119,16 +143,38 @@ private:
   PadOutput command(const PadState& s) const;
   /// Presses of button b since the last update (a rising edge, or the press count).
   std::uint32_t pressed(const PadState& s, std::size_t b) const;
+  /// Holds back the axes whose meaning changes in this update (see the class), and
+  /// lets go of those that are centred now. Before last_ = s.
+  void holdBackChangedAxes(const PadState& s, bool deadman_down, bool left_click);
+  /// Whether axis a of s is centred: inside the deadzone (sticks), not pulled (RT).
+  bool centred(const PadState& s, std::size_t a) const;
 
   PadTeleopConfig config_;
   PadState last_;
   bool active_ = false;
   bool arm_mode_ = false;
+  /// By PadAxis: true while the axis is held back (gives 0) after a change.
+  std::array<bool, kNumPadAxes> held_back_{};
   double last_sent_ = -1e9;
   PadOutput last_output_;
 };
 
-/// A stick value with the dead zone taken out: 0 inside it, rescaled to +-1 outside.
+/// A rescaled value below this (of full deflection) is 0: finer than any pad resolves
+/// (evdev sticks: 1/32768), so a reading that is the deadzone up to rounding gives 0,
+/// not a 1e-12 residue that the bridge would raise to its 0.2 m/s (rad/s) floor.
+constexpr double kMinPadOutput = 1e-6;
+
+/// A stick value (-1..1) with the deadzone (in [0, 1)) taken out, per axis:
+///  - |v| <= deadzone: exactly +0.0 (never -0.0);
+///  - outside: rescaled to 0..1 with v's sign, so the edge is 0 and full travel is
+///    +-1 exactly; a result below kMinPadOutput is +0.0 too;
+///  - v beyond +-1 counts as +-1; a NaN or infinite v gives 0.
+/// The deadzone is a square, not a circle: each axis of a stick is zero inside its own
+/// deadzone whatever the other does, so a stick pushed sideways to turn, with its Y
+/// inside, turns without driving. (A radial deadzone would give each axis a share of
+/// any push beyond it, which the bridge's floor then turns into 0.2 m/s.) An axis just
+/// past its deadzone gives a small value, which the bridge raises to its floor: that
+/// is the floor's, as for any small push.
 double applyDeadzone(double v, double deadzone);
 
 }  // namespace teleop

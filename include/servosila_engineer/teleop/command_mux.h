@@ -1,0 +1,118 @@
+// Which command source owns the robot, with twist_mux's semantics and its config
+// format (ros-teleop/twist_mux: `topics` and `locks`), without ROS. Times are plain
+// seconds on a monotonic clock chosen by the caller. Not thread-safe; the bridge holds
+// a mutex around it.
+//
+// The rule:
+//  - a source is active while its last message (on any of its topics: the Twist, its
+//    joint commands, its gripper) is at most `timeout` old; timeout 0 never expires,
+//    as in twist_mux;
+//  - a lock is engaged while its last Bool was true, or, with timeout > 0, while it
+//    has not been heard for longer than timeout (never heard counts: a lock with a
+//    timeout starts engaged, as in twist_mux);
+//  - an engaged lock silences every source of its priority or lower;
+//  - the owner is the active, unsilenced source of the highest priority (on a tie the
+//    one listed first). Only the owner's messages pass; the others are dropped and
+//    counted, never mixed in.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace servosila_engineer
+{
+namespace teleop
+{
+struct MuxSource
+{
+  std::string name;
+  std::string topic;          ///< geometry_msgs/Twist
+  double timeout = 0.5;       ///< s, >= 0 (0: never expires)
+  int priority = 0;           ///< 0..255
+  std::string joint_topic;    ///< sensor_msgs/JointState joint velocities ("" none)
+  std::string gripper_topic;  ///< std_msgs/Int8 ("" none)
+};
+
+struct MuxLock
+{
+  std::string name;
+  std::string topic;     ///< std_msgs/Bool: true locks
+  double timeout = 0.0;  ///< s, >= 0 (0: only the last value counts)
+  int priority = 0;      ///< 0..255
+};
+
+struct MuxConfig
+{
+  std::vector<MuxSource> sources;
+  std::vector<MuxLock> locks;
+};
+
+/// The name active_source says when no source owns the robot (reserved).
+extern const char* const kNoSource;
+
+/// Empty if valid, else the first bad entry and why ("topics[1] (gui): timeout -1
+/// must be >= 0"): a missing name or topic, a duplicate name or topic, a negative
+/// or non-finite timeout, a priority outside 0..255, no source at all.
+std::string validate(const MuxConfig& config);
+
+class CommandMux
+{
+public:
+  enum class Verdict
+  {
+    kAccepted,       ///< from the owner: apply it
+    kLowerPriority,  ///< a higher source is active: dropped
+    kLocked,         ///< an engaged lock silences this source: dropped
+  };
+
+  explicit CommandMux(const MuxConfig& config);
+
+  /// A message from source i (index into config().sources) at time now. Records
+  /// its activity whatever the verdict.
+  Verdict offer(std::size_t source, double now);
+  /// A lock's Bool at time now.
+  void setLock(std::size_t lock, bool locked, double now);
+
+  /// The owning source's index at now, or -1.
+  int owner(double now) const;
+  /// Its name, or kNoSource.
+  std::string ownerName(double now) const;
+  /// The highest priority of the engaged locks at now, or -1.
+  int lockPriority(double now) const;
+  bool lockEngaged(std::size_t lock, double now) const;
+
+  /// Forgets every source's activity (an e-stop, a lost link): a source owns the
+  /// robot again only with a new message.
+  void reset();
+
+  /// The next time the owner can change by itself (a source or lock timing out), or
+  /// +inf.
+  double nextChange(double now) const;
+
+  std::uint64_t accepted(std::size_t source) const { return sources_[source].accepted; }
+  std::uint64_t dropped(std::size_t source) const { return sources_[source].dropped; }
+  const MuxConfig& config() const { return config_; }
+
+private:
+  struct SourceState
+  {
+    bool heard = false;
+    double last = 0.0;
+    std::uint64_t accepted = 0, dropped = 0;
+  };
+  struct LockState
+  {
+    bool heard = false;
+    bool value = false;
+    double last = 0.0;
+  };
+  bool active(std::size_t source, double now) const;
+
+  MuxConfig config_;
+  std::vector<SourceState> sources_;
+  std::vector<LockState> locks_;
+};
+
+}  // namespace teleop
+}  // namespace servosila_engineer

@@ -1,0 +1,308 @@
+// The stop rules without ROS: command arbitration (twist_mux semantics), the latched
+// e-stop with its optional heartbeat, the link rule, and the arm's need for fresh
+// position readings, the last checked against mock_robot's joints.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "servosila_engineer/mock/mock_robot.h"
+#include "servosila_engineer/protocol/si_conversion.h"
+#include "servosila_engineer/teleop/arm_controller.h"
+#include "servosila_engineer/teleop/command_mux.h"
+#include "servosila_engineer/teleop/safety.h"
+
+using namespace servosila_engineer;
+using teleop::CommandMux;
+using teleop::Joint;
+using Verdict = teleop::CommandMux::Verdict;
+
+namespace
+{
+// The shipped sources (config/teleop.yaml).
+teleop::MuxConfig shipped()
+{
+  teleop::MuxConfig c;
+  c.sources = {{"gamepad", "joy_vel", 0.5, 100, "joy_joint_velocity_cmd", "joy_gripper_cmd"},
+               {"gui", "gui_vel", 0.5, 90, "gui_joint_velocity_cmd", "gui_gripper_cmd"},
+               {"autonomy", "cmd_vel", 0.5, 10, "joint_velocity_cmd", "gripper_cmd"}};
+  return c;
+}
+
+protocol::ControlPacket stopped()
+{
+  return protocol::makeDrivePacket(protocol::DriveUnits{}, protocol::DriveMapping{});
+}
+
+}  // namespace
+
+TEST(CommandMux, TheHighestActiveSourceOwnsAndTheRestAreDropped)
+{
+  CommandMux mux(shipped());
+  EXPECT_EQ(mux.owner(0.0), -1);
+  EXPECT_EQ(mux.ownerName(0.0), "none");
+  EXPECT_EQ(mux.offer(2, 0.0), Verdict::kAccepted) << "autonomy alone drives";
+  EXPECT_EQ(mux.offer(1, 0.1), Verdict::kAccepted) << "the GUI takes over at once";
+  EXPECT_EQ(mux.offer(2, 0.2), Verdict::kLowerPriority) << "autonomy is dropped while the GUI is active";
+  EXPECT_EQ(mux.offer(0, 0.3), Verdict::kAccepted) << "the pad above both";
+  EXPECT_EQ(mux.offer(1, 0.35), Verdict::kLowerPriority);
+  EXPECT_EQ(mux.ownerName(0.4), "gamepad");
+  // The pad goes silent: 0.5 s after its last message the GUI owns again.
+  EXPECT_EQ(mux.ownerName(0.8), "gamepad");
+  EXPECT_EQ(mux.ownerName(0.81), "gui");
+  EXPECT_EQ(mux.offer(1, 0.85), Verdict::kAccepted);
+  EXPECT_EQ(mux.dropped(2), 1u);
+  EXPECT_EQ(mux.dropped(1), 1u);
+  EXPECT_EQ(mux.accepted(1), 2u);
+  // Everything silent: nobody.
+  EXPECT_EQ(mux.owner(2.0), -1);
+  EXPECT_NEAR(mux.nextChange(0.9), 1.35, 1e-9) << "the GUI's timeout";
+}
+
+// The pad's dead-man zeros (a zero Twist at 10 Hz) own the robot: with the GUI's keys
+// or move_base at the same time cmd_vel no longer alternates between go and stop.
+TEST(CommandMux, AHeldDeadmanStopsLowerSourcesInsteadOfAlternating)
+{
+  CommandMux mux(shipped());
+  int autonomy_accepted = 0;
+  for (int i = 0; i < 50; ++i)
+  {
+    const double t = 0.1 * i;
+    EXPECT_EQ(mux.offer(0, t), Verdict::kAccepted);  // the pad's zero
+    if (mux.offer(2, t + 0.05) == Verdict::kAccepted)
+      ++autonomy_accepted;
+  }
+  EXPECT_EQ(autonomy_accepted, 0);
+}
+
+TEST(CommandMux, LocksSilenceTheirPriorityAndBelow)
+{
+  auto c = shipped();
+  c.locks = {{"pause", "pause_navigation", 0.0, 10}, {"heartbeat", "gui_alive", 1.0, 95}};
+  CommandMux mux(c);
+  // A lock with a timeout that was never heard is engaged (twist_mux): all but the pad.
+  EXPECT_TRUE(mux.lockEngaged(1, 0.0));
+  EXPECT_EQ(mux.lockPriority(0.0), 95);
+  EXPECT_EQ(mux.offer(1, 0.0), Verdict::kLocked);
+  EXPECT_EQ(mux.offer(0, 0.0), Verdict::kAccepted) << "the pad is above every lock";
+  mux.setLock(1, false, 1.0);
+  EXPECT_EQ(mux.lockPriority(1.0), -1);
+  EXPECT_EQ(mux.offer(1, 1.1), Verdict::kAccepted) << "the pad timed out, the lock is free";
+  // Pause: autonomy (priority 10) is silenced; the GUI (90) is not.
+  mux.setLock(0, true, 1.2);
+  EXPECT_EQ(mux.offer(2, 1.7), Verdict::kLocked);
+  EXPECT_EQ(mux.offer(1, 1.7), Verdict::kAccepted);
+  mux.setLock(0, false, 1.8);
+  EXPECT_EQ(mux.ownerName(2.5), "none") << "the heartbeat lock timed out at 2.0 s: the GUI is silenced too";
+  EXPECT_TRUE(mux.lockEngaged(1, 2.5));
+  mux.setLock(1, false, 2.6);
+  EXPECT_EQ(mux.offer(2, 2.7), Verdict::kAccepted);
+}
+
+TEST(CommandMux, ResetForgetsEveryone)
+{
+  CommandMux mux(shipped());
+  mux.offer(1, 0.0);
+  mux.reset();
+  EXPECT_EQ(mux.owner(0.1), -1);
+  EXPECT_EQ(mux.offer(2, 0.1), Verdict::kAccepted) << "only a new message owns";
+}
+
+TEST(CommandMux, BadConfigsNameTheEntry)
+{
+  EXPECT_EQ(teleop::validate(shipped()), "");
+  auto c = shipped();
+  c.sources[1].timeout = -1;
+  EXPECT_EQ(teleop::validate(c), "topics[1] (gui): timeout -1 must be >= 0 s");
+  c = shipped();
+  c.sources[2].name = "gui";
+  EXPECT_EQ(teleop::validate(c), "topics[2] (gui): duplicate name 'gui'");
+  c = shipped();
+  c.sources[0].priority = -5;
+  EXPECT_EQ(teleop::validate(c), "topics[0] (gamepad): priority -5 must be in 0..255");
+  c = shipped();
+  c.sources[0].topic = "";
+  EXPECT_EQ(teleop::validate(c), "topics[0] (gamepad): no topic");
+  c = shipped();
+  c.sources[1].name = "";
+  EXPECT_EQ(teleop::validate(c), "topics[1]: no name");
+  c = shipped();
+  c.sources[1].topic = "cmd_vel";
+  EXPECT_EQ(teleop::validate(c), "topics[2] (autonomy): topic 'cmd_vel' is already another source's");
+  c = shipped();
+  c.locks = {{"pause", "p", -0.5, 10}};
+  EXPECT_EQ(teleop::validate(c), "locks[0] (pause): timeout -0.5 must be >= 0 s");
+  c.locks = {{"pause", "p", 0.0, 300}};
+  EXPECT_EQ(teleop::validate(c), "locks[0] (pause): priority 300 must be in 0..255");
+  c = shipped();
+  c.sources[0].name = "none";
+  EXPECT_NE(teleop::validate(c).find("reserved"), std::string::npos);
+  EXPECT_EQ(teleop::validate(teleop::MuxConfig{}), "topics: no source");
+}
+
+TEST(EStopLatch, OnlyReleaseReleases)
+{
+  teleop::EStopLatch e(0.0, 0.0);
+  EXPECT_FALSE(e.engaged());
+  EXPECT_EQ(e.onFalse(0.1), teleop::EStopLatch::FalseMessage::kNoEffect);
+  EXPECT_TRUE(e.engage("test"));
+  EXPECT_FALSE(e.engage("again")) << "already engaged";
+  EXPECT_EQ(e.reason(), "test") << "the first reason stays";
+  EXPECT_EQ(e.onFalse(0.2), teleop::EStopLatch::FalseMessage::kRefusedRelease);
+  EXPECT_TRUE(e.engaged()) << "a false on e_stop does not release";
+  EXPECT_EQ(e.refusedReleases(), 1u);
+  EXPECT_EQ(e.release(0.3), "");
+  EXPECT_FALSE(e.engaged());
+  EXPECT_EQ(e.reason(), "");
+  std::string why;
+  EXPECT_FALSE(e.checkHeartbeat(100.0, &why)) << "no heartbeat configured";
+}
+
+TEST(EStopLatch, HeartbeatSilenceEngagesAndBlocksRelease)
+{
+  teleop::EStopLatch e(0.5, 10.0);
+  std::string why;
+  EXPECT_FALSE(e.checkHeartbeat(10.4, &why));
+  EXPECT_EQ(e.onFalse(10.4), teleop::EStopLatch::FalseMessage::kHeartbeat);
+  EXPECT_NEAR(e.heartbeatDeadline(), 10.9, 1e-9);
+  EXPECT_FALSE(e.checkHeartbeat(10.85, &why));
+  EXPECT_TRUE(e.checkHeartbeat(10.95, &why)) << "silence longer than the timeout";
+  EXPECT_NE(why.find("no heartbeat"), std::string::npos) << why;
+  EXPECT_TRUE(e.engage(why)) << "the caller engages";
+  EXPECT_TRUE(e.engaged());
+  EXPECT_FALSE(e.checkHeartbeat(11.5, &why)) << "once: it is engaged now";
+  EXPECT_EQ(e.heartbeatStops(), 1u);
+  EXPECT_NE(e.release(11.5).find("heartbeat is missing"), std::string::npos);
+  EXPECT_TRUE(e.engaged());
+  e.onFalse(11.6);
+  EXPECT_TRUE(e.engaged()) << "the heartbeat back does not release by itself";
+  EXPECT_EQ(e.release(11.7), "");
+  EXPECT_FALSE(e.engaged());
+  // Never heard at all: silence counts from the start.
+  teleop::EStopLatch silent(1.0, 0.0);
+  EXPECT_TRUE(silent.checkHeartbeat(1.01, &why));
+}
+
+TEST(LinkMonitor, WaitingUpDown)
+{
+  teleop::LinkMonitor l(2.5);
+  EXPECT_EQ(l.state(0.0), teleop::LinkMonitor::State::kWaiting);
+  EXPECT_STREQ(teleop::linkStateText(l.state(0.0)), "waiting for telemetry");
+  EXPECT_FALSE(l.checkDown(1.0)) << "never up: no transition";
+  l.telemetry(1.0);
+  EXPECT_TRUE(l.up(3.5));
+  EXPECT_FALSE(l.checkDown(3.5));
+  EXPECT_NEAR(l.deadline(3.5), 3.5, 1e-9);
+  EXPECT_TRUE(l.checkDown(3.6));
+  EXPECT_FALSE(l.checkDown(3.7)) << "once";
+  EXPECT_EQ(l.state(3.7), teleop::LinkMonitor::State::kDown);
+  l.telemetry(4.0);
+  EXPECT_TRUE(l.up(4.0));
+}
+
+// A joint with no reading, or an old one, does not move: there is no limit to keep.
+TEST(ArmFreshness, NoReadingOrAStaleOneStopsTheJoint)
+{
+  auto cfg = teleop::defaultArmConfig();
+  cfg.position_timeout = 2.5;
+  teleop::ArmController arm(cfg);
+  ASSERT_EQ(arm.setJointVelocity("waist", 0.2, 0.0), teleop::Refusal::kNone);
+  EXPECT_EQ(arm.compose(stopped(), 0.0).buttons[9], 0) << "no reading yet";
+  EXPECT_EQ(arm.status(stopped(), 0.0).stopped[0], teleop::JointStop::kNoPosition);
+  const auto& w = cfg.joints[0].range;
+  arm.setPosition(Joint::kWaist, (w.count_min + w.count_max) / 2, 0.0);
+  EXPECT_NE(arm.compose(stopped(), 0.1).axes[0], 0) << "fresh: it moves";
+  ASSERT_EQ(arm.setJointVelocity("waist", 0.2, 2.4), teleop::Refusal::kNone);
+  EXPECT_NE(arm.compose(stopped(), 2.5).axes[0], 0);
+  EXPECT_EQ(arm.compose(stopped(), 2.51).axes[0], 0) << "the reading is older than position_timeout";
+  EXPECT_EQ(arm.status(stopped(), 2.51).stopped[0], teleop::JointStop::kStalePosition);
+  // The elbow carries the neck: it needs the neck's reading too.
+  const auto& e = cfg.joints[2].range;
+  arm.setPosition(Joint::kElbow, (e.count_min + e.count_max) / 2, 3.0);
+  ASSERT_EQ(arm.setJointVelocity("elbow", 0.2, 3.0), teleop::Refusal::kNone);
+  EXPECT_EQ(arm.compose(stopped(), 3.0).axes[4], 0);
+  const auto& n = cfg.joints[3].range;
+  arm.setPosition(Joint::kNeck, (n.count_min + n.count_max) / 2, 3.0);
+  EXPECT_NE(arm.compose(stopped(), 3.0).axes[4], 0);
+}
+
+// The look-ahead counts the time since the reading: a reading 1 s old at 11.5 deg/s
+// is 11.5 deg behind the joint.
+TEST(ArmFreshness, TheLookAheadCountsTheReadingsAge)
+{
+  const auto cfg = teleop::defaultArmConfig();
+  const auto& range = cfg.joints[1].range;  // shoulder
+  const double per_deg = (range.count_max - range.count_min) / (range.deg_at_max - range.deg_at_min);
+  const double at100 = range.count_min + (100.0 - range.deg_at_min) * per_deg;  // 11.2 deg before the margin
+  teleop::ArmController arm(cfg);
+  arm.setPosition(Joint::kShoulder, at100 - 1.0, 0.0);
+  arm.setPosition(Joint::kShoulder, at100, 0.1);  // readings 0.1 s apart
+  ASSERT_EQ(arm.setJointVelocity("shoulder", 0.2, 0.1), teleop::Refusal::kNone);
+  EXPECT_NE(arm.compose(stopped(), 0.1).axes[1], 0) << "a new reading: there is time";
+  ASSERT_EQ(arm.setJointVelocity("shoulder", 0.2, 1.1), teleop::Refusal::kNone);
+  EXPECT_EQ(arm.compose(stopped(), 1.1).axes[1], 0) << "1 s since the reading: it may be at the margin now";
+  EXPECT_TRUE(arm.status(stopped(), 1.1).at_limit[1]);
+}
+
+// The flippers move at their own speed whatever rad/s was asked: the look-ahead uses it.
+TEST(ArmFreshness, TheFlippersLookAheadUsesTheirRealSpeed)
+{
+  const auto cfg = teleop::defaultArmConfig();
+  const auto& f = cfg.joints[4].range;  // angle falls as counts grow: 230 deg at count_min
+  const double per_deg = (f.count_max - f.count_min) / (f.deg_at_max - f.deg_at_min);
+  // 10 deg below the upper end (230), outside the 3 deg margin by 7 deg.
+  const double counts = f.count_min + (220.0 - f.deg_at_min) * per_deg;
+  teleop::ArmController arm(cfg);
+  arm.setPosition(Joint::kFlippers, counts, 0.0);
+  // 0.02 rad/s for 1 s would be 1.1 deg; the real 0.535 rad/s is 30.7 deg.
+  ASSERT_EQ(arm.setJointVelocity("flippers", 0.02, 0.0), teleop::Refusal::kNone);
+  const auto p = arm.compose(stopped(), 0.0);
+  EXPECT_EQ(p.axes[5] + p.buttons[5], 0) << "at their real speed they would pass the margin before the next reading";
+  EXPECT_TRUE(arm.status(stopped(), 0.0).at_limit[4]);
+  ASSERT_EQ(arm.setJointVelocity("flippers", -0.02, 0.0), teleop::Refusal::kNone);
+  const auto q = arm.compose(stopped(), 0.0);
+  EXPECT_EQ(q.axes[5] + q.buttons[5], 1) << "away from the end";
+}
+
+// Telemetry stops while the shoulder is commanded toward its end: the mock's joint
+// stops within position_timeout of the last reading and never reaches its end.
+TEST(ArmFreshness, TelemetryStoppedWhileCommandedStopsTheMocksJoint)
+{
+  auto cfg = teleop::defaultArmConfig();
+  cfg.position_timeout = 1.0;
+  mock::MockRobot m{mock::MockConfig{}};
+  teleop::ArmController arm(cfg);
+  const auto& range = cfg.joints[1].range;
+  double t = 0.0;
+  double last_counts = 0.0;
+  for (int i = 0; i < 1000; ++i, t += 0.02)  // 20 s at 50 Hz
+  {
+    ASSERT_EQ(arm.setJointVelocity("shoulder", 0.5, t), teleop::Refusal::kNone);
+    const auto p = arm.compose(stopped(), t);
+    arm.sent(p);
+    const auto bytes = protocol::encodeControl(p);
+    std::string err;
+    ASSERT_TRUE(m.handleDatagram(bytes.data(), bytes.size(), t, &err)) << err;
+    m.step(t);
+    const auto tel = m.telemetry();
+    for (std::size_t k = 0; k < tel.motor_count; ++k)
+      if (tel.motors[k].device_id == range.device_id)
+        last_counts = tel.motors[k].position;
+    if (t < 1.0)  // readings once every 0.2 s until 1 s, then none
+    {
+      if (i % 10 == 0)
+        arm.setPosition(Joint::kShoulder, last_counts, t);
+    }
+  }
+  const double deg = teleop::radOf(range, last_counts) * 180.0 / M_PI;
+  EXPECT_LT(deg, 114.2 - 3.0) << "past the margin with no reading";
+  // It stopped at most position_timeout (1 s, ~33 deg at full stick) after the last reading.
+  const auto tel = m.telemetry();
+  for (std::size_t k = 0; k < tel.motor_count; ++k)
+  {
+    if (tel.motors[k].device_id == range.device_id)
+    {
+      EXPECT_EQ(tel.motors[k].speed, 0) << "the mock's shoulder still moves";
+    }
+  }
+  EXPECT_EQ(arm.status(stopped(), t).stopped[1], teleop::JointStop::kStalePosition);
+}

@@ -76,6 +76,7 @@ add_library(servosila_engineer_core
   src/teleop/arm_controller.cpp
   src/teleop/command_mux.cpp
   src/teleop/safety.cpp
+  src/teleop/robot_state.cpp
   src/teleop/drive_controller.cpp
   src/teleop/evdev_gamepad.cpp
   src/teleop/gamepad.cpp
@@ -350,6 +351,9 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(safety_test test/unit/safety_test.cpp)
   target_link_libraries(safety_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
+  catkin_add_gtest(robot_state_test test/unit/robot_state_test.cpp)
+  target_link_libraries(robot_state_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
+
   catkin_add_gtest(gamepad_test test/unit/gamepad_test.cpp)
   target_link_libraries(gamepad_test servosila_engineer_core ${GTEST_MAIN_LIBRARIES})
 
@@ -415,7 +419,7 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(gamepad_feed_test servosila_engineer_gui Qt5::Test ${GTEST_LIBRARIES})
   add_dependencies(tests gamepad_feed_test)
 
-  foreach(t evdev_gamepad_test gamepad_feed_test gamepad_rostest stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test safety_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t evdev_gamepad_test gamepad_feed_test gamepad_rostest stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test safety_test robot_state_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

@@ -84,7 +84,7 @@ int pidOfNode(const std::string& node)
   return static_cast<int>(presult[2]);
 }
 
-// Drains the socket for `seconds`, answering like the robot (telemetry every 1 s).
+// Drains the socket for `seconds`, answering like the robot (telemetry at once, then every 1 s).
 void serve(transport::UdpSocket& sock, double seconds, ros::Publisher* pub, double cmd_rate)
 {
   std::uint8_t buf[512];
@@ -92,7 +92,7 @@ void serve(transport::UdpSocket& sock, double seconds, ros::Publisher* pub, doub
   transport::Endpoint from;
   std::string err;
   const double end = now() + seconds;
-  double next_cmd = now(), next_tel = now() + 1.0;
+  double next_cmd = now(), next_tel = now();  // the first telemetry at once, as mock_robot
   bool have_peer = false;
   transport::Endpoint peer;
   geometry_msgs::Twist t;
@@ -133,8 +133,18 @@ void benchLatency(transport::UdpSocket& sock, const ros::Publisher& pub, int n, 
   {
     std::vector<double> lat;
     int lost = 0;
+    bool have_peer = false;
+    transport::Endpoint peer;
+    double next_tel = now();
     for (int i = 0; i < n && ros::ok(); ++i)
     {
+      // Telemetry as the robot sends it: the bridge moves nothing with its link down.
+      if (have_peer && now() >= next_tel)
+      {
+        const auto bytes = protocol::encodeTelemetry(protocol::TelemetryPacket{});
+        sock.sendTo(peer, bytes.data(), bytes.size());
+        next_tel = now() + 0.5;
+      }
       geometry_msgs::Twist t;
       t.linear.x = 0.2 + 0.0002 * (i % 1000) + (run % 2 ? 0.0001 : 0.0);
       const int expected = -static_cast<int>(std::lround(t.linear.x * 72021.73913));
@@ -151,6 +161,8 @@ void benchLatency(transport::UdpSocket& sock, const ros::Publisher& pub, int n, 
         {
           const auto d = protocol::decodeControl(buf, len);
           got = d.ok() && d.value.axes[1] == expected;
+          peer = from;
+          have_peer = true;
         }
       }
       if (got)

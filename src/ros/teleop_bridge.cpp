@@ -154,6 +154,8 @@ void TeleopBridge::start()
   controller_.reset(new teleop::DriveController(params_.drive));
   arm_.reset(new teleop::ArmController(params_.arm));
   mux_.reset(new teleop::CommandMux(params_.mux));
+  joint_states_.reset(new teleop::JointStateTracker(params_.arm, params_.tracks));
+  schedule_.reset(new teleop::SendSchedule(1.0 / params_.rate));
   estop_.reset(new teleop::EStopLatch(params_.e_stop_heartbeat_timeout, start_time_));
   link_.reset(new teleop::LinkMonitor(params_.link_timeout));
   restoreEStop();
@@ -162,7 +164,7 @@ void TeleopBridge::start()
 
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    next_send_ = start_time_;
+    schedule_->start(start_time_);
   }
   running_ = true;
   started_ = true;
@@ -488,7 +490,7 @@ bool TeleopBridge::engageLocked(const std::string& why, double now)
   if (newly)
   {
     sendLocked(now, true);  // the zeros, at once
-    next_send_ = now + 1.0 / params_.rate;
+    schedule_->sentNow(now);
     std_msgs::Bool b;
     b.data = true;
     e_stop_state_pub_.publish(b);
@@ -561,7 +563,7 @@ bool TeleopBridge::releaseService(TriggerEvent& event)
       if (was_engaged)
       {
         sendLocked(now, true);
-        next_send_ = now + 1.0 / params_.rate;
+        schedule_->sentNow(now);
         std_msgs::Bool b;
         b.data = false;
         e_stop_state_pub_.publish(b);
@@ -689,7 +691,6 @@ void TeleopBridge::applyStopRulesLocked(double now)
 void TeleopBridge::sendLoop()
 {
   std::unique_lock<std::mutex> lock(mutex_);
-  const double period = 1.0 / params_.rate;
   while (running_)
   {
     const double now = steadyNow();
@@ -699,43 +700,39 @@ void TeleopBridge::sendLoop()
     {
       ROS_WARN("teleop_bridge: no command for %s for %.3f s: stopping it", name.c_str(), params_.arm.cmd_timeout);
     }
-    if (controller_->checkTimeout(now))
+    const bool watchdog = controller_->checkTimeout(now);
+    if (watchdog)
     {
       ROS_WARN("teleop_bridge: no cmd_vel for %.3f s: stopping", params_.drive.cmd_timeout);
       ++watchdog_stops_;
-      sendLocked(now, true);
-      next_send_ = now + period;
     }
-    else if (packetLocked(now) != last_sent_)
-    {
-      // A change without a new command (a timeout, a lost link, a stale joint
-      // position): out at once.
-      sendLocked(now, true);
-      next_send_ = now + period;
-    }
-    else if (now >= next_send_)
+    // A change without a new command (a timeout, a lost link, a stale joint
+    // position) goes out at once; otherwise the schedule.
+    if (watchdog || packetLocked(now) != last_sent_)
     {
       sendLocked(now, true);
-      // A fixed schedule, so wake-up latency does not accumulate; after a stall
-      // (more than a period behind) it restarts from now instead of bursting.
-      next_send_ += period;
-      if (next_send_ <= now)
-      {
-        next_send_ = now + period;
-      }
+      schedule_->sentNow(now);
     }
-    double deadline = std::min(next_send_, arm_->nextDeadline());
-    if (!controller_->timedOut())
+    else if (schedule_->due(now))
     {
-      deadline = std::min(deadline, controller_->timeoutDeadline());
+      sendLocked(now, true);
+      schedule_->sentOnSchedule(now);
     }
-    // Just past a timeout, so that it has expired when the loop looks.
-    deadline = std::min(deadline, mux_->nextChange(now) + 1e-3);
-    deadline = std::min(deadline, estop_->heartbeatDeadline() + 1e-3);
-    deadline = std::min(deadline, link_->deadline(now) + 1e-3);
-    const auto wait = std::chrono::duration<double>(std::max(0.0, deadline - steadyNow()));
-    wake_.wait_for(lock, wait);
+    wake_.wait_for(lock, std::chrono::duration<double>(std::max(0.0, nextWakeLocked(now) - steadyNow())));
   }
+}
+
+double TeleopBridge::nextWakeLocked(double now) const
+{
+  double deadline = std::min(schedule_->next(), arm_->nextDeadline());
+  if (!controller_->timedOut())
+  {
+    deadline = std::min(deadline, controller_->timeoutDeadline());
+  }
+  // Just past a timeout, so that it has expired when the loop looks.
+  deadline = std::min(deadline, mux_->nextChange(now) + 1e-3);
+  deadline = std::min(deadline, estop_->heartbeatDeadline() + 1e-3);
+  return std::min(deadline, link_->deadline(now) + 1e-3);
 }
 
 protocol::ControlPacket TeleopBridge::packetLocked(double now) const
@@ -751,7 +748,7 @@ void TeleopBridge::sendIfChangedLocked(double now)
   if (packetLocked(now) != last_sent_)
   {
     sendLocked(now, true);
-    next_send_ = now + 1.0 / params_.rate;
+    schedule_->sentNow(now);
   }
 }
 
@@ -765,8 +762,7 @@ void TeleopBridge::sendLocked(double now, bool publish)
     ++packets_sent_;
     last_sent_ = packet;
     arm_->sent(packet);
-    // The tracks move only in drive mode.
-    const bool drive_mode = packet.buttons[9] == 0 && !arm_->engaged();
+    const bool drive_mode = teleop::tracksFollow(packet);
     odometry_.update(now, drive_mode ? controller_->sentLinear() : 0.0, drive_mode ? controller_->sentAngular() : 0.0);
     if (!have_published_light_ || published_light_ != arm_->headlightOn())
     {
@@ -898,7 +894,13 @@ void TeleopBridge::handleDatagram(const std::uint8_t* data, std::size_t len, con
     std::lock_guard<std::mutex> lock(mutex_);
     const double now = steadyNow();
     link_->telemetry(now);
-    js = jointStatesLocked(d.value, now);
+    std::vector<teleop::JointReading> readings;
+    const teleop::JointSample sample = joint_states_->update(d.value, &readings);
+    for (const teleop::JointReading& r : readings)
+      arm_->setPosition(r.joint, r.counts, now);
+    js.name = sample.name;
+    js.position = sample.position;
+    js.velocity = sample.velocity;
     if (running_)
     {
       sendIfChangedLocked(now);  // a joint that reached its limit stops now, not at the next tick
@@ -907,60 +909,6 @@ void TeleopBridge::handleDatagram(const std::uint8_t* data, std::size_t len, con
   js.header.stamp = stamp;
   telemetry_pub_.publish(t);
   joint_state_pub_.publish(js);
-}
-
-// joint_states: the joints in radians (the lab's ranges), their velocities from
-// successive readings (the telemetry's tick, ms), and the tracks' wheel angles
-// from their travel, their velocities from the reported speed. Raw values stay in
-// telemetry.
-sensor_msgs::JointState TeleopBridge::jointStatesLocked(const protocol::TelemetryPacket& tel, double now)
-{
-  sensor_msgs::JointState js;
-  const double dt = have_last_joints_ && tel.tick > last_tick_ ? 1e-3 * (tel.tick - last_tick_) : 0.0;
-  std::array<bool, teleop::kNumJoints> seen{};
-  std::array<double, teleop::kNumJoints> rad{};
-  for (std::size_t i = 0; i < tel.motor_count; ++i)
-  {
-    const protocol::MotorState& m = tel.motors[i];
-    for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
-    {
-      if (params_.arm.joints[j].range.device_id != m.device_id)
-        continue;
-      arm_->setPosition(static_cast<teleop::Joint>(j), m.position, now);
-      seen[j] = true;
-      rad[j] = teleop::radOf(params_.arm.joints[j].range, m.position);
-    }
-    TrackState* track = m.device_id == 9 ? &left_track_ : m.device_id == 8 ? &right_track_ : nullptr;
-    if (track)
-    {
-      if (track->have)
-        track->travel += static_cast<std::int32_t>(m.position - track->last) * params_.track_travel_per_count;
-      track->have = true;
-      track->last = m.position;
-    }
-  }
-  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
-  {
-    if (!seen[j])
-      continue;
-    js.name.push_back(teleop::jointName(static_cast<teleop::Joint>(j)));
-    js.position.push_back(rad[j]);
-    js.velocity.push_back(dt > 0.0 ? (rad[j] - last_joint_rad_[j]) / dt : 0.0);
-    last_joint_rad_[j] = rad[j];
-  }
-  for (std::size_t i = 0; i < tel.motor_count; ++i)
-  {
-    const protocol::MotorState& m = tel.motors[i];
-    const TrackState* track = m.device_id == 9 ? &left_track_ : m.device_id == 8 ? &right_track_ : nullptr;
-    if (!track)
-      continue;
-    js.name.push_back(m.device_id == 9 ? "left_track_wheel" : "right_track_wheel");
-    js.position.push_back(track->travel / params_.sprocket_radius);
-    js.velocity.push_back(m.speed / params_.drive.scaling.linear_scale / params_.sprocket_radius);
-  }
-  have_last_joints_ = true;
-  last_tick_ = tel.tick;
-  return js;
 }
 
 void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)

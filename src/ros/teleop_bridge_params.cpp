@@ -136,6 +136,25 @@ teleop::MuxConfig readMux(const ros::NodeHandle& p, const TeleopBridgeParams& r,
   return c;
 }
 
+// The tracks in telemetry: device ids, and their travel per position count.
+void readTrackParams(const ros::NodeHandle& p, TeleopBridgeParams* r)
+{
+  teleop::TrackConfig& t = r->tracks;
+  int right = t.right_id, left = t.left_id;
+  readParam(p, "right_track_id", &right, "an integer (device id)");
+  readParam(p, "left_track_id", &left, "an integer (device id)");
+  requireRange(p, "right_track_id", right, 0, 255, false, "");
+  requireRange(p, "left_track_id", left, 0, 255, false, "");
+  t.right_id = static_cast<std::uint8_t>(right);
+  t.left_id = static_cast<std::uint8_t>(left);
+  readParam(p, "sprocket_radius", &t.sprocket_radius, "a number (m)");
+  readParam(p, "track_travel_per_count", &t.travel_per_count, "a number (m per count)");
+  requireRange(p, "sprocket_radius", t.sprocket_radius, 0, 10, true, "m");
+  requireRange(p, "track_travel_per_count", t.travel_per_count, 0, 1, true, "m");
+  t.linear_scale = r->drive.scaling.linear_scale;
+  requireValid(p, teleop::validate(t));
+}
+
 // The stop rules: the heartbeat, the link, the joints' position readings, and the
 // command sources.
 void readSafetyParams(const ros::NodeHandle& p, TeleopBridgeParams* r)
@@ -215,11 +234,9 @@ TeleopBridgeParams readTeleopBridgeParams(const ros::NodeHandle& p)
   requireRange(p, "robot_port", r.robot_port, 1, 65535, false, "");
   requireRange(p, "local_port", r.local_port, 1, 65535, false, "");
   requireRange(p, "rate", r.rate, 0, 100, true, "Hz");
-  requireRange(p, "cmd_timeout", r.drive.cmd_timeout, 0, 3600, true, "s");
   requireRange(p, "link_timeout", r.link_timeout, 0, 3600, true, "s");
   // The scaling and the axes are checked by the core's own (tested) validate().
-  requireValid(p, protocol::validate(s));
-  requireValid(p, protocol::validate(m));
+  requireValid(p, teleop::validate(r.drive));  // cmd_timeout, the scaling, the axes
   requireRange(p, "control_frame_type", control_frame_type, 0, 255, false, "");
   requireRange(p, "telemetry_frame_type", r.telemetry_frame_type, 0, 255, false, "");
   if (r.robot_address.empty())
@@ -251,10 +268,7 @@ TeleopBridgeParams readTeleopBridgeParams(const ros::NodeHandle& p)
   {
     badParam(p, "joints", arm_error);
   }
-  readParam(p, "sprocket_radius", &r.sprocket_radius, "a number (m)");
-  readParam(p, "track_travel_per_count", &r.track_travel_per_count, "a number (m per count)");
-  requireRange(p, "sprocket_radius", r.sprocket_radius, 0, 10, true, "m");
-  requireRange(p, "track_travel_per_count", r.track_travel_per_count, 0, 1, true, "m");
+  readTrackParams(p, &r);
   readSafetyParams(p, &r);
   return r;
 }

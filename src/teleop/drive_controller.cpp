@@ -1,6 +1,7 @@
 #include "servosila_engineer/teleop/drive_controller.h"
 
 #include <cmath>
+#include <sstream>
 
 namespace servosila_engineer
 {
@@ -35,6 +36,18 @@ void DeadReckoning::update(double t, double v, double w)
   started_ = true;
   v_ = v;
   w_ = w;
+}
+
+std::string validate(const DriveConfig& c)
+{
+  if (!(std::isfinite(c.cmd_timeout) && c.cmd_timeout > 0.0 && c.cmd_timeout <= 3600.0))
+  {
+    std::ostringstream s;
+    s << "cmd_timeout = " << c.cmd_timeout << ": must be in (0, 3600] s";
+    return s.str();
+  }
+  const std::string scaling = protocol::validate(c.scaling);
+  return scaling.empty() ? protocol::validate(c.mapping) : scaling;
 }
 
 CommandOutcome DriveController::setCommand(double v, double w, double now)

@@ -266,6 +266,26 @@ protected:
     }
     return out;
   }
+  // How long after t0 the motors selected by moving() stopped for good (s), as the
+  // mock's records show; printed and kept as a test property for docs/safety.md
+  // (a figure, not a timed assert). -1 if they never stopped.
+  template <typename Moving>
+  double stoppedAfter(const char* what, double t0, Moving moving) const
+  {
+    const auto rows = motorsBetween(t0, wallNow());
+    double stop = -1.0;
+    for (const Motors& m : rows)
+    {
+      if (moving(m))
+        stop = -1.0;
+      else if (stop < 0.0)
+        stop = m.t - t0;
+    }
+    std::printf("[ figure ] %s: stopped %.3f s after the event\n", what, stop);
+    ::testing::Test::RecordProperty(what, std::to_string(stop));
+    return stop;
+  }
+
   Motors motorsNow() const
   {
     ros::WallDuration(0.05).sleep();  // one record (20 ms) at least
@@ -375,6 +395,7 @@ TEST_F(SafetyTest, AHigherSourceOwnsTheRobotAndLowerOnesAreDropped)
                autonomy_.publish(twist(-0.3, 0.0));
              });
   EXPECT_EQ(activeSource(), "gamepad");
+  EXPECT_GE(stoppedAfter("pad_takeover_tracks", t1, [](const Motors& m) { return m.tracks() != 0; }), 0.0);
   for (const Motors& m : motorsBetween(t1 + 0.6, wallNow()))
     EXPECT_EQ(m.tracks(), 0) << "the tracks moved at " << std::fixed << m.t << " while the pad held them";
 
@@ -393,6 +414,7 @@ TEST_F(SafetyTest, AFalseOnEStopDoesNotReleaseIt)
 {
   every100ms(0.5, [&] { gui_.publish(twist(0.3, 0.0)); });
   ASSERT_GT(motorsNow().forward(), 0) << "not driving before the e-stop";
+  const double t_engage = wallNow();
   setEStop(true);
   ASSERT_TRUE(waitFor([&] { return estopState() == 1; }, 3.0));
   const long refused0 = diagNumber("releases refused (false on e_stop)");
@@ -404,6 +426,7 @@ TEST_F(SafetyTest, AFalseOnEStopDoesNotReleaseIt)
                gui_.publish(twist(0.3, 0.0));
              });
   EXPECT_EQ(estopState(), 1) << "a false on e_stop released the e-stop";
+  EXPECT_GE(stoppedAfter("e_stop_tracks", t_engage, [](const Motors& m) { return m.tracks() != 0; }), 0.0);
   for (const Motors& m : motorsBetween(t0 + 0.3, wallNow()))
     EXPECT_EQ(m.tracks(), 0) << "the tracks moved at " << std::fixed << m.t << " during the e-stop";
   EXPECT_TRUE(waitFor([&] { return diagNumber("releases refused (false on e_stop)") > refused0; }, 2.0));
@@ -467,6 +490,8 @@ TEST_F(SafetyTest, TelemetryLostWhileCommandedStopsTracksAndJoints)
   const double t_mute = wallNow();
   every100ms(3.0, command);
   EXPECT_EQ(diag("link"), "down");
+  EXPECT_GE(stoppedAfter("link_lost_tracks", t_mute, [](const Motors& m) { return m.tracks() != 0; }), 0.0);
+  EXPECT_GE(stoppedAfter("link_lost_elbow", t_mute, [](const Motors& m) { return m.speed[4] != 0; }), 0.0);
   const auto after = motorsBetween(t_mute + 1.0 + 0.5, wallNow());  // link_timeout + one send and the ramp
   ASSERT_GT(after.size(), 20u);
   for (const Motors& m : after)
@@ -542,6 +567,7 @@ TEST_F(SafetyTest, HeartbeatSilenceEngagesTheEStop)
   const double t_silent = wallNow();
   every100ms(2.0, [&] { gui_.publish(twist(0.3, 0.0)); });
   EXPECT_EQ(estopState(), 1) << "1 s of silence did not engage the e-stop";
+  EXPECT_GE(stoppedAfter("heartbeat_silence_tracks", t_silent, [](const Motors& m) { return m.tracks() != 0; }), 0.0);
   for (const Motors& m : motorsBetween(t_silent + 1.0 + 0.4, wallNow()))
     EXPECT_EQ(m.tracks(), 0) << "the tracks moved at " << std::fixed << m.t << " with the station silent";
   std::string message;

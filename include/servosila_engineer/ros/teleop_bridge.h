@@ -37,6 +37,7 @@
 #include "servosila_engineer/teleop/arm_controller.h"
 #include "servosila_engineer/teleop/command_mux.h"
 #include "servosila_engineer/teleop/drive_controller.h"
+#include "servosila_engineer/teleop/robot_state.h"
 #include "servosila_engineer/teleop/safety.h"
 #include "servosila_engineer/transport/udp_socket.h"
 
@@ -56,8 +57,7 @@ struct TeleopBridgeParams
   std::string cmd_vel_transport = "udp";  // udp: UDPROS first, TCP fallback; tcp: TCP only
   teleop::DriveConfig drive;
   teleop::ArmConfig arm = teleop::defaultArmConfig();
-  double sprocket_radius = 0.1;           // m: the tracks' wheel angle = travel / radius
-  double track_travel_per_count = 0.001;  // m of track per position count (mock_robot: mm)
+  teleop::TrackConfig tracks;             // device ids, sprocket radius, travel per count
   teleop::MuxConfig mux;                  // ~topics and ~locks (one cmd_vel source without)
   bool mux_configured = false;            // ~topics was given
   double e_stop_heartbeat_timeout = 0.0;  // s, 0 = off
@@ -127,12 +127,12 @@ private:
   /// The packet that goes out now; caller holds mutex_.
   protocol::ControlPacket packetLocked(double now) const;
   void sendLoop();
+  /// When the sender must look again: the schedule, a watchdog, a timeout. Caller holds mutex_.
+  double nextWakeLocked(double now) const;
   void receiveLoop();
   /// Sends the controller's current packet; caller holds mutex_.
   void sendLocked(double now, bool publish);
   void handleDatagram(const std::uint8_t* data, std::size_t len, const transport::Endpoint& from);
-  /// Tracks the joints and tracks from one telemetry packet; caller holds mutex_.
-  sensor_msgs::JointState jointStatesLocked(const protocol::TelemetryPacket& tel, double now);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
   void diagnoseSafety(diagnostic_updater::DiagnosticStatusWrapper& status, double now);
 
@@ -142,7 +142,7 @@ private:
   transport::UdpSocket socket_;
 
   std::mutex mutex_;  // guards the cores (controller_, arm_, mux_, estop_, link_), owner_, odometry_,
-                      // next_send_, last_sent_, last_error_, the tracks, the counters below, sends
+                      // schedule_, joint_states_, last_sent_, last_error_, the tracks, the counters below, sends
   std::condition_variable wake_;
   std::unique_ptr<teleop::DriveController> controller_;
   std::unique_ptr<teleop::ArmController> arm_;
@@ -155,18 +155,9 @@ private:
   std::uint64_t refused_link_ = 0;        // commands refused: link not up
   std::uint64_t link_stops_ = 0;          // times the link went down while up
   std::vector<std::string> type_errors_;  // wrong-type topics seen (timer thread)
-  struct TrackState                       // a track's wheel angle from its travel (position counts wrap at 2^32)
-  {
-    bool have = false;
-    std::uint32_t last = 0;
-    double travel = 0.0;  // m since the first telemetry
-  };
-  TrackState left_track_, right_track_;
-  bool have_last_joints_ = false;
-  std::uint64_t last_tick_ = 0;
-  std::array<double, teleop::kNumJoints> last_joint_rad_{};
+  std::unique_ptr<teleop::JointStateTracker> joint_states_;
+  std::unique_ptr<teleop::SendSchedule> schedule_;
   teleop::DeadReckoning odometry_;
-  double next_send_ = 0.0;
   protocol::ControlPacket last_sent_;  // the last packet that went out
   std::string last_error_;
 

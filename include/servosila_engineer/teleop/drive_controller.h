@@ -4,6 +4,8 @@
 // mutex around it.
 #pragma once
 
+#include <string>
+
 #include "servosila_engineer/protocol/packets.h"
 #include "servosila_engineer/protocol/si_conversion.h"
 
@@ -37,8 +39,11 @@ struct DriveConfig
 {
   protocol::SpeedScaling scaling;
   protocol::DriveMapping mapping;
-  double cmd_timeout = 0.5;  ///< s without a command before the speeds go to zero, > 0
+  double cmd_timeout = 0.5;  ///< s without a command before the speeds go to zero, (0, 3600]
 };
+
+/// Empty if valid, else the first bad field and why ("cmd_timeout = 0: must be ...").
+std::string validate(const DriveConfig& config);
 
 /// What setCommand() made of a Twist, for logging by the caller.
 struct CommandOutcome

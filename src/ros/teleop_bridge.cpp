@@ -512,7 +512,7 @@ void TeleopBridge::engage(const std::string& why)
 
 void TeleopBridge::eStopCallback(const ros::MessageEvent<std_msgs::Bool const>& event)
 {
-  const std::string from = event.getPublisherName();
+  const std::string& from = event.getPublisherName();
   if (event.getMessage()->data)
   {
     engage("true on e_stop from " + from);
@@ -544,7 +544,7 @@ bool TeleopBridge::eStopService(TriggerEvent& event)
 
 bool TeleopBridge::releaseService(TriggerEvent& event)
 {
-  const std::string caller = event.getCallerName();
+  const std::string& caller = event.getCallerName();
   std::string refused;
   bool was_engaged = false;
   {
@@ -638,7 +638,9 @@ void TeleopBridge::checkTopicTypes()
     {
       if (t.name != resolved || t.datatype == expected || t.datatype == "*")
         continue;
-      const std::string error = name + ": " + resolved + " carries " + t.datatype + ", not " + expected + ": refused";
+      std::string error = name;
+      error.append(": ").append(resolved).append(" carries ").append(t.datatype);
+      error.append(", not ").append(expected).append(": refused");
       std::lock_guard<std::mutex> lock(mutex_);
       if (std::find(type_errors_.begin(), type_errors_.end(), error) == type_errors_.end())
       {

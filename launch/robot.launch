@@ -2,7 +2,11 @@
      (teleop.launch) and the robot model (urdf/servosila_engineer.urdf on
      robot_description, robot_state_publisher turning the bridge's joint_states into
      tf). Operators connect with operator.launch from their own machine (README,
-     "multi-machine set-up"); launch/rviz.launch shows the model there. -->
+     "multi-machine set-up"); launch/rviz.launch shows the model there.
+     The bridge arbitrates three command sources (config/teleop.yaml, docs/safety.md):
+     the game pad on joy_vel (priority 100), teleop_gui on gui_vel (90) and autonomy
+     (move_base and the like) on cmd_vel (10), each with a 0.5 s timeout; the owner is
+     on the latched active_source. Only /teleop_bridge/release releases the e-stop. -->
 <launch>
   <arg name="robot_address" default="10.42.0.1" doc="the robot controller's address, as the bridge sees it"/>
   <arg name="cameras" default="true" doc="false: the bridge only (no camera devices)"/>

@@ -49,6 +49,6 @@ topics:
   - {name: gamepad,  topic: joy_vel, joint_topic: joy_joint_velocity_cmd, gripper_topic: joy_gripper_cmd, timeout: 0.5, priority: 100}
   - {name: gui,      topic: gui_vel, joint_topic: gui_joint_velocity_cmd, gripper_topic: gui_gripper_cmd, timeout: 0.5, priority: 90}
   - {name: autonomy, topic: cmd_vel, joint_topic: joint_velocity_cmd,     gripper_topic: gripper_cmd,     timeout: 0.5, priority: 10}
-# Locks (std_msgs/Bool, true locks): each silences the sources of its priority and
-# below, e.g. {name: pause, topic: pause_navigation, timeout: 0.0, priority: 10}.
+# Locks (std_msgs/Bool, true locks): each silences the sources below its priority,
+# e.g. {name: pause, topic: pause_navigation, timeout: 0.0, priority: 50} pauses autonomy.
 locks: []

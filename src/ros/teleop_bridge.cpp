@@ -369,6 +369,8 @@ void TeleopBridge::twistCallback(std::size_t source, const geometry_msgs::Twist:
   teleop::CommandOutcome out;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!running_)
+      return;
     const double now = steadyNow();
     if (!admitLocked(source, now, "cmd_vel"))
     {
@@ -404,10 +406,12 @@ void TeleopBridge::jointCommandCallback(std::size_t source, const sensor_msgs::J
   std::vector<std::string> problems;
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!running_)
+      return;
     const double now = steadyNow();
     if (!admitLocked(source, now, "joint_velocity_cmd"))
     {
-      sendIfChangedLocked(now);
+      sendIfChangedLocked(now);  // an owner change may have stopped something
       return;
     }
     for (std::size_t i = 0; i < msg->name.size(); ++i)
@@ -447,6 +451,8 @@ void TeleopBridge::gripperCallback(std::size_t source, const std_msgs::Int8::Con
 {
   {
     std::lock_guard<std::mutex> lock(mutex_);
+    if (!running_)
+      return;
     const double now = steadyNow();
     if (admitLocked(source, now, "gripper_cmd"))
       arm_->setGripper(msg->data, now);

@@ -113,7 +113,7 @@ int CommandMux::owner(double now) const
   for (std::size_t i = 0; i < sources_.size(); ++i)
   {
     const int p = config_.sources[i].priority;
-    if (p > lock && active(i, now) && (best < 0 || p > config_.sources[static_cast<std::size_t>(best)].priority))
+    if (p >= lock && active(i, now) && (best < 0 || p > config_.sources[static_cast<std::size_t>(best)].priority))
       best = static_cast<int>(i);
   }
   return best;
@@ -136,7 +136,7 @@ CommandMux::Verdict CommandMux::offer(std::size_t i, double now)
     return Verdict::kAccepted;
   }
   ++s.dropped;
-  return config_.sources[i].priority <= lockPriority(now) ? Verdict::kLocked : Verdict::kLowerPriority;
+  return config_.sources[i].priority < lockPriority(now) ? Verdict::kLocked : Verdict::kLowerPriority;
 }
 
 void CommandMux::setLock(std::size_t i, bool locked, double now)

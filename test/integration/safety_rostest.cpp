@@ -409,6 +409,34 @@ TEST_F(SafetyTest, AHigherSourceOwnsTheRobotAndLowerOnesAreDropped)
   EXPECT_EQ(motorsNow().tracks(), 0);
 }
 
+// A lock (priority 50, the .test file's) pauses autonomy (10) but not the GUI (90).
+TEST_F(SafetyTest, ALockPausesTheSourcesBelowIt)
+{
+  ros::NodeHandle nh;
+  ros::Publisher pause = nh.advertise<std_msgs::Bool>("pause_autonomy", 1, true);
+  std_msgs::Bool on;
+  on.data = false;
+  pause.publish(on);
+  ASSERT_TRUE(waitFor([&] { return pause.getNumSubscribers() > 0; }, 10.0)) << "the bridge never subscribed the lock";
+  every100ms(0.8, [&] { autonomy_.publish(twist(0.3, 0.0)); });
+  ASSERT_GT(motorsNow().forward(), 0) << "autonomy does not drive with the lock free";
+  on.data = true;
+  pause.publish(on);
+  const double t0 = wallNow();
+  every100ms(1.5, [&] { autonomy_.publish(twist(0.3, 0.0)); });
+  EXPECT_EQ(activeSource(), "none");
+  EXPECT_NE(diag("lock pause").find("engaged"), std::string::npos) << diag("lock pause");
+  for (const Motors& m : motorsBetween(t0 + 0.7, wallNow()))
+    EXPECT_EQ(m.tracks(), 0) << "autonomy drove at " << std::fixed << m.t << " through the lock";
+  every100ms(0.8, [&] { gui_.publish(twist(0.3, 0.0)); });
+  EXPECT_GT(motorsNow().forward(), 0) << "the GUI is above the lock";
+  on.data = false;
+  pause.publish(on);
+  every100ms(1.2, [&] { autonomy_.publish(twist(0.3, 0.0)); });
+  EXPECT_EQ(activeSource(), "autonomy");
+  EXPECT_GT(motorsNow().forward(), 0);
+}
+
 // Hazard "anyone can release the e-stop": a false on e_stop from another node.
 TEST_F(SafetyTest, AFalseOnEStopDoesNotReleaseIt)
 {

@@ -74,10 +74,10 @@ TEST(CommandMux, AHeldDeadmanStopsLowerSourcesInsteadOfAlternating)
   EXPECT_EQ(autonomy_accepted, 0);
 }
 
-TEST(CommandMux, LocksSilenceTheirPriorityAndBelow)
+TEST(CommandMux, LocksSilenceTheSourcesBelowThem)
 {
   auto c = shipped();
-  c.locks = {{"pause", "pause_navigation", 0.0, 10}, {"heartbeat", "gui_alive", 1.0, 95}};
+  c.locks = {{"pause", "pause_navigation", 0.0, 50}, {"heartbeat", "gui_alive", 1.0, 95}};
   CommandMux mux(c);
   // A lock with a timeout that was never heard is engaged (twist_mux): all but the pad.
   EXPECT_TRUE(mux.lockEngaged(1, 0.0));
@@ -87,7 +87,7 @@ TEST(CommandMux, LocksSilenceTheirPriorityAndBelow)
   mux.setLock(1, false, 1.0);
   EXPECT_EQ(mux.lockPriority(1.0), -1);
   EXPECT_EQ(mux.offer(1, 1.1), Verdict::kAccepted) << "the pad timed out, the lock is free";
-  // Pause: autonomy (priority 10) is silenced; the GUI (90) is not.
+  // Pause (50): autonomy (priority 10) is silenced; the GUI (90) is not.
   mux.setLock(0, true, 1.2);
   EXPECT_EQ(mux.offer(2, 1.7), Verdict::kLocked);
   EXPECT_EQ(mux.offer(1, 1.7), Verdict::kAccepted);
@@ -96,6 +96,16 @@ TEST(CommandMux, LocksSilenceTheirPriorityAndBelow)
   EXPECT_TRUE(mux.lockEngaged(1, 2.5));
   mux.setLock(1, false, 2.6);
   EXPECT_EQ(mux.offer(2, 2.7), Verdict::kAccepted);
+}
+
+TEST(CommandMux, ALockOfTheSamePrioritySilencesNothing)
+{
+  auto c = shipped();
+  c.locks = {{"same", "lock_gui", 0.0, 90}};
+  CommandMux mux(c);
+  mux.setLock(0, true, 0.0);
+  EXPECT_EQ(mux.offer(1, 0.0), Verdict::kAccepted) << "twist_mux: only lower priorities are stopped";
+  EXPECT_EQ(mux.offer(2, 0.0), Verdict::kLocked);
 }
 
 TEST(CommandMux, ResetForgetsEveryone)

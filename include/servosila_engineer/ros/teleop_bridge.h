@@ -149,12 +149,12 @@ private:
   std::unique_ptr<teleop::CommandMux> mux_;
   std::unique_ptr<teleop::EStopLatch> estop_;
   std::unique_ptr<teleop::LinkMonitor> link_;
-  int owner_ = -1;                        // mux_'s owner as last followed
-  bool persisted_engaged_ = false;        // what the parameter server says (timer thread)
-  std::string refused_release_from_;      // the last node whose false on e_stop was refused
-  std::uint64_t refused_link_ = 0;        // commands refused: link not up
-  std::uint64_t link_stops_ = 0;          // times the link went down while up
-  std::vector<std::string> type_errors_;  // wrong-type topics seen (timer thread)
+  int owner_ = -1;                              // mux_'s owner as last followed
+  std::atomic<bool> persisted_engaged_{false};  // what the parameter server says (timer thread, stop())
+  std::string refused_release_from_;            // the last node whose false on e_stop was refused
+  std::uint64_t refused_link_ = 0;              // commands refused: link not up
+  std::uint64_t link_stops_ = 0;                // times the link went down while up
+  std::vector<std::string> type_errors_;        // wrong-type topics seen (timer thread)
   std::unique_ptr<teleop::JointStateTracker> joint_states_;
   std::unique_ptr<teleop::SendSchedule> schedule_;
   teleop::DeadReckoning odometry_;

@@ -10,7 +10,8 @@
 //  - a lock is engaged while its last Bool was true, or, with timeout > 0, while it
 //    has not been heard for longer than timeout (never heard counts: a lock with a
 //    timeout starts engaged, as in twist_mux);
-//  - an engaged lock silences every source of its priority or lower;
+//  - an engaged lock silences every source of a lower priority (twist_mux: "all the
+//    topics with priority lower than it will be stopped");
 //  - the owner is the active, unsilenced source of the highest priority (on a tie the
 //    one listed first). Only the owner's messages pass; the others are dropped and
 //    counted, never mixed in.

@@ -235,9 +235,11 @@ add_library(servosila_engineer_gui STATIC
   src/gui/arm_input.cpp
   src/gui/camera_view.cpp ${SERVOSILA_GUI_HEADERS}/camera_view.h
   src/gui/drive_input.cpp
+  src/gui/estop_station.cpp
   src/gui/frame_image.cpp
   src/gui/gamepad_feed.cpp ${SERVOSILA_GUI_HEADERS}/gamepad_feed.h
   src/gui/joystick_widget.cpp ${SERVOSILA_GUI_HEADERS}/joystick_widget.h
+  src/gui/link_topics.cpp
   src/gui/main_window.cpp ${SERVOSILA_GUI_HEADERS}/main_window.h
   src/gui/rtsp_feed.cpp ${SERVOSILA_GUI_HEADERS}/rtsp_feed.h
 )

@@ -3,7 +3,7 @@
      machines; README, "multi-machine set-up"). A game pad plugged in (evdev) drives
      too, with the dead-man on LB; gamepad:=false ignores pads. -->
 <launch>
-  <arg name="cmd_vel_topic" default="/cmd_vel"/>
+  <arg name="cmd_vel_topic" default="/gui_vel" doc="the bridge's gui source; the pad, the joints and the gripper beside it"/>
   <arg name="telemetry_topic" default="/telemetry"/>
   <arg name="gamepad" default="true" doc="read a game pad (hot-pluggable)"/>
   <arg name="gamepad_device" default="" doc="an evdev path; empty: the first pad found"/>

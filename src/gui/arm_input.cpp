@@ -102,6 +102,18 @@ void ArmInput::stop(double now)
   update(now, true);
 }
 
+void ArmInput::focusLost(double now)
+{
+  if (estop_)
+    return;  // the latch sent its zeros and holds everything
+  hold_.fill(0);
+  gripper_ = 0;
+  joints_were_active_ = gripper_was_active_ = false;
+  joints_sent_ = gripper_sent_ = now;
+  joint_sink_(JointVelocities{});
+  gripper_sink_(0);
+}
+
 void ArmInput::emergencyStop(double now)
 {
   if (estop_)

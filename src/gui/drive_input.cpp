@@ -14,6 +14,15 @@ double clampUnit(double v)
   return std::isfinite(v) ? std::max(-1.0, std::min(1.0, v)) : 0.0;
 }
 
+// An axis through the deadzone: exactly 0 inside, the rest rescaled to (0, 1].
+double deadzoned(double v, double deadzone)
+{
+  const double a = std::fabs(v);
+  if (a <= deadzone)
+    return 0.0;
+  return std::copysign((a - deadzone) / (1.0 - deadzone), v);
+}
+
 }  // namespace
 
 DriveInput::DriveInput(Sink sink, double period) : sink_(std::move(sink)), period_(period) {}
@@ -24,6 +33,12 @@ void DriveInput::setLimits(double max_linear, double max_angular)
     max_linear_ = max_linear;
   if (std::isfinite(max_angular) && max_angular >= 0.0)
     max_angular_ = max_angular;
+}
+
+void DriveInput::setJoystickDeadzone(double fraction)
+{
+  if (std::isfinite(fraction) && fraction >= 0.0 && fraction < 1.0)
+    deadzone_ = fraction;
 }
 
 void DriveInput::setJoystick(double x, double y, bool held, double now)
@@ -90,8 +105,8 @@ Velocity DriveInput::command() const
   }
   else
   {
-    v.linear = max_linear_ * jy_;
-    v.angular = -max_angular_ * jx_;  // right on the stick turns clockwise
+    v.linear = max_linear_ * deadzoned(jy_, deadzone_);
+    v.angular = -max_angular_ * deadzoned(jx_, deadzone_);  // right on the stick turns clockwise
   }
   return v;
 }

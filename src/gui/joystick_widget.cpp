@@ -60,6 +60,13 @@ void JoystickWidget::mouseReleaseEvent(QMouseEvent* e)
   update();
 }
 
+void JoystickWidget::recentre()
+{
+  held_ = false;
+  pos_ = QPointF();
+  update();
+}
+
 void JoystickWidget::paintEvent(QPaintEvent*)
 {
   QPainter p(this);

@@ -10,6 +10,7 @@
 #include <QKeyEvent>
 #include <QLabel>
 #include <QLineEdit>
+#include <QMouseEvent>
 #include <QProgressBar>
 #include <QPushButton>
 #include <QSettings>
@@ -21,6 +22,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <vector>
 
 #include "servosila_engineer/gui/frame_image.h"
 #include "servosila_engineer/gui/gamepad_feed.h"
@@ -135,6 +137,7 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
   drive_.reset(new DriveInput([this](const Velocity& v) { publish(v); }));
   arm_.reset(new ArmInput([this](const JointVelocities& v) { publishJoints(v); },
                           [this](int d) { emit gripperCommanded(d); }));
+  estop_station_.reset(new EStopStation([this] { emit eStopRequested(); }, [this] { emit releaseRequested(); }));
   const teleop::ArmConfig arm_defaults = teleop::defaultArmConfig();
   for (std::size_t i = 0; i < teleop::kNumJoints; ++i)
     joint_ranges_[i] = {teleop::radLo(arm_defaults.joints[i].range), teleop::radHi(arm_defaults.joints[i].range)};
@@ -200,6 +203,15 @@ QGroupBox* MainWindow::buildDrivePanel(QWidget* parent)
   estop_->setMinimumHeight(80);
   estop_->setFocusPolicy(Qt::NoFocus);
   dl->addWidget(estop_);
+  estop_status_ = new QLabel(driving);
+  estop_status_->setWordWrap(true);
+  estop_status_->setStyleSheet("color: #d01010; font-weight: bold;");
+  dl->addWidget(estop_status_);
+  source_ = new QLabel(tr("active source: unknown"), driving);
+  source_->setToolTip(
+      tr("The command source the bridge obeys (its active_source): the highest priority one that "
+         "published within its timeout"));
+  dl->addWidget(source_);
   return driving;
 }
 
@@ -297,32 +309,22 @@ void MainWindow::connectControls()
   limits_changed();
   connect(joystick_, &JoystickWidget::moved, this,
           [this](double x, double y, bool held) { drive_->setJoystick(x, y, held, now()); });
-  connect(estop_, &QPushButton::clicked, this,
-          [this]
-          {
-            // A click on a latched button releases: this GUI's latch and the bridge's
-            // e-stop, whoever engaged it (release only by an explicit act).
-            if (drive_->emergencyStopped() || bridge_estop_)
-            {
-              drive_->rearm();
-              arm_->rearm();
-              emit eStopRequested(false);
-            }
-            else
-            {
-              drive_->emergencyStop(now());
-              arm_->emergencyStop(now());
-              emit eStopRequested(true);
-            }
-            updateEstop();
-          });
-  connect(&tick_, &QTimer::timeout, this,
-          [this]
-          {
-            drive_->tick(now());
-            arm_->tick(now());
-          });
+  connect(estop_, &QPushButton::clicked, this, &MainWindow::onEStopClicked);
+  connect(&tick_, &QTimer::timeout, this, &MainWindow::tick);
   tick_.start(20);
+  // The application inactive (alt-tab to another program): a release would go there.
+  connect(qApp, &QGuiApplication::applicationStateChanged, this,
+          [this](Qt::ApplicationState state)
+          {
+            if (state != Qt::ApplicationActive)
+              keyboardLost();
+          });
+  connect(qApp, &QApplication::focusChanged, this,
+          [this](QWidget*, QWidget* now)
+          {
+            if (takesText(now) && isAncestorOf(now))
+              releaseHeldKeys();
+          });
   connect(&video_timer_, &QTimer::timeout, this,
           [this]
           {
@@ -338,6 +340,8 @@ void MainWindow::connectControls()
 
 MainWindow::~MainWindow()
 {
+  // No focus or state change of the application reaches a window being destroyed.
+  disconnect(qApp, nullptr, this, nullptr);
   qApp->removeEventFilter(this);
   for (auto& f : feeds_)
     f.reset();
@@ -464,23 +468,133 @@ void MainWindow::publish(const Velocity& v)
 
 void MainWindow::showBridgeEStop(bool engaged)
 {
-  bridge_estop_ = engaged;
+  estop_station_->bridgeState(engaged);
+  estop_hint_.clear();
+  syncLatch();
   updateEstop();
+}
+
+void MainWindow::showReleaseResult(bool ok, const QString& message)
+{
+  estop_station_->releaseDone(ok, message.toStdString());
+  estop_hint_.clear();
+  syncLatch();
+  updateEstop();
+}
+
+void MainWindow::showActiveSource(const QString& source)
+{
+  source_->setText(tr("active source: %1").arg(source));
+}
+
+void MainWindow::engageEStop()
+{
+  // The zeros first (this GUI's own commands), then the bridge's e-stop for all.
+  drive_->emergencyStop(now());
+  arm_->emergencyStop(now());
+  estop_station_->engage(now());
+  updateEstop();
+}
+
+void MainWindow::onEStopClicked()
+{
+  switch (estop_station_->state())
+  {
+    case EStopStation::State::kReady:
+    case EStopStation::State::kEngaging:
+    case EStopStation::State::kNotConfirmed:
+      engageEStop();  // unconfirmed: the click engages again, it never releases
+      break;
+    case EStopStation::State::kLatched:
+      // Refused within a second of this station's engage: a double click on E-STOP
+      // must not undo itself.
+      estop_hint_ =
+          estop_station_->requestRelease(now()) ? QString() : tr("just engaged: click again in a moment to re-arm");
+      break;
+    case EStopStation::State::kReleasing:
+      break;  // one release at a time
+  }
+  updateEstop();
+}
+
+void MainWindow::syncLatch()
+{
+  const bool latched = estop_station_->latched();
+  if (latched && !drive_->emergencyStopped())
+  {
+    // Engaged at the bridge by another source: this GUI's controls let go too, so
+    // that a release finds nothing held.
+    drive_->emergencyStop(now());
+    arm_->emergencyStop(now());
+  }
+  else if (!latched && drive_->emergencyStopped())
+  {
+    // Released: nothing is sent, and only a new press moves.
+    drive_->rearm();
+    arm_->rearm();
+    forgetPendingReleases();
+  }
+}
+
+void MainWindow::tick()
+{
+  const double t = now();
+  drive_->tick(t);
+  arm_->tick(t);
+  const EStopStation::State before = estop_station_->state();
+  estop_station_->tick(t);
+  if (estop_station_->state() != before)
+  {
+    estop_hint_.clear();
+    updateEstop();
+  }
+  // By this thread's clock: if the window freezes, the heartbeat stops with it.
+  if (heartbeat_period_ > 0.0 && t - last_heartbeat_ >= heartbeat_period_ - 1e-9)
+  {
+    last_heartbeat_ = t;
+    emit heartbeat();
+  }
 }
 
 void MainWindow::updateEstop()
 {
-  if (drive_->emergencyStopped() || bridge_estop_)
+  const char* const latched_style = "background: #ffd000; color: black; font-size: 16pt; font-weight: bold;";
+  QString text, style = latched_style, status;
+  const EStopStation& st = *estop_station_;
+  switch (st.state())
   {
-    estop_->setText(drive_->emergencyStopped() ? tr("E-STOP LATCHED\nclick to re-arm")
-                                               : tr("E-STOP LATCHED\n(at the bridge) click to release"));
-    estop_->setStyleSheet("background: #ffd000; color: black; font-size: 16pt; font-weight: bold;");
+    case EStopStation::State::kReady:
+      text = tr("E-STOP");
+      style = "background: #d01010; color: white; font-size: 22pt; font-weight: bold;";
+      break;
+    case EStopStation::State::kEngaging:
+      text = tr("E-STOP LATCHED\nwaiting for the bridge");
+      break;
+    case EStopStation::State::kNotConfirmed:
+      text = tr("E-STOP NOT CONFIRMED");
+      style = "background: #ffd000; color: #d01010; font-size: 16pt; font-weight: bold;";
+      status = tr("the bridge has not confirmed the e-stop: the robot may still move (re-sending)");
+      break;
+    case EStopStation::State::kLatched:
+      text = st.engagedHere() ? tr("E-STOP LATCHED\nclick to re-arm")
+                              : tr("E-STOP LATCHED\n(at the bridge) click to release");
+      break;
+    case EStopStation::State::kReleasing:
+      text = tr("E-STOP LATCHED\nreleasing...");
+      break;
   }
-  else
+  if (!st.error().empty())
+    status = tr("release failed: %1").arg(QString::fromStdString(st.error()));
+  if (text + style != estop_shown_)
   {
-    estop_->setText(tr("E-STOP"));
-    estop_->setStyleSheet("background: #d01010; color: white; font-size: 22pt; font-weight: bold;");
+    estop_shown_ = text + style;
+    estop_->setText(text);
+    estop_->setStyleSheet(style);
   }
+  if (status.isEmpty())
+    status = estop_hint_;
+  if (status != estop_status_->text())
+    estop_status_->setText(status);
   joystick_->setEnabled(!drive_->emergencyStopped());
   for (auto& pair : joint_buttons_)
     for (QPushButton* b : pair)
@@ -495,44 +609,33 @@ bool MainWindow::handleKey(QKeyEvent* e, bool down)
   if (key == Qt::Key_Escape)
   {
     if (down && !e->isAutoRepeat())
-    {
-      drive_->emergencyStop(now());
-      arm_->emergencyStop(now());
-      emit eStopRequested(true);
-      updateEstop();
-    }
+      engageEStop();
     return true;
   }
+  const bool typing = takesText(QApplication::focusWidget());
+  if (!down && isHoldKey(key))
+  {
+    // A held key's release lets go even while typing (the click into the editor
+    // came while it was held); the editor still gets it.
+    if (!e->isAutoRepeat())
+      holdKeyReleased(key);
+    return !typing;
+  }
   // While typing a topic or a URL, letters, digits and arrows are text.
-  if (takesText(QApplication::focusWidget()))
+  if (typing)
     return false;
   if (isHoldKey(key))
   {
     if (e->isAutoRepeat())
       return true;
-    // X's key auto-repeat can come as a real release and press (when Qt misses the
-    // pair under load): a release counts only if no press of the key follows within
-    // kReleaseSettleMs, so a held key never stops the robot for an instant.
     PendingRelease& p = pending_release_[key];
-    if (down)
+    if (p.pending)
+      p.pending = false;  // released and pressed again at once: still held
+    else
     {
-      if (p.pending)
-        p.pending = false;  // released and pressed again at once: still held
-      else
-        applyHoldKey(key, true);
-      return true;
+      keyboard_lost_ = false;
+      applyHoldKey(key, true);
     }
-    p.pending = true;
-    const std::uint64_t generation = ++p.generation;
-    QTimer::singleShot(kReleaseSettleMs, this,
-                       [this, key, generation]
-                       {
-                         PendingRelease& q = pending_release_[key];
-                         if (!q.pending || q.generation != generation)
-                           return;
-                         q.pending = false;
-                         applyHoldKey(key, false);
-                       });
     return true;
   }
   if (key == Qt::Key_L)
@@ -556,22 +659,123 @@ bool MainWindow::handleKey(QKeyEvent* e, bool down)
   return false;
 }
 
+void MainWindow::holdKeyReleased(int key)
+{
+  // X's key auto-repeat can come as a real release and press (when Qt misses the
+  // pair under load): a release counts only if no press of the key follows within
+  // kReleaseSettleMs, so a held key never stops the robot for an instant.
+  PendingRelease& p = pending_release_[key];
+  if (!p.held || p.pending)
+    return;  // not held (typed text), or the same release seen again as it propagates
+  p.pending = true;
+  const std::uint64_t generation = ++p.generation;
+  QTimer::singleShot(kReleaseSettleMs, this,
+                     [this, key, generation]
+                     {
+                       PendingRelease& q = pending_release_[key];
+                       if (!q.pending || q.generation != generation)
+                         return;
+                       q.pending = false;
+                       applyHoldKey(key, false);
+                     });
+}
+
 bool MainWindow::eventFilter(QObject* watched, QEvent* event)
 {
   if (event->type() == QEvent::KeyPress || event->type() == QEvent::KeyRelease)
   {
+    auto* e = static_cast<QKeyEvent*>(event);
     auto* w = qobject_cast<QWidget*>(watched);
-    if (w && (w == this || isAncestorOf(w)) &&
-        handleKey(static_cast<QKeyEvent*>(event), event->type() == QEvent::KeyPress))
-      return true;
+    if (w && (w == this || isAncestorOf(w)))
+      return handleKey(e, event->type() == QEvent::KeyPress) || QMainWindow::eventFilter(watched, event);
+    // Outside this window (a popup list, a dialog): a held key's release still counts.
+    if (w && event->type() == QEvent::KeyRelease && !e->isAutoRepeat() && isHoldKey(e->key()))
+      holdKeyReleased(e->key());
   }
   return QMainWindow::eventFilter(watched, event);
 }
 
+bool MainWindow::event(QEvent* event)
+{
+  // Another window, or a modal dialog (which blocks this one without always
+  // deactivating it), has the keyboard: the releases go there.
+  if (event->type() == QEvent::WindowDeactivate || event->type() == QEvent::WindowBlocked)
+    keyboardLost();
+  else if (event->type() == QEvent::WindowActivate)
+    keyboard_lost_ = false;
+  return QMainWindow::event(event);
+}
+
+void MainWindow::changeEvent(QEvent* event)
+{
+  if (event->type() == QEvent::WindowStateChange && isMinimized())
+    keyboardLost();
+  QMainWindow::changeEvent(event);
+}
+
+void MainWindow::hideEvent(QHideEvent* event)
+{
+  keyboardLost();
+  QMainWindow::hideEvent(event);
+}
+
+void MainWindow::keyboardLost()
+{
+  // One loss comes as several events (the window deactivated, the application
+  // inactive): the zeros go out once, and again only if a control was taken since.
+  const bool held = drive_->active() || arm_->jointsActive() || arm_->gripperCommand() != 0;
+  if (keyboard_lost_ && !held)
+    return;
+  keyboard_lost_ = true;
+  forgetPendingReleases();
+  joystick_->recentre();
+  releaseButtons();
+  drive_->focusLost(now());
+  arm_->focusLost(now());
+}
+
+void MainWindow::releaseHeldKeys()
+{
+  std::vector<int> held;
+  for (const auto& p : pending_release_)
+    if (p.second.held)
+      held.push_back(p.first);
+  forgetPendingReleases();
+  for (const int key : held)
+    applyHoldKey(key, false);
+}
+
+void MainWindow::forgetPendingReleases()
+{
+  // A release still waiting to count must not fire later (its generation moves on),
+  // nor swallow the next real press as an auto-repeat (not pending any more).
+  for (auto& p : pending_release_)
+  {
+    p.second.held = p.second.pending = false;
+    ++p.second.generation;
+  }
+}
+
+void MainWindow::releaseButtons()
+{
+  // Down, and also pressed but dragged off: a button whose mouse button is still held
+  // would press again when the pointer comes back over it. Let go of it, then a
+  // release with nothing down ends its press without emitting anything.
+  std::vector<QPushButton*> buttons{grip_open_, grip_close_};
+  for (auto& pair : joint_buttons_)
+    buttons.insert(buttons.end(), pair.begin(), pair.end());
+  for (QPushButton* b : buttons)
+  {
+    b->setDown(false);
+    QMouseEvent release(QEvent::MouseButtonRelease, QPointF(-1.0, -1.0), Qt::LeftButton, Qt::NoButton, Qt::NoModifier);
+    QApplication::sendEvent(b, &release);
+  }
+}
+
 void MainWindow::closeEvent(QCloseEvent* event)
 {
-  drive_->stop(now());
-  arm_->stop(now());
+  keyboardLost();  // everything let go, one zero of everything
+
   QSettings s;
   s.setValue("limits/linear", drive_->maxLinear());
   s.setValue("limits/angular", drive_->maxAngular());
@@ -724,6 +928,7 @@ bool MainWindow::isHoldKey(int key)
 
 void MainWindow::applyHoldKey(int key, bool down)
 {
+  pending_release_[key].held = down;
   for (const DriveKeyMap& k : kDriveKeys)
     if (k.key == key)
       drive_->setKey(k.drive, down, now());
@@ -783,6 +988,8 @@ void MainWindow::startGamepad(const QString& device, const teleop::PadTeleopConf
     return;
   pad_ = new GamepadFeed(device, config, this);
   pad_->setDriveLimits(drive_->maxLinear(), drive_->maxAngular());
+  // The pad is a source of its own for the bridge (the "joy" topics), arbitrated
+  // against the window's keys; it reads evdev, so the window's focus does not matter.
   // The GUI's e-stop latch holds the pad too (the bridge's holds every source).
   connect(pad_, &GamepadFeed::velocityCommanded, this,
           [this](double linear, double angular)
@@ -790,19 +997,19 @@ void MainWindow::startGamepad(const QString& device, const teleop::PadTeleopConf
             if (drive_->emergencyStopped())
               return;
             commanded_->setText(QString::asprintf("commanded: %+.2f m/s, %+.2f rad/s (pad)", linear, angular));
-            emit velocityCommanded(linear, angular);
+            emit padVelocityCommanded(linear, angular);
           });
   connect(pad_, &GamepadFeed::jointsCommanded, this,
           [this](const QVector<double>& v)
           {
             if (!arm_->emergencyStopped())
-              emit jointVelocitiesCommanded(v);
+              emit padJointVelocitiesCommanded(v);
           });
   connect(pad_, &GamepadFeed::gripperCommanded, this,
           [this](int d)
           {
             if (!arm_->emergencyStopped())
-              emit gripperCommanded(d);
+              emit padGripperCommanded(d);
           });
   connect(pad_, &GamepadFeed::headlightToggled, this, [this] { emit headlightRequested(!headlight_on_); });
   connect(pad_, &GamepadFeed::statusChanged, pad_label_, &QLabel::setText);

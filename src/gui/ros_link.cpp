@@ -1,11 +1,14 @@
 #include "servosila_engineer/gui/ros_link.h"
 
 #include <cmath>
+#include <thread>
 
 #include <geometry_msgs/Twist.h>
 #include <ros/serialization.h>
 #include <std_msgs/Bool.h>
 #include <std_msgs/Int8.h>
+#include <std_msgs/String.h>
+#include <std_srvs/Trigger.h>
 
 #include "servosila_engineer/protocol/packets.h"
 #include "servosila_engineer/protocol/si_conversion.h"
@@ -15,42 +18,113 @@ namespace servosila_engineer
 {
 namespace gui
 {
-RosLink::RosLink(const QString& cmd_vel_topic, const QString& telemetry_topic, QObject* parent)
-    : QObject(parent), cmd_vel_topic_(cmd_vel_topic), telemetry_topic_(telemetry_topic)
+RosLink::RosLink(const LinkTopics& topics, QObject* parent)
+    : QObject(parent), topics_(resolved(topics)), release_(std::make_shared<ReleaseShared>())
 {
   qRegisterMetaType<ViewFrame>();
+  release_->link = this;
 }
 
-namespace
+RosLink::~RosLink()
 {
-// "e_stop" beside the cmd_vel topic: /robot/cmd_vel -> /robot/e_stop.
-std::string sibling(const QString& topic, const char* name)
-{
-  const std::string t = topic.trimmed().toStdString();
-  const std::size_t slash = t.rfind('/');
-  return slash == std::string::npos ? std::string(name) : t.substr(0, slash + 1) + name;
+  // A release still waiting on the bridge reports to nobody (it ends with ROS).
+  std::lock_guard<std::mutex> l(release_->mutex);
+  release_->link = nullptr;
 }
-
-}  // namespace
 
 void RosLink::start()
 {
-  cmd_pub_ = nh_.advertise<geometry_msgs::Twist>(cmd_vel_topic_.toStdString(), 10);
-  e_stop_pub_ = nh_.advertise<std_msgs::Bool>(sibling(cmd_vel_topic_, "e_stop"), 10);
+  const std::string& cmd = topics_.cmd_vel;
+  cmd_pub_ = nh_.advertise<geometry_msgs::Twist>(cmd, 10);
+  joints_pub_ = nh_.advertise<sensor_msgs::JointState>(topics_.joint, 10);
+  gripper_pub_ = nh_.advertise<std_msgs::Int8>(topics_.gripper, 10);
+  pad_cmd_pub_ = nh_.advertise<geometry_msgs::Twist>(topics_.pad_cmd_vel, 10);
+  pad_joints_pub_ = nh_.advertise<sensor_msgs::JointState>(topics_.pad_joint, 10);
+  pad_gripper_pub_ = nh_.advertise<std_msgs::Int8>(topics_.pad_gripper, 10);
+  e_stop_pub_ = nh_.advertise<std_msgs::Bool>(siblingTopic(cmd, "e_stop"), 10);
   e_stop_state_sub_ =
-      nh_.subscribe<std_msgs::Bool>(sibling(cmd_vel_topic_, "e_stop_state"), 1,
+      nh_.subscribe<std_msgs::Bool>(siblingTopic(cmd, "e_stop_state"), 1,
                                     [this](const std_msgs::Bool::ConstPtr& m) { emit eStopStateReady(m->data); });
-  telemetry_sub_ = nh_.subscribe(telemetry_topic_.toStdString(), 5, &RosLink::onTelemetry, this);
-  joints_pub_ = nh_.advertise<sensor_msgs::JointState>(sibling(cmd_vel_topic_, "joint_velocity_cmd"), 10);
-  gripper_pub_ = nh_.advertise<std_msgs::Int8>(sibling(cmd_vel_topic_, "gripper_cmd"), 10);
-  headlight_pub_ = nh_.advertise<std_msgs::Bool>(sibling(cmd_vel_topic_, "headlight"), 10);
+  active_source_sub_ = nh_.subscribe<std_msgs::String>(siblingTopic(cmd, "active_source"), 1,
+                                                       [this](const std_msgs::String::ConstPtr& m)
+                                                       { emit activeSourceReady(QString::fromStdString(m->data)); });
+  telemetry_sub_ = nh_.subscribe(topics_.telemetry, 5, &RosLink::onTelemetry, this);
+  headlight_pub_ = nh_.advertise<std_msgs::Bool>(siblingTopic(cmd, "headlight"), 10);
   headlight_state_sub_ =
-      nh_.subscribe<std_msgs::Bool>(sibling(cmd_vel_topic_, "headlight_state"), 1,
+      nh_.subscribe<std_msgs::Bool>(siblingTopic(cmd, "headlight_state"), 1,
                                     [this](const std_msgs::Bool::ConstPtr& m) { emit headlightStateReady(m->data); });
   joint_states_sub_ =
-      nh_.subscribe<sensor_msgs::JointState>(sibling(telemetry_topic_, "joint_states"), 5,
+      nh_.subscribe<sensor_msgs::JointState>(siblingTopic(topics_.telemetry, "joint_states"), 5,
                                              [this](const sensor_msgs::JointState::ConstPtr& m) { onJointStates(m); });
   diag_sub_ = nh_.subscribe("/diagnostics", 20, &RosLink::onDiagnostics, this);
+  heartbeat_check_ = new QTimer(this);
+  connect(heartbeat_check_, &QTimer::timeout, this, &RosLink::checkHeartbeat);
+  heartbeat_check_->start(3000);
+  checkHeartbeat();
+}
+
+void RosLink::checkHeartbeat()
+{
+  // Cached: the first read subscribes to the parameter at the master, which pushes
+  // every change; later reads do not leave the process.
+  double timeout = 0.0;
+  if (!ros::param::getCached(heartbeatParameter(topics_), timeout) || !std::isfinite(timeout) || timeout < 0.0)
+    timeout = 0.0;
+  if (timeout == heartbeat_timeout_)
+    return;
+  heartbeat_timeout_ = timeout;
+  if (timeout > 0.0)
+    ROS_INFO("teleop_gui: %s is %.3f s: sending the e-stop heartbeat every %.3f s", heartbeatParameter(topics_).c_str(),
+             timeout, timeout / 4.0);
+  else
+    ROS_INFO("teleop_gui: %s off: no e-stop heartbeat", heartbeatParameter(topics_).c_str());
+  // A quarter: two chances within each half timeout, whatever the jitter.
+  emit heartbeatPeriodReady(timeout / 4.0);
+}
+
+void RosLink::publishHeartbeat()
+{
+  if (heartbeat_timeout_ <= 0.0)
+    return;  // (the bridge's false used to release: never sent unasked)
+  std_msgs::Bool b;
+  b.data = false;
+  e_stop_pub_.publish(b);
+}
+
+void RosLink::requestRelease()
+{
+  {
+    std::lock_guard<std::mutex> l(release_->mutex);
+    if (release_->running)
+      return;  // the window asks once; the answer to the first comes
+    release_->running = true;
+  }
+  ++release_calls_;
+  const std::string service = releaseService(topics_);
+  std::shared_ptr<ReleaseShared> shared = release_;
+  // Its own thread: a bridge that does not answer holds neither the widgets nor the
+  // e-stop's publishing. Detached: it reports through `shared`, which outlives both.
+  std::thread(
+      [shared, service]
+      {
+        std_srvs::Trigger t;
+        bool ok = false;
+        QString message;
+        if (!ros::service::exists(service, false))
+          message = QString("no service %1 (is the bridge running?)").arg(QString::fromStdString(service));
+        else if (!ros::service::call(service, t))
+          message = QString("the call to %1 failed").arg(QString::fromStdString(service));
+        else
+        {
+          ok = t.response.success;
+          message = QString::fromStdString(t.response.message);
+        }
+        std::lock_guard<std::mutex> l(shared->mutex);
+        shared->running = false;
+        if (shared->link)
+          emit shared->link->releaseFinished(ok, message);
+      })
+      .detach();
 }
 
 void RosLink::publishVelocity(double linear, double angular)
@@ -62,14 +136,32 @@ void RosLink::publishVelocity(double linear, double angular)
   ++velocity_published_;
 }
 
-void RosLink::publishEStop(bool engage)
+void RosLink::publishPadVelocity(double linear, double angular)
+{
+  geometry_msgs::Twist t;
+  t.linear.x = linear;
+  t.angular.z = angular;
+  pad_cmd_pub_.publish(t);
+}
+
+void RosLink::publishEStop()
 {
   std_msgs::Bool b;
-  b.data = engage;
+  b.data = true;
   e_stop_pub_.publish(b);
 }
 
 void RosLink::publishJoints(const QVector<double>& rad_s)
+{
+  publishJointsOn(joints_pub_, rad_s);
+}
+
+void RosLink::publishPadJoints(const QVector<double>& rad_s)
+{
+  publishJointsOn(pad_joints_pub_, rad_s);
+}
+
+void RosLink::publishJointsOn(const ros::Publisher& pub, const QVector<double>& rad_s)
 {
   sensor_msgs::JointState j;
   j.header.stamp = ros::Time::now();
@@ -78,14 +170,28 @@ void RosLink::publishJoints(const QVector<double>& rad_s)
     j.name.push_back(teleop::jointName(static_cast<teleop::Joint>(i)));
     j.velocity.push_back(rad_s[i]);
   }
-  joints_pub_.publish(j);
+  pub.publish(j);
 }
 
-void RosLink::publishGripper(int direction)
+namespace
+{
+std_msgs::Int8 gripperMessage(int direction)
 {
   std_msgs::Int8 g;
   g.data = static_cast<std::int8_t>(direction > 0 ? 1 : (direction < 0 ? -1 : 0));
-  gripper_pub_.publish(g);
+  return g;
+}
+
+}  // namespace
+
+void RosLink::publishGripper(int direction)
+{
+  gripper_pub_.publish(gripperMessage(direction));
+}
+
+void RosLink::publishPadGripper(int direction)
+{
+  pad_gripper_pub_.publish(gripperMessage(direction));
 }
 
 void RosLink::publishHeadlight(bool on)
@@ -222,8 +328,16 @@ void connectWindow(MainWindow* window, RosLink* link)
 {
   QObject::connect(window, &MainWindow::velocityCommanded, link, &RosLink::publishVelocity);
   QObject::connect(window, &MainWindow::imageTopicChanged, link, &RosLink::subscribeImage);
+  QObject::connect(window, &MainWindow::padVelocityCommanded, link, &RosLink::publishPadVelocity);
+  QObject::connect(window, &MainWindow::padJointVelocitiesCommanded, link, &RosLink::publishPadJoints);
+  QObject::connect(window, &MainWindow::padGripperCommanded, link, &RosLink::publishPadGripper);
   QObject::connect(window, &MainWindow::eStopRequested, link, &RosLink::publishEStop);
+  QObject::connect(window, &MainWindow::releaseRequested, link, &RosLink::requestRelease);
+  QObject::connect(window, &MainWindow::heartbeat, link, &RosLink::publishHeartbeat);
   QObject::connect(link, &RosLink::eStopStateReady, window, &MainWindow::showBridgeEStop);
+  QObject::connect(link, &RosLink::releaseFinished, window, &MainWindow::showReleaseResult);
+  QObject::connect(link, &RosLink::heartbeatPeriodReady, window, &MainWindow::setHeartbeatPeriod);
+  QObject::connect(link, &RosLink::activeSourceReady, window, &MainWindow::showActiveSource);
   QObject::connect(window, &MainWindow::jointVelocitiesCommanded, link, &RosLink::publishJoints);
   QObject::connect(window, &MainWindow::gripperCommanded, link, &RosLink::publishGripper);
   QObject::connect(window, &MainWindow::headlightRequested, link, &RosLink::publishHeadlight);

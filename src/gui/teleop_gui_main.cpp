@@ -1,6 +1,13 @@
 // teleop_gui: the operator's Qt window (MainWindow) with its ROS side (RosLink) in a
-// thread of its own. Parameters: ~cmd_vel_topic (cmd_vel), ~telemetry_topic
-// (telemetry); ~gamepad (true: read a pad, hot-pluggable), ~gamepad_device ("" = the
+// thread of its own. Parameters (gui/link_topics.h): ~cmd_vel_topic (gui_vel: the
+// bridge's "gui" source), ~joint_topic (gui_joint_velocity_cmd beside it),
+// ~gripper_topic (gui_gripper_cmd beside it), ~telemetry_topic (telemetry); the GUI's
+// game pad, the bridge's "pad" source: ~pad_cmd_vel_topic (joy_vel),
+// ~pad_joint_topic (joy_joint_velocity_cmd), ~pad_gripper_topic (joy_gripper_cmd),
+// all beside cmd_vel; ~bridge (teleop_bridge, beside cmd_vel): its ~release service
+// re-arms the E-STOP, and its ~e_stop_heartbeat_timeout, if set, makes this GUI send
+// the heartbeat; ~joystick_deadzone (0.1 of the joystick's radius, per axis);
+// ~gamepad (true: read a pad, hot-pluggable), ~gamepad_device ("" = the
 // first found), ~deadman_button, ~deadzone, ~joint_scale/<joint> (as gamepad_teleop's);
 // ~joints/<joint>/{count_min,count_max,deg_at_min,deg_at_max} for the arm panel's bars
 // (as the bridge's; operator.launch loads config/teleop.yaml). The four camera views'
@@ -18,6 +25,7 @@
 #include <QTimer>
 
 #include <cerrno>
+#include <cmath>
 #include <csignal>
 
 #include "servosila_engineer/gui/main_window.h"
@@ -73,6 +81,34 @@ t::PadTeleopConfig padConfig(const ros::NodeHandle& pnh)
     return t::PadTeleopConfig();
   }
   return c;
+}
+
+// The topics: the parameters over LinkTopics' defaults ("" = the default).
+servosila_engineer::gui::LinkTopics linkTopics(const ros::NodeHandle& pnh)
+{
+  servosila_engineer::gui::LinkTopics t;
+  pnh.param<std::string>("cmd_vel_topic", t.cmd_vel, t.cmd_vel);
+  pnh.param<std::string>("telemetry_topic", t.telemetry, t.telemetry);
+  pnh.param<std::string>("joint_topic", t.joint, t.joint);
+  pnh.param<std::string>("gripper_topic", t.gripper, t.gripper);
+  pnh.param<std::string>("pad_cmd_vel_topic", t.pad_cmd_vel, t.pad_cmd_vel);
+  pnh.param<std::string>("pad_joint_topic", t.pad_joint, t.pad_joint);
+  pnh.param<std::string>("pad_gripper_topic", t.pad_gripper, t.pad_gripper);
+  pnh.param<std::string>("bridge", t.bridge, t.bridge);
+  return servosila_engineer::gui::resolved(t);
+}
+
+double joystickDeadzone(const ros::NodeHandle& pnh)
+{
+  double d = servosila_engineer::gui::kDefaultJoystickDeadzone;
+  pnh.param("joystick_deadzone", d, d);
+  if (!std::isfinite(d) || d < 0.0 || d >= 1.0)
+  {
+    ROS_ERROR("teleop_gui: invalid ~joystick_deadzone %g (must be in [0, 1)); using %g", d,
+              servosila_engineer::gui::kDefaultJoystickDeadzone);
+    d = servosila_engineer::gui::kDefaultJoystickDeadzone;
+  }
+  return d;
 }
 
 // SIGINT (Ctrl-C) and SIGTERM (how roslaunch stops the GUI): the handler only writes
@@ -153,17 +189,20 @@ int main(int argc, char** argv)
     return 1;
 
   ros::NodeHandle pnh("~");
-  const QString cmd_vel = QString::fromStdString(pnh.param<std::string>("cmd_vel_topic", "cmd_vel"));
-  const QString telemetry = QString::fromStdString(pnh.param<std::string>("telemetry_topic", "telemetry"));
+  const g::LinkTopics topics = linkTopics(pnh);
+  ROS_INFO("teleop_gui: keys and joystick on %s, %s, %s; the pad on %s, %s, %s; the bridge %s", topics.cmd_vel.c_str(),
+           topics.joint.c_str(), topics.gripper.c_str(), topics.pad_cmd_vel.c_str(), topics.pad_joint.c_str(),
+           topics.pad_gripper.c_str(), topics.bridge.c_str());
   ros::AsyncSpinner spinner(2);
   spinner.start();
 
   g::MainWindow window(nullptr, QString::fromStdString(ros::master::getHost()));
   window.setJointRanges(jointRanges(pnh));
+  window.setJoystickDeadzone(joystickDeadzone(pnh));
   if (pnh.param("gamepad", true))
     window.startGamepad(QString::fromStdString(pnh.param<std::string>("gamepad_device", "")), padConfig(pnh));
   QThread ros_thread;
-  auto* link = new g::RosLink(cmd_vel, telemetry);
+  auto* link = new g::RosLink(topics);
   link->moveToThread(&ros_thread);
   QObject::connect(&ros_thread, &QThread::finished, link, &QObject::deleteLater);
   ros_thread.start();

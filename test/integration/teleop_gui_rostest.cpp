@@ -1,8 +1,13 @@
 // rostest: the GUI's window with its ROS side (RosLink in its own thread), on Qt's
 // offscreen platform, against the real teleop bridge and mock robot over UDP and
 // sim_camera's images (test/integration/teleop_gui.test). QTest presses the keys; the
-// test reads what arrives on /cmd_vel, and what the window shows of telemetry, link
-// and cameras (sim_camera's topic in two of the four views).
+// test reads what arrives on the GUI's cmd_vel topic, and what the window shows of
+// telemetry, link and cameras (sim_camera's topic in two of the four views). Also:
+// the E-STOP against no bridge ("E-STOP NOT CONFIRMED") and against a bridge of the
+// test's own (its ~release), the heartbeat, and the teleop_gui executable in a real
+// X server (Xvfb): W held, another window takes the focus, the mock's tracks stop.
+// The GUI's topics are its defaults (gui_vel ...: the bridge's "gui" source), unless
+// the test node's ~cmd_vel_topic, ~joint_topic or ~gripper_topic say otherwise.
 #include <gtest/gtest.h>
 #include <ros/ros.h>
 
@@ -29,8 +34,22 @@
 #include <sstream>
 #include <vector>
 
+#include <fcntl.h>
+#include <poll.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <functional>
+#include <thread>
+
 #include <geometry_msgs/Twist.h>
+#include <sensor_msgs/JointState.h>
 #include <std_msgs/Bool.h>
+#include <std_msgs/Int8.h>
+#include <std_srvs/Trigger.h>
+
+#include "servosila_engineer/Telemetry.h"
 
 #include "servosila_engineer/gui/main_window.h"
 #include "servosila_engineer/gui/ros_link.h"
@@ -49,7 +68,19 @@ struct Received
   double linear, angular;
 };
 
-// Where the counter process writes what it receives on /cmd_vel.
+// The GUI's topics in these tests: LinkTopics' defaults, or the test node's parameters.
+LinkTopics testTopics()
+{
+  ros::NodeHandle pnh("~");
+  LinkTopics t;
+  t.cmd_vel = pnh.param<std::string>("cmd_vel_topic", "/gui_vel");
+  t.joint = pnh.param<std::string>("joint_topic", "");
+  t.gripper = pnh.param<std::string>("gripper_topic", "");
+  t.telemetry = "/telemetry";
+  return resolved(t);
+}
+
+// Where the counter process writes what it receives on the GUI's cmd_vel.
 std::string counterFile()
 {
   const char* tmp = std::getenv("TMPDIR");
@@ -62,9 +93,11 @@ protected:
   static void SetUpTestSuite()
   {
     window_ = new MainWindow();
-    link_ = new RosLink("/cmd_vel", "/telemetry");
+    link_ = new RosLink(testTopics());
     thread_ = new QThread();
     link_->moveToThread(thread_);
+    // Deleted in its thread as it ends (its timers are that thread's).
+    QObject::connect(thread_, &QThread::finished, link_, &QObject::deleteLater);
     thread_->start();
     connectWindow(window_, link_);
     window_->show();
@@ -74,7 +107,8 @@ protected:
     // message twice.
     file_ = counterFile();
     std::remove(file_.c_str());
-    std::vector<std::string> args{"/proc/self/exe", "--count-cmd-vel", file_, "__name:=gui_cmd_vel_counter"};
+    std::vector<std::string> args{"/proc/self/exe", "--count-cmd-vel", file_, link_->topics().cmd_vel,
+                                  "__name:=gui_cmd_vel_counter"};
     std::vector<char*> argv;
     for (auto& a : args)
       argv.push_back(&a[0]);
@@ -89,9 +123,10 @@ protected:
       waitpid(counter_, nullptr, 0);
     }
     std::remove(file_.c_str());
+    window_->close();
     thread_->quit();
     thread_->wait();
-    delete link_;
+    link_ = nullptr;
     delete thread_;
     delete window_;
   }
@@ -165,8 +200,14 @@ TEST_F(TeleopGuiRos, KeysReachCmdVelAt10HzThenOneZero)
   const auto c = QObject::connect(window_, &MainWindow::velocityCommanded, [&](double, double) { ++asked; });
   const std::uint64_t published0 = link_->velocityPublished();
   QTest::keyPress(window_, Qt::Key_W);
-  ASSERT_TRUE(waitQt([&] { return !received().empty(); }, 2.0)) << "no Twist on /cmd_vel";
+  ASSERT_TRUE(waitQt([&] { return !received().empty(); }, 2.0)) << "no Twist on " << link_->topics().cmd_vel;
   EXPECT_DOUBLE_EQ(received().front().linear, 0.5);
+  // The bridge's active_source, shown under the E-STOP: the GUI's keys own the robot.
+  if (link_->topics().cmd_vel == "gui_vel")
+  {
+    EXPECT_TRUE(waitQt([&] { return window_->sourceLabel()->text() == "active source: gui"; }, 1.0))
+        << window_->sourceLabel()->text().toStdString();
+  }
   QTest::qWait(1000);
   QTest::keyRelease(window_, Qt::Key_W);
   ASSERT_TRUE(waitQt([&] { return received().back().linear == 0.0; }, 2.0));
@@ -194,19 +235,24 @@ TEST_F(TeleopGuiRos, EmergencyStopSendsOneZeroAndThenNothing)
   EXPECT_EQ(received().size(), n) << "latched";
   QTest::keyRelease(window_, Qt::Key_W);
   QTest::keyRelease(window_, Qt::Key_A);
+  // Re-armed through the bridge's ~release (after the double-click guard's second).
+  QTest::qWait(400);
   QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
-  EXPECT_FALSE(window_->drive().emergencyStopped());
+  EXPECT_TRUE(waitQt([&] { return !window_->drive().emergencyStopped(); }, 5.0))
+      << window_->estopButton()->text().toStdString() << " / " << window_->estopStatus()->text().toStdString();
+  QTest::qWait(300);
+  EXPECT_EQ(received().size(), n) << "a release moves nothing";
 }
 
 // The E-STOP is the bridge's: Escape engages it for every source (the bridge's
-// latched e_stop_state says so, and another publisher's cmd_vel no longer reaches the
-// robot), and a click on the latched button releases it.
+// latched e_stop_state says so, and the window shows it confirmed), and a click on
+// the latched button calls the bridge's ~release.
 TEST_F(TeleopGuiRos, EmergencyStopIsTheBridges)
 {
   ros::NodeHandle nh;
   std::mutex m;
   int state = -1;
-  ros::Subscriber s = nh.subscribe<std_msgs::Bool>("/e_stop_state", 10,
+  ros::Subscriber s = nh.subscribe<std_msgs::Bool>(siblingTopic(link_->topics().cmd_vel, "e_stop_state"), 10,
                                                    [&](const std_msgs::Bool::ConstPtr& b)
                                                    {
                                                      std::lock_guard<std::mutex> l(m);
@@ -219,24 +265,30 @@ TEST_F(TeleopGuiRos, EmergencyStopIsTheBridges)
   };
   ASSERT_TRUE(waitQt([&] { return bridge() == 0; }, 10.0)) << "no e_stop_state from the bridge";
   QTest::keyPress(window_, Qt::Key_Escape);
-  EXPECT_TRUE(waitQt([&] { return bridge() == 1; }, 5.0)) << "Escape did not engage the bridge's e-stop";
   EXPECT_TRUE(window_->estopButton()->text().contains("LATCHED"));  // the window's own latch, at once
+  EXPECT_TRUE(waitQt([&] { return bridge() == 1; }, 5.0)) << "Escape did not engage the bridge's e-stop";
+  EXPECT_TRUE(waitQt([&] { return window_->estopButton()->text() == "E-STOP LATCHED\nclick to re-arm"; }, 5.0))
+      << "not confirmed: " << window_->estopButton()->text().toStdString();
+  const std::uint64_t calls = link_->releaseCalls();
+  QTest::qWait(1100);  // a click within a second of the engage does not release
   QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
+  EXPECT_EQ(link_->releaseCalls(), calls + 1);
   EXPECT_TRUE(waitQt([&] { return bridge() == 0; }, 5.0)) << "the click did not release the bridge's e-stop";
-  // The window hears the bridge's state on its own link, a moment later.
-  EXPECT_TRUE(waitQt([&] { return !window_->estopButton()->text().contains("LATCHED"); }, 5.0))
-      << window_->estopButton()->text().toStdString();
+  EXPECT_TRUE(waitQt([&] { return window_->estopButton()->text() == "E-STOP"; }, 5.0))
+      << window_->estopButton()->text().toStdString() << " / " << window_->estopStatus()->text().toStdString();
+  EXPECT_FALSE(window_->drive().emergencyStopped());
   // Engaged elsewhere (here: this test, as move_base's operator would), the window
-  // shows it and its button releases it.
-  ros::Publisher p = nh.advertise<std_msgs::Bool>("/e_stop", 1, true);
+  // shows it latched, and its button releases it through ~release too.
+  ros::Publisher p = nh.advertise<std_msgs::Bool>(siblingTopic(link_->topics().cmd_vel, "e_stop"), 1, true);
   std_msgs::Bool on;
   on.data = true;
   p.publish(on);
   EXPECT_TRUE(waitQt([&] { return window_->estopButton()->text().contains("at the bridge"); }, 5.0))
       << window_->estopButton()->text().toStdString();
+  EXPECT_TRUE(window_->drive().emergencyStopped()) << "the bridge's e-stop latches the window's controls";
   QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
   EXPECT_TRUE(waitQt([&] { return bridge() == 0; }, 5.0));
-  EXPECT_FALSE(window_->drive().emergencyStopped());
+  EXPECT_TRUE(waitQt([&] { return !window_->drive().emergencyStopped(); }, 5.0));
 }
 
 TEST_F(TeleopGuiRos, TelemetryLinkAndCameraReachTheWindow)
@@ -322,6 +374,587 @@ TEST_F(TeleopGuiRos, ArmPanelMovesTheMocksShoulderAndTheHeadlight)
       << window_->headlightButton()->text().toStdString();
 }
 
+namespace
+{
+// A window and its link, for a namespace of their own ("/ns" -> /ns/gui_vel, its
+// bridge /ns/teleop_bridge), as teleop_gui's main puts them together.
+struct Station
+{
+  MainWindow window;
+  RosLink* link;
+  QThread thread;
+  explicit Station(const std::string& ns)
+  {
+    LinkTopics t;
+    t.cmd_vel = ns + "/gui_vel";
+    t.telemetry = ns + "/telemetry";
+    link = new RosLink(t);
+    link->moveToThread(&thread);
+    QObject::connect(&thread, &QThread::finished, link, &QObject::deleteLater);
+    thread.start();
+    connectWindow(&window, link);
+    window.show();
+  }
+  ~Station()
+  {
+    window.close();
+    thread.quit();
+    thread.wait();
+  }
+};
+
+// Wall times of a topic's messages, kept by the spinner's threads.
+struct Stamps
+{
+  std::mutex mutex;
+  std::vector<double> t;
+  void add()
+  {
+    std::lock_guard<std::mutex> l(mutex);
+    t.push_back(ros::WallTime::now().toSec());
+  }
+  std::vector<double> get()
+  {
+    std::lock_guard<std::mutex> l(mutex);
+    return t;
+  }
+  std::size_t countIn(double from, double to)
+  {
+    std::size_t n = 0;
+    for (double x : get())
+      n += x >= from && x <= to;
+    return n;
+  }
+};
+
+double wallNow()
+{
+  return ros::WallTime::now().toSec();
+}
+
+}  // namespace
+
+namespace
+{
+// A bridge's e-stop side for a namespace: its latched e_stop_state, and a ~release
+// that takes a second to answer, refusing until `grant` (then it says false).
+struct TestBridge
+{
+  std::atomic<int> calls{0};
+  std::atomic<bool> grant{false};
+  ros::Publisher state;
+  ros::ServiceServer release;
+  explicit TestBridge(const std::string& ns)
+  {
+    ros::NodeHandle nh;
+    state = nh.advertise<std_msgs::Bool>(ns + "/e_stop_state", 1, true);
+    release = nh.advertiseService<std_srvs::Trigger::Request, std_srvs::Trigger::Response>(
+        ns + "/teleop_bridge/release",
+        [this](std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
+        {
+          ++calls;
+          std::this_thread::sleep_for(std::chrono::seconds(1));
+          res.success = grant;
+          res.message = grant ? "e-stop released" : "refused by the test's bridge";
+          if (grant)
+            publishState(false);
+          return true;
+        });
+  }
+  void publishState(bool engaged)
+  {
+    std_msgs::Bool b;
+    b.data = engaged;
+    state.publish(b);
+  }
+};
+
+}  // namespace
+
+// No bridge in the GUI's namespace: the E-STOP is re-sent every 0.1 s and the button
+// says "E-STOP NOT CONFIRMED" in red. Then a bridge of the test's own confirms, and
+// the re-arm calls its ~release off the widget thread: refused (latched, with the
+// reason shown), then granted (released, nothing moves).
+TEST(TeleopGuiStation, EStopNotConfirmedWithoutABridgeAndItsReArmCallsRelease)
+{
+  ros::NodeHandle nh;
+  Station st("/no_bridge");
+  std::atomic<int> trues{0};
+  ros::Subscriber e_stop = nh.subscribe<std_msgs::Bool>("/no_bridge/e_stop", 100,
+                                                        [&](const std_msgs::Bool::ConstPtr& m)
+                                                        {
+                                                          if (m->data)
+                                                            ++trues;
+                                                        });
+  Stamps twists;
+  ros::Subscriber cmd = nh.subscribe<geometry_msgs::Twist>(
+      "/no_bridge/gui_vel", 100, [&](const geometry_msgs::Twist::ConstPtr&) { twists.add(); });
+  ASSERT_TRUE(
+      servosila_test::waitQt([&] { return e_stop.getNumPublishers() > 0 && cmd.getNumPublishers() > 0; }, 15.0));
+  QPushButton* button = st.window.estopButton();
+  QTest::mouseClick(button, Qt::LeftButton);
+  EXPECT_TRUE(button->text().contains("LATCHED")) << "at once: " << button->text().toStdString();
+  ASSERT_TRUE(servosila_test::waitQt([&] { return button->text() == "E-STOP NOT CONFIRMED"; }, 3.0))
+      << button->text().toStdString();
+  EXPECT_TRUE(button->styleSheet().contains("color: #d01010")) << "in red: " << button->styleSheet().toStdString();
+  const int sent = trues;
+  QTest::qWait(1000);
+  EXPECT_GE(trues - sent, 5) << "re-sent every 0.1 s until confirmed";
+  EXPECT_EQ(button->text(), "E-STOP NOT CONFIRMED") << "until confirmed";
+
+  // A bridge of the test's own: its latched e_stop_state, and a ~release that takes
+  // a second to answer.
+  TestBridge bridge("/no_bridge");
+  bridge.publishState(true);
+  ASSERT_TRUE(servosila_test::waitQt([&] { return button->text() == "E-STOP LATCHED\nclick to re-arm"; }, 5.0))
+      << button->text().toStdString();
+  QTest::qWait(200);
+  const int confirmed = trues;
+  QTest::qWait(500);
+  EXPECT_EQ(trues, confirmed) << "confirmed: no more re-sending";
+  QTest::qWait(500);  // the double-click guard's second since the last engage
+  QElapsedTimer click;
+  click.start();
+  QTest::mouseClick(button, Qt::LeftButton);
+  EXPECT_LT(click.elapsed(), 300) << "the widget thread does not wait for ~release";
+  EXPECT_TRUE(button->text().contains("releasing")) << button->text().toStdString();
+  ASSERT_TRUE(
+      servosila_test::waitQt([&] { return st.window.estopStatus()->text().contains("refused by the test"); }, 10.0))
+      << st.window.estopStatus()->text().toStdString();
+  EXPECT_EQ(bridge.calls, 1);
+  EXPECT_TRUE(button->text().contains("LATCHED")) << "a failed release stays latched";
+  EXPECT_TRUE(st.window.drive().emergencyStopped());
+  // Granted: released, and a release moves nothing by itself.
+  bridge.grant = true;
+  const double released_at = wallNow();
+  QTest::mouseClick(button, Qt::LeftButton);
+  ASSERT_TRUE(servosila_test::waitQt([&] { return button->text() == "E-STOP"; }, 10.0))
+      << button->text().toStdString() << " / " << st.window.estopStatus()->text().toStdString();
+  EXPECT_EQ(bridge.calls, 2);
+  EXPECT_FALSE(st.window.drive().emergencyStopped());
+  EXPECT_TRUE(st.window.estopStatus()->text().isEmpty()) << st.window.estopStatus()->text().toStdString();
+  QTest::qWait(300);
+  EXPECT_EQ(twists.countIn(released_at, wallNow()), 0u) << "nothing published by the release";
+}
+
+// The heartbeat: off until the bridge's ~e_stop_heartbeat_timeout is set (read again
+// every few seconds), then a false on e_stop at least every half timeout, driven by
+// the window's clock: the window frozen, the heartbeat stops.
+TEST(TeleopGuiStation, HeartbeatFollowsTheBridgesParameterAndStopsWithTheWindow)
+{
+  const std::string param = "/hb/teleop_bridge/e_stop_heartbeat_timeout";
+  ros::param::del(param);
+  ros::NodeHandle nh;
+  Station st("/hb");
+  Stamps beats;
+  std::atomic<int> trues{0};
+  ros::Subscriber sub = nh.subscribe<std_msgs::Bool>("/hb/e_stop", 100,
+                                                     [&](const std_msgs::Bool::ConstPtr& m)
+                                                     {
+                                                       if (m->data)
+                                                         ++trues;
+                                                       else
+                                                         beats.add();
+                                                     });
+  ASSERT_TRUE(servosila_test::waitQt([&] { return sub.getNumPublishers() > 0; }, 15.0));
+  QTest::qWait(1000);
+  EXPECT_TRUE(beats.get().empty()) << "no heartbeat unless the bridge asks for one";
+  ros::param::set(param, 0.4);
+  ASSERT_TRUE(servosila_test::waitQt([&] { return !beats.get().empty(); }, 8.0)) << "the parameter was not re-read";
+  const double from = wallNow();
+  QTest::qWait(1500);
+  const double to = wallNow();
+  std::vector<double> in;
+  for (double t : beats.get())
+    if (t >= from && t <= to)
+      in.push_back(t);
+  ASSERT_GE(in.size(), 7u);
+  double gap = in.front() - from;
+  for (std::size_t i = 1; i < in.size(); ++i)
+    gap = std::max(gap, in[i] - in[i - 1]);
+  EXPECT_LT(gap, 0.2) << "at least every half timeout";
+  // The window frozen for a second (its thread busy): silence on e_stop.
+  const double freeze = wallNow();
+  std::this_thread::sleep_for(std::chrono::seconds(1));
+  const double thaw = wallNow();
+  QTest::qWait(500);
+  EXPECT_EQ(beats.countIn(freeze + 0.15, thaw), 0u) << "a frozen window must go silent";
+  EXPECT_GE(beats.countIn(thaw, wallNow()), 2u) << "and it resumes";
+  EXPECT_EQ(trues, 0) << "a heartbeat never engages";
+  ros::param::set(param, 0.0);
+  EXPECT_TRUE(servosila_test::waitQt([&] { return beats.countIn(wallNow() - 0.6, wallNow()) == 0; }, 8.0))
+      << "the heartbeat did not stop with the parameter";
+  ros::param::del(param);
+}
+
+namespace
+{
+// The environment with some variables replaced ("NAME=value").
+std::vector<std::string> environmentWith(const std::vector<std::string>& set)
+{
+  std::vector<std::string> env = set;
+  for (char** e = environ; *e; ++e)
+  {
+    const std::string v(*e);
+    bool replaced = false;
+    for (const std::string& s : set)
+      replaced = replaced || v.compare(0, s.find('=') + 1, s, 0, s.find('=') + 1) == 0;
+    if (!replaced)
+      env.push_back(v);
+  }
+  return env;
+}
+
+std::vector<char*> pointers(std::vector<std::string>& v)
+{
+  std::vector<char*> p;
+  for (auto& s : v)
+    p.push_back(&s[0]);
+  p.push_back(nullptr);
+  return p;
+}
+
+// Starts a program (found on PATH); stdout to out_fd if >= 0. -1 if it did not start.
+pid_t spawn(std::vector<std::string> args, std::vector<std::string> env, int out_fd = -1, int extra_fd = -1)
+{
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  if (out_fd >= 0)
+    posix_spawn_file_actions_adddup2(&fa, out_fd, 1);
+  if (extra_fd >= 0)
+    posix_spawn_file_actions_adddup2(&fa, extra_fd, 3);
+  std::vector<char*> argv = pointers(args), envp = pointers(env);
+  pid_t pid = -1;
+  const int rc = posix_spawnp(&pid, argv[0], &fa, nullptr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&fa);
+  return rc == 0 ? pid : -1;
+}
+
+// Reads fd until EOF or `seconds`.
+std::string readAll(int fd, double seconds)
+{
+  std::string out;
+  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
+  while (ros::WallTime::now() < end)
+  {
+    pollfd p{fd, POLLIN, 0};
+    if (poll(&p, 1, 50) <= 0)
+      continue;
+    char buf[256];
+    const ssize_t n = read(fd, buf, sizeof buf);
+    if (n <= 0)
+      break;
+    out.append(buf, static_cast<std::size_t>(n));
+  }
+  return out;
+}
+
+// Runs a program to its end (at most `seconds`); its stdout, trimmed.
+std::string run(const std::vector<std::string>& args, const std::vector<std::string>& env, double seconds = 20.0)
+{
+  int fd[2];
+  if (pipe2(fd, O_CLOEXEC) != 0)
+    return std::string();
+  const pid_t pid = spawn(args, env, fd[1]);
+  close(fd[1]);
+  std::string out = pid > 0 ? readAll(fd[0], seconds) : std::string();
+  close(fd[0]);
+  if (pid > 0)
+  {
+    kill(pid, SIGTERM);  // (gone already, unless it overran)
+    waitpid(pid, nullptr, 0);
+  }
+  while (!out.empty() && (out.back() == '\n' || out.back() == ' '))
+    out.pop_back();
+  return out;
+}
+
+void stop(pid_t pid)
+{
+  if (pid <= 0)
+    return;
+  kill(pid, SIGTERM);
+  for (int i = 0; i < 400 && waitpid(pid, nullptr, WNOHANG) != pid; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(25));
+  if (kill(pid, 0) == 0)
+  {
+    kill(pid, SIGKILL);
+    waitpid(pid, nullptr, 0);
+  }
+}
+
+// Xvfb on a free display (it picks the number: -displayfd).
+class XServer
+{
+public:
+  std::string start()
+  {
+    int fd[2];
+    if (pipe2(fd, O_CLOEXEC) != 0)
+      return "pipe2 failed";
+    pid_ = spawn({"Xvfb", "-displayfd", "3", "-screen", "0", "1280x1024x24", "-nolisten", "tcp"}, environmentWith({}),
+                 -1, fd[1]);
+    close(fd[1]);
+    const std::string n = pid_ > 0 ? readLine(fd[0]) : std::string();
+    close(fd[0]);
+    if (pid_ <= 0)
+      return "Xvfb did not start (scripts/setup installs xvfb)";
+    if (n.empty())
+      return "Xvfb gave no display number";
+    display_ = ":" + n;
+    return std::string();
+  }
+  ~XServer() { stop(pid_); }
+  const std::string& display() const { return display_; }
+
+private:
+  static std::string readLine(int fd)
+  {
+    std::string s;
+    const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(20.0);
+    while (ros::WallTime::now() < end && s.find('\n') == std::string::npos)
+    {
+      pollfd p{fd, POLLIN, 0};
+      char c[16];
+      ssize_t n = 0;
+      if (poll(&p, 1, 50) > 0 && (n = read(fd, c, sizeof c)) <= 0)
+        break;
+      s.append(c, static_cast<std::size_t>(std::max<ssize_t>(n, 0)));
+    }
+    return s.substr(0, s.find('\n'));
+  }
+  pid_t pid_ = -1;
+  std::string display_;
+};
+
+// The tracks' speeds (device ids 8 and 9) in the bridge's telemetry, with wall times.
+struct Tracks
+{
+  struct Sample
+  {
+    double t;
+    int right, left;
+  };
+  std::mutex mutex;
+  std::vector<Sample> samples;
+  void add(const servosila_engineer::Telemetry::ConstPtr& m)
+  {
+    Sample s{wallNow(), 0, 0};
+    bool seen = false;
+    for (const auto& motor : m->motors)
+    {
+      if (motor.device_id == 8)
+        s.right = motor.speed;
+      if (motor.device_id == 9)
+        s.left = motor.speed;
+      seen = seen || motor.device_id == 8 || motor.device_id == 9;
+    }
+    std::lock_guard<std::mutex> l(mutex);
+    if (seen)
+      samples.push_back(s);
+  }
+  std::vector<Sample> since(double t)
+  {
+    std::lock_guard<std::mutex> l(mutex);
+    std::vector<Sample> out;
+    for (const Sample& s : samples)
+      if (s.t >= t)
+        out.push_back(s);
+    return out;
+  }
+};
+
+// What the GUI published on its topics, with wall times.
+struct GuiOutput
+{
+  std::mutex mutex;
+  std::vector<std::pair<double, double>> linear;     // (t, linear.x)
+  std::vector<std::pair<double, bool>> joints_zero;  // (t, all five zero)
+  std::vector<std::pair<double, int>> gripper;
+  ros::Subscriber cmd, joints, grip;
+  explicit GuiOutput(const LinkTopics& t)
+  {
+    ros::NodeHandle nh;
+    cmd = nh.subscribe<geometry_msgs::Twist>(t.cmd_vel, 100,
+                                             [this](const geometry_msgs::Twist::ConstPtr& m)
+                                             {
+                                               std::lock_guard<std::mutex> l(mutex);
+                                               linear.emplace_back(wallNow(), m->linear.x);
+                                             });
+    joints = nh.subscribe<sensor_msgs::JointState>(
+        t.joint, 100,
+        [this](const sensor_msgs::JointState::ConstPtr& m)
+        {
+          const bool zero = m->velocity.size() == 5 &&
+                            std::all_of(m->velocity.begin(), m->velocity.end(), [](double v) { return v == 0.0; });
+          std::lock_guard<std::mutex> l(mutex);
+          joints_zero.emplace_back(wallNow(), zero);
+        });
+    grip = nh.subscribe<std_msgs::Int8>(t.gripper, 100,
+                                        [this](const std_msgs::Int8::ConstPtr& m)
+                                        {
+                                          std::lock_guard<std::mutex> l(mutex);
+                                          gripper.emplace_back(wallNow(), m->data);
+                                        });
+  }
+  bool connected() const
+  {
+    return cmd.getNumPublishers() > 0 && joints.getNumPublishers() > 0 && grip.getNumPublishers() > 0;
+  }
+  template <typename T>
+  static std::size_t countSince(const std::vector<T>& v, double t)
+  {
+    std::size_t n = 0;
+    for (const auto& x : v)
+      n += x.first >= t;
+    return n;
+  }
+  // Since t: exactly one zero Twist, the last one; one zero of the joints; one 0 for
+  // the gripper.
+  void expectOneZeroOfEachSince(double t)
+  {
+    std::lock_guard<std::mutex> l(mutex);
+    ASSERT_FALSE(linear.empty());
+    EXPECT_EQ(linear.back().second, 0.0);
+    std::size_t zeros = 0;
+    for (const auto& m : linear)
+      zeros += m.first >= t && m.second == 0.0;
+    EXPECT_EQ(zeros, 1u) << "exactly one zero Twist";
+    EXPECT_EQ(countSince(joints_zero, t), 1u) << "one zero of the joints";
+    EXPECT_TRUE(!joints_zero.empty() && joints_zero.back().second);
+    EXPECT_EQ(countSince(gripper, t), 1u) << "one gripper 0";
+    EXPECT_TRUE(!gripper.empty() && gripper.back().second == 0);
+  }
+};
+
+// The teleop_gui executable on an X display, and its window's id once it has the
+// focus ("" if it never had it).
+std::string startGuiWithTheFocus(const std::vector<std::string>& env, const LinkTopics& t, const GuiOutput& out,
+                                 pid_t* gui)
+{
+  *gui = spawn({SERVOSILA_GUI_EXE, "__name:=gui_x11", "_cmd_vel_topic:=" + t.cmd_vel, "_joint_topic:=" + t.joint,
+                "_gripper_topic:=" + t.gripper, "_gamepad:=false"},
+               env);
+  if (*gui <= 0 || !servosila_test::waitFor([&] { return out.connected(); }, 30.0))
+    return std::string();
+  std::string window =
+      run({"xdotool", "search", "--sync", "--onlyvisible", "--name", "^Servosila Engineer teleop$"}, env);
+  // Without a window manager the window gives itself the focus when shown.
+  const auto focused = [&] { return run({"xdotool", "getwindowfocus"}, env) == window; };
+  if (window.empty() || !servosila_test::waitFor(focused, 10.0))
+    return std::string();
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));  // its event loop settled
+  return window;
+}
+
+bool tracksMoving(Tracks& tracks)
+{
+  const auto s = tracks.since(wallNow() - 0.5);
+  return !s.empty() && s.back().right != 0 && s.back().left != 0;
+}
+
+}  // namespace
+
+// The teleop_gui executable in a real X server: W held (XTEST, as from a keyboard)
+// drives the mock robot's tracks; another window (xmessage) takes the focus as a
+// window manager's alt-tab would, so W's auto-repeat and release go there. The GUI
+// must stop the robot: the tracks' speeds in the mock's telemetry go to 0 and stay
+// there, with one zero Twist, one zero of the five joints and one gripper 0.
+TEST(TeleopGuiX11, AnotherWindowTakingTheFocusWhileWIsHeldStopsTheTracks)
+{
+  XServer x;
+  const std::string error = x.start();
+  ASSERT_TRUE(error.empty()) << error;
+  const char* tmp = std::getenv("TMPDIR");
+  const std::string config = std::string(tmp ? tmp : "/tmp") + "/servosila_gui_x11_config";
+  const std::vector<std::string> env =
+      environmentWith({"DISPLAY=" + x.display(), "QT_QPA_PLATFORM=xcb", "XDG_CONFIG_HOME=" + config});
+  const LinkTopics t = testTopics();
+  Tracks tracks;
+  ros::Subscriber telemetry = ros::NodeHandle().subscribe<servosila_engineer::Telemetry>(
+      "/telemetry", 20, [&](const servosila_engineer::Telemetry::ConstPtr& m) { tracks.add(m); });
+  GuiOutput out(t);
+  pid_t gui = -1, thief = -1;
+  struct Cleanup
+  {
+    std::function<void()> f;
+    ~Cleanup() { f(); }
+  } cleanup{[&]
+            {
+              run({"xdotool", "keyup", "w"}, env);
+              stop(thief);
+              stop(gui);
+            }};
+  ASSERT_FALSE(startGuiWithTheFocus(env, t, out, &gui).empty()) << "the GUI never had the focus on " << x.display();
+  run({"xdotool", "keydown", "w"}, env);
+  ASSERT_TRUE(servosila_test::waitFor([&] { return tracksMoving(tracks); }, 10.0)) << "W did not drive the tracks";
+
+  thief = spawn({"xmessage", "-name", "servosila_focus_thief", "another window"}, env);
+  ASSERT_GT(thief, 0) << "xmessage did not start (x11-utils)";
+  const std::string other = run({"xdotool", "search", "--sync", "--classname", "servosila_focus_thief"}, env);
+  ASSERT_FALSE(other.empty()) << "no second window";
+  const double focus = wallNow();
+  run({"xdotool", "windowfocus", "--sync", other.substr(0, other.find('\n'))}, env);
+  // The tracks stop, and stay stopped, W still held (its auto-repeat goes to the other
+  // window, and so will its release).
+  double stopped_at = focus;
+  const bool stopped = servosila_test::waitFor(
+      [&]
+      {
+        const auto s = tracks.since(focus);
+        if (!s.empty() && s.back().right == 0 && s.back().left == 0)
+          stopped_at = s.back().t;
+        return stopped_at > focus;
+      },
+      4.0);
+  EXPECT_TRUE(stopped) << "the mock's tracks kept moving after the GUI lost the focus";
+  std::this_thread::sleep_for(std::chrono::milliseconds(1500));
+  const auto after = tracks.since(stopped_at);
+  EXPECT_GE(after.size(), 5u) << "telemetry every 0.2 s";
+  for (const auto& s : after)
+    EXPECT_TRUE(s.right == 0 && s.left == 0)
+        << "moving at " << s.t - focus << " s after the focus went: " << s.right << ", " << s.left;
+  // What the GUI sent: forward until the loss reached it, then one zero, then nothing.
+  out.expectOneZeroOfEachSince(focus);
+}
+
+// teleop_gui's defaults: its keys on the bridge's "gui" source, its pad on "pad".
+TEST(TeleopGuiProcess, DefaultsPublishOnTheGuiAndPadSourcesBesideTheBridgesTopics)
+{
+  const char* tmp = std::getenv("TMPDIR");
+  const std::vector<std::string> env =
+      environmentWith({"XDG_CONFIG_HOME=" + std::string(tmp ? tmp : "/tmp") + "/servosila_gui_defaults_config",
+                       "QT_QPA_PLATFORM=offscreen"});
+  const pid_t gui = spawn({SERVOSILA_GUI_EXE, "__ns:=/gui_defaults", "__name:=teleop_gui", "_gamepad:=false"}, env);
+  ASSERT_GT(gui, 0);
+  const std::vector<std::string> expected{"/gui_defaults/gui_vel",
+                                          "/gui_defaults/gui_joint_velocity_cmd",
+                                          "/gui_defaults/gui_gripper_cmd",
+                                          "/gui_defaults/joy_vel",
+                                          "/gui_defaults/joy_joint_velocity_cmd",
+                                          "/gui_defaults/joy_gripper_cmd",
+                                          "/gui_defaults/e_stop",
+                                          "/gui_defaults/headlight"};
+  std::vector<std::string> missing = expected;
+  servosila_test::waitFor(
+      [&]
+      {
+        ros::master::V_TopicInfo topics;
+        ros::master::getTopics(topics);
+        missing.clear();
+        for (const std::string& e : expected)
+          if (std::none_of(topics.begin(), topics.end(), [&](const ros::master::TopicInfo& i) { return i.name == e; }))
+            missing.push_back(e);
+        return missing.empty();
+      },
+      30.0);
+  stop(gui);
+  std::string m;
+  for (const std::string& s : missing)
+    m += s + " ";
+  EXPECT_TRUE(missing.empty()) << "not advertised: " << m;
+}
+
 // The teleop_gui executable itself, stopped by SIGTERM as roslaunch stops it: the
 // window closes as by its close button (its settings saved, the geometry among them,
 // which nothing but the close saves) and a last zero goes out on cmd_vel.
@@ -390,9 +1023,9 @@ TEST(TeleopGuiProcess, SigtermSavesTheSettingsAndSendsTheLastZero)
       << "no last zero on cmd_vel";
 }
 
-// --count-cmd-vel FILE: the counter process. It writes "ready" once a publisher is
-// connected, then one "wall time,linear,angular" line per Twist, until SIGINT.
-int countCmdVel(int argc, char** argv, const std::string& file)
+// --count-cmd-vel FILE TOPIC: the counter process. It writes "ready" once a publisher
+// is connected, then one "wall time,linear,angular" line per Twist, until SIGINT.
+int countCmdVel(int argc, char** argv, const std::string& file, const std::string& topic)
 {
   ros::init(argc, argv, "gui_cmd_vel_counter");
   ros::NodeHandle nh;
@@ -400,7 +1033,7 @@ int countCmdVel(int argc, char** argv, const std::string& file)
   if (!out)
     return 1;
   ros::Subscriber sub = nh.subscribe<geometry_msgs::Twist>(
-      "/cmd_vel", 100,
+      topic, 100,
       [out](const geometry_msgs::Twist::ConstPtr& m)
       {
         std::fprintf(out, "%.6f,%.9g,%.9g\n", ros::WallTime::now().toSec(), m->linear.x, m->angular.z);
@@ -424,8 +1057,8 @@ int countCmdVel(int argc, char** argv, const std::string& file)
 
 int main(int argc, char** argv)
 {
-  if (argc >= 3 && std::string(argv[1]) == "--count-cmd-vel")
-    return countCmdVel(argc, argv, argv[2]);
+  if (argc >= 4 && std::string(argv[1]) == "--count-cmd-vel")
+    return countCmdVel(argc, argv, argv[2], argv[3]);
   setenv("QT_QPA_PLATFORM", "offscreen", 0);
   const char* tmp = std::getenv("TMPDIR");
   setenv("XDG_CONFIG_HOME", (std::string(tmp ? tmp : "/tmp") + "/servosila_gui_rostest_config").c_str(), 1);

@@ -13,6 +13,7 @@
 
 #include <QApplication>
 #include <QComboBox>
+#include <QDialog>
 #include <QElapsedTimer>
 #include <QLabel>
 #include <QLineEdit>
@@ -23,6 +24,7 @@
 #include <QTableWidget>
 #include <QTest>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -149,7 +151,8 @@ TEST_F(TeleopGui, JoystickDragDrivesAndReleaseRecentres)
   const int r = std::min(js->width(), js->height()) / 2 - 12;
   QTest::mousePress(js, Qt::LeftButton, Qt::NoModifier, c - QPoint(0, r / 2));
   ASSERT_FALSE(rec->sent.empty());
-  EXPECT_NEAR(rec->sent.back().linear, 0.25, 0.02) << "half way up at the default 0.5 m/s";
+  // Outside the 0.1 deadzone, rescaled: (0.5 - 0.1) / 0.9 of the default 0.5 m/s.
+  EXPECT_NEAR(rec->sent.back().linear, 0.222, 0.02) << "half way up";
   EXPECT_NEAR(rec->sent.back().angular, 0.0, 0.02);
   QMouseEvent move(QEvent::MouseMove, QPointF(c + QPoint(r, 0)), Qt::LeftButton, Qt::LeftButton, Qt::NoModifier);
   QApplication::sendEvent(js, &move);  // QTest::mouseMove sends no buttons
@@ -164,37 +167,137 @@ TEST_F(TeleopGui, JoystickDragDrivesAndReleaseRecentres)
   const std::size_t n = rec->sent.size();
   QTest::qWait(300);
   EXPECT_EQ(rec->sent.size(), n);
+  // A click a few pixels off the centre: exactly zero, not a residue the bridge would
+  // raise to 0.2 m/s and 0.2 rad/s.
+  QTest::mousePress(js, Qt::LeftButton, Qt::NoModifier, c + QPoint(r / 20 + 1, -r / 20 - 1));
+  ASSERT_GT(rec->sent.size(), n);
+  EXPECT_EQ(rec->sent.back().linear, 0.0);
+  EXPECT_EQ(rec->sent.back().angular, 0.0);
+  QTest::mouseRelease(js, Qt::LeftButton, Qt::NoModifier, c);
 }
 
-TEST_F(TeleopGui, EmergencyStopLatchesUntilAClickRearms)
+TEST_F(TeleopGui, EmergencyStopIsConfirmedByTheBridgeAndOnlyItsReleaseRearms)
 {
+  std::vector<double> engages;
+  int releases = 0;
+  QObject::connect(window.get(), &MainWindow::eStopRequested,
+                   [&] { engages.push_back(rec->clock.nsecsElapsed() * 1e-9); });
+  QObject::connect(window.get(), &MainWindow::releaseRequested, [&] { ++releases; });
   QTest::keyPress(window.get(), Qt::Key_W);
   QTest::qWait(250);
   const std::size_t before = rec->sent.size();
   QTest::keyPress(window.get(), Qt::Key_Escape);
   ASSERT_EQ(rec->sent.size(), before + 1);
   EXPECT_DOUBLE_EQ(rec->sent.back().linear, 0.0);
+  ASSERT_EQ(engages.size(), 1u) << "true on e_stop at once";
   EXPECT_TRUE(window->estopButton()->text().contains("LATCHED"));
   // Nothing while latched: the held key, new keys, the joystick.
   QTest::keyPress(window.get(), Qt::Key_A);
   JoystickWidget* js = window->joystick();
   QTest::mousePress(js, Qt::LeftButton, Qt::NoModifier, QPoint(js->width() / 2, 5));
   QTest::mouseRelease(js, Qt::LeftButton, Qt::NoModifier, QPoint(js->width() / 2, 5));
-  QTest::qWait(400);
+  // No bridge confirms: re-sent every 0.1 s, and after 0.5 s the button says so.
+  QTest::qWait(700);
   EXPECT_EQ(rec->sent.size(), before + 1);
+  EXPECT_EQ(window->estopButton()->text(), "E-STOP NOT CONFIRMED");
+  EXPECT_TRUE(window->estopButton()->styleSheet().contains("color: #d01010")) << "in red";
+  EXPECT_FALSE(window->estopStatus()->text().isEmpty());
+  EXPECT_GE(engages.size(), 5u);
+  for (std::size_t i = 1; i < engages.size(); ++i)
+    EXPECT_LT(engages[i] - engages[i - 1], 0.3);
+  // A click now engages again; it never releases an unconfirmed e-stop.
+  QTest::mouseClick(window->estopButton(), Qt::LeftButton);
+  EXPECT_EQ(releases, 0);
+  // The bridge confirms: latched, no more re-sending.
+  window->showBridgeEStop(true);
+  EXPECT_EQ(window->estopButton()->text(), "E-STOP LATCHED\nclick to re-arm");
+  const std::size_t n = engages.size();
+  QTest::qWait(300);
+  EXPECT_EQ(engages.size(), n);
   releaseKey(window.get(), Qt::Key_W);
   releaseKey(window.get(), Qt::Key_A);
-  QTest::mouseClick(window->estopButton(), Qt::LeftButton);  // re-arm
-  EXPECT_FALSE(window->estopButton()->text().contains("LATCHED"));
+  // Re-arm: the bridge's ~release. Refused: still latched, with its reason.
+  QTest::qWait(800);  // a second after the last engage (a double click does not undo it)
+  QTest::mouseClick(window->estopButton(), Qt::LeftButton);
+  ASSERT_EQ(releases, 1);
+  EXPECT_TRUE(window->estopButton()->text().contains("releasing"));
+  QTest::mouseClick(window->estopButton(), Qt::LeftButton);
+  EXPECT_EQ(releases, 1) << "one release at a time";
+  window->showReleaseResult(false, "refused by the bridge");
+  EXPECT_TRUE(window->estopButton()->text().contains("LATCHED"));
+  EXPECT_TRUE(window->estopStatus()->text().contains("refused by the bridge"))
+      << window->estopStatus()->text().toStdString();
+  EXPECT_TRUE(window->drive().emergencyStopped());
+  QTest::keyPress(window.get(), Qt::Key_S);
+  releaseKey(window.get(), Qt::Key_S);
+  EXPECT_EQ(rec->sent.size(), before + 1) << "still latched";
+  // Granted: released, and nothing moves until a new press.
+  QTest::mouseClick(window->estopButton(), Qt::LeftButton);
+  ASSERT_EQ(releases, 2);
+  window->showReleaseResult(true, "e-stop released");
+  window->showBridgeEStop(false);
+  EXPECT_EQ(window->estopButton()->text(), "E-STOP");
+  EXPECT_TRUE(window->estopStatus()->text().isEmpty()) << window->estopStatus()->text().toStdString();
+  EXPECT_FALSE(window->drive().emergencyStopped());
   QTest::qWait(300);
   EXPECT_EQ(rec->sent.size(), before + 1) << "re-arming does not move the robot";
   QTest::keyPress(window.get(), Qt::Key_S);
   ASSERT_EQ(rec->sent.size(), before + 2);
   EXPECT_LT(rec->sent.back().linear, 0.0);
-  // The button latches too.
+  // The button engages too.
   QTest::mouseClick(window->estopButton(), Qt::LeftButton);
   EXPECT_DOUBLE_EQ(rec->sent.back().linear, 0.0);
   EXPECT_TRUE(window->drive().emergencyStopped());
+  releaseKey(window.get(), Qt::Key_S);
+}
+
+TEST_F(TeleopGui, TheBridgeEngagedElsewhereLatchesTheControlsUntilItsRelease)
+{
+  int releases = 0;
+  QObject::connect(window.get(), &MainWindow::releaseRequested, [&] { ++releases; });
+  QTest::keyPress(window.get(), Qt::Key_W);
+  ASSERT_EQ(rec->sent.size(), 1u);
+  window->showBridgeEStop(true);  // move_base's operator, or the heartbeat's silence
+  EXPECT_TRUE(window->estopButton()->text().contains("at the bridge"));
+  EXPECT_TRUE(window->drive().emergencyStopped()) << "the held W let go";
+  EXPECT_DOUBLE_EQ(rec->sent.back().linear, 0.0);
+  const std::size_t n = rec->sent.size();
+  QTest::qWait(300);
+  EXPECT_EQ(rec->sent.size(), n);
+  // Released by another station: unlatched, W (still down) moves nothing.
+  window->showBridgeEStop(false);
+  EXPECT_EQ(window->estopButton()->text(), "E-STOP");
+  QTest::qWait(300);
+  EXPECT_EQ(rec->sent.size(), n);
+  releaseKey(window.get(), Qt::Key_W);
+  EXPECT_EQ(rec->sent.size(), n);
+  // Engaged elsewhere again: a click releases at once (no double-click guard).
+  window->showBridgeEStop(true);
+  QTest::mouseClick(window->estopButton(), Qt::LeftButton);
+  EXPECT_EQ(releases, 1);
+}
+
+TEST_F(TeleopGui, TheHeartbeatRunsOnTheWindowsClock)
+{
+  std::vector<double> beats;
+  QObject::connect(window.get(), &MainWindow::heartbeat, [&] { beats.push_back(rec->clock.nsecsElapsed() * 1e-9); });
+  QTest::qWait(300);
+  EXPECT_TRUE(beats.empty()) << "off until the bridge asks for it";
+  window->setHeartbeatPeriod(0.1);
+  QTest::qWait(1000);
+  EXPECT_GE(beats.size(), 7u);
+  EXPECT_LE(beats.size(), 11u);
+  // The window frozen for 0.6 s: no heartbeat meanwhile (the gap is the freeze).
+  const std::size_t n = beats.size();
+  std::this_thread::sleep_for(std::chrono::milliseconds(600));
+  EXPECT_EQ(beats.size(), n);
+  QTest::qWait(300);
+  ASSERT_GT(beats.size(), n + 1);
+  EXPECT_GE(beats[n] - beats[n - 1], 0.55);
+  window->setHeartbeatPeriod(0.0);
+  const std::size_t off = beats.size();
+  QTest::qWait(300);
+  EXPECT_EQ(beats.size(), off);
 }
 
 namespace
@@ -470,6 +573,186 @@ TEST_F(TeleopGui, AHeldKeyThroughXAutoRepeatUnderLoadNeverStops)
     EXPECT_DOUBLE_EQ(s.linear, 0.5) << "a stop at " << s.t << " while W was held";
   QTest::keyRelease(window.get(), Qt::Key_W);
   EXPECT_TRUE(waitQt([&] { return rec->sent.back().linear == 0.0; }, 2.0)) << "the real release did not stop";
+}
+
+namespace
+{
+// What the window asks the arm to do, with the Twists of the Recorder.
+struct ArmRecorder
+{
+  std::vector<QVector<double>> joints;
+  std::vector<int> gripper;
+  explicit ArmRecorder(MainWindow* w)
+  {
+    QObject::connect(w, &MainWindow::jointVelocitiesCommanded,
+                     [this](const QVector<double>& v) { joints.push_back(v); });
+    QObject::connect(w, &MainWindow::gripperCommanded, [this](int d) { gripper.push_back(d); });
+  }
+};
+bool allZero(const QVector<double>& v)
+{
+  return v.size() == 5 && std::all_of(v.begin(), v.end(), [](double x) { return x == 0.0; });
+}
+// Another top-level window takes the keyboard (as alt-tab to another program would).
+bool focusElsewhere(QWidget* other)
+{
+  other->resize(200, 100);
+  other->show();
+  other->activateWindow();
+  return QTest::qWaitForWindowActive(other);
+}
+bool activate(QWidget* w)
+{
+  w->activateWindow();
+  return QTest::qWaitForWindowActive(w);
+}
+}  // namespace
+
+TEST_F(TeleopGui, FocusLostReleasesEveryKeyButtonAndTheJoystickWithOneZeroOfEach)
+{
+  ArmRecorder arm(window.get());
+  ASSERT_TRUE(activate(window.get()));
+  // W held, R held (shoulder), the gripper's open button held with the mouse, and
+  // the joystick held too.
+  QTest::keyPress(window.get(), Qt::Key_W);
+  QTest::keyPress(window.get(), Qt::Key_R);
+  QPushButton* open = window->gripperButton(1);
+  QTest::mousePress(open, Qt::LeftButton);
+  JoystickWidget* js = window->joystick();
+  QTest::mousePress(js, Qt::LeftButton, Qt::NoModifier, QPoint(js->width() / 2, 5));
+  QTest::qWait(250);
+  ASSERT_GT(rec->sent.size(), 1u);
+  ASSERT_DOUBLE_EQ(rec->sent.back().linear, 0.5);
+  ASSERT_FALSE(arm.joints.empty());
+  ASSERT_EQ(arm.gripper.back(), 1);
+  const std::size_t twists = rec->sent.size(), joints = arm.joints.size(), grips = arm.gripper.size();
+  QWidget other;
+  ASSERT_TRUE(focusElsewhere(&other));
+  ASSERT_EQ(rec->sent.size(), twists + 1) << "exactly one zero Twist";
+  EXPECT_EQ(rec->sent.back().linear, 0.0);
+  EXPECT_EQ(rec->sent.back().angular, 0.0);
+  ASSERT_EQ(arm.joints.size(), joints + 1) << "exactly one zero of the joints";
+  EXPECT_TRUE(allZero(arm.joints.back()));
+  ASSERT_EQ(arm.gripper.size(), grips + 1);
+  EXPECT_EQ(arm.gripper.back(), 0);
+  EXPECT_FALSE(open->isDown());
+  EXPECT_FALSE(js->held());
+  EXPECT_EQ(js->position(), QPointF(0, 0)) << "re-centred";
+  QTest::qWait(400);
+  EXPECT_EQ(rec->sent.size(), twists + 1) << "silence after the zero";
+  EXPECT_EQ(arm.joints.size(), joints + 1);
+  // What comes late changes nothing: the releases (here: delivered to this window
+  // anyway), the mouse dragged back over the button it still holds, its release,
+  // the joystick dragged with its button still down.
+  releaseKey(window.get(), Qt::Key_W);
+  releaseKey(window.get(), Qt::Key_R);
+  QMouseEvent back(QEvent::MouseMove, QPointF(open->rect().center()), Qt::LeftButton, Qt::LeftButton, Qt::NoModifier);
+  QApplication::sendEvent(open, &back);
+  QTest::mouseRelease(open, Qt::LeftButton);
+  QMouseEvent drag(QEvent::MouseMove, QPointF(js->width() / 2.0, 5.0), Qt::LeftButton, Qt::LeftButton, Qt::NoModifier);
+  QApplication::sendEvent(js, &drag);
+  QTest::mouseRelease(js, Qt::LeftButton, Qt::NoModifier, QPoint(js->width() / 2, 5));
+  QTest::qWait(300);
+  EXPECT_EQ(rec->sent.size(), twists + 1);
+  EXPECT_EQ(arm.joints.size(), joints + 1);
+  EXPECT_EQ(arm.gripper.size(), grips + 1);
+  // Back in the window: a new press drives.
+  ASSERT_TRUE(activate(window.get()));
+  QTest::keyPress(window.get(), Qt::Key_S);
+  EXPECT_LT(rec->sent.back().linear, 0.0);
+  releaseKey(window.get(), Qt::Key_S);
+}
+
+TEST_F(TeleopGui, FocusLostSendsItsZerosOnceEvenWhenNothingMoved)
+{
+  ArmRecorder arm(window.get());
+  ASSERT_TRUE(activate(window.get()));
+  ASSERT_TRUE(rec->sent.empty());
+  // Deactivated and the application inactive (one loss, several events): one of each.
+  QWidget other;
+  ASSERT_TRUE(focusElsewhere(&other));
+  QEvent deactivate(QEvent::WindowDeactivate);
+  QApplication::sendEvent(window.get(), &deactivate);
+  ASSERT_EQ(rec->sent.size(), 1u);
+  EXPECT_EQ(rec->sent[0].linear, 0.0);
+  ASSERT_EQ(arm.joints.size(), 1u);
+  EXPECT_TRUE(allZero(arm.joints[0]));
+  ASSERT_EQ(arm.gripper.size(), 1u);
+  // Back, and lost again: one more of each.
+  ASSERT_TRUE(activate(window.get()));
+  ASSERT_TRUE(activate(&other));
+  EXPECT_EQ(rec->sent.size(), 2u);
+  EXPECT_EQ(arm.joints.size(), 2u);
+  EXPECT_EQ(arm.gripper.size(), 2u);
+  // E-stopped: the latch's zeros went out; focus loss adds nothing.
+  ASSERT_TRUE(activate(window.get()));
+  QTest::keyPress(window.get(), Qt::Key_Escape);
+  const std::size_t n = rec->sent.size();
+  ASSERT_TRUE(activate(&other));
+  EXPECT_EQ(rec->sent.size(), n);
+}
+
+TEST_F(TeleopGui, AModalDialogOrMinimisingReleasesTheHeldKeys)
+{
+  ASSERT_TRUE(activate(window.get()));
+  QTest::keyPress(window.get(), Qt::Key_W);
+  QDialog dialog(window.get());
+  dialog.setModal(true);
+  dialog.show();
+  ASSERT_TRUE(QTest::qWaitForWindowActive(&dialog));
+  EXPECT_EQ(rec->sent.back().linear, 0.0) << "the dialog has the keyboard";
+  const std::size_t n = rec->sent.size();
+  QTest::qWait(300);
+  EXPECT_EQ(rec->sent.size(), n);
+  dialog.close();
+  releaseKey(window.get(), Qt::Key_W);
+  // Minimised while A is held.
+  ASSERT_TRUE(activate(window.get()));
+  QTest::keyPress(window.get(), Qt::Key_A);
+  ASSERT_DOUBLE_EQ(rec->sent.back().angular, 1.0);
+  window->showMinimized();
+  EXPECT_TRUE(waitQt([&] { return rec->sent.back().angular == 0.0; }, 2.0));
+  const std::size_t m = rec->sent.size();
+  QTest::qWait(300);
+  EXPECT_EQ(rec->sent.size(), m);
+}
+
+TEST_F(TeleopGui, AReleaseWaitingToCountIsForgottenOnFocusLoss)
+{
+  ASSERT_TRUE(activate(window.get()));
+  // W pressed and released, and the focus lost before the release counted (30 ms).
+  QTest::keyPress(window.get(), Qt::Key_W);
+  QTest::keyRelease(window.get(), Qt::Key_W);
+  QEvent deactivate(QEvent::WindowDeactivate);
+  QApplication::sendEvent(window.get(), &deactivate);
+  ASSERT_EQ(rec->sent.back().linear, 0.0);
+  QEvent activated(QEvent::WindowActivate);
+  QApplication::sendEvent(window.get(), &activated);
+  // A real press right after: it drives (not taken for the pending release's repeat),
+  // and the old release's timer does not stop it.
+  QTest::keyPress(window.get(), Qt::Key_W);
+  EXPECT_DOUBLE_EQ(rec->sent.back().linear, 0.5);
+  const std::size_t pressed = rec->sent.size();
+  QTest::qWait(150);
+  for (std::size_t i = pressed - 1; i < rec->sent.size(); ++i)
+    EXPECT_DOUBLE_EQ(rec->sent[i].linear, 0.5) << "still driving";
+  releaseKey(window.get(), Qt::Key_W);
+  EXPECT_EQ(rec->sent.back().linear, 0.0);
+}
+
+TEST_F(TeleopGui, AHeldKeyLetsGoWhenAnEditorTakesTheKeyboard)
+{
+  ASSERT_TRUE(activate(window.get()));
+  QTest::keyPress(window.get(), Qt::Key_W);
+  ASSERT_DOUBLE_EQ(rec->sent.back().linear, 0.5);
+  QLineEdit* edit = window->cameraView(0)->sourceEdit()->lineEdit();
+  QTest::mouseClick(edit, Qt::LeftButton);
+  ASSERT_TRUE(edit->hasFocus());
+  EXPECT_EQ(rec->sent.back().linear, 0.0) << "the release would have gone to the editor";
+  const std::size_t n = rec->sent.size();
+  QTest::keyRelease(edit, Qt::Key_W);
+  QTest::qWait(300);
+  EXPECT_EQ(rec->sent.size(), n);
 }
 
 TEST_F(TeleopGui, TheArmSpeedComesFromTheSettingsEvenAtTheSlidersMinimum)

@@ -8,6 +8,10 @@
 //  - The gripper likewise: its direction while held and every period; one 0 after.
 //  - stop() lets go of everything (one zero of what was moving); while
 //    emergencyStopped(), holds are ignored until rearm().
+//  - focusLost() (the window lost the keyboard and the mouse's buttons) lets go of
+//    everything and sends one zero of all five joints and one gripper 0, whether or
+//    not anything was held: a release that went to another window must not leave a
+//    joint moving, and the bridge hears that this station let go.
 #pragma once
 
 #include <array>
@@ -37,6 +41,9 @@ public:
   void setGripperHold(int direction, double now);
   void tick(double now);
   void stop(double now);
+  /// Every hold let go, one zero of all five joints and one gripper 0 (nothing while
+  /// e-stopped). A later let-go changes nothing; only a new hold moves again.
+  void focusLost(double now);
   void emergencyStop(double now);
   void rearm();
   bool emergencyStopped() const { return estop_; }

@@ -7,9 +7,16 @@
 //    sources can take over.
 //  - stop() (Space) releases every control and sends one zero, even if this GUI was
 //    not driving.
+//  - focusLost() (the window lost the keyboard): the same as stop(), so that a control
+//    whose release went to another window cannot keep the robot driving.
 //  - emergencyStop() (the big button, Escape): one zero at once, then nothing at all,
 //    whatever the controls do, until rearm().
 //  - Changing a limit never publishes by itself; it scales the next commands.
+//  - The joystick has a deadzone per axis (a fraction of its radius): inside it that
+//    axis commands exactly 0, outside it the rest of the axis is rescaled to [0, 1].
+//    Per axis, not radial: the bridge raises any non-zero speed to its floor (0.2 m/s,
+//    0.2 rad/s), so a small sideways residue while pushing straight ahead would turn
+//    the robot at 0.2 rad/s.
 #pragma once
 
 #include <functional>
@@ -32,6 +39,9 @@ enum class DriveKey
   kRight
 };
 
+/// ~joystick_deadzone's default: 0.1 of the joystick's radius.
+constexpr double kDefaultJoystickDeadzone = 0.1;
+
 class DriveInput
 {
 public:
@@ -43,6 +53,9 @@ public:
   void setLimits(double max_linear, double max_angular);
   double maxLinear() const { return max_linear_; }
   double maxAngular() const { return max_angular_; }
+  /// The joystick's deadzone per axis, in [0, 1) of its radius (others are ignored).
+  void setJoystickDeadzone(double fraction);
+  double joystickDeadzone() const { return deadzone_; }
 
   /// The joystick: x right +, y up (forward) +, each clamped to [-1, 1]; held false
   /// re-centres it (a release), which is a stop.
@@ -51,6 +64,10 @@ public:
   void setKey(DriveKey key, bool down, double now);
   /// Space: every control released, one zero.
   void stop(double now);
+  /// The window lost the keyboard: every control released and one zero, even if none
+  /// was active (nothing while e-stopped). A later release changes nothing, and only a
+  /// new press or drag drives again.
+  void focusLost(double now) { stop(now); }
   void emergencyStop(double now);
   void rearm();
   bool emergencyStopped() const { return estop_; }
@@ -70,6 +87,7 @@ private:
   Sink sink_;
   double period_;
   double max_linear_ = 0.5, max_angular_ = 1.0;
+  double deadzone_ = kDefaultJoystickDeadzone;
   double jx_ = 0.0, jy_ = 0.0;
   bool joystick_held_ = false;
   bool keys_[4] = {false, false, false, false};

@@ -16,6 +16,10 @@ public:
   QSize sizeHint() const override { return QSize(220, 220); }
   /// The knob's position: x right +, y up +, in [-1, 1] (the unit disc).
   QPointF position() const { return pos_; }
+  bool held() const { return held_; }
+  /// Let go (the window lost the focus): centred, and the mouse button still down
+  /// moves nothing until a new press. Emits nothing (the caller sends the zero).
+  void recentre();
 
 signals:
   /// On press, every move while held, and release (held false, position 0).

@@ -4,6 +4,22 @@
 // topic choices leave through signals, and ROS data arrive through slots (RosLink
 // connects both, queued, from its own thread); a view fed over RTSP has its
 // receiver in GStreamer's threads (RtspFeed). Nothing here waits on the network.
+// No motion from stale input:
+//  - The window deactivated (another window or a dialog took the keyboard), minimised
+//    or hidden, or the application inactive: every held key and button is let go,
+//    the joystick re-centres, and one zero Twist, one zero of the five joints and one
+//    gripper 0 go out, even if nothing was moving (once per loss; again only if a
+//    control was taken since). Releases still waiting to count are forgotten.
+//  - The keyboard moving into a text editor lets go of the held keys, and a held
+//    key's release counts wherever it is delivered (an editor, a popup).
+// The E-STOP (EStopStation): engaged by the button or Escape, re-sent until the
+// bridge's e_stop_state confirms ("E-STOP NOT CONFIRMED" in red after 0.5 s without);
+// a click on the latched button asks for the bridge's ~release (releaseRequested,
+// answered by showReleaseResult) and stays latched if it fails, with the reason
+// under the button. The bridge engaged by any source latches the controls too; a
+// release lets them go (only a new press moves).
+// The heartbeat: at the period RosLink asks for (setHeartbeatPeriod), the window's own
+// clock emits heartbeat(), so that a frozen window goes silent and the bridge stops.
 #pragma once
 
 #include <QElapsedTimer>
@@ -22,6 +38,7 @@
 #include "servosila_engineer/gui/arm_input.h"
 #include "servosila_engineer/gui/camera_view.h"
 #include "servosila_engineer/gui/drive_input.h"
+#include "servosila_engineer/gui/estop_station.h"
 #include "servosila_engineer/gui/motor_row.h"
 #include "servosila_engineer/teleop/gamepad.h"
 
@@ -88,19 +105,34 @@ public:
   /// Shows this view alone, or the grid again if it is the one enlarged.
   void toggleEnlarged(int view);
   JoystickWidget* joystick() const { return joystick_; }
+  /// The joystick's deadzone per axis (DriveInput::setJoystickDeadzone).
+  void setJoystickDeadzone(double fraction) { drive_->setJoystickDeadzone(fraction); }
   QPushButton* estopButton() const { return estop_; }
+  /// Under the E-STOP: why it is not confirmed, or why a release failed.
+  QLabel* estopStatus() const { return estop_status_; }
+  const EStopStation& estop() const { return *estop_station_; }
+  /// The bridge's active_source, as shown.
+  QLabel* sourceLabel() const { return source_; }
   QSlider* linearSlider() const { return linear_; }
   QTableWidget* motorTable() const { return motors_; }
   QLabel* linkLabel() const { return link_; }
 
 signals:
-  /// A cmd_vel to publish (m/s, rad/s).
+  /// The window's cmd_vel to publish (m/s, rad/s): keys and joystick.
   void velocityCommanded(double linear, double angular);
+  /// The GUI's game pad's commands: a source of their own for the bridge.
+  void padVelocityCommanded(double linear, double angular);
+  void padJointVelocitiesCommanded(const QVector<double>& rad_s);
+  void padGripperCommanded(int direction);
   /// The topic to subscribe for a view; "" to unsubscribe (the view went to RTSP).
   void imageTopicChanged(int view, const QString& topic);
-  /// The operator engaged (true) or released (false) the e-stop: for the bridge's
-  /// e_stop topic, so the button stops every source of commands, not only this GUI.
-  void eStopRequested(bool engage);
+  /// true on the bridge's e_stop: the button stops every source, not only this GUI.
+  /// Re-sent every 0.1 s until the bridge confirms.
+  void eStopRequested();
+  /// Call the bridge's ~release, without waiting (the answer: showReleaseResult).
+  void releaseRequested();
+  /// The e-stop heartbeat is due (false on e_stop), by this window's clock.
+  void heartbeat();
   /// joint_velocity_cmd: rad/s by teleop::Joint (all five).
   void jointVelocitiesCommanded(const QVector<double>& rad_s);
   /// gripper_cmd: 1 open, -1 close, 0 stop.
@@ -116,12 +148,21 @@ public slots:
   void showLink(bool up, const QString& message);
   /// The bridge's e_stop_state: engaged by any source.
   void showBridgeEStop(bool engaged);
+  /// The bridge's ~release answered (message: the service's, or why it failed).
+  void showReleaseResult(bool ok, const QString& message);
+  /// The bridge's active_source ("none" when no source owns the robot).
+  void showActiveSource(const QString& source);
+  /// heartbeat() every `seconds` (0: none).
+  void setHeartbeatPeriod(double seconds) { heartbeat_period_ = seconds > 0.0 ? seconds : 0.0; }
   /// The bridge's joint_states positions (rad by teleop::Joint; NaN unknown).
   void showJoints(const QVector<double>& rad);
   /// The bridge's headlight_state (tracked from its pulses).
   void showHeadlight(bool on);
 
 protected:
+  bool event(QEvent* event) override;
+  void changeEvent(QEvent* event) override;
+  void hideEvent(QHideEvent* event) override;
   bool eventFilter(QObject* watched, QEvent* event) override;
   void closeEvent(QCloseEvent* event) override;
   void showEvent(QShowEvent* event) override;
@@ -130,7 +171,19 @@ private:
   double now() const;
   void publish(const Velocity& v);
   void updateEstop();
+  void engageEStop();
+  void onEStopClicked();
+  /// The controls' latch follows the station's.
+  void syncLatch();
+  void tick();
+  /// Focus lost: everything let go, one zero of everything.
+  void keyboardLost();
+  /// The keyboard went to a text editor: the held keys let go.
+  void releaseHeldKeys();
+  void forgetPendingReleases();
+  void releaseButtons();
   bool handleKey(QKeyEvent* e, bool down);
+  void holdKeyReleased(int key);
   void applySource(int view, const CameraSource& source, bool save);
   void fillSourceEditor(int view);
   void commitSourceEditor(int view);
@@ -160,17 +213,23 @@ private:
   bool headlight_on_ = false;
   struct PendingRelease
   {
+    bool held = false;  // its press was applied, its release not yet
     bool pending = false;
     std::uint64_t generation = 0;
   };
-  std::map<int, PendingRelease> pending_release_;  // by Qt key: releases waiting to count
+  std::map<int, PendingRelease> pending_release_;  // by Qt key: held keys, releases waiting to count
   QElapsedTimer clock_;
   QTimer tick_, video_timer_;
   JoystickWidget* joystick_ = nullptr;
   QSlider *linear_ = nullptr, *angular_ = nullptr;
   QLabel *linear_value_ = nullptr, *angular_value_ = nullptr, *commanded_ = nullptr;
   QPushButton* estop_ = nullptr;
-  bool bridge_estop_ = false;  // the bridge's e_stop_state
+  QLabel *estop_status_ = nullptr, *source_ = nullptr;
+  std::unique_ptr<EStopStation> estop_station_;
+  QString estop_shown_;         // the button's text and style, as last set
+  QString estop_hint_;          // why the last click did nothing
+  bool keyboard_lost_ = false;  // since the last activation, and nothing held since
+  double heartbeat_period_ = 0.0, last_heartbeat_ = -1e9;
   QLabel* link_ = nullptr;
   QTableWidget* motors_ = nullptr;
   std::array<CameraView*, kCameraViews> views_{};

@@ -1,15 +1,26 @@
 // The GUI's ROS side. It lives in its own QThread, with an AsyncSpinner for the
-// callbacks, so that the widget thread never waits on the network:
-//  - publishVelocity (a queued slot) publishes cmd_vel;
+// callbacks, so that the widget thread never waits on the network. Its names are
+// LinkTopics' (link_topics.h):
+//  - publishVelocity (a queued slot) publishes cmd_vel (gui_vel: the bridge's "gui"
+//    source); publishPadVelocity, publishPadJoints and publishPadGripper the GUI's
+//    game pad on the pad topics (joy_vel ...: its "pad" source);
 //  - subscribeImage (a queued slot) subscribes any sensor_msgs/Image topic for one of
 //    the window's camera views; frames are converted off the widget thread, and for
 //    each view a frame is dropped while the previous one is still waiting to be shown
 //    (its bytes still count for the view's bitrate);
-//  - publishEStop (a queued slot) publishes the bridge's e_stop (next to cmd_vel:
-//    /robot/cmd_vel -> /robot/e_stop), and its latched e_stop_state comes back;
+//  - publishEStop (a queued slot) publishes true on the bridge's e_stop (next to
+//    cmd_vel: /robot/gui_vel -> /robot/e_stop), and its latched e_stop_state and
+//    active_source come back;
+//  - requestRelease (a queued slot) calls the bridge's ~release (std_srvs/Trigger) in
+//    a thread of its own, so that neither the widgets nor this thread (which carries
+//    the e-stop) wait on it; releaseFinished gives the answer;
+//  - the heartbeat: the bridge's ~e_stop_heartbeat_timeout, read at start and every
+//    3 s (a cached parameter: the master pushes its changes; no call blocks here),
+//    becomes heartbeatPeriodReady (a quarter of it, 0 = off); the window's clock then
+//    drives publishHeartbeat, a false on e_stop, only while the timeout is set;
 //  - publishJoints, publishGripper and publishHeadlight (queued slots) publish the
-//    bridge's joint_velocity_cmd, gripper_cmd and headlight beside cmd_vel, and its
-//    latched headlight_state comes back;
+//    joint and gripper topics (gui_joint_velocity_cmd, gui_gripper_cmd) and the
+//    bridge's headlight beside cmd_vel, and its latched headlight_state comes back;
 //  - telemetry and /diagnostics (the bridge's "link" status) become signals; the motor
 //    rows carry each joint's angle from the bridge's joint_states (beside telemetry:
 //    /robot/telemetry -> /robot/joint_states) and each track's speed in m/s; the
@@ -22,10 +33,12 @@
 #include <QImage>
 #include <QObject>
 #include <QString>
+#include <QTimer>
 #include <QVector>
 
 #include <array>
 #include <atomic>
+#include <memory>
 #include <mutex>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
@@ -35,6 +48,7 @@
 #include <map>
 
 #include "servosila_engineer/Telemetry.h"
+#include "servosila_engineer/gui/link_topics.h"
 #include "servosila_engineer/gui/main_window.h"
 
 namespace servosila_engineer
@@ -45,15 +59,27 @@ class RosLink : public QObject
 {
   Q_OBJECT
 public:
-  RosLink(const QString& cmd_vel_topic, const QString& telemetry_topic, QObject* parent = nullptr);
+  /// topics: resolved here (link_topics.h).
+  explicit RosLink(const LinkTopics& topics, QObject* parent = nullptr);
+  ~RosLink() override;
+  const LinkTopics& topics() const { return topics_; }
   /// Twists published on cmd_vel so far (any thread).
   std::uint64_t velocityPublished() const { return velocity_published_; }
+  /// ~release calls made so far (any thread).
+  std::uint64_t releaseCalls() const { return release_calls_; }
 
 public slots:
   void start();  // advertise and subscribe (in the link's thread)
   void publishVelocity(double linear, double angular);
-  /// true engages, false releases the bridge's e-stop (its e_stop topic).
-  void publishEStop(bool engage);
+  void publishPadVelocity(double linear, double angular);
+  void publishPadJoints(const QVector<double>& rad_s);
+  void publishPadGripper(int direction);
+  /// true on the bridge's e_stop: engages it.
+  void publishEStop();
+  /// false on e_stop if the bridge wants a heartbeat (else nothing).
+  void publishHeartbeat();
+  /// Calls the bridge's ~release without waiting; the answer: releaseFinished.
+  void requestRelease();
   /// rad/s by teleop::Joint (joint_velocity_cmd names them).
   void publishJoints(const QVector<double>& rad_s);
   void publishGripper(int direction);
@@ -68,6 +94,11 @@ signals:
   void telemetryReady(const QVector<servosila_engineer::gui::MotorRow>& rows);
   void linkReady(bool up, const QString& message);
   void eStopStateReady(bool engaged);
+  void activeSourceReady(const QString& source);
+  /// The ~release's answer: success, and the service's message (or why it failed).
+  void releaseFinished(bool ok, const QString& message);
+  /// The heartbeat's period (s; 0 = none): a quarter of the bridge's timeout.
+  void heartbeatPeriodReady(double seconds);
   void headlightStateReady(bool on);
   /// The five joints' positions (rad by teleop::Joint; NaN if not in joint_states).
   void jointsReady(const QVector<double>& rad);
@@ -78,8 +109,10 @@ private:
   void onTelemetry(const servosila_engineer::Telemetry::ConstPtr& msg);
   void onJointStates(const sensor_msgs::JointState::ConstPtr& msg);
   void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg);
+  void checkHeartbeat();
+  void publishJointsOn(const ros::Publisher& pub, const QVector<double>& rad_s);
 
-  QString cmd_vel_topic_, telemetry_topic_;
+  LinkTopics topics_;
   struct View
   {
     ros::Subscriber sub;
@@ -92,7 +125,20 @@ private:
   std::mutex mutex_;  // the image subscribers, their generations and topics
   ros::NodeHandle nh_;
   ros::Publisher cmd_pub_, e_stop_pub_, joints_pub_, gripper_pub_, headlight_pub_;
+  ros::Publisher pad_cmd_pub_, pad_joints_pub_, pad_gripper_pub_;
   ros::Subscriber telemetry_sub_, diag_sub_, e_stop_state_sub_, joint_states_sub_, headlight_state_sub_;
+  ros::Subscriber active_source_sub_;
+  QTimer* heartbeat_check_ = nullptr;  // in the link's thread
+  double heartbeat_timeout_ = 0.0;     // the bridge's, s (0: no heartbeat)
+  /// What a release's thread reports to: the link, or nobody once it is gone.
+  struct ReleaseShared
+  {
+    std::mutex mutex;
+    RosLink* link = nullptr;
+    bool running = false;
+  };
+  std::shared_ptr<ReleaseShared> release_;
+  std::atomic<std::uint64_t> release_calls_{0};
   std::mutex joints_mutex_;
   std::map<std::string, double> joint_rad_;  // the bridge's joint_states, by name
   std::array<View, kCameraViews> views_;

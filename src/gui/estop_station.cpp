@@ -1,0 +1,120 @@
+#include "servosila_engineer/gui/estop_station.h"
+
+#include <utility>
+
+namespace servosila_engineer
+{
+namespace gui
+{
+EStopStation::EStopStation(Action send_engage, Action request_release, double resend_period, double confirm_timeout,
+                           double release_guard)
+    : send_engage_(std::move(send_engage)),
+      request_release_(std::move(request_release)),
+      resend_period_(resend_period),
+      confirm_timeout_(confirm_timeout),
+      release_guard_(release_guard)
+{
+}
+
+void EStopStation::engage(double now)
+{
+  const bool was_releasing = releasing_;
+  releasing_ = false;
+  error_.clear();
+  if (!engaged_here_ || confirmed_ || was_releasing)
+  {
+    // A new engage: the bridge's last word counts as its confirmation only if it
+    // already says engaged (the robot is stopped either way), and no release is on
+    // its way (which may release it after this true arrived).
+    engaged_here_ = true;
+    confirmed_ = bridge_engaged_ && !release_outstanding_;
+    engaged_at_ = now;
+    timed_out_ = false;
+  }
+  last_engage_ = now;
+  send(now);
+}
+
+bool EStopStation::requestRelease(double now)
+{
+  const State s = state();
+  if (s != State::kLatched || release_outstanding_ || (engaged_here_ && now - last_engage_ < release_guard_))
+    return false;
+  releasing_ = release_outstanding_ = true;
+  error_.clear();
+  if (request_release_)
+    request_release_();
+  return true;
+}
+
+void EStopStation::releaseDone(bool ok, const std::string& message)
+{
+  if (!release_outstanding_)
+    return;
+  release_outstanding_ = false;
+  if (!releasing_)
+  {
+    // An engage came since: a refused release left the bridge engaged, which is the
+    // confirmation; a granted one released it, and the re-sending engages it again.
+    if (!ok && bridge_engaged_ && engaged_here_)
+      confirmed_ = true;
+    return;
+  }
+  releasing_ = false;
+  if (!ok)
+  {
+    error_ = message.empty() ? std::string("the bridge refused the release") : message;
+    return;
+  }
+  // The bridge released: its e_stop_state will say false in a moment, and a later
+  // true (another source engaging) latches again.
+  engaged_here_ = confirmed_ = bridge_engaged_ = timed_out_ = false;
+  error_.clear();
+}
+
+void EStopStation::bridgeState(bool engaged)
+{
+  bridge_engaged_ = engaged;
+  if (engaged)
+  {
+    if (engaged_here_)
+      confirmed_ = true;
+    timed_out_ = false;
+    return;
+  }
+  // A false while waiting for the confirmation is the state from before the press;
+  // after a confirmed true it is a release (by this station's ~release or another's).
+  if (engaged_here_ && confirmed_ && !releasing_)
+    engaged_here_ = confirmed_ = false;
+}
+
+void EStopStation::tick(double now)
+{
+  if (!engaged_here_ || confirmed_ || releasing_)
+    return;
+  if (now - last_sent_ >= resend_period_ - 1e-9)
+    send(now);
+  if (now - engaged_at_ >= confirm_timeout_ - 1e-9)
+    timed_out_ = true;
+}
+
+EStopStation::State EStopStation::state() const
+{
+  if (releasing_)
+    return State::kReleasing;
+  if (engaged_here_ && !confirmed_)
+    return timed_out_ ? State::kNotConfirmed : State::kEngaging;
+  if (engaged_here_ || bridge_engaged_)
+    return State::kLatched;
+  return State::kReady;
+}
+
+void EStopStation::send(double now)
+{
+  last_sent_ = now;
+  if (send_engage_)
+    send_engage_();
+}
+
+}  // namespace gui
+}  // namespace servosila_engineer

@@ -227,12 +227,18 @@ void TeleopBridge::startDiagnostics()
   diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
                                            [this](const ros::WallTimerEvent&)
                                            {
-                                             persistEStop();
                                              if (updater_)
                                                updater_->update();
                                            });
-  // The master's view of the sources' topics, for publishers of the wrong type.
-  type_timer_ = nh_.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { checkTopicTypes(); });
+  // The calls that wait on the master (the e-stop's state to the parameter server,
+  // the sources' types from it) run on a queue and a thread of their own: a slow or
+  // dead master must not hold up e_stop, ~release or any command's callback.
+  ros::NodeHandle slow(nh_);
+  slow.setCallbackQueue(&slow_queue_);
+  persist_timer_ = slow.createWallTimer(ros::WallDuration(0.1), [this](const ros::WallTimerEvent&) { persistEStop(); });
+  type_timer_ = slow.createWallTimer(ros::WallDuration(1.0), [this](const ros::WallTimerEvent&) { checkTopicTypes(); });
+  slow_spinner_.reset(new ros::AsyncSpinner(1, &slow_queue_));
+  slow_spinner_->start();
 }
 
 void TeleopBridge::subscribe()
@@ -316,6 +322,9 @@ void TeleopBridge::stop()
   release_srv_.shutdown();
   diagnostics_timer_.stop();
   type_timer_.stop();
+  persist_timer_.stop();
+  if (slow_spinner_)
+    slow_spinner_->stop();
   if (ros::ok())
     persistEStop();  // an engagement of the last 0.1 s, too (never waits on a master that is gone)
   if (receiver_.joinable())
@@ -327,23 +336,30 @@ void TeleopBridge::stop()
            static_cast<unsigned long long>(packets_sent_.load()));
 }
 
-bool TeleopBridge::admitLocked(std::size_t source, double now, const char* what)
+bool TeleopBridge::admitLocked(std::size_t source, double now, const char* what, bool stop)
 {
   if (!running_)
     return false;
+  // The activity counts whatever happens next: after an e-stop or a lost link the
+  // owner is the source that was really active, not the first one heard again.
+  const teleop::CommandMux::Verdict v = mux_->offer(source, now, stop);
+  updateOwnerLocked(now);
   if (estop_->engaged())
   {
     ++ignored_in_estop_;
     return false;
   }
-  if (params_.stop_on_link_down && !link_->up(now))
+  const teleop::LinkMonitor::State link = link_->state(now);
+  if (link == teleop::LinkMonitor::State::kWaiting ||
+      (params_.stop_on_link_down && link == teleop::LinkMonitor::State::kDown))
   {
     ++refused_link_;
-    last_error_ = std::string(what) + " refused: link " + teleop::linkStateText(link_->state(now));
+    last_error_ = std::string(what) + " refused: link " + teleop::linkStateText(link);
     return false;
   }
-  const teleop::CommandMux::Verdict v = mux_->offer(source, now);
-  updateOwnerLocked(now);
+  if (v == teleop::CommandMux::Verdict::kHeld)
+    last_error_ = std::string(what) + " from " + params_.mux.sources[source].name +
+                  " refused: held since the e-stop's release until it sends a stop or goes quiet";
   return v == teleop::CommandMux::Verdict::kAccepted;
 }
 
@@ -372,7 +388,7 @@ void TeleopBridge::twistCallback(std::size_t source, const geometry_msgs::Twist:
     if (!running_)
       return;
     const double now = steadyNow();
-    if (!admitLocked(source, now, "cmd_vel"))
+    if (!admitLocked(source, now, "cmd_vel", msg->linear.x == 0.0 && msg->angular.z == 0.0))
     {
       sendIfChangedLocked(now);  // an owner change may have stopped something
       return;
@@ -409,7 +425,8 @@ void TeleopBridge::jointCommandCallback(std::size_t source, const sensor_msgs::J
     if (!running_)
       return;
     const double now = steadyNow();
-    if (!admitLocked(source, now, "joint_velocity_cmd"))
+    const bool stop = std::all_of(msg->velocity.begin(), msg->velocity.end(), [](double v) { return v == 0.0; });
+    if (!admitLocked(source, now, "joint_velocity_cmd", stop))
     {
       sendIfChangedLocked(now);  // an owner change may have stopped something
       return;
@@ -454,7 +471,7 @@ void TeleopBridge::gripperCallback(std::size_t source, const std_msgs::Int8::Con
     if (!running_)
       return;
     const double now = steadyNow();
-    if (admitLocked(source, now, "gripper_cmd"))
+    if (admitLocked(source, now, "gripper_cmd", msg->data == 0))
       arm_->setGripper(msg->data, now);
     sendIfChangedLocked(now);
   }
@@ -491,8 +508,6 @@ bool TeleopBridge::engageLocked(const std::string& why, double now)
   const bool newly = estop_->engage(why);
   arm_->engage();
   controller_->stop();  // a release restores no command
-  mux_->reset();        // nor does any source's earlier activity
-  updateOwnerLocked(now);
   if (newly)
   {
     sendLocked(now, true);  // the zeros, at once
@@ -529,7 +544,7 @@ void TeleopBridge::eStopCallback(const ros::MessageEvent<std_msgs::Bool const>& 
     std::lock_guard<std::mutex> lock(mutex_);
     if (!running_)
       return;
-    what = estop_->onFalse(steadyNow());
+    what = estop_->onFalse(steadyNow(), from);
     if (what == teleop::EStopLatch::FalseMessage::kRefusedRelease)
       refused_release_from_ = from;
   }
@@ -564,7 +579,9 @@ bool TeleopBridge::releaseService(TriggerEvent& event)
     {
       arm_->release();
       controller_->stop();
-      mux_->reset();  // only a command sent after the release moves the robot
+      // Only a command after the release moves the robot, and not one from a source
+      // that kept streaming through the e-stop: it must stop (or go quiet) first.
+      mux_->holdAll();
       updateOwnerLocked(now);
       if (was_engaged)
       {
@@ -686,7 +703,6 @@ void TeleopBridge::applyStopRulesLocked(double now)
       // fed, and only a new command after the link is back moves anything.
       controller_->stop();
       arm_->clearCommands();
-      mux_->reset();
       ROS_WARN(
           "teleop_bridge: link down: no telemetry for %.1f s: tracks and joints stopped until a new command "
           "after the link is back",
@@ -740,6 +756,7 @@ double TeleopBridge::nextWakeLocked(double now) const
   // Just past a timeout, so that it has expired when the loop looks.
   deadline = std::min(deadline, mux_->nextChange(now) + 1e-3);
   deadline = std::min(deadline, estop_->heartbeatDeadline() + 1e-3);
+  deadline = std::min(deadline, arm_->freshnessDeadline(now) + 1e-3);
   return std::min(deadline, link_->deadline(now) + 1e-3);
 }
 
@@ -901,6 +918,8 @@ void TeleopBridge::handleDatagram(const std::uint8_t* data, std::size_t len, con
   {
     std::lock_guard<std::mutex> lock(mutex_);
     const double now = steadyNow();
+    if (running_)
+      applyStopRulesLocked(now);  // a gap the sender has not seen yet still stops everything
     link_->telemetry(now);
     std::vector<teleop::JointReading> readings;
     const teleop::JointSample sample = joint_states_->update(d.value, &readings);

@@ -215,6 +215,18 @@ double ArmController::nextDeadline() const
   return t;
 }
 
+double ArmController::freshnessDeadline(double now) const
+{
+  double t = HUGE_VAL;
+  for (std::size_t i = 0; i < kNumJoints; ++i)
+  {
+    const double stale_at = position_time_[i] + config_.position_timeout;
+    if (joints_[i].active && joints_[i].value != 0.0 && have_position_[i] && stale_at >= now)
+      t = std::min(t, stale_at);
+  }
+  return t;
+}
+
 void ArmController::engage()
 {
   estop_ = true;

@@ -125,13 +125,22 @@ std::string CommandMux::ownerName(double now) const
   return o < 0 ? std::string(kNoSource) : config_.sources[static_cast<std::size_t>(o)].name;
 }
 
-CommandMux::Verdict CommandMux::offer(std::size_t i, double now)
+CommandMux::Verdict CommandMux::offer(std::size_t i, double now, bool stop)
 {
   SourceState& s = sources_[i];
+  const double timeout = config_.sources[i].timeout;
+  // Held since a release: a stop, or a silence as long as its timeout, lets it go.
+  if (s.held && (stop || !s.heard || (timeout > 0.0 && now - s.last > timeout)))
+    s.held = false;
   s.heard = true;
   s.last = now;
   if (owner(now) == static_cast<int>(i))
   {
+    if (s.held)
+    {
+      ++s.held_back;
+      return Verdict::kHeld;
+    }
     ++s.accepted;
     return Verdict::kAccepted;
   }
@@ -151,6 +160,12 @@ void CommandMux::reset()
 {
   for (SourceState& s : sources_)
     s.heard = false;
+}
+
+void CommandMux::holdAll()
+{
+  for (SourceState& s : sources_)
+    s.held = true;
 }
 
 double CommandMux::nextChange(double now) const

@@ -1,6 +1,8 @@
 #include "servosila_engineer/teleop/safety.h"
 
+#include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <sstream>
 
 namespace servosila_engineer
@@ -9,8 +11,18 @@ namespace teleop
 {
 EStopLatch::EStopLatch(double heartbeat_timeout, double now)
     : heartbeat_timeout_(heartbeat_timeout > 0.0 && std::isfinite(heartbeat_timeout) ? heartbeat_timeout : 0.0),
-      last_heartbeat_(now)
+      start_(now)
 {
+}
+
+double EStopLatch::oldestHeartbeat() const
+{
+  if (stations_.empty())
+    return start_;
+  double t = HUGE_VAL;
+  for (const auto& s : stations_)
+    t = std::min(t, s.second);
+  return t;
 }
 
 bool EStopLatch::engage(const std::string& why)
@@ -24,23 +36,30 @@ bool EStopLatch::engage(const std::string& why)
 
 std::string EStopLatch::release(double now)
 {
-  if (heartbeatEnabled() && now - last_heartbeat_ > heartbeat_timeout_)
+  if (heartbeatEnabled())
   {
-    std::ostringstream s;
-    s << "the e-stop heartbeat is missing (none for " << now - last_heartbeat_ << " s, timeout " << heartbeat_timeout_
-      << " s): a release needs a live station";
-    return s.str();
+    // The stations gone silent are acknowledged by this deliberate act and forgotten;
+    // at least one must still be alive.
+    for (auto it = stations_.begin(); it != stations_.end();)
+      it = now - it->second > heartbeat_timeout_ ? stations_.erase(it) : std::next(it);
+    if (stations_.empty())
+    {
+      std::ostringstream s;
+      s << "the e-stop heartbeat is missing (no station's false on e_stop within the " << heartbeat_timeout_
+        << " s timeout): a release needs a live station";
+      return s.str();
+    }
   }
   engaged_ = false;
   reason_.clear();
   return "";
 }
 
-EStopLatch::FalseMessage EStopLatch::onFalse(double now)
+EStopLatch::FalseMessage EStopLatch::onFalse(double now, const std::string& station)
 {
   if (heartbeatEnabled())
   {
-    last_heartbeat_ = now;
+    stations_[station] = now;
     return FalseMessage::kHeartbeat;
   }
   if (engaged_)
@@ -53,10 +72,22 @@ EStopLatch::FalseMessage EStopLatch::onFalse(double now)
 
 bool EStopLatch::checkHeartbeat(double now, std::string* why)
 {
-  if (!heartbeatEnabled() || engaged_ || now - last_heartbeat_ <= heartbeat_timeout_)
+  if (!heartbeatEnabled() || engaged_ || now - oldestHeartbeat() <= heartbeat_timeout_)
     return false;
   std::ostringstream s;
-  s << "no heartbeat (false on e_stop) for " << now - last_heartbeat_ << " s, timeout " << heartbeat_timeout_ << " s";
+  s << "no heartbeat (false on e_stop) ";
+  if (stations_.empty())
+    s << "from any station for " << now - start_ << " s";
+  const char* sep = "";
+  for (const auto& st : stations_)
+  {
+    if (now - st.second <= heartbeat_timeout_)
+      continue;
+    s << sep << "from " << (st.first.empty() ? std::string("a station") : st.first) << " for " << now - st.second
+      << " s";
+    sep = ", ";
+  }
+  s << ", timeout " << heartbeat_timeout_ << " s";
   *why = s.str();
   ++heartbeat_stops_;
   return true;
@@ -64,7 +95,7 @@ bool EStopLatch::checkHeartbeat(double now, std::string* why)
 
 double EStopLatch::heartbeatDeadline() const
 {
-  return heartbeatEnabled() && !engaged_ ? last_heartbeat_ + heartbeat_timeout_ : HUGE_VAL;
+  return heartbeatEnabled() && !engaged_ ? oldestHeartbeat() + heartbeat_timeout_ : HUGE_VAL;
 }
 
 bool LinkMonitor::checkDown(double now)

@@ -15,6 +15,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -471,6 +472,55 @@ TEST_F(SafetyTest, AFalseOnEStopDoesNotReleaseIt)
   EXPECT_GT(motorsNow().forward(), 0) << "a new command after the release does not drive";
 }
 
+// Hazard "a release restarts motion": autonomy streams a forward command through the
+// e-stop and after its release; the pad's dead-man zeros stream too. The release
+// moves nothing; the pad (the highest active source) owns the robot at once; autonomy
+// drives again only after it has sent a stop.
+TEST_F(SafetyTest, AReleaseDoesNotRestartASourceThatKeptStreaming)
+{
+  ASSERT_TRUE(callService("e_stop"));
+  ASSERT_TRUE(waitFor([&] { return estopState() == 1; }, 3.0));
+  std::atomic<bool> quit{false}, pad{true};
+  std::thread stream(
+      [&]
+      {
+        while (!quit)
+        {
+          autonomy_.publish(twist(0.3, 0.0));
+          if (pad)
+            joy_.publish(twist(0.0, 0.0));
+          ros::WallDuration(0.05).sleep();
+        }
+      });
+  struct Join
+  {
+    std::atomic<bool>* quit;
+    std::thread* t;
+    ~Join()
+    {
+      *quit = true;
+      if (t->joinable())
+        t->join();
+    }
+  } join{&quit, &stream};
+  ros::WallDuration(1.0).sleep();
+  const double t_release = wallNow();
+  ASSERT_TRUE(callService("release"));
+  ros::WallDuration(0.3).sleep();
+  EXPECT_EQ(activeSource(), "gamepad") << "the pad's zeros were there all along: it owns the robot after the release";
+  pad = false;  // the pad lets go: autonomy, still streaming, owns the robot but is held
+  ros::WallDuration(1.5).sleep();
+  EXPECT_EQ(activeSource(), "autonomy");
+  for (const Motors& m : motorsBetween(t_release, wallNow()))
+    EXPECT_EQ(m.tracks(), 0) << "the tracks moved at " << std::fixed << m.t << " after the release, by themselves";
+  EXPECT_NE(diag("last error").find("held since the e-stop's release"), std::string::npos) << diag("last error");
+  quit = true;
+  stream.join();
+  autonomy_.publish(twist(0.0, 0.0));  // autonomy stops once: from here on it drives again
+  every100ms(0.8, [&] { autonomy_.publish(twist(0.3, 0.0)); });
+  EXPECT_GT(motorsNow().forward(), 0) << "autonomy does not drive after its stop";
+}
+
 // Hazard "a respawned bridge comes up released": it crashes (SIGKILL) or is
 // unloaded while engaged, and the new one comes up engaged and says why.
 TEST_F(SafetyTest, ABridgeRestartedWhileEngagedComesUpEngaged)
@@ -488,6 +538,8 @@ TEST_F(SafetyTest, ABridgeRestartedWhileEngagedComesUpEngaged)
   for (const Motors& m : motorsBetween(t0, wallNow()))
     EXPECT_EQ(m.tracks(), 0) << "the tracks moved at " << std::fixed << m.t << " after the restart";
   ASSERT_TRUE(callService("release"));
+  // The GUI kept streaming through the e-stop: it moves again only after a stop.
+  gui_.publish(twist(0.0, 0.0));
   every100ms(0.6, [&] { gui_.publish(twist(0.3, 0.0)); });
   EXPECT_GT(motorsNow().forward(), 0);
   // Released, the state is released after a restart too.
@@ -527,6 +579,12 @@ TEST_F(SafetyTest, TelemetryLostWhileCommandedStopsTracksAndJoints)
     EXPECT_EQ(m.tracks(), 0) << "the tracks moved at " << std::fixed << m.t << " with the link down";
     EXPECT_EQ(m.speed[4], 0) << "the elbow moved at " << std::fixed << m.t << " with the link down";
   }
+  // The elbow's readings went stale (joint_position_timeout 0.5 s in the .test file)
+  // before the link went down (1 s): it stopped while the tracks still moved.
+  const auto muted = motorsBetween(t_mute, wallNow());
+  EXPECT_TRUE(
+      std::any_of(muted.begin(), muted.end(), [](const Motors& m) { return m.speed[4] == 0 && m.tracks() != 0; }))
+      << "the elbow did not stop before the link went down: the stale position did not stop it";
   // The mock's own watchdog never fired: the bridge kept sending (zeros).
   EXPECT_NE(diagNumber("link-down stops"), 0);
   ASSERT_EQ(kill(mock_pid_, SIGUSR2), 0);

@@ -108,6 +108,36 @@ TEST(CommandMux, ALockOfTheSamePrioritySilencesNothing)
   EXPECT_EQ(mux.offer(2, 0.0), Verdict::kLocked);
 }
 
+// After a release (holdAll) a source that kept streaming a command is held until it
+// stops or goes quiet; the owner is the source that was really active.
+TEST(CommandMux, AReleaseHoldsASourceThatKeptStreamingUntilItStops)
+{
+  CommandMux mux(shipped());
+  for (double t = 0.0; t < 1.0; t += 0.1)
+  {
+    mux.offer(0, t, true);   // the pad's dead-man zeros
+    mux.offer(2, t, false);  // autonomy's forward
+  }
+  mux.holdAll();
+  EXPECT_EQ(mux.offer(2, 1.0, false), Verdict::kLowerPriority) << "the pad still owns the robot";
+  EXPECT_EQ(mux.offer(0, 1.0, true), Verdict::kAccepted) << "a stop lets the pad go at once";
+  EXPECT_EQ(mux.offer(0, 1.05, false), Verdict::kAccepted);
+  // The pad goes quiet; autonomy streams on: it owns the robot, but held.
+  for (double t = 1.1; t < 1.55; t += 0.1)
+    EXPECT_EQ(mux.offer(2, t, false), Verdict::kLowerPriority);
+  EXPECT_EQ(mux.offer(2, 1.6, false), Verdict::kHeld);
+  EXPECT_EQ(mux.heldBack(2), 1u);
+  EXPECT_EQ(mux.offer(2, 1.7, false), Verdict::kHeld);
+  EXPECT_EQ(mux.offer(2, 1.8, true), Verdict::kAccepted) << "its stop";
+  EXPECT_EQ(mux.offer(2, 1.9, false), Verdict::kAccepted) << "then it drives";
+  // A source quiet for its timeout is not held: its next command is a new one.
+  mux.holdAll();
+  EXPECT_EQ(mux.offer(1, 3.0, false), Verdict::kAccepted) << "the GUI was never heard before";
+  mux.holdAll();
+  EXPECT_EQ(mux.offer(1, 3.2, false), Verdict::kHeld) << "0.2 s after its last message";
+  EXPECT_EQ(mux.offer(1, 3.8, false), Verdict::kAccepted) << "after 0.6 s of silence (timeout 0.5 s)";
+}
+
 TEST(CommandMux, ResetForgetsEveryone)
 {
   CommandMux mux(shipped());
@@ -187,6 +217,21 @@ TEST(EStopLatch, HeartbeatSilenceEngagesAndBlocksRelease)
   EXPECT_TRUE(e.engaged()) << "the heartbeat back does not release by itself";
   EXPECT_EQ(e.release(11.7), "");
   EXPECT_FALSE(e.engaged());
+  // Each station on its own: another node's false cannot keep a silent station alive.
+  teleop::EStopLatch two(0.5, 0.0);
+  for (double t = 0.0; t <= 1.0; t += 0.2)
+  {
+    two.onFalse(t, "/teleop_gui");
+    two.onFalse(t, "/leftover_rostopic_pub");
+  }
+  for (double t = 1.2; t <= 2.0; t += 0.2)
+    two.onFalse(t, "/leftover_rostopic_pub");  // the GUI froze at 1.0 s
+  EXPECT_TRUE(two.checkHeartbeat(1.6, &why)) << "the GUI's silence engages though another node goes on";
+  EXPECT_NE(why.find("/teleop_gui"), std::string::npos) << why;
+  two.engage(why);
+  EXPECT_EQ(two.release(2.0), "") << "the release acknowledges the silent station; the other is alive";
+  EXPECT_EQ(two.stations().count("/teleop_gui"), 0u);
+  EXPECT_NE(two.release(3.0), "") << "no live station left";
   // Never heard at all: silence counts from the start.
   teleop::EStopLatch silent(1.0, 0.0);
   EXPECT_TRUE(silent.checkHeartbeat(1.01, &why));

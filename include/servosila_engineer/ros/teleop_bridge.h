@@ -13,6 +13,7 @@
 //  - cmd_vel callbacks, which send the new command at once.
 #pragma once
 
+#include <ros/callback_queue.h>
 #include <ros/ros.h>
 
 #include <array>
@@ -106,16 +107,18 @@ private:
   bool eStopService(TriggerEvent& event);
   bool releaseService(TriggerEvent& event);
   /// May a command of this source act now (not e-stopped, the link up, the source
-  /// owns the robot)? Counts and notes why not. Caller holds mutex_.
-  bool admitLocked(std::size_t source, double now, const char* what);
+  /// owns the robot and is not held since a release)? stop: the command is all zero.
+  /// Counts and notes why not. Caller holds mutex_.
+  bool admitLocked(std::size_t source, double now, const char* what, bool stop);
   /// Follows a change of owner (a new one, a timeout, a lock): every pending command
   /// is dropped and active_source published. Caller holds mutex_.
   void updateOwnerLocked(double now);
   /// Engages the e-stop (caller holds mutex_); returns true if it was released.
   bool engageLocked(const std::string& why, double now);
   void engage(const std::string& why);
-  /// The e-stop's state goes to the parameter server (it survives a restart), from
-  /// the diagnostics timer: never from the send path, which must not wait on the master.
+  /// The e-stop's state goes to the parameter server (it survives a restart), from a
+  /// 0.1 s timer on slow_queue_: never from the send path or the command callbacks,
+  /// which must not wait on the master.
   void persistEStop();
   void restoreEStop();
   /// Warns once per topic whose publishers carry the wrong type (from the master).
@@ -174,7 +177,9 @@ private:
   ros::ServiceServer e_stop_srv_, release_srv_;
   ros::Publisher telemetry_pub_, joint_state_pub_, odom_pub_, e_stop_state_pub_, headlight_state_pub_;
   ros::Publisher active_source_pub_;
-  ros::WallTimer type_timer_;
+  ros::CallbackQueue slow_queue_;  // the master's calls (persistEStop, checkTopicTypes)
+  std::unique_ptr<ros::AsyncSpinner> slow_spinner_;
+  ros::WallTimer type_timer_, persist_timer_;
   bool published_light_ = false, have_published_light_ = false;  // guarded by mutex_
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;

@@ -144,6 +144,9 @@ public:
 
   /// The earliest time a watchdog will fire (+inf when no command is active).
   double nextDeadline() const;
+  /// The earliest time a commanded joint's position reading goes stale (+inf when none
+  /// will): the caller sends the stop then.
+  double freshnessDeadline(double now) const;
 
   /// E-stop: while engaged every packet is all zero and commands are refused. Both
   /// drop every pending command; release() does not restore any.

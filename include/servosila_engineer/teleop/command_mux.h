@@ -14,7 +14,12 @@
 //    topics with priority lower than it will be stopped");
 //  - the owner is the active, unsilenced source of the highest priority (on a tie the
 //    one listed first). Only the owner's messages pass; the others are dropped and
-//    counted, never mixed in.
+//    counted, never mixed in;
+//  - after holdAll() (the e-stop's release) a source's commands pass again only once
+//    it has sent a stop (an all-zero message) or been silent for its timeout: a
+//    release never restarts a source that kept streaming through the e-stop (ISO
+//    13850: a reset does not restart motion). Activity counts while held, so the
+//    owner after a release is the right one.
 #pragma once
 
 #include <cstdint>
@@ -65,13 +70,14 @@ public:
     kAccepted,       ///< from the owner: apply it
     kLowerPriority,  ///< a higher source is active: dropped
     kLocked,         ///< an engaged lock silences this source: dropped
+    kHeld,           ///< the owner, but held since holdAll(): dropped until it stops
   };
 
   explicit CommandMux(const MuxConfig& config);
 
-  /// A message from source i (index into config().sources) at time now. Records
-  /// its activity whatever the verdict.
-  Verdict offer(std::size_t source, double now);
+  /// A message from source i (index into config().sources) at time now; stop: it
+  /// asks for no motion (all zero). Records its activity whatever the verdict.
+  Verdict offer(std::size_t source, double now, bool stop = false);
   /// A lock's Bool at time now.
   void setLock(std::size_t lock, bool locked, double now);
 
@@ -83,9 +89,12 @@ public:
   int lockPriority(double now) const;
   bool lockEngaged(std::size_t lock, double now) const;
 
-  /// Forgets every source's activity (an e-stop, a lost link): a source owns the
-  /// robot again only with a new message.
+  /// Forgets every source's activity: a source owns the robot again only with a new
+  /// message.
   void reset();
+  /// Holds every source until it sends a stop or is silent for its timeout (above).
+  void holdAll();
+  bool held(std::size_t source) const { return sources_[source].held; }
 
   /// The next time the owner can change by itself (a source or lock timing out), or
   /// +inf.
@@ -93,14 +102,17 @@ public:
 
   std::uint64_t accepted(std::size_t source) const { return sources_[source].accepted; }
   std::uint64_t dropped(std::size_t source) const { return sources_[source].dropped; }
+  /// The owner's messages refused while it was held.
+  std::uint64_t heldBack(std::size_t source) const { return sources_[source].held_back; }
   const MuxConfig& config() const { return config_; }
 
 private:
   struct SourceState
   {
     bool heard = false;
+    bool held = false;
     double last = 0.0;
-    std::uint64_t accepted = 0, dropped = 0;
+    std::uint64_t accepted = 0, dropped = 0, held_back = 0;
   };
   struct LockState
   {

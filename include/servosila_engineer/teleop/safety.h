@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <map>
 #include <string>
 
 namespace servosila_engineer
@@ -17,9 +18,12 @@ namespace teleop
 ///  - release() is the one way out (the bridge's ~release service: a deliberate act,
 ///    logged with its caller). A false on the e_stop topic never releases.
 ///  - Optional heartbeat (heartbeat_timeout > 0): a station publishes false on e_stop
-///    at least every half timeout; silence for longer than the timeout engages, and a
-///    release is refused while the heartbeat is missing. The silence counts from
-///    construction: a station that never speaks stops the robot too.
+///    at least every half timeout. Each publisher of a heartbeat is a station, and the
+///    silence of any one of them for longer than the timeout engages: another node's
+///    false (a leftover `rostopic pub`) cannot keep a frozen station's robot moving.
+///    With no station yet, the silence counts from construction. A release needs at
+///    least one live station; it forgets the stations that have gone silent (the
+///    operator's deliberate act acknowledges them).
 ///  - Neither engaging nor releasing restores a command: the caller drops every
 ///    pending command on both.
 class EStopLatch
@@ -45,7 +49,8 @@ public:
     kRefusedRelease,  ///< no heartbeat, and engaged: a release attempt, refused
     kNoEffect,        ///< no heartbeat, and already released
   };
-  FalseMessage onFalse(double now);
+  /// station: the publisher's name (its heartbeat is tracked on its own).
+  FalseMessage onFalse(double now, const std::string& station = std::string());
 
   /// The heartbeat's watchdog at now: true when the station has been silent for
   /// longer than the timeout while released; *why says so. The caller engages then
@@ -56,15 +61,20 @@ public:
   double heartbeatDeadline() const;
   bool heartbeatEnabled() const { return heartbeat_timeout_ > 0.0; }
   double heartbeatTimeout() const { return heartbeat_timeout_; }
-  /// s since the last heartbeat (or since construction).
-  double heartbeatAge(double now) const { return now - last_heartbeat_; }
+  /// s since the oldest station's last heartbeat (or since construction, with none).
+  double heartbeatAge(double now) const { return now - oldestHeartbeat(); }
+  /// The stations heard, with the time of their last heartbeat.
+  const std::map<std::string, double>& stations() const { return stations_; }
 
   std::uint64_t refusedReleases() const { return refused_releases_; }
   std::uint64_t heartbeatStops() const { return heartbeat_stops_; }
 
 private:
+  double oldestHeartbeat() const;
+
   double heartbeat_timeout_;
-  double last_heartbeat_;
+  double start_;
+  std::map<std::string, double> stations_;
   bool engaged_ = false;
   std::string reason_;
   std::uint64_t refused_releases_ = 0, heartbeat_stops_ = 0;

@@ -580,11 +580,19 @@ TEST_F(SafetyTest, TelemetryLostWhileCommandedStopsTracksAndJoints)
     EXPECT_EQ(m.speed[4], 0) << "the elbow moved at " << std::fixed << m.t << " with the link down";
   }
   // The elbow's readings went stale (joint_position_timeout 0.5 s in the .test file)
-  // before the link went down (1 s): it stopped while the tracks still moved.
-  const auto muted = motorsBetween(t_mute, wallNow());
-  EXPECT_TRUE(
-      std::any_of(muted.begin(), muted.end(), [](const Motors& m) { return m.speed[4] == 0 && m.tracks() != 0; }))
-      << "the elbow did not stop before the link went down: the stale position did not stop it";
+  // before the link went down (1 s): the elbow stopped while the tracks still ran at
+  // their full speed, for about 0.5 s (the link rule alone stops both in one packet).
+  double t_elbow = -1.0, t_tracks = -1.0;
+  for (const Motors& m : motorsBetween(t_mute, wallNow()))
+  {
+    if (t_elbow < 0.0 && m.speed[4] == 0)
+      t_elbow = m.t;
+    if (t_tracks < 0.0 && m.forward() < before.forward())
+      t_tracks = m.t;
+  }
+  ASSERT_GT(t_elbow, 0.0);
+  ASSERT_GT(t_tracks, 0.0);
+  EXPECT_GE(t_tracks - t_elbow, 0.2) << "the elbow did not stop on its stale position before the link went down";
   // The mock's own watchdog never fired: the bridge kept sending (zeros).
   EXPECT_NE(diagNumber("link-down stops"), 0);
   ASSERT_EQ(kill(mock_pid_, SIGUSR2), 0);

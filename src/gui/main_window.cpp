@@ -137,7 +137,8 @@ MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
   drive_.reset(new DriveInput([this](const Velocity& v) { publish(v); }));
   arm_.reset(new ArmInput([this](const JointVelocities& v) { publishJoints(v); },
                           [this](int d) { emit gripperCommanded(d); }));
-  estop_station_.reset(new EStopStation([this] { emit eStopRequested(); }, [this] { emit releaseRequested(); }));
+  estop_station_.reset(new EStopStation([this] { emit eStopRequested(); },
+                                        [this](std::uint64_t generation) { emit releaseRequested(generation); }));
   const teleop::ArmConfig arm_defaults = teleop::defaultArmConfig();
   for (std::size_t i = 0; i < teleop::kNumJoints; ++i)
     joint_ranges_[i] = {teleop::radLo(arm_defaults.joints[i].range), teleop::radHi(arm_defaults.joints[i].range)};
@@ -199,10 +200,27 @@ QGroupBox* MainWindow::buildDrivePanel(QWidget* parent)
   dl->addLayout(limits);
   commanded_ = new QLabel(driving);
   dl->addWidget(commanded_);
+  // The E-STOP only ever engages; the re-arm beside it is small, blue and apart, so
+  // that a stab at the big button does not land on it. Neither takes the keyboard
+  // (Space would click it).
+  auto* estop_row = new QHBoxLayout();
+  estop_row->setSpacing(24);
   estop_ = new QPushButton(driving);
   estop_->setMinimumHeight(80);
   estop_->setFocusPolicy(Qt::NoFocus);
-  dl->addWidget(estop_);
+  estop_->setToolTip(tr("E-STOP (Esc): true on the bridge's e_stop, for every source. It never releases."));
+  estop_row->addWidget(estop_, 3);
+  rearm_ = new QPushButton(tr("Re-arm (release e-stop)"), driving);
+  rearm_->setFocusPolicy(Qt::NoFocus);
+  rearm_->setMinimumHeight(36);
+  rearm_->setToolTip(
+      tr("Calls the bridge's ~release. Nothing moves after it until a new command. Refused within 1 s of this "
+         "window's E-STOP."));
+  rearm_->setStyleSheet(
+      "QPushButton { background: #2060c0; color: white; font-weight: bold; padding: 4px 8px; }"
+      "QPushButton:disabled { background: #c8c8c8; color: #707070; }");
+  estop_row->addWidget(rearm_, 1, Qt::AlignBottom);
+  dl->addLayout(estop_row);
   estop_status_ = new QLabel(driving);
   estop_status_->setWordWrap(true);
   estop_status_->setStyleSheet("color: #d01010; font-weight: bold;");
@@ -309,7 +327,10 @@ void MainWindow::connectControls()
   limits_changed();
   connect(joystick_, &JoystickWidget::moved, this,
           [this](double x, double y, bool held) { drive_->setJoystick(x, y, held, now()); });
-  connect(estop_, &QPushButton::clicked, this, &MainWindow::onEStopClicked);
+  // On the press, not the click: the e-stop engages at once, even if the pointer
+  // slips off before the release.
+  connect(estop_, &QPushButton::pressed, this, &MainWindow::engageEStop);
+  connect(rearm_, &QPushButton::clicked, this, &MainWindow::onRearmClicked);
   connect(&tick_, &QTimer::timeout, this, &MainWindow::tick);
   tick_.start(20);
   // The application inactive (alt-tab to another program): a release would go there.
@@ -474,9 +495,9 @@ void MainWindow::showBridgeEStop(bool engaged)
   updateEstop();
 }
 
-void MainWindow::showReleaseResult(bool ok, const QString& message)
+void MainWindow::showReleaseResult(quint64 generation, bool ok, const QString& message)
 {
-  estop_station_->releaseDone(ok, message.toStdString());
+  estop_station_->releaseDone(generation, ok, message.toStdString());
   estop_hint_.clear();
   syncLatch();
   updateEstop();
@@ -489,31 +510,24 @@ void MainWindow::showActiveSource(const QString& source)
 
 void MainWindow::engageEStop()
 {
-  // The zeros first (this GUI's own commands), then the bridge's e-stop for all.
+  // In every state (also latched, or while a release is on its way): the zeros first
+  // (this GUI's own commands), then the bridge's e-stop for all. It never releases.
   drive_->emergencyStop(now());
   arm_->emergencyStop(now());
   estop_station_->engage(now());
+  estop_hint_.clear();
   updateEstop();
 }
 
-void MainWindow::onEStopClicked()
+void MainWindow::onRearmClicked()
 {
-  switch (estop_station_->state())
-  {
-    case EStopStation::State::kReady:
-    case EStopStation::State::kEngaging:
-    case EStopStation::State::kNotConfirmed:
-      engageEStop();  // unconfirmed: the click engages again, it never releases
-      break;
-    case EStopStation::State::kLatched:
-      // Refused within a second of this station's engage: a double click on E-STOP
-      // must not undo itself.
-      estop_hint_ =
-          estop_station_->requestRelease(now()) ? QString() : tr("just engaged: click again in a moment to re-arm");
-      break;
-    case EStopStation::State::kReleasing:
-      break;  // one release at a time
-  }
+  // Only while latched, one release at a time (the button is disabled otherwise), and
+  // refused within a second of this station's engage: E-STOP then a reflex click
+  // here does not undo it.
+  if (!estop_station_->canRequestRelease())
+    return;
+  estop_hint_ =
+      estop_station_->requestRelease(now()) ? QString() : tr("just engaged: re-arm again in a moment to release");
   updateEstop();
 }
 
@@ -576,8 +590,7 @@ void MainWindow::updateEstop()
       status = tr("the bridge has not confirmed the e-stop: the robot may still move (re-sending)");
       break;
     case EStopStation::State::kLatched:
-      text = st.engagedHere() ? tr("E-STOP LATCHED\nclick to re-arm")
-                              : tr("E-STOP LATCHED\n(at the bridge) click to release");
+      text = st.engagedHere() ? tr("E-STOP LATCHED") : tr("E-STOP LATCHED\n(at the bridge, by another source)");
       break;
     case EStopStation::State::kReleasing:
       text = tr("E-STOP LATCHED\nreleasing...");
@@ -595,6 +608,7 @@ void MainWindow::updateEstop()
     status = estop_hint_;
   if (status != estop_status_->text())
     estop_status_->setText(status);
+  rearm_->setEnabled(st.canRequestRelease());
   joystick_->setEnabled(!drive_->emergencyStopped());
   for (auto& pair : joint_buttons_)
     for (QPushButton* b : pair)
@@ -988,8 +1002,9 @@ void MainWindow::startGamepad(const QString& device, const teleop::PadTeleopConf
     return;
   pad_ = new GamepadFeed(device, config, this);
   pad_->setDriveLimits(drive_->maxLinear(), drive_->maxAngular());
-  // The pad is a source of its own for the bridge (the "joy" topics), arbitrated
-  // against the window's keys; it reads evdev, so the window's focus does not matter.
+  // The pad is the bridge's `gamepad` source (the joy_* topics, gamepad_teleop's too:
+  // run one of the two), arbitrated against the window's keys; it reads evdev, so the
+  // window's focus does not matter.
   // The GUI's e-stop latch holds the pad too (the bridge's holds every source).
   connect(pad_, &GamepadFeed::velocityCommanded, this,
           [this](double linear, double angular)

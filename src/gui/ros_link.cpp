@@ -91,21 +91,32 @@ void RosLink::publishHeartbeat()
   e_stop_pub_.publish(b);
 }
 
-void RosLink::requestRelease()
+void RosLink::requestRelease(quint64 generation)
 {
+  const std::string service = releaseService(topics_);
+  bool busy = false;
   {
     std::lock_guard<std::mutex> l(release_->mutex);
-    if (release_->running)
-      return;  // the window asks once; the answer to the first comes
+    busy = release_->running;
     release_->running = true;
   }
+  if (busy)
+  {
+    // The last call has not returned (a bridge that took it and never answers; the
+    // window gave up on it after its timeout): at most one call waits on the bridge.
+    emit releaseFinished(generation, false,
+                         QString("the last call to %1 has not returned yet (the bridge is not answering)")
+                             .arg(QString::fromStdString(service)));
+    return;
+  }
   ++release_calls_;
-  const std::string service = releaseService(topics_);
   std::shared_ptr<ReleaseShared> shared = release_;
   // Its own thread: a bridge that does not answer holds neither the widgets nor the
   // e-stop's publishing. Detached: it reports through `shared`, which outlives both.
+  // No timeout here: the window's EStopStation gives up after its own (3 s), and
+  // drops this answer if it comes later (its generation is no longer awaited).
   std::thread(
-      [shared, service]
+      [shared, service, generation]
       {
         std_srvs::Trigger t;
         bool ok = false;
@@ -122,7 +133,7 @@ void RosLink::requestRelease()
         std::lock_guard<std::mutex> l(shared->mutex);
         shared->running = false;
         if (shared->link)
-          emit shared->link->releaseFinished(ok, message);
+          emit shared->link->releaseFinished(generation, ok, message);
       })
       .detach();
 }
@@ -326,6 +337,7 @@ void RosLink::onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& ms
 
 void connectWindow(MainWindow* window, RosLink* link)
 {
+  window->setReleaseName(QString::fromStdString(releaseService(link->topics())));
   QObject::connect(window, &MainWindow::velocityCommanded, link, &RosLink::publishVelocity);
   QObject::connect(window, &MainWindow::imageTopicChanged, link, &RosLink::subscribeImage);
   QObject::connect(window, &MainWindow::padVelocityCommanded, link, &RosLink::publishPadVelocity);

@@ -2,7 +2,8 @@
 // thread of its own. Parameters (gui/link_topics.h): ~cmd_vel_topic (gui_vel: the
 // bridge's "gui" source), ~joint_topic (gui_joint_velocity_cmd beside it),
 // ~gripper_topic (gui_gripper_cmd beside it), ~telemetry_topic (telemetry); the GUI's
-// game pad, the bridge's "pad" source: ~pad_cmd_vel_topic (joy_vel),
+// game pad, the bridge's `gamepad` source (gamepad_teleop's too: run one of the two;
+// ~gamepad false turns the GUI's off): ~pad_cmd_vel_topic (joy_vel),
 // ~pad_joint_topic (joy_joint_velocity_cmd), ~pad_gripper_topic (joy_gripper_cmd),
 // all beside cmd_vel; ~bridge (teleop_bridge, beside cmd_vel): its ~release service
 // re-arms the E-STOP, and its ~e_stop_heartbeat_timeout, if set, makes this GUI send

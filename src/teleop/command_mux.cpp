@@ -134,6 +134,7 @@ CommandMux::Verdict CommandMux::offer(std::size_t i, double now, bool stop)
     s.held = false;
   s.heard = true;
   s.last = now;
+  s.last_was_stop = stop;
   if (owner(now) == static_cast<int>(i))
   {
     if (s.held)
@@ -164,8 +165,9 @@ void CommandMux::reset()
 
 void CommandMux::holdAll()
 {
+  // A source whose last word was a stop has nothing to restart.
   for (SourceState& s : sources_)
-    s.held = true;
+    s.held = s.heard && !s.last_was_stop;
 }
 
 double CommandMux::nextChange(double now) const

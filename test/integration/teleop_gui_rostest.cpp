@@ -40,6 +40,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <functional>
 #include <thread>
 
@@ -235,9 +236,9 @@ TEST_F(TeleopGuiRos, EmergencyStopSendsOneZeroAndThenNothing)
   EXPECT_EQ(received().size(), n) << "latched";
   QTest::keyRelease(window_, Qt::Key_W);
   QTest::keyRelease(window_, Qt::Key_A);
-  // Re-armed through the bridge's ~release (after the double-click guard's second).
+  // Re-armed through the bridge's ~release (after the guard's second since the engage).
   QTest::qWait(400);
-  QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
+  QTest::mouseClick(window_->rearmButton(), Qt::LeftButton);
   EXPECT_TRUE(waitQt([&] { return !window_->drive().emergencyStopped(); }, 5.0))
       << window_->estopButton()->text().toStdString() << " / " << window_->estopStatus()->text().toStdString();
   QTest::qWait(300);
@@ -245,8 +246,8 @@ TEST_F(TeleopGuiRos, EmergencyStopSendsOneZeroAndThenNothing)
 }
 
 // The E-STOP is the bridge's: Escape engages it for every source (the bridge's
-// latched e_stop_state says so, and the window shows it confirmed), and a click on
-// the latched button calls the bridge's ~release.
+// latched e_stop_state says so, and the window shows it confirmed), a click on the
+// latched E-STOP keeps it engaged, and the Re-arm button calls the bridge's ~release.
 TEST_F(TeleopGuiRos, EmergencyStopIsTheBridges)
 {
   ros::NodeHandle nh;
@@ -267,18 +268,24 @@ TEST_F(TeleopGuiRos, EmergencyStopIsTheBridges)
   QTest::keyPress(window_, Qt::Key_Escape);
   EXPECT_TRUE(window_->estopButton()->text().contains("LATCHED"));  // the window's own latch, at once
   EXPECT_TRUE(waitQt([&] { return bridge() == 1; }, 5.0)) << "Escape did not engage the bridge's e-stop";
-  EXPECT_TRUE(waitQt([&] { return window_->estopButton()->text() == "E-STOP LATCHED\nclick to re-arm"; }, 5.0))
+  EXPECT_TRUE(waitQt([&] { return window_->estopButton()->text() == "E-STOP LATCHED"; }, 5.0))
       << "not confirmed: " << window_->estopButton()->text().toStdString();
   const std::uint64_t calls = link_->releaseCalls();
-  QTest::qWait(1100);  // a click within a second of the engage does not release
+  QTest::qWait(1100);  // a re-arm within a second of the engage does not release
   QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
-  EXPECT_EQ(link_->releaseCalls(), calls + 1);
+  QTest::qWait(300);
+  EXPECT_EQ(link_->releaseCalls(), calls) << "a click on the latched E-STOP called ~release";
+  EXPECT_EQ(bridge(), 1);
+  QTest::qWait(1100);
+  QTest::mouseClick(window_->rearmButton(), Qt::LeftButton);
+  // (counted in the link's thread, which the click reaches queued)
+  EXPECT_TRUE(waitQt([&] { return link_->releaseCalls() == calls + 1; }, 2.0)) << link_->releaseCalls() - calls;
   EXPECT_TRUE(waitQt([&] { return bridge() == 0; }, 5.0)) << "the click did not release the bridge's e-stop";
   EXPECT_TRUE(waitQt([&] { return window_->estopButton()->text() == "E-STOP"; }, 5.0))
       << window_->estopButton()->text().toStdString() << " / " << window_->estopStatus()->text().toStdString();
   EXPECT_FALSE(window_->drive().emergencyStopped());
   // Engaged elsewhere (here: this test, as move_base's operator would), the window
-  // shows it latched, and its button releases it through ~release too.
+  // shows it latched, and its Re-arm releases it through ~release too.
   ros::Publisher p = nh.advertise<std_msgs::Bool>(siblingTopic(link_->topics().cmd_vel, "e_stop"), 1, true);
   std_msgs::Bool on;
   on.data = true;
@@ -286,9 +293,13 @@ TEST_F(TeleopGuiRos, EmergencyStopIsTheBridges)
   EXPECT_TRUE(waitQt([&] { return window_->estopButton()->text().contains("at the bridge"); }, 5.0))
       << window_->estopButton()->text().toStdString();
   EXPECT_TRUE(window_->drive().emergencyStopped()) << "the bridge's e-stop latches the window's controls";
-  QTest::mouseClick(window_->estopButton(), Qt::LeftButton);
+  QTest::mouseClick(window_->rearmButton(), Qt::LeftButton);
   EXPECT_TRUE(waitQt([&] { return bridge() == 0; }, 5.0));
   EXPECT_TRUE(waitQt([&] { return !window_->drive().emergencyStopped(); }, 5.0));
+  // The bridge holds, after a release, a source heard within its timeout (0.5 s; here
+  // the window's zeros as the e-stop engaged elsewhere) until it sends a stop or goes
+  // quiet: the next test's held R would be held back all along.
+  QTest::qWait(600);
 }
 
 TEST_F(TeleopGuiRos, TelemetryLinkAndCameraReachTheWindow)
@@ -437,11 +448,15 @@ double wallNow()
 namespace
 {
 // A bridge's e-stop side for a namespace: its latched e_stop_state, and a ~release
-// that takes a second to answer, refusing until `grant` (then it says false).
+// that takes a second to answer, refusing until `grant` (then it says false). While
+// `hang`, it takes the call and answers only once hang is cleared (or after 30 s).
 struct TestBridge
 {
   std::atomic<int> calls{0};
   std::atomic<bool> grant{false};
+  std::mutex hang_mutex;
+  std::condition_variable hang_cv;
+  bool hang = false;  // under hang_mutex
   ros::Publisher state;
   ros::ServiceServer release;
   explicit TestBridge(const std::string& ns)
@@ -453,6 +468,10 @@ struct TestBridge
         [this](std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
         {
           ++calls;
+          {
+            std::unique_lock<std::mutex> l(hang_mutex);
+            hang_cv.wait_for(l, std::chrono::seconds(30), [this] { return !hang; });
+          }
           std::this_thread::sleep_for(std::chrono::seconds(1));
           res.success = grant;
           res.message = grant ? "e-stop released" : "refused by the test's bridge";
@@ -466,6 +485,15 @@ struct TestBridge
     std_msgs::Bool b;
     b.data = engaged;
     state.publish(b);
+  }
+  ~TestBridge() { setHang(false); }  // a test that failed early leaves none hanging
+  void setHang(bool h)
+  {
+    {
+      std::lock_guard<std::mutex> l(hang_mutex);
+      hang = h;
+    }
+    hang_cv.notify_all();
   }
 };
 
@@ -506,16 +534,17 @@ TEST(TeleopGuiStation, EStopNotConfirmedWithoutABridgeAndItsReArmCallsRelease)
   // a second to answer.
   TestBridge bridge("/no_bridge");
   bridge.publishState(true);
-  ASSERT_TRUE(servosila_test::waitQt([&] { return button->text() == "E-STOP LATCHED\nclick to re-arm"; }, 5.0))
+  ASSERT_TRUE(servosila_test::waitQt([&] { return button->text() == "E-STOP LATCHED"; }, 5.0))
       << button->text().toStdString();
   QTest::qWait(200);
   const int confirmed = trues;
   QTest::qWait(500);
   EXPECT_EQ(trues, confirmed) << "confirmed: no more re-sending";
-  QTest::qWait(500);  // the double-click guard's second since the last engage
+  QTest::qWait(500);  // the re-arm's guard: a second since the last engage
+  QPushButton* rearm = st.window.rearmButton();
   QElapsedTimer click;
   click.start();
-  QTest::mouseClick(button, Qt::LeftButton);
+  QTest::mouseClick(rearm, Qt::LeftButton);
   EXPECT_LT(click.elapsed(), 300) << "the widget thread does not wait for ~release";
   EXPECT_TRUE(button->text().contains("releasing")) << button->text().toStdString();
   ASSERT_TRUE(
@@ -527,7 +556,7 @@ TEST(TeleopGuiStation, EStopNotConfirmedWithoutABridgeAndItsReArmCallsRelease)
   // Granted: released, and a release moves nothing by itself.
   bridge.grant = true;
   const double released_at = wallNow();
-  QTest::mouseClick(button, Qt::LeftButton);
+  QTest::mouseClick(rearm, Qt::LeftButton);
   ASSERT_TRUE(servosila_test::waitQt([&] { return button->text() == "E-STOP"; }, 10.0))
       << button->text().toStdString() << " / " << st.window.estopStatus()->text().toStdString();
   EXPECT_EQ(bridge.calls, 2);
@@ -535,6 +564,57 @@ TEST(TeleopGuiStation, EStopNotConfirmedWithoutABridgeAndItsReArmCallsRelease)
   EXPECT_TRUE(st.window.estopStatus()->text().isEmpty()) << st.window.estopStatus()->text().toStdString();
   QTest::qWait(300);
   EXPECT_EQ(twists.countIn(released_at, wallNow()), 0u) << "nothing published by the release";
+}
+
+// A bridge that takes the ~release call and never answers: after 3 s the window says
+// so ("no answer from <service> within 3 s") and stays latched, its re-arm on offer
+// again; a re-arm while that call still hangs is refused at once (at most one call
+// waits on the bridge), and the late answer changes nothing. Then a granted release.
+TEST(TeleopGuiStation, AReleaseThatNeverAnswersTimesOutAfter3sAndStaysLatched)
+{
+  Station st("/hung_bridge");
+  TestBridge bridge("/hung_bridge");
+  bridge.setHang(true);
+  bridge.publishState(true);  // engaged by another source: no guard on the re-arm
+  QPushButton* button = st.window.estopButton();
+  QPushButton* rearm = st.window.rearmButton();
+  QLabel* status = st.window.estopStatus();
+  ASSERT_TRUE(servosila_test::waitQt([&] { return button->text().contains("at the bridge"); }, 15.0))
+      << button->text().toStdString();
+  ASSERT_TRUE(rearm->isEnabled());
+  QElapsedTimer asked;
+  asked.start();
+  QTest::mouseClick(rearm, Qt::LeftButton);
+  EXPECT_TRUE(button->text().contains("releasing")) << button->text().toStdString();
+  ASSERT_TRUE(servosila_test::waitQt([&] { return status->text().contains("no answer from"); }, 8.0))
+      << "still " << button->text().toStdString() << " / " << status->text().toStdString();
+  EXPECT_GE(asked.elapsed(), 2900);
+  EXPECT_LT(asked.elapsed(), 4500);
+  EXPECT_EQ(status->text(), "release failed: no answer from /hung_bridge/teleop_bridge/release within 3 s");
+  EXPECT_TRUE(button->text().contains("LATCHED")) << button->text().toStdString();
+  EXPECT_FALSE(button->text().contains("releasing")) << button->text().toStdString();
+  EXPECT_TRUE(st.window.drive().emergencyStopped());
+  EXPECT_TRUE(rearm->isEnabled()) << "it may be asked again";
+  EXPECT_EQ(bridge.calls, 1) << "the bridge took the call";
+  // Again while that call still hangs: refused at once, no second call.
+  QTest::mouseClick(rearm, Qt::LeftButton);
+  ASSERT_TRUE(servosila_test::waitQt([&] { return status->text().contains("has not returned"); }, 2.0))
+      << status->text().toStdString();
+  EXPECT_TRUE(button->text().contains("LATCHED")) << button->text().toStdString();
+  EXPECT_EQ(bridge.calls, 1);
+  EXPECT_EQ(st.link->releaseCalls(), 1u);
+  // The bridge answers the first call at last (a refusal, a second later): dropped.
+  bridge.setHang(false);
+  QTest::qWait(1800);
+  EXPECT_FALSE(status->text().contains("refused by the test")) << "the late answer was taken";
+  EXPECT_TRUE(button->text().contains("LATCHED")) << button->text().toStdString();
+  // A bridge that answers again: granted, released.
+  bridge.grant = true;
+  QTest::mouseClick(rearm, Qt::LeftButton);
+  ASSERT_TRUE(servosila_test::waitQt([&] { return button->text() == "E-STOP"; }, 10.0))
+      << button->text().toStdString() << " / " << status->text().toStdString();
+  EXPECT_EQ(bridge.calls, 2);
+  EXPECT_TRUE(status->text().isEmpty()) << status->text().toStdString();
 }
 
 // The heartbeat: off until the bridge's ~e_stop_heartbeat_timeout is set (read again
@@ -918,7 +998,7 @@ TEST(TeleopGuiX11, AnotherWindowTakingTheFocusWhileWIsHeldStopsTheTracks)
   out.expectOneZeroOfEachSince(focus);
 }
 
-// teleop_gui's defaults: its keys on the bridge's "gui" source, its pad on "pad".
+// teleop_gui's defaults: its keys on the bridge's "gui" source, its pad on `gamepad`.
 TEST(TeleopGuiProcess, DefaultsPublishOnTheGuiAndPadSourcesBesideTheBridgesTopics)
 {
   const char* tmp = std::getenv("TMPDIR");

@@ -349,8 +349,16 @@ struct StationRig
 {
   std::vector<double> engages;  // times of "true on e_stop"
   int releases = 0;
+  std::uint64_t asked = 0;  // the generation of the last release asked for
   double now = 0.0;
-  EStopStation st{[this] { engages.push_back(now); }, [this] { ++releases; }};
+  EStopStation st{[this] { engages.push_back(now); },
+                  [this](std::uint64_t generation)
+                  {
+                    ++releases;
+                    asked = generation;
+                  }};
+  // The answer to the last release asked for.
+  void answer(bool ok, const std::string& message) { st.releaseDone(asked, ok, message); }
   void run(double seconds)
   {
     const double end = now + seconds;
@@ -416,16 +424,16 @@ TEST(EStopStation, ReleaseIsTheBridgesAndAFailureStaysLatched)
   EXPECT_FALSE(r.st.requestRelease(r.now)) << "one at a time";
   EXPECT_EQ(r.releases, 1);
   // The bridge refuses: latched, with its reason.
-  r.st.releaseDone(false, "refused: a source is still commanding");
+  r.answer(false, "refused: a source is still commanding");
   EXPECT_EQ(r.st.state(), S::kLatched);
   EXPECT_EQ(r.st.error(), "refused: a source is still commanding");
-  r.st.releaseDone(true, "");  // an answer nobody asked for: ignored
+  r.answer(true, "");  // an answer nobody asked for: ignored
   EXPECT_EQ(r.st.state(), S::kLatched);
   // Again; the bridge's false may come before or after the answer.
   ASSERT_TRUE(r.st.requestRelease(r.now));
   r.st.bridgeState(false);
   EXPECT_EQ(r.st.state(), S::kReleasing);
-  r.st.releaseDone(true, "e-stop released");
+  r.answer(true, "e-stop released");
   EXPECT_EQ(r.st.state(), S::kReady);
   EXPECT_FALSE(r.st.latched());
   EXPECT_TRUE(r.st.error().empty());
@@ -435,7 +443,7 @@ TEST(EStopStation, ReleaseIsTheBridgesAndAFailureStaysLatched)
   // A failure without a message still says something.
   r.st.bridgeState(true);
   ASSERT_TRUE(r.st.requestRelease(r.now));
-  r.st.releaseDone(false, "");
+  r.answer(false, "");
   EXPECT_FALSE(r.st.error().empty());
 }
 
@@ -446,7 +454,7 @@ TEST(EStopStation, TheBridgeEngagedElsewhereLatchesAndItsReleaseUnlatches)
   EXPECT_EQ(r.st.state(), S::kLatched);
   EXPECT_FALSE(r.st.engagedHere());
   EXPECT_TRUE(r.st.requestRelease(r.now)) << "no guard: this station did not just engage";
-  r.st.releaseDone(true, "");
+  r.answer(true, "");
   EXPECT_EQ(r.st.state(), S::kReady);
   // Engaged here and confirmed, then released by another station: this one follows
   // the bridge (its state is the robot's).
@@ -457,7 +465,7 @@ TEST(EStopStation, TheBridgeEngagedElsewhereLatchesAndItsReleaseUnlatches)
   EXPECT_TRUE(r.engages.size() == 1u);
   // Engaging while the bridge already says engaged: confirmed at once.
   r.st.bridgeState(true);
-  r.st.releaseDone(true, "");
+  r.answer(true, "");
   r.st.engage(r.now);
   EXPECT_EQ(r.st.state(), S::kLatched);
 }
@@ -469,7 +477,7 @@ TEST(EStopStation, AnEngageDuringAReleaseWinsOverItsAnswer)
   ASSERT_TRUE(r.st.requestRelease(r.now));
   r.st.engage(r.now);  // Escape while the release is on its way
   EXPECT_EQ(r.st.state(), S::kEngaging) << "the bridge's engaged may be undone by the release";
-  r.st.releaseDone(true, "e-stop released");
+  r.answer(true, "e-stop released");
   EXPECT_TRUE(r.st.latched());
   // The bridge did release: its false, and the re-sending engages it again.
   r.st.bridgeState(false);
@@ -483,12 +491,76 @@ TEST(EStopStation, AnEngageDuringAReleaseWinsOverItsAnswer)
   r.run(2.0);
   ASSERT_TRUE(r.st.requestRelease(r.now));
   r.st.engage(r.now);
-  r.st.releaseDone(false, "refused");
+  r.answer(false, "refused");
   EXPECT_EQ(r.st.state(), S::kLatched);
   EXPECT_TRUE(r.st.error().empty()) << "the engage since is what counts";
 }
 
-// The topics' defaults: the bridge's "gui" and "pad" sources.
+// A bridge that takes the ~release call and never answers: after 3 s it counts as
+// refused, still latched; the late answer is dropped, also once another release is
+// on its way.
+TEST(EStopStation, AReleaseThatNeverAnswersTimesOutIntoARefusalAndStaysLatched)
+{
+  StationRig r;
+  r.st.setReleaseName("/robot/teleop_bridge/release");
+  r.st.engage(r.now);
+  r.st.bridgeState(true);
+  r.run(1.5);  // past the guard
+  ASSERT_TRUE(r.st.requestRelease(r.now));
+  const std::uint64_t first = r.asked;
+  r.run(2.9);
+  EXPECT_EQ(r.st.state(), S::kReleasing) << "not before 3 s";
+  r.run(0.2);
+  EXPECT_EQ(r.st.state(), S::kLatched);
+  EXPECT_TRUE(r.st.engagedHere());
+  EXPECT_EQ(r.st.error(), "no answer from /robot/teleop_bridge/release within 3 s");
+  EXPECT_TRUE(r.st.canRequestRelease()) << "it may be asked again";
+  // The late answer changes nothing: still latched, the timeout's reason kept.
+  r.st.releaseDone(first, true, "e-stop released");
+  EXPECT_EQ(r.st.state(), S::kLatched);
+  EXPECT_TRUE(r.st.engagedHere());
+  EXPECT_EQ(r.st.error(), "no answer from /robot/teleop_bridge/release within 3 s");
+  // Asked again: the first one's late answer is not this one's.
+  ASSERT_TRUE(r.st.requestRelease(r.now));
+  EXPECT_NE(r.asked, first);
+  r.st.releaseDone(first, true, "e-stop released");
+  EXPECT_EQ(r.st.state(), S::kReleasing) << "an older release's answer";
+  r.answer(false, "refused: a source is still commanding");
+  EXPECT_EQ(r.st.state(), S::kLatched);
+  EXPECT_EQ(r.st.error(), "refused: a source is still commanding");
+  // If the bridge does release later (the call went through after all), its state
+  // says so, and that is followed: unlatched, the old reason gone.
+  r.st.bridgeState(false);
+  EXPECT_EQ(r.st.state(), S::kReady);
+  EXPECT_TRUE(r.st.error().empty());
+  const std::size_t n = r.engages.size();
+  r.run(1.0);
+  EXPECT_EQ(r.engages.size(), n) << "released: nothing sent";
+}
+
+// Engaged elsewhere, a release asked, then E-STOP here, and the release never
+// answers: the timeout says nothing (the engage is what counts), the station keeps
+// re-sending until the bridge's own word confirms (the hung release may yet go
+// through, and then the re-sending engages the bridge again).
+TEST(EStopStation, AnEngageDuringAReleaseThatNeverAnswersKeepsResendingUntilConfirmed)
+{
+  StationRig r;
+  r.st.bridgeState(true);
+  ASSERT_TRUE(r.st.requestRelease(r.now));
+  r.st.engage(r.now);
+  ASSERT_EQ(r.engages.size(), 1u) << "at once";
+  r.run(3.5);
+  EXPECT_EQ(r.st.state(), S::kNotConfirmed);
+  EXPECT_TRUE(r.st.error().empty());
+  EXPECT_GE(r.engages.size(), 30u) << "re-sent all along";
+  r.st.bridgeState(false);  // the hung release went through after all
+  EXPECT_TRUE(r.st.latched());
+  r.st.bridgeState(true);  // and the re-sent true engaged it again
+  EXPECT_EQ(r.st.state(), S::kLatched);
+  EXPECT_TRUE(r.st.engagedHere());
+}
+
+// The topics' defaults: the bridge's "gui" and `gamepad` sources.
 #include "servosila_engineer/gui/link_topics.h"
 
 TEST(LinkTopics, DefaultsAreTheGuiAndPadSourcesBesideCmdVel)

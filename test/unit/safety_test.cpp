@@ -136,6 +136,12 @@ TEST(CommandMux, AReleaseHoldsASourceThatKeptStreamingUntilItStops)
   mux.holdAll();
   EXPECT_EQ(mux.offer(1, 3.2, false), Verdict::kHeld) << "0.2 s after its last message";
   EXPECT_EQ(mux.offer(1, 3.8, false), Verdict::kAccepted) << "after 0.6 s of silence (timeout 0.5 s)";
+  // A source whose last message was a stop (the GUI's zero when its key went up) is
+  // not held: it has nothing to restart.
+  EXPECT_EQ(mux.offer(1, 3.9, true), Verdict::kAccepted);
+  mux.holdAll();
+  EXPECT_FALSE(mux.held(1));
+  EXPECT_EQ(mux.offer(1, 4.0, false), Verdict::kAccepted);
 }
 
 TEST(CommandMux, ResetForgetsEveryone)

@@ -179,10 +179,11 @@ TEST_F(TeleopGui, JoystickDragDrivesAndReleaseRecentres)
 TEST_F(TeleopGui, EmergencyStopIsConfirmedByTheBridgeAndOnlyItsReleaseRearms)
 {
   std::vector<double> engages;
-  int releases = 0;
+  quint64 asked = 0;  // the generation of the last release asked for: 1, 2, ...
   QObject::connect(window.get(), &MainWindow::eStopRequested,
                    [&] { engages.push_back(rec->clock.nsecsElapsed() * 1e-9); });
-  QObject::connect(window.get(), &MainWindow::releaseRequested, [&] { ++releases; });
+  QObject::connect(window.get(), &MainWindow::releaseRequested, [&](quint64 generation) { asked = generation; });
+  QPushButton* rearm = window->rearmButton();
   QTest::keyPress(window.get(), Qt::Key_W);
   QTest::qWait(250);
   const std::size_t before = rec->sent.size();
@@ -191,6 +192,7 @@ TEST_F(TeleopGui, EmergencyStopIsConfirmedByTheBridgeAndOnlyItsReleaseRearms)
   EXPECT_DOUBLE_EQ(rec->sent.back().linear, 0.0);
   ASSERT_EQ(engages.size(), 1u) << "true on e_stop at once";
   EXPECT_TRUE(window->estopButton()->text().contains("LATCHED"));
+  EXPECT_FALSE(rearm->isEnabled()) << "not before the bridge confirms";
   // Nothing while latched: the held key, new keys, the joystick.
   QTest::keyPress(window.get(), Qt::Key_A);
   JoystickWidget* js = window->joystick();
@@ -202,43 +204,46 @@ TEST_F(TeleopGui, EmergencyStopIsConfirmedByTheBridgeAndOnlyItsReleaseRearms)
   EXPECT_EQ(window->estopButton()->text(), "E-STOP NOT CONFIRMED");
   EXPECT_TRUE(window->estopButton()->styleSheet().contains("color: #d01010")) << "in red";
   EXPECT_FALSE(window->estopStatus()->text().isEmpty());
+  EXPECT_FALSE(rearm->isEnabled());
   EXPECT_GE(engages.size(), 5u);
   for (std::size_t i = 1; i < engages.size(); ++i)
     EXPECT_LT(engages[i] - engages[i - 1], 0.3);
   // A click now engages again; it never releases an unconfirmed e-stop.
   QTest::mouseClick(window->estopButton(), Qt::LeftButton);
-  EXPECT_EQ(releases, 0);
-  // The bridge confirms: latched, no more re-sending.
+  EXPECT_EQ(asked, 0u);
+  // The bridge confirms: latched, no more re-sending, the re-arm on offer.
   window->showBridgeEStop(true);
-  EXPECT_EQ(window->estopButton()->text(), "E-STOP LATCHED\nclick to re-arm");
+  EXPECT_EQ(window->estopButton()->text(), "E-STOP LATCHED");
+  EXPECT_TRUE(rearm->isEnabled());
   const std::size_t n = engages.size();
   QTest::qWait(300);
   EXPECT_EQ(engages.size(), n);
   releaseKey(window.get(), Qt::Key_W);
   releaseKey(window.get(), Qt::Key_A);
   // Re-arm: the bridge's ~release. Refused: still latched, with its reason.
-  QTest::qWait(800);  // a second after the last engage (a double click does not undo it)
-  QTest::mouseClick(window->estopButton(), Qt::LeftButton);
-  ASSERT_EQ(releases, 1);
+  QTest::qWait(800);  // a second after the last engage (E-STOP then Re-arm does not undo it)
+  QTest::mouseClick(rearm, Qt::LeftButton);
+  ASSERT_EQ(asked, 1u);
   EXPECT_TRUE(window->estopButton()->text().contains("releasing"));
-  QTest::mouseClick(window->estopButton(), Qt::LeftButton);
-  EXPECT_EQ(releases, 1) << "one release at a time";
-  window->showReleaseResult(false, "refused by the bridge");
+  EXPECT_FALSE(rearm->isEnabled()) << "one release at a time";
+  window->showReleaseResult(asked, false, "refused by the bridge");
   EXPECT_TRUE(window->estopButton()->text().contains("LATCHED"));
   EXPECT_TRUE(window->estopStatus()->text().contains("refused by the bridge"))
       << window->estopStatus()->text().toStdString();
   EXPECT_TRUE(window->drive().emergencyStopped());
+  EXPECT_TRUE(rearm->isEnabled());
   QTest::keyPress(window.get(), Qt::Key_S);
   releaseKey(window.get(), Qt::Key_S);
   EXPECT_EQ(rec->sent.size(), before + 1) << "still latched";
   // Granted: released, and nothing moves until a new press.
-  QTest::mouseClick(window->estopButton(), Qt::LeftButton);
-  ASSERT_EQ(releases, 2);
-  window->showReleaseResult(true, "e-stop released");
+  QTest::mouseClick(rearm, Qt::LeftButton);
+  ASSERT_EQ(asked, 2u);
+  window->showReleaseResult(asked, true, "e-stop released");
   window->showBridgeEStop(false);
   EXPECT_EQ(window->estopButton()->text(), "E-STOP");
   EXPECT_TRUE(window->estopStatus()->text().isEmpty()) << window->estopStatus()->text().toStdString();
   EXPECT_FALSE(window->drive().emergencyStopped());
+  EXPECT_FALSE(rearm->isEnabled());
   QTest::qWait(300);
   EXPECT_EQ(rec->sent.size(), before + 1) << "re-arming does not move the robot";
   QTest::keyPress(window.get(), Qt::Key_S);
@@ -271,10 +276,87 @@ TEST_F(TeleopGui, TheBridgeEngagedElsewhereLatchesTheControlsUntilItsRelease)
   EXPECT_EQ(rec->sent.size(), n);
   releaseKey(window.get(), Qt::Key_W);
   EXPECT_EQ(rec->sent.size(), n);
-  // Engaged elsewhere again: a click releases at once (no double-click guard).
+  // Engaged elsewhere again: the re-arm releases at once (no guard: not engaged here).
   window->showBridgeEStop(true);
-  QTest::mouseClick(window->estopButton(), Qt::LeftButton);
+  ASSERT_TRUE(window->rearmButton()->isEnabled());
+  QTest::mouseClick(window->rearmButton(), Qt::LeftButton);
   EXPECT_EQ(releases, 1);
+}
+
+// A panic click on an E-STOP that is already latched (here, long enough ago for the
+// re-arm's guard to be over; or elsewhere) keeps it engaged: it never calls ~release.
+TEST_F(TeleopGui, AClickOnTheLatchedEStopKeepsItEngagedAndNeverReleases)
+{
+  int engages = 0, releases = 0;
+  QObject::connect(window.get(), &MainWindow::eStopRequested, [&] { ++engages; });
+  QObject::connect(window.get(), &MainWindow::releaseRequested, [&] { ++releases; });
+  QPushButton* estop = window->estopButton();
+  EXPECT_FALSE(window->rearmButton()->isEnabled()) << "nothing to re-arm";
+  EXPECT_FALSE(window->rearmButton()->styleSheet().contains("#d01010")) << "the re-arm is not red";
+  // Engaged here and confirmed, then (past the guard) a click, and a double click.
+  QTest::mouseClick(estop, Qt::LeftButton);
+  window->showBridgeEStop(true);
+  ASSERT_EQ(window->estop().state(), EStopStation::State::kLatched);
+  QTest::qWait(1200);
+  engages = 0;
+  QTest::mouseClick(estop, Qt::LeftButton);
+  QTest::mouseDClick(estop, Qt::LeftButton);
+  QTest::qWait(100);
+  EXPECT_EQ(releases, 0) << "a click on the latched E-STOP released it";
+  EXPECT_GE(engages, 1) << "it engages again";
+  EXPECT_EQ(window->estop().state(), EStopStation::State::kLatched);
+  EXPECT_TRUE(window->estop().engagedHere());
+  EXPECT_TRUE(window->drive().emergencyStopped());
+  // Engaged at the bridge by another source: a click engages here too, never releases.
+  window->showBridgeEStop(false);
+  ASSERT_EQ(window->estop().state(), EStopStation::State::kReady);
+  window->showBridgeEStop(true);
+  ASSERT_FALSE(window->estop().engagedHere());
+  engages = 0;
+  QTest::mouseClick(estop, Qt::LeftButton);
+  EXPECT_EQ(releases, 0) << "a click on the E-STOP engaged elsewhere released it";
+  EXPECT_EQ(engages, 1) << "true on e_stop at once";
+  EXPECT_TRUE(window->estop().latched());
+  EXPECT_TRUE(window->estop().engagedHere());
+  EXPECT_TRUE(window->drive().emergencyStopped());
+  QTest::keyPress(window.get(), Qt::Key_Escape);
+  EXPECT_EQ(releases, 0);
+  EXPECT_TRUE(window->estop().latched());
+}
+
+// E-STOP (the button, or Escape) while a release is on its way engages at once: true
+// on e_stop goes out, and the granted release's answer does not unlatch.
+TEST_F(TeleopGui, EStopWhileAReleaseIsOnItsWayEngagesAtOnce)
+{
+  int engages = 0;
+  quint64 asked = 0;
+  QObject::connect(window.get(), &MainWindow::eStopRequested, [&] { ++engages; });
+  QObject::connect(window.get(), &MainWindow::releaseRequested, [&](quint64 generation) { asked = generation; });
+  window->showBridgeEStop(true);  // engaged elsewhere: no guard on the re-arm
+  QTest::mouseClick(window->rearmButton(), Qt::LeftButton);
+  ASSERT_NE(asked, 0u);
+  ASSERT_EQ(window->estop().state(), EStopStation::State::kReleasing);
+  QTest::mouseClick(window->estopButton(), Qt::LeftButton);
+  EXPECT_EQ(engages, 1) << "the E-STOP click during a release did not engage";
+  EXPECT_NE(window->estop().state(), EStopStation::State::kReleasing);
+  EXPECT_TRUE(window->estop().engagedHere());
+  EXPECT_FALSE(window->estopButton()->text().contains("releasing")) << window->estopButton()->text().toStdString();
+  // The release is granted, and the bridge says released: the re-sending engages it again.
+  window->showReleaseResult(asked, true, "e-stop released");
+  window->showBridgeEStop(false);
+  EXPECT_TRUE(window->estop().latched());
+  EXPECT_TRUE(window->drive().emergencyStopped());
+  QTest::qWait(250);
+  EXPECT_GE(engages, 2) << "re-sent until the bridge confirms";
+  // Escape during a release too.
+  window->showBridgeEStop(true);
+  QTest::qWait(1100);  // the re-arm's guard after this station's engage
+  QTest::mouseClick(window->rearmButton(), Qt::LeftButton);
+  ASSERT_EQ(window->estop().state(), EStopStation::State::kReleasing);
+  const int n = engages;
+  QTest::keyPress(window.get(), Qt::Key_Escape);
+  EXPECT_EQ(engages, n + 1);
+  EXPECT_NE(window->estop().state(), EStopStation::State::kReleasing);
 }
 
 TEST_F(TeleopGui, TheHeartbeatRunsOnTheWindowsClock)

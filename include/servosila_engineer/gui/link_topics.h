@@ -1,7 +1,7 @@
 // The names teleop_gui's ROS side uses, from its parameters (ROS-free, so that the
 // defaults are tested without a master). The bridge arbitrates its sources by topic:
 // the window's keys, joystick and arm panel are the "gui" source, the GUI's game pad
-// the "pad" one ("joy" topics, as gamepad_teleop's).
+// the `gamepad` one (the joy_* topics, gamepad_teleop's too: run one of the two).
 //  - cmd_vel (~cmd_vel_topic): gui_vel.
 //  - joint, gripper (~joint_topic, ~gripper_topic): gui_joint_velocity_cmd and
 //    gui_gripper_cmd beside cmd_vel (/robot/gui_vel -> /robot/gui_gripper_cmd).

@@ -12,12 +12,16 @@
 //    control was taken since). Releases still waiting to count are forgotten.
 //  - The keyboard moving into a text editor lets go of the held keys, and a held
 //    key's release counts wherever it is delivered (an editor, a popup).
-// The E-STOP (EStopStation): engaged by the button or Escape, re-sent until the
-// bridge's e_stop_state confirms ("E-STOP NOT CONFIRMED" in red after 0.5 s without);
-// a click on the latched button asks for the bridge's ~release (releaseRequested,
-// answered by showReleaseResult) and stays latched if it fails, with the reason
-// under the button. The bridge engaged by any source latches the controls too; a
-// release lets them go (only a new press moves).
+// The E-STOP (EStopStation): the button (on its press) and Escape only ever engage, in
+// every state, also while a release is on its way; re-sent until the bridge's
+// e_stop_state confirms ("E-STOP NOT CONFIRMED" in red after 0.5 s without). The
+// re-arm is a separate control beside it, "Re-arm (release e-stop)", enabled only
+// while latched and no release is on its way (refused within 1 s of this station's
+// own engage): it asks for the bridge's ~release (releaseRequested, answered by
+// showReleaseResult with the same generation). A refusal, or no answer within 3 s,
+// stays latched, with the reason under the button; a late answer is dropped. The
+// bridge engaged by any source latches the controls too; a release lets them go
+// (only a new press moves).
 // The heartbeat: at the period RosLink asks for (setHeartbeatPeriod), the window's own
 // clock emits heartbeat(), so that a frozen window goes silent and the bridge stops.
 #pragma once
@@ -107,7 +111,12 @@ public:
   JoystickWidget* joystick() const { return joystick_; }
   /// The joystick's deadzone per axis (DriveInput::setJoystickDeadzone).
   void setJoystickDeadzone(double fraction) { drive_->setJoystickDeadzone(fraction); }
+  /// Engages, in every state; it never releases.
   QPushButton* estopButton() const { return estop_; }
+  /// "Re-arm (release e-stop)": the bridge's ~release, only while latched.
+  QPushButton* rearmButton() const { return rearm_; }
+  /// The release's name in messages (RosLink's ~release service).
+  void setReleaseName(const QString& name) { estop_station_->setReleaseName(name.toStdString()); }
   /// Under the E-STOP: why it is not confirmed, or why a release failed.
   QLabel* estopStatus() const { return estop_status_; }
   const EStopStation& estop() const { return *estop_station_; }
@@ -120,7 +129,7 @@ public:
 signals:
   /// The window's cmd_vel to publish (m/s, rad/s): keys and joystick.
   void velocityCommanded(double linear, double angular);
-  /// The GUI's game pad's commands: a source of their own for the bridge.
+  /// The GUI's game pad's commands: the bridge's `gamepad` source (gamepad_teleop's).
   void padVelocityCommanded(double linear, double angular);
   void padJointVelocitiesCommanded(const QVector<double>& rad_s);
   void padGripperCommanded(int direction);
@@ -129,8 +138,9 @@ signals:
   /// true on the bridge's e_stop: the button stops every source, not only this GUI.
   /// Re-sent every 0.1 s until the bridge confirms.
   void eStopRequested();
-  /// Call the bridge's ~release, without waiting (the answer: showReleaseResult).
-  void releaseRequested();
+  /// Call the bridge's ~release, without waiting (the answer: showReleaseResult, with
+  /// this generation).
+  void releaseRequested(quint64 generation);
   /// The e-stop heartbeat is due (false on e_stop), by this window's clock.
   void heartbeat();
   /// joint_velocity_cmd: rad/s by teleop::Joint (all five).
@@ -148,8 +158,9 @@ public slots:
   void showLink(bool up, const QString& message);
   /// The bridge's e_stop_state: engaged by any source.
   void showBridgeEStop(bool engaged);
-  /// The bridge's ~release answered (message: the service's, or why it failed).
-  void showReleaseResult(bool ok, const QString& message);
+  /// The bridge's ~release answered (message: the service's, or why it failed); an
+  /// answer to a release no longer awaited (timed out, or an older one) is dropped.
+  void showReleaseResult(quint64 generation, bool ok, const QString& message);
   /// The bridge's active_source ("none" when no source owns the robot).
   void showActiveSource(const QString& source);
   /// heartbeat() every `seconds` (0: none).
@@ -172,7 +183,7 @@ private:
   void publish(const Velocity& v);
   void updateEstop();
   void engageEStop();
-  void onEStopClicked();
+  void onRearmClicked();
   /// The controls' latch follows the station's.
   void syncLatch();
   void tick();
@@ -223,7 +234,7 @@ private:
   JoystickWidget* joystick_ = nullptr;
   QSlider *linear_ = nullptr, *angular_ = nullptr;
   QLabel *linear_value_ = nullptr, *angular_value_ = nullptr, *commanded_ = nullptr;
-  QPushButton* estop_ = nullptr;
+  QPushButton *estop_ = nullptr, *rearm_ = nullptr;
   QLabel *estop_status_ = nullptr, *source_ = nullptr;
   std::unique_ptr<EStopStation> estop_station_;
   QString estop_shown_;         // the button's text and style, as last set

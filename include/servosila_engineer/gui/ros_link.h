@@ -3,7 +3,8 @@
 // LinkTopics' (link_topics.h):
 //  - publishVelocity (a queued slot) publishes cmd_vel (gui_vel: the bridge's "gui"
 //    source); publishPadVelocity, publishPadJoints and publishPadGripper the GUI's
-//    game pad on the pad topics (joy_vel ...: its "pad" source);
+//    game pad on the pad topics (joy_vel ...: its `gamepad` source, gamepad_teleop's
+//    too: run one of the two);
 //  - subscribeImage (a queued slot) subscribes any sensor_msgs/Image topic for one of
 //    the window's camera views; frames are converted off the widget thread, and for
 //    each view a frame is dropped while the previous one is still waiting to be shown
@@ -13,7 +14,10 @@
 //    active_source come back;
 //  - requestRelease (a queued slot) calls the bridge's ~release (std_srvs/Trigger) in
 //    a thread of its own, so that neither the widgets nor this thread (which carries
-//    the e-stop) wait on it; releaseFinished gives the answer;
+//    the e-stop) wait on it; releaseFinished gives the answer, with the window's
+//    generation of the request. At most one call waits on the bridge: a request while
+//    the last call has not returned is refused at once. The window's EStopStation
+//    gives up on an answer after 3 s (and drops it if it comes later);
 //  - the heartbeat: the bridge's ~e_stop_heartbeat_timeout, read at start and every
 //    3 s (a cached parameter: the master pushes its changes; no call blocks here),
 //    becomes heartbeatPeriodReady (a quarter of it, 0 = off); the window's clock then
@@ -78,8 +82,9 @@ public slots:
   void publishEStop();
   /// false on e_stop if the bridge wants a heartbeat (else nothing).
   void publishHeartbeat();
-  /// Calls the bridge's ~release without waiting; the answer: releaseFinished.
-  void requestRelease();
+  /// Calls the bridge's ~release without waiting; the answer: releaseFinished, with
+  /// this generation.
+  void requestRelease(quint64 generation);
   /// rad/s by teleop::Joint (joint_velocity_cmd names them).
   void publishJoints(const QVector<double>& rad_s);
   void publishGripper(int direction);
@@ -95,8 +100,9 @@ signals:
   void linkReady(bool up, const QString& message);
   void eStopStateReady(bool engaged);
   void activeSourceReady(const QString& source);
-  /// The ~release's answer: success, and the service's message (or why it failed).
-  void releaseFinished(bool ok, const QString& message);
+  /// The ~release's answer to requestRelease(generation): success, and the service's
+  /// message (or why it failed).
+  void releaseFinished(quint64 generation, bool ok, const QString& message);
   /// The heartbeat's period (s; 0 = none): a quarter of the bridge's timeout.
   void heartbeatPeriodReady(double seconds);
   void headlightStateReady(bool on);

@@ -15,8 +15,9 @@
 //  - the owner is the active, unsilenced source of the highest priority (on a tie the
 //    one listed first). Only the owner's messages pass; the others are dropped and
 //    counted, never mixed in;
-//  - after holdAll() (the e-stop's release) a source's commands pass again only once
-//    it has sent a stop (an all-zero message) or been silent for its timeout: a
+//  - after holdAll() (the e-stop's release) a source whose last message was not a
+//    stop passes again only once it has sent a stop (an all-zero message) or been
+//    silent for its timeout: a
 //    release never restarts a source that kept streaming through the e-stop (ISO
 //    13850: a reset does not restart motion). Activity counts while held, so the
 //    owner after a release is the right one.
@@ -92,7 +93,8 @@ public:
   /// Forgets every source's activity: a source owns the robot again only with a new
   /// message.
   void reset();
-  /// Holds every source until it sends a stop or is silent for its timeout (above).
+  /// Holds every source whose last message was not a stop, until it sends a stop or is
+  /// silent for its timeout (above).
   void holdAll();
   bool held(std::size_t source) const { return sources_[source].held; }
 
@@ -111,6 +113,7 @@ private:
   {
     bool heard = false;
     bool held = false;
+    bool last_was_stop = false;
     double last = 0.0;
     std::uint64_t accepted = 0, dropped = 0, held_back = 0;
   };

@@ -152,6 +152,7 @@ add_library(servosila_engineer_ros
   src/ros/camera_driver.cpp
   src/ros/gamepad_teleop.cpp
   src/ros/stamp_board.cpp
+  src/ros/camera_info_scaling.cpp
   src/ros/stream_client.cpp
   src/ros/teleop_bridge.cpp
   src/ros/teleop_bridge_params.cpp
@@ -365,6 +366,10 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(camera_adapter_test test/unit/camera_adapter_test.cpp)
   target_link_libraries(camera_adapter_test servosila_engineer_ros ${catkin_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
 
+  catkin_add_gtest(camera_info_scaling_test test/unit/camera_info_scaling_test.cpp)
+  target_link_libraries(camera_info_scaling_test servosila_engineer_ros ${OpenCV_LIBRARIES} ${catkin_LIBRARIES}
+    ${GTEST_MAIN_LIBRARIES})
+
   catkin_add_gtest(grasp_vision_test test/unit/grasp_vision_test.cpp)
   target_link_libraries(grasp_vision_test servosila_engineer_grasp_native ${GTEST_MAIN_LIBRARIES})
 
@@ -421,7 +426,7 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(gamepad_feed_test servosila_engineer_gui Qt5::Test ${GTEST_LIBRARIES})
   add_dependencies(tests gamepad_feed_test)
 
-  foreach(t evdev_gamepad_test gamepad_feed_test gamepad_rostest stream_test camera_adapter_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test safety_test robot_state_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
+  foreach(t evdev_gamepad_test gamepad_feed_test gamepad_rostest stream_test camera_adapter_test camera_info_scaling_test camera_rostest drive_input_test teleop_gui_test grasp_learning_test grasp_scene_test grasp_vision_test camera_test camera_vivid_rostest cameras_four_rostest arm_controller_test safety_test robot_state_test gamepad_test drive_controller_test protocol_test si_conversion_test udp_mock_robot_test
       v4l2_capture_test)
     target_compile_options(${t} PRIVATE ${SERVOSILA_WARNINGS})
   endforeach()

@@ -10,6 +10,7 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include "servosila_engineer/ros/camera_info_scaling.h"
 #include "servosila_engineer/ros/params.h"
 #include "servosila_engineer/stream/rtsp_streamer.h"
 
@@ -215,13 +216,11 @@ void StreamClient::onFrame(const stream::DecodedFrame& f)
   for (std::uint32_t y = 0; y < f.height; ++y)
     std::memcpy(&img->data[static_cast<std::size_t>(y) * img->step], f.rgb + static_cast<std::size_t>(y) * f.step,
                 img->step);
-  sensor_msgs::CameraInfoPtr info(new sensor_msgs::CameraInfo(info_manager_->getCameraInfo()));
+  // The calibration is the camera's at its own size; the stream may be downscaled
+  // (front_zoom goes out at 960x540 from 1280x720): K, P and the ROI follow the size.
+  sensor_msgs::CameraInfoPtr info(
+      new sensor_msgs::CameraInfo(scaledCameraInfo(info_manager_->getCameraInfo(), f.width, f.height)));
   info->header = img->header;
-  if (info->width != f.width || info->height != f.height)
-  {
-    info->width = f.width;  // no calibration for this size: K = 0
-    info->height = f.height;
-  }
   pub_.publish(img, info);
   std::lock_guard<std::mutex> lock(stats_mutex_);
   ++published_;

@@ -17,6 +17,7 @@ find_package(catkin REQUIRED COMPONENTS
   diagnostic_updater
   dynamic_reconfigure
   geometry_msgs
+  image_geometry
   image_transport
   message_generation
   nav_msgs
@@ -27,11 +28,13 @@ find_package(catkin REQUIRED COMPONENTS
   sensor_msgs
   std_msgs
   std_srvs
+  stereo_image_proc
+  stereo_msgs
   tf2
   tf2_ros
 )
 find_package(Threads REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core imgcodecs imgproc videoio)
+find_package(OpenCV REQUIRED COMPONENTS calib3d core imgcodecs imgproc videoio)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(Qt5 REQUIRED COMPONENTS Widgets Test)
@@ -57,9 +60,9 @@ catkin_package(
   LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_image servosila_engineer_grasp servosila_engineer_grasp_ros
     servosila_engineer_ros servosila_engineer_stream
   CATKIN_DEPENDS
-    camera_info_manager cv_bridge diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs image_transport message_runtime nav_msgs
+    camera_info_manager cv_bridge diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs image_geometry image_transport message_runtime nav_msgs
     nodelet pluginlib
-    roscpp roslib sensor_msgs std_msgs std_srvs tf2 tf2_ros
+    roscpp roslib sensor_msgs std_msgs std_srvs stereo_image_proc stereo_msgs tf2 tf2_ros
 )
 
 # Our own targets are warning-free; ROS headers are included as system headers.
@@ -183,6 +186,10 @@ add_library(servosila_engineer_nodelets
 )
 target_compile_options(servosila_engineer_nodelets PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_nodelets servosila_engineer_ros servosila_engineer_grasp_ros ${catkin_LIBRARIES})
+
+# Stereo (disparity, cloud, pairing by capture stamp) and the rendered calibration rig.
+include(cmake/stereo.cmake)
+include(cmake/rig.cmake)
 
 # --- executables ----------------------------------------------------------------------
 add_executable(teleop_bridge_node src/nodes/teleop_bridge_node.cpp)

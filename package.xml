@@ -19,6 +19,9 @@
   <depend>eigen</depend>
   <depend>yaml-cpp</depend>
   <depend>image_transport</depend>
+  <depend>image_geometry</depend>
+  <depend>stereo_msgs</depend>
+  <depend>stereo_image_proc</depend>
   <depend>roscpp</depend>
   <depend>roslib</depend>
   <depend>qtbase5-dev</depend>
@@ -39,6 +42,8 @@
   <depend>libgstrtspserver-1.0-dev</depend>
   <exec_depend>robot_state_publisher</exec_depend>
   <exec_depend>rviz</exec_depend>
+  <exec_depend>image_proc</exec_depend>
+  <exec_depend>camera_calibration</exec_depend>
   <exec_depend>gstreamer1.0-plugins-good</exec_depend>
   <exec_depend>gstreamer1.0-plugins-bad</exec_depend>
   <exec_depend>gstreamer1.0-plugins-ugly</exec_depend>

@@ -1,0 +1,1 @@
+# The rendered calibration rig: see src/rig.

@@ -1,0 +1,1 @@
+# Stereo processing: see src/stereo and src/ros/stereo_nodelets.cpp.

@@ -90,6 +90,7 @@ target_link_libraries(servosila_engineer_core Threads::Threads)
 
 # --- ROS-free camera core: V4L2 capture, replay, V4L2 output (the test producer) ---
 add_library(servosila_engineer_camera
+  src/camera/calibration.cpp
   src/camera/frame_code.cpp
   src/camera/pixel_format.cpp
   src/camera/replay_source.cpp
@@ -97,7 +98,7 @@ add_library(servosila_engineer_camera
   src/camera/v4l2_output.cpp
 )
 target_compile_options(servosila_engineer_camera PRIVATE ${SERVOSILA_WARNINGS})
-target_link_libraries(servosila_engineer_camera Threads::Threads)
+target_link_libraries(servosila_engineer_camera ${YAML_CPP_LIBRARIES} Threads::Threads)
 
 # --- ROS-free streaming core: H.264 over RTSP with capture stamps (GStreamer) ------------
 add_library(servosila_engineer_stream
@@ -151,6 +152,7 @@ if(SERVOSILA_NATIVE AND SERVOSILA_HAVE_MARCH_NATIVE)
 endif()
 
 add_library(servosila_engineer_ros
+  src/ros/camera_calibration_server.cpp
   src/ros/camera_controls.cpp
   src/ros/camera_driver.cpp
   src/ros/gamepad_teleop.cpp
@@ -373,6 +375,8 @@ if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(camera_adapter_test test/unit/camera_adapter_test.cpp)
   target_link_libraries(camera_adapter_test servosila_engineer_ros ${catkin_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
 
+  catkin_add_gtest(calibration_test test/unit/calibration_test.cpp)
+  target_link_libraries(calibration_test servosila_engineer_camera ${GTEST_MAIN_LIBRARIES})
   catkin_add_gtest(camera_info_scaling_test test/unit/camera_info_scaling_test.cpp)
   target_link_libraries(camera_info_scaling_test servosila_engineer_ros ${OpenCV_LIBRARIES} ${catkin_LIBRARIES}
     ${GTEST_MAIN_LIBRARIES})
@@ -486,6 +490,14 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_options(camera_encodings_rostest PRIVATE ${SERVOSILA_WARNINGS})
   add_dependencies(camera_encodings_rostest servosila_engineer_nodelets)
   target_link_libraries(camera_encodings_rostest servosila_engineer_image ${catkin_LIBRARIES})
+
+  # The camera's calibration: set_camera_info, the saved file, a restart, bad files.
+  add_rostest_gtest(camera_calibration_rostest test/integration/camera_calibration.test
+    test/integration/camera_calibration_rostest.cpp)
+  target_compile_options(camera_calibration_rostest PRIVATE ${SERVOSILA_WARNINGS})
+  target_compile_definitions(camera_calibration_rostest PRIVATE SERVOSILA_CAMERA_EXE="$<TARGET_FILE:camera_node>")
+  add_dependencies(camera_calibration_rostest camera_node)
+  target_link_libraries(camera_calibration_rostest servosila_engineer_camera ${catkin_LIBRARIES})
 
   # The GUI's ROS side against the real bridge and mock robot (offscreen Qt).
   add_rostest_gtest(teleop_gui_rostest test/integration/teleop_gui.test test/integration/teleop_gui_rostest.cpp)

@@ -14,21 +14,22 @@ struct Conversion
   int type;  ///< the OpenCV element type of the input
   int code;  ///< cv::cvtColor's code, -1 for a copy
   int min_width;
+  int mono_code;  ///< cv::cvtColor's code to mono8
 };
 
 // OpenCV names a Bayer pattern by the second row's second and third pixels, so
 // sensor_msgs' GRBG (first row G R) is OpenCV's GB (as cv_bridge maps them).
 const Conversion kConversions[] = {
-    {"rgb8", CV_8UC3, -1, 1},
-    {"bgr8", CV_8UC3, cv::COLOR_BGR2RGB, 1},
-    {"rgba8", CV_8UC4, cv::COLOR_RGBA2RGB, 1},
-    {"bgra8", CV_8UC4, cv::COLOR_BGRA2RGB, 1},
-    {"yuv422", CV_8UC2, cv::COLOR_YUV2RGB_UYVY, 2},
-    {"yuv422_yuy2", CV_8UC2, cv::COLOR_YUV2RGB_YUYV, 2},
-    {"bayer_grbg8", CV_8UC1, cv::COLOR_BayerGB2RGB, 2},
-    {"bayer_rggb8", CV_8UC1, cv::COLOR_BayerBG2RGB, 2},
-    {"bayer_bggr8", CV_8UC1, cv::COLOR_BayerRG2RGB, 2},
-    {"bayer_gbrg8", CV_8UC1, cv::COLOR_BayerGR2RGB, 2},
+    {"rgb8", CV_8UC3, -1, 1, cv::COLOR_RGB2GRAY},
+    {"bgr8", CV_8UC3, cv::COLOR_BGR2RGB, 1, cv::COLOR_BGR2GRAY},
+    {"rgba8", CV_8UC4, cv::COLOR_RGBA2RGB, 1, cv::COLOR_RGBA2GRAY},
+    {"bgra8", CV_8UC4, cv::COLOR_BGRA2RGB, 1, cv::COLOR_BGRA2GRAY},
+    {"yuv422", CV_8UC2, cv::COLOR_YUV2RGB_UYVY, 2, cv::COLOR_YUV2GRAY_UYVY},
+    {"yuv422_yuy2", CV_8UC2, cv::COLOR_YUV2RGB_YUYV, 2, cv::COLOR_YUV2GRAY_YUYV},
+    {"bayer_grbg8", CV_8UC1, cv::COLOR_BayerGB2RGB, 2, cv::COLOR_BayerGB2GRAY},
+    {"bayer_rggb8", CV_8UC1, cv::COLOR_BayerBG2RGB, 2, cv::COLOR_BayerBG2GRAY},
+    {"bayer_bggr8", CV_8UC1, cv::COLOR_BayerRG2RGB, 2, cv::COLOR_BayerRG2GRAY},
+    {"bayer_gbrg8", CV_8UC1, cv::COLOR_BayerGR2RGB, 2, cv::COLOR_BayerGR2GRAY},
 };
 
 const Conversion* find(const std::string& encoding)
@@ -54,10 +55,12 @@ bool isSupportedEncoding(const std::string& encoding)
   return find(encoding) != nullptr;
 }
 
-std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
-                  const std::string& encoding, std::vector<std::uint8_t>* rgb)
+namespace
 {
-  const Conversion* c = find(encoding);
+// "" if a width x height frame of `step` bytes a row and `size` bytes fits c.
+std::string checkFrame(const Conversion* c, const std::string& encoding, std::size_t size, int width, int height,
+                       std::size_t step)
+{
   if (!c)
     return "encoding '" + encoding +
            "' is not supported (the object is found by its hue; supported: " + supportedEncodings() + ")";
@@ -71,6 +74,17 @@ std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int hei
   if (size < step * static_cast<std::size_t>(height))
     return encoding + ": " + std::to_string(size) + " bytes of data, " + std::to_string(height) + " rows of " +
            std::to_string(step) + " need " + std::to_string(step * static_cast<std::size_t>(height));
+  return std::string();
+}
+}  // namespace
+
+std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
+                  const std::string& encoding, std::vector<std::uint8_t>* rgb)
+{
+  const Conversion* c = find(encoding);
+  const std::string e = checkFrame(c, encoding, size, width, height, step);
+  if (!e.empty())
+    return e;
   const cv::Mat in(height, width, c->type, const_cast<std::uint8_t*>(data), step);
   rgb->resize(static_cast<std::size_t>(width) * height * 3);
   cv::Mat out(height, width, CV_8UC3, rgb->data());
@@ -78,6 +92,24 @@ std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int hei
     in.copyTo(out);
   else
     cv::cvtColor(in, out, c->code);
+  return std::string();
+}
+
+std::string toMono(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
+                   const std::string& encoding, std::vector<std::uint8_t>* mono)
+{
+  static const Conversion kMono{"mono8", CV_8UC1, -1, 1, -1};
+  const Conversion* c = encoding == "mono8" ? &kMono : find(encoding);
+  const std::string e = checkFrame(c, encoding, size, width, height, step);
+  if (!e.empty())
+    return e;
+  const cv::Mat in(height, width, c->type, const_cast<std::uint8_t*>(data), step);
+  mono->resize(static_cast<std::size_t>(width) * height);
+  cv::Mat out(height, width, CV_8UC1, mono->data());
+  if (c->mono_code < 0)
+    in.copyTo(out);
+  else
+    cv::cvtColor(in, out, c->mono_code);
   return std::string();
 }
 

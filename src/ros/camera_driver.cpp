@@ -102,6 +102,10 @@ CameraParams CameraDriver::readParams() const
   readParam(p, "frame_id", &r.frame_id, "a string");
   readParam(p, "camera_name", &r.camera_name, "a string");
   readParam(p, "camera_info_url", &r.camera_info_url, "a string (file:// or package:// URL)");
+  readParam(p, "distortion_model", &r.distortion_model, "a string (plumb_bob, rational_polynomial or equidistant)");
+  if (!r.distortion_model.empty() && camera::distortionCoefficients(r.distortion_model) == 0)
+    badParam(p, "distortion_model",
+             "'" + r.distortion_model + "' is not plumb_bob, rational_polynomial or equidistant");
   readParam(p, "replay_file", &r.replay_file, "a string (path)");
   readParam(p, "buffers", &buffers, "an integer");
   readParam(p, "lazy", &r.lazy, "a boolean");
@@ -230,6 +234,7 @@ void CameraDriver::setUpDiagnostics()
                   }
                 });
   updater_->add("capture", this, &CameraDriver::diagnose);
+  updater_->add("calibration", calibration_.get(), &CameraCalibrationServer::diagnose);
   board_key_ = nh_.getNamespace();
   if (!params_.stereo_peer.empty())
   {
@@ -284,14 +289,15 @@ void CameraDriver::start()
                             << " controls, io_method " << params_.io_method);
 
   // In the camera's namespace, beside image_raw: cameracalibrator calls <ns>/set_camera_info.
-  info_manager_.reset(new camera_info_manager::CameraInfoManager(nh_, params_.camera_name));
-  if (!params_.camera_info_url.empty() && !info_manager_->validateURL(params_.camera_info_url))
+  try
   {
-    badParam(private_nh_, "camera_info_url", "'" + params_.camera_info_url + "' is not a valid URL");
+    calibration_.reset(new CameraCalibrationServer(nh_, params_.camera_name, params_.camera_info_url,
+                                                   params_.distortion_model, static_cast<int>(c.width),
+                                                   static_cast<int>(c.height)));
   }
-  if (!params_.camera_info_url.empty())
+  catch (const std::invalid_argument& e)
   {
-    info_manager_->loadCameraInfo(params_.camera_info_url);
+    badParam(private_nh_, "camera_info_url", e.what());
   }
 
   setUpDiagnostics();
@@ -309,6 +315,12 @@ void CameraDriver::start()
   {
     color_messages_ = std::make_shared<MessagePool>(4);
     color_pub_ = it_->advertise("image_color", 2, cb, cb);
+  }
+  has_mono_ = image::isSupportedEncoding(params_.encoding) || params_.encoding == "mono8";
+  if (has_mono_)
+  {
+    mono_messages_ = std::make_shared<MessagePool>(4);
+    mono_pub_ = it_->advertise("image_mono", 2, cb, cb);
   }
   thread_ = std::thread(&CameraDriver::captureLoop, this);
 }
@@ -340,11 +352,13 @@ void CameraDriver::stop()
   StampBoard::instance().forget(board_key_);
   pub_.shutdown();
   color_pub_.shutdown();
+  mono_pub_.shutdown();
 }
 
 bool CameraDriver::wanted() const
 {
-  return !params_.lazy || pub_.getNumSubscribers() > 0 || (has_color_ && color_pub_.getNumSubscribers() > 0);
+  return !params_.lazy || pub_.getNumSubscribers() > 0 || (has_color_ && color_pub_.getNumSubscribers() > 0) ||
+         (has_mono_ && mono_pub_.getNumSubscribers() > 0);
 }
 
 void CameraDriver::connectionChanged()
@@ -605,17 +619,14 @@ void CameraDriver::publish(const std::uint8_t* data, std::size_t size, const cam
   img->is_bigendian = 0;
   img->step = f.bytes_per_line;
 
-  sensor_msgs::CameraInfoPtr ci(new sensor_msgs::CameraInfo(info_manager_->getCameraInfo()));
-  ci->header = img->header;
-  if (ci->width == 0 || ci->height == 0)
-  {
-    ci->width = f.width;
-    ci->height = f.height;
-  }
-  pub_.publish(img, ci);
+  // The calibration in use now (a set_camera_info shows from this frame on), with
+  // the image's own stamp and frame.
+  pub_.publish(img, calibration_->info(img->header, static_cast<int>(f.width), static_cast<int>(f.height)));
   ++published_;
   if (has_color_ && color_pub_.getNumSubscribers() > 0)
     publishColor(*img);
+  if (has_mono_ && mono_pub_.getNumSubscribers() > 0)
+    publishMono(*img);
   last_stamp_ = info.stamp;
   frequency_->tick();
   StampBoard::instance().post(board_key_, info.stamp);
@@ -648,6 +659,26 @@ void CameraDriver::publishColor(const sensor_msgs::Image& raw)
   color_pub_.publish(color);
   ++color_published_;
   color_time_ = camera::MonotonicToRealtime::monotonicNow() - began;
+}
+
+void CameraDriver::publishMono(const sensor_msgs::Image& raw)
+{
+  sensor_msgs::ImagePtr mono = mono_messages_->get(static_cast<std::size_t>(raw.width) * raw.height);
+  const std::string e = image::toMono(raw.data.data(), raw.data.size(), static_cast<int>(raw.width),
+                                      static_cast<int>(raw.height), raw.step, raw.encoding, &mono->data);
+  if (!e.empty())
+  {
+    ROS_ERROR_THROTTLE(5.0, "camera %s: image_mono: %s", params_.camera_name.c_str(), e.c_str());
+    return;
+  }
+  mono->header = raw.header;
+  mono->width = raw.width;
+  mono->height = raw.height;
+  mono->encoding = "mono8";
+  mono->is_bigendian = 0;
+  mono->step = raw.width;
+  mono_pub_.publish(mono);
+  ++mono_published_;
 }
 
 void CameraDriver::measureSkew(double stamp)
@@ -781,6 +812,7 @@ void CameraDriver::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   if (has_color_)
   {
     status.add("image_color frames (rgb8, while subscribed)", color_published_.load());
+    status.add("image_mono frames (mono8, while subscribed)", mono_published_.load());
     status.addf("image_color conversion, last (ms)", "%.2f", 1e3 * color_time_.load());
   }
   status.add("bytes copied in all", bytes_copied_.load());

@@ -26,6 +26,11 @@ bool isSupportedEncoding(const std::string& encoding);
 std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
                   const std::string& encoding, std::vector<std::uint8_t>* rgb);
 
+/// The same frame as mono8 (width * height bytes in *mono): luma for YUV, the
+/// demosaiced grey for Bayer (as image_proc's debayer gives image_mono), a copy of
+/// mono8. "" on success, else what is wrong (as toRgb).
+std::string toMono(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
+                   const std::string& encoding, std::vector<std::uint8_t>* mono);
 /// The other way, for feeding rendered frames to a camera: packed RGB (`channels` 3)
 /// or RGBA (4), top row first, to YUYV (yuv422_yuy2) in *yuyv (width * height * 2
 /// bytes), BT.601 limited range with each pixel pair's chroma averaged, as V4L2

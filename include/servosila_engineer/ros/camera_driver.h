@@ -14,12 +14,12 @@
 #include <string>
 #include <thread>
 
-#include <camera_info_manager/camera_info_manager.h>
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <diagnostic_updater/update_functions.h>
 #include <image_transport/image_transport.h>
 
 #include "servosila_engineer/camera/frame_source.h"
+#include "servosila_engineer/ros/camera_calibration_server.h"
 #include "servosila_engineer/ros/camera_controls.h"
 
 namespace servosila_engineer
@@ -32,7 +32,8 @@ struct CameraParams
   std::string frame_id = "camera";
   std::string camera_name = "camera";
   std::string camera_info_url;
-  std::string replay_file;  // if set, replay raw frames from this file instead of V4L2
+  std::string distortion_model;  // the lens model the calibration should use ("": any); diagnostics compare
+  std::string replay_file;       // if set, replay raw frames from this file instead of V4L2
   bool lazy = true;
   double reconnect_interval = 1.0;  // s
   int realtime_priority = 0;        // SCHED_FIFO priority of the capture thread, 1..99; 0: normal scheduling
@@ -91,6 +92,7 @@ private:
   CameraParams params_;
   class MessagePool;
   void publishColor(const sensor_msgs::Image& raw);
+  void publishMono(const sensor_msgs::Image& raw);
 
   std::unique_ptr<camera::FrameSource> source_;
   std::shared_ptr<MessagePool> messages_;  // the copy path's recycled messages
@@ -103,7 +105,12 @@ private:
   std::shared_ptr<MessagePool> color_messages_;
   std::atomic<std::uint64_t> color_published_{0};
   std::atomic<double> color_time_{0.0};  // s, the last conversion
-  std::unique_ptr<camera_info_manager::CameraInfoManager> info_manager_;
+  // image_mono (mono8), image_proc's name: what rectify and cameracalibrator.py take.
+  image_transport::Publisher mono_pub_;
+  bool has_mono_ = false;
+  std::shared_ptr<MessagePool> mono_messages_;
+  std::atomic<std::uint64_t> mono_published_{0};
+  std::unique_ptr<CameraCalibrationServer> calibration_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   std::unique_ptr<diagnostic_updater::FrequencyStatus> frequency_;
   double min_freq_ = 0.0, max_freq_ = 0.0;

@@ -12,6 +12,8 @@
   <arg name="stream_port" default="8554"/>
   <arg name="stream_address" default="0.0.0.0" doc="the interface the RTSP server binds (0.0.0.0: all)"/>
   <arg name="stream_auth_file" default="" doc="user:password lines for RTSP digest authentication; empty: none"/>
+  <arg name="rectify" default="true" doc="image_rect and image_rect_color in each camera's namespace (image_proc/rectify, lazy)"/>
+  <arg name="stereo" default="true" doc="/stereo/disparity and /stereo/points2 from the pair (launch/stereo.launch, lazy)"/>
 
   <rosparam command="load" file="$(arg config)"/>
   <node pkg="nodelet" type="nodelet" name="$(arg manager)" args="manager" output="screen"/>
@@ -25,6 +27,9 @@
       <param name="address" value="$(arg stream_address)"/>
       <param name="auth_file" value="$(arg stream_auth_file)"/>
     </node>
+    <include if="$(arg rectify)" file="$(find servosila_engineer)/launch/rectify.launch">
+      <arg name="manager" value="/$(arg manager)"/>
+    </include>
   </group>
   <group ns="stereo/left">
     <node pkg="nodelet" type="nodelet" name="driver" args="load servosila_engineer/Camera /$(arg manager)" output="screen">
@@ -58,5 +63,14 @@
       <param name="address" value="$(arg stream_address)"/>
       <param name="auth_file" value="$(arg stream_auth_file)"/>
     </node>
+    <include if="$(arg rectify)" file="$(find servosila_engineer)/launch/rectify.launch">
+      <arg name="manager" value="/$(arg manager)"/>
+    </include>
   </group>
+  <!-- The pair's rectification, disparity and cloud, on this manager; the driver
+       publishes image_mono and image_color itself (no debayer). -->
+  <include if="$(arg stereo)" file="$(find servosila_engineer)/launch/stereo.launch">
+    <arg name="manager" value="/$(arg manager)"/>
+    <arg name="debayer" value="false"/>
+  </include>
 </launch>

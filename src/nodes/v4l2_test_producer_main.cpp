@@ -2,10 +2,12 @@
 // v4l2loopback, at a fixed rate. ROS-free; ignores ROS's name:=value arguments.
 //   v4l2_test_producer --device /dev/video0 --format GRBG --width 744 --height 480
 //                      --fps 30 [--duration S] [--priority N] [--pattern counter|blocks]
+//                      [--file FRAMES.raw]
 // --pattern counter (default): makeTestFrame, a counter and a position-dependent
 // pattern, checkable byte for byte after a lossless path. --pattern blocks: the frame
 // number as large blocks over a moving texture (drawFrameCode), readable after H.264
-// with readFrameCode.
+// with readFrameCode. --file F: the frames of a raw file (frames of exactly one frame's
+// size, back to back, as rig_render writes them), looped.
 // Frames are written at whole multiples of 1/fps on CLOCK_MONOTONIC. --priority
 // runs the producer at SCHED_FIFO priority N, as a camera's own clock is not
 // delayed by a busy CPU.
@@ -18,6 +20,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <fstream>
+#include <iterator>
 #include <string>
 #include <thread>
 #include <vector>
@@ -36,7 +40,7 @@ void onSignal(int)
 
 struct Options
 {
-  std::string device = "/dev/video0", format = "YUYV", pattern = "counter";
+  std::string device = "/dev/video0", format = "YUYV", pattern = "counter", file;
   double width = 640, height = 480, fps = 30, duration = 0, priority = 0;
 };
 
@@ -70,6 +74,8 @@ bool parseOptions(int argc, char** argv, Options* o)
       o->priority = std::atof(v);
     else if (a == "--pattern")
       o->pattern = v;
+    else if (a == "--file")
+      o->file = v;
     else
     {
       std::fprintf(stderr, "v4l2_test_producer: unknown option %s\n", a.c_str());
@@ -101,9 +107,32 @@ void raisePriority(double priority)
   }
 }
 
+// The frames of --file, each `size` bytes; empty (said on stderr) if the file is
+// missing or not a whole number of frames.
+std::vector<std::vector<std::uint8_t>> readFrames(const std::string& path, std::size_t size)
+{
+  std::ifstream in(path, std::ios::binary);
+  const std::vector<std::uint8_t> all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (!in.eof() || all.empty() || size == 0 || all.size() % size != 0)
+  {
+    std::fprintf(stderr, "v4l2_test_producer: %s: %zu bytes is not a whole number of %zu-byte frames\n", path.c_str(),
+                 all.size(), size);
+    return {};
+  }
+  std::vector<std::vector<std::uint8_t>> frames;
+  for (std::size_t at = 0; at < all.size(); at += size)
+    frames.emplace_back(all.begin() + static_cast<std::ptrdiff_t>(at),
+                        all.begin() + static_cast<std::ptrdiff_t>(at + size));
+  return frames;
+}
+
 // Writes frames until a signal, --duration or a write error; the exit status.
 int produce(servosila_engineer::camera::V4L2Output& out, const Options& o)
 {
+  const auto file_frames =
+      o.file.empty() ? std::vector<std::vector<std::uint8_t>>() : readFrames(o.file, out.frameSize());
+  if (!o.file.empty() && file_frames.empty())
+    return 1;
   using namespace servosila_engineer::camera;
   const auto start = std::chrono::steady_clock::now();
   // Frames go out at whole multiples of the period on CLOCK_MONOTONIC, so producers
@@ -114,7 +143,7 @@ int produce(servosila_engineer::camera::V4L2Output& out, const Options& o)
       std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(t0)));
   std::this_thread::sleep_until(origin);
   std::uint32_t n = 0;
-  const bool blocks = o.pattern == "blocks";
+  const bool blocks = o.pattern == "blocks" && o.file.empty();
   TestFrameGenerator frames(blocks ? 0 : out.frameSize());
   std::vector<std::uint8_t> coded(blocks ? out.frameSize() : 0);
   while (!g_stop)
@@ -124,7 +153,7 @@ int produce(servosila_engineer::camera::V4L2Output& out, const Options& o)
     if (blocks)
       drawFrameCode(pixelFormatFromName(o.format), coded.data(), static_cast<std::uint32_t>(o.width),
                     static_cast<std::uint32_t>(o.height), n);
-    const auto& frame = blocks ? coded : frames.frame(n);
+    const auto& frame = !file_frames.empty() ? file_frames[n % file_frames.size()] : blocks ? coded : frames.frame(n);
     ++n;
     const std::string we = out.write(frame.data(), frame.size());
     if (!we.empty())

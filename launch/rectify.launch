@@ -1,0 +1,21 @@
+<!-- Rectification of one camera, in its namespace (beside image_raw, image_mono,
+     image_color and camera_info), with Debian's image_proc/rectify nodelets loaded into
+     `manager`: image_mono -> image_rect and image_color -> image_rect_color, image_proc's
+     names. Both are lazy: they subscribe only while someone subscribes to them, and
+     the camera converts image_mono / image_color only then.
+     The camera driver publishes image_mono and image_color itself, so image_proc's
+     debayer is not needed on the robot (launch/stereo.launch runs it for other
+     sources). A camera without a calibration publishes a zero K; image_proc then
+     logs "camera is uncalibrated" and publishes no image_rect. -->
+<launch>
+  <arg name="manager" doc="the nodelet manager, globally qualified (/camera_manager)"/>
+  <arg name="interpolation" default="1" doc="0 nearest, 1 linear, 2 cubic, 4 lanczos4 (image_proc's RectifyConfig)"/>
+  <node pkg="nodelet" type="nodelet" name="rectify_mono" args="load image_proc/rectify $(arg manager) --no-bond">
+    <param name="interpolation" value="$(arg interpolation)"/>
+  </node>
+  <node pkg="nodelet" type="nodelet" name="rectify_color" args="load image_proc/rectify $(arg manager) --no-bond">
+    <remap from="image_mono" to="image_color"/>
+    <remap from="image_rect" to="image_rect_color"/>
+    <param name="interpolation" value="$(arg interpolation)"/>
+  </node>
+</launch>

@@ -251,18 +251,22 @@ add_library(servosila_engineer_gui STATIC
   src/gui/joystick_widget.cpp ${SERVOSILA_GUI_HEADERS}/joystick_widget.h
   src/gui/link_topics.cpp
   src/gui/main_window.cpp ${SERVOSILA_GUI_HEADERS}/main_window.h
+  src/gui/rectifier.cpp
   src/gui/rtsp_feed.cpp ${SERVOSILA_GUI_HEADERS}/rtsp_feed.h
 )
 set_target_properties(servosila_engineer_gui PROPERTIES AUTOMOC ON POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_gui PRIVATE ${SERVOSILA_WARNINGS})
-# The views fed over RTSP use the streaming core (ROS-free).
+# The views fed over RTSP use the streaming core (ROS-free); the views' rectification
+# OpenCV's calib3d.
 target_link_libraries(servosila_engineer_gui Qt5::Widgets servosila_engineer_image servosila_engineer_stream
-  servosila_engineer_core)
+  servosila_engineer_core opencv_core opencv_imgproc opencv_calib3d)
 add_library(servosila_engineer_gui_ros STATIC src/gui/ros_link.cpp ${SERVOSILA_GUI_HEADERS}/ros_link.h)
 set_target_properties(servosila_engineer_gui_ros PROPERTIES AUTOMOC ON POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_gui_ros PRIVATE ${SERVOSILA_WARNINGS})
 add_dependencies(servosila_engineer_gui_ros ${PROJECT_NAME}_generate_messages_cpp)
-target_link_libraries(servosila_engineer_gui_ros servosila_engineer_gui servosila_engineer_core ${catkin_LIBRARIES})
+# (servosila_engineer_ros: scaledCameraInfo, which the rostest checks the GUI's scaling against)
+target_link_libraries(servosila_engineer_gui_ros servosila_engineer_gui servosila_engineer_core servosila_engineer_ros
+  ${catkin_LIBRARIES})
 add_executable(teleop_gui src/gui/teleop_gui_main.cpp)
 set_target_properties(teleop_gui PROPERTIES AUTOMOC ON)
 target_compile_options(teleop_gui PRIVATE ${SERVOSILA_WARNINGS})
@@ -498,6 +502,9 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(camera_calibration_rostest PRIVATE SERVOSILA_CAMERA_EXE="$<TARGET_FILE:camera_node>")
   add_dependencies(camera_calibration_rostest camera_node)
   target_link_libraries(camera_calibration_rostest servosila_engineer_camera ${catkin_LIBRARIES})
+
+  # The rendered rig through the drivers: camera_calibration's calibrator committing to them.
+  add_rostest(test/integration/rig_calibration.test DEPENDENCIES rig_render servosila_engineer_nodelets)
 
   # The GUI's ROS side against the real bridge and mock robot (offscreen Qt).
   add_rostest_gtest(teleop_gui_rostest test/integration/teleop_gui.test test/integration/teleop_gui_rostest.cpp)

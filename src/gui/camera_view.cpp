@@ -1,5 +1,6 @@
 #include "servosila_engineer/gui/camera_view.h"
 
+#include <QCheckBox>
 #include <QComboBox>
 #include <QHBoxLayout>
 #include <QLabel>
@@ -53,6 +54,10 @@ CameraView::CameraView(int index, const QString& name, QWidget* parent) : QFrame
   source_->setFocusPolicy(Qt::ClickFocus);
   source_->lineEdit()->setFocusPolicy(Qt::ClickFocus);
   header->addWidget(source_, 1);
+  rectify_ = new QCheckBox(tr("rectified"), this);
+  rectify_->setFocusPolicy(Qt::NoFocus);
+  rectify_->setToolTip(tr("Show the picture rectified with the camera's calibration (its camera_info)"));
+  header->addWidget(rectify_);
   layout->addLayout(header);
   picture_ = new QLabel(this);
   picture_->setMinimumSize(240, 150);
@@ -78,6 +83,7 @@ void CameraView::reset(const QString& source_description)
   why_.clear();
   last_error_.clear();
   last_error_ns_ = -1;
+  rectification_.clear();
   updateState();
 }
 
@@ -124,6 +130,7 @@ void CameraView::showFrame(const ViewFrame& f)
   last_frame_ns_ = now;
   last_ = f.image;
   encoding_ = f.encoding;
+  rectification_ = f.rectification;
   showPicture();
   updateState();
 }
@@ -152,7 +159,10 @@ void CameraView::updateState()
     figures += QString::asprintf(", %.0f kbit/s", kbps_);
     if (!encoding_.isEmpty())
       figures += ", " + encoding_;
+    if (!rectification_.isEmpty())
+      figures += ", " + rectification_;
     info_->setText(figures);
+    info_->setToolTip(figures);
     return;
   }
   QString status;

@@ -1,6 +1,7 @@
 #include "servosila_engineer/gui/main_window.h"
 
 #include <QApplication>
+#include <QCheckBox>
 #include <QCloseEvent>
 #include <QComboBox>
 #include <QGridLayout>
@@ -105,6 +106,27 @@ QString rosMasterHost()
   const char* uri = std::getenv("ROS_MASTER_URI");
   const QString host = uri ? QUrl(QString::fromUtf8(uri)).host() : QString();
   return host.isEmpty() ? QString("localhost") : host;
+}
+
+QString cameraInfoTopic(const CameraSource& source)
+{
+  if (source.kind == CameraSource::Kind::kTopic)
+  {
+    const QString t = source.topic.trimmed();
+    if (t.isEmpty())
+      return QString();
+    return t.left(t.lastIndexOf('/') + 1) + "camera_info";
+  }
+  QString mount = QUrl(source.url.trimmed()).path();
+  while (mount.startsWith('/'))
+    mount.remove(0, 1);
+  while (mount.endsWith('/'))
+    mount.chop(1);
+  if (mount.isEmpty())
+    return QString();
+  if (mount == "stereo_left" || mount == "stereo_right")
+    mount.replace('_', '/');
+  return "/" + mount + "/camera_info";
 }
 
 QImage imageFromFrame(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
@@ -269,6 +291,7 @@ void MainWindow::setUpCameraViews(const QSettings& s)
 {
   for (int i = 0; i < kCameraViews; ++i)
   {
+    setUpRectification(i, s);
     CameraSource src;
     // The single camera view of earlier versions kept its topic in topics/image.
     const QVariant old_topic = i == 0 ? s.value("topics/image") : QVariant();
@@ -310,6 +333,46 @@ void MainWindow::setUpCameraViews(const QSettings& s)
               takeKeyboard();
             });
   }
+}
+
+void MainWindow::setUpRectification(int view, const QSettings& s)
+{
+  rectifiers_[view] = std::make_shared<Rectifier>();
+  const bool on = s.value(settingsKey(view, "rectified"), false).toBool();
+  rectifiers_[view]->setEnabled(on);
+  QCheckBox* box = views_[view]->rectifyBox();
+  box->setChecked(on);
+  connect(box, &QCheckBox::toggled, this,
+          [this, view](bool checked)
+          {
+            setRectified(view, checked);
+            takeKeyboard();
+          });
+}
+
+void MainWindow::setRectified(int view, bool on)
+{
+  if (view < 0 || view >= kCameraViews)
+    return;
+  rectifiers_[view]->setEnabled(on);
+  if (views_[view]->rectifyBox()->isChecked() != on)
+    views_[view]->rectifyBox()->setChecked(on);  // (toggled comes back here: no change then)
+  QSettings().setValue(settingsKey(view, "rectified"), on);
+  updateCameraInfoTopic(view);
+}
+
+QString MainWindow::cameraInfoTopic(int view) const
+{
+  return rectifiers_[view]->enabled() ? servosila_engineer::gui::cameraInfoTopic(sources_[view]) : QString();
+}
+
+void MainWindow::updateCameraInfoTopic(int view)
+{
+  const QString topic = cameraInfoTopic(view);
+  if (topic == info_topics_[view])
+    return;
+  info_topics_[view] = topic;
+  emit cameraInfoTopicChanged(view, topic);
 }
 
 void MainWindow::connectControls()
@@ -402,12 +465,13 @@ void MainWindow::applySource(int view, const CameraSource& source, bool save)
   {
     feeds_[view].reset(new RtspFeed(
         source.url, v, [v](const ViewFrame& f) { v->showFrame(f); },
-        [v](FeedState st, const QString& why) { v->setFeedState(st, why); }));
+        [v](FeedState st, const QString& why) { v->setFeedState(st, why); }, rectifiers_[view]));
     v->setFeedState(FeedState::kConnecting, QString());
     feeds_[view]->start();
   }
   if (imageTopic(view) != old_topic)
     emit imageTopicChanged(view, imageTopic(view));
+  updateCameraInfoTopic(view);
 }
 
 void MainWindow::fillSourceEditor(int view)
@@ -799,6 +863,7 @@ void MainWindow::closeEvent(QCloseEvent* event)
     s.setValue(settingsKey(i, "source"), sources_[i].kind == CameraSource::Kind::kRtsp ? "rtsp" : "topic");
     s.setValue(settingsKey(i, "topic"), sources_[i].topic);
     s.setValue(settingsKey(i, "url"), sources_[i].url);
+    s.setValue(settingsKey(i, "rectified"), rectified(i));
   }
   s.setValue("window/geometry", saveGeometry());
   QMainWindow::closeEvent(event);

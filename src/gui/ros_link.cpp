@@ -1,5 +1,6 @@
 #include "servosila_engineer/gui/ros_link.h"
 
+#include <algorithm>
 #include <cmath>
 #include <thread>
 
@@ -18,6 +19,19 @@ namespace servosila_engineer
 {
 namespace gui
 {
+CameraCalibration calibrationFromCameraInfo(const sensor_msgs::CameraInfo& info)
+{
+  CameraCalibration c;
+  c.width = static_cast<int>(info.width);
+  c.height = static_cast<int>(info.height);
+  c.distortion_model = info.distortion_model;
+  c.D = info.D;
+  std::copy(info.K.begin(), info.K.end(), c.K.begin());
+  std::copy(info.R.begin(), info.R.end(), c.R.begin());
+  std::copy(info.P.begin(), info.P.end(), c.P.begin());
+  return c;
+}
+
 RosLink::RosLink(const LinkTopics& topics, QObject* parent)
     : QObject(parent), topics_(resolved(topics)), release_(std::make_shared<ReleaseShared>())
 {
@@ -258,6 +272,56 @@ void RosLink::subscribeImage(int view, const QString& topic)
     v.sub = sub;  // (subscribeImage runs on the link's thread only; the check is for clarity)
 }
 
+void RosLink::setRectifiers(const std::array<std::shared_ptr<Rectifier>, kCameraViews>& rectifiers)
+{
+  for (int i = 0; i < kCameraViews; ++i)
+    views_[i].rectifier = rectifiers[i];
+}
+
+void RosLink::subscribeCameraInfo(int view, const QString& topic)
+{
+  if (view < 0 || view >= kCameraViews)
+    return;
+  View& v = views_[view];
+  const QString t = topic.trimmed();
+  ros::Subscriber old;
+  std::uint64_t generation = 0;
+  {
+    // As subscribeImage: the old subscriber shut down outside the lock, a callback of
+    // it still running dropped by its generation.
+    std::lock_guard<std::mutex> l(mutex_);
+    if (t == v.info_topic)
+      return;
+    old = v.info_sub;
+    v.info_sub = ros::Subscriber();
+    generation = ++v.info_generation;
+    v.info_topic = t;
+    if (v.rectifier)
+      v.rectifier->clearCalibration();  // another camera, or none
+  }
+  old.shutdown();
+  if (t.isEmpty())
+    return;
+  ros::Subscriber sub = nh_.subscribe<sensor_msgs::CameraInfo>(
+      t.toStdString(), 1,
+      [this, view, generation](const sensor_msgs::CameraInfoConstPtr& m) { onCameraInfo(view, generation, m); });
+  std::lock_guard<std::mutex> l(mutex_);
+  if (v.info_generation == generation)
+    v.info_sub = sub;
+}
+
+void RosLink::onCameraInfo(int view, std::uint64_t generation, const sensor_msgs::CameraInfoConstPtr& msg)
+{
+  View& v = views_[view];
+  const CameraCalibration c = calibrationFromCameraInfo(*msg);
+  // Under the lock: a camera_info of the subscription just replaced never lands after
+  // the new one's clear. (setCalibration only compares and copies; the maps are built
+  // where the frames are converted.)
+  std::lock_guard<std::mutex> l(mutex_);
+  if (generation == v.info_generation && v.rectifier)
+    v.rectifier->setCalibration(c);
+}
+
 void RosLink::onImage(int view, std::uint64_t generation, const sensor_msgs::ImageConstPtr& msg)
 {
   View& v = views_[view];
@@ -277,6 +341,8 @@ void RosLink::onImage(int view, std::uint64_t generation, const sensor_msgs::Ima
   ViewFrame f;
   f.image = imageFromFrame(msg->data.data(), msg->data.size(), static_cast<int>(msg->width),
                            static_cast<int>(msg->height), msg->step, msg->encoding, msg->is_bigendian != 0, &f.error);
+  if (f.error.isEmpty() && v.rectifier)
+    f.image = v.rectifier->apply(f.image, &f.rectification);  // off: the frame itself
   f.has_stamp = !msg->header.stamp.isZero();
   if (f.has_stamp)
     f.age_at_convert = (ros::Time::now() - msg->header.stamp).toSec();
@@ -340,6 +406,11 @@ void connectWindow(MainWindow* window, RosLink* link)
   window->setReleaseName(QString::fromStdString(releaseService(link->topics())));
   QObject::connect(window, &MainWindow::velocityCommanded, link, &RosLink::publishVelocity);
   QObject::connect(window, &MainWindow::imageTopicChanged, link, &RosLink::subscribeImage);
+  std::array<std::shared_ptr<Rectifier>, kCameraViews> rectifiers;
+  for (int i = 0; i < kCameraViews; ++i)
+    rectifiers[i] = window->rectifier(i);
+  link->setRectifiers(rectifiers);  // (before any queued call reaches the link's thread)
+  QObject::connect(window, &MainWindow::cameraInfoTopicChanged, link, &RosLink::subscribeCameraInfo);
   QObject::connect(window, &MainWindow::padVelocityCommanded, link, &RosLink::publishPadVelocity);
   QObject::connect(window, &MainWindow::padJointVelocitiesCommanded, link, &RosLink::publishPadJoints);
   QObject::connect(window, &MainWindow::padGripperCommanded, link, &RosLink::publishPadGripper);
@@ -365,8 +436,12 @@ void connectWindow(MainWindow* window, RosLink* link)
   QObject::connect(link, &RosLink::linkReady, window, &MainWindow::showLink);
   QMetaObject::invokeMethod(link, "start", Qt::QueuedConnection);
   for (int i = 0; i < kCameraViews; ++i)
+  {
     QMetaObject::invokeMethod(link, "subscribeImage", Qt::QueuedConnection, Q_ARG(int, i),
                               Q_ARG(QString, window->imageTopic(i)));
+    QMetaObject::invokeMethod(link, "subscribeCameraInfo", Qt::QueuedConnection, Q_ARG(int, i),
+                              Q_ARG(QString, window->cameraInfoTopic(i)));
+  }
 }
 
 }  // namespace gui

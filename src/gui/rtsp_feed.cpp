@@ -73,10 +73,13 @@ void FeedMailbox::put(const stream::DecodedFrame& f)
   if (closed_)
     return;
   ViewFrame v;
-  // The conversion (a copy out of GStreamer's buffer) happens here, off the widget thread.
-  v.image = QImage(f.rgb, static_cast<int>(f.width), static_cast<int>(f.height), static_cast<int>(f.step),
-                   QImage::Format_RGB888)
-                .copy();
+  // The conversion (a copy out of GStreamer's buffer, or the rectified picture) happens
+  // here, off the widget thread.
+  const QImage decoded(f.rgb, static_cast<int>(f.width), static_cast<int>(f.height), static_cast<int>(f.step),
+                       QImage::Format_RGB888);
+  v.image = rectifier_ ? rectifier_->apply(decoded, &v.rectification) : decoded;
+  if (v.image.constBits() == f.rgb)
+    v.image = v.image.copy();  // not rectified: still GStreamer's buffer
   v.has_stamp = f.has_stamp;
   if (f.has_stamp)
     v.age_at_convert = 1e-9 * static_cast<double>(systemNs() - static_cast<std::int64_t>(f.stamp_ns));
@@ -112,10 +115,13 @@ bool FeedMailbox::take(ViewFrame* out)
   return true;
 }
 
-RtspFeed::RtspFeed(const QString& url, QObject* context, const FrameFn& on_frame, const StateFn& on_state) : url_(url)
+RtspFeed::RtspFeed(const QString& url, QObject* context, const FrameFn& on_frame, const StateFn& on_state,
+                   std::shared_ptr<Rectifier> rectifier)
+    : url_(url)
 {
   // Deleted in its own (the widget) thread, whichever thread lets it go last.
   mailbox_.reset(new FeedMailbox(), [](FeedMailbox* m) { m->deleteLater(); });
+  mailbox_->setRectifier(std::move(rectifier));
   FeedMailbox* box = mailbox_.get();
   QObject::connect(
       box, &FeedMailbox::frameWaiting, context,

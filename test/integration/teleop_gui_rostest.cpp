@@ -6,6 +6,9 @@
 // the E-STOP against no bridge ("E-STOP NOT CONFIRMED") and against a bridge of the
 // test's own (its ~release), the heartbeat, and the teleop_gui executable in a real
 // X server (Xvfb): W held, another window takes the focus, the mock's tracks stop.
+// The views' rectification: a topic of the test's own with its camera_info shown as it
+// is, then rectified (the toggle on) as image_geometry rectifies it; the GUI's scaling
+// the same as scaledCameraInfo, its rectification as image_geometry's.
 // The GUI's topics are its defaults (gui_vel ...: the bridge's "gui" source), unless
 // the test node's ~cmd_vel_topic, ~joint_topic or ~gripper_topic say otherwise.
 #include <gtest/gtest.h>
@@ -42,18 +45,25 @@
 #include <chrono>
 #include <condition_variable>
 #include <functional>
+#include <limits>
 #include <thread>
 
 #include <geometry_msgs/Twist.h>
+#include <image_geometry/pinhole_camera_model.h>
+#include <sensor_msgs/CameraInfo.h>
+#include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
 #include <std_msgs/Bool.h>
 #include <std_msgs/Int8.h>
 #include <std_srvs/Trigger.h>
+#include <opencv2/imgproc.hpp>
 
 #include "servosila_engineer/Telemetry.h"
 
 #include "servosila_engineer/gui/main_window.h"
+#include "servosila_engineer/gui/rectifier.h"
 #include "servosila_engineer/gui/ros_link.h"
+#include "servosila_engineer/ros/camera_info_scaling.h"
 #include "servosila_test/wait_for.h"
 #include "servosila_test/wait_qt.h"
 
@@ -1105,6 +1115,187 @@ TEST(TeleopGuiProcess, SigtermSavesTheSettingsAndSendsTheLastZero)
 
 // --count-cmd-vel FILE TOPIC: the counter process. It writes "ready" once a publisher
 // is connected, then one "wall time,linear,angular" line per Twist, until SIGINT.
+// --- The views' rectification against ROS's own: scaledCameraInfo, image_geometry ------
+namespace
+{
+// A camera_info of w x h with this model and D (R = I, P = K, the principal point a
+// little off centre).
+sensor_msgs::CameraInfo cameraInfo(const std::string& model, std::uint32_t w, std::uint32_t h, double f,
+                                   const std::vector<double>& D)
+{
+  sensor_msgs::CameraInfo i;
+  i.width = w;
+  i.height = h;
+  i.distortion_model = model;
+  i.D = D;
+  const double cx = (w - 1) / 2.0 + 3.0, cy = (h - 1) / 2.0 - 2.0;
+  i.K = {f, 0, cx, 0, f * 1.01, cy, 0, 0, 1};
+  i.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  i.P = {f, 0, cx, 0, 0, f * 1.01, cy, 0, 0, 0, 1, 0};
+  return i;
+}
+
+std::vector<sensor_msgs::CameraInfo> testCameras(std::uint32_t w, std::uint32_t h)
+{
+  const double f = 420.0 * w / 640;
+  return {cameraInfo("plumb_bob", w, h, f, {-0.28, 0.08, 0.0008, -0.0006, -0.01}),
+          cameraInfo("rational_polynomial", w, h, f, {-0.25, 0.05, 0.0005, -0.0004, 0.0, 0.02, 0.01, 0.0}),
+          cameraInfo("equidistant", w, h, 300.0 * w / 640, {0.03, -0.01, 0.004, -0.001})};
+}
+
+// Something to rectify: a grid of lines over a colour gradient.
+cv::Mat testPicture(int w, int h)
+{
+  cv::Mat img(h, w, CV_8UC3);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x)
+      img.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uchar>(255 * x / w), static_cast<uchar>(255 * y / h), 90);
+  for (int x = 16; x < w; x += 40)
+    cv::line(img, cv::Point(x, 0), cv::Point(x, h - 1), cv::Scalar::all(255), 2, cv::LINE_AA);
+  for (int y = 12; y < h; y += 40)
+    cv::line(img, cv::Point(0, y), cv::Point(w - 1, y), cv::Scalar::all(0), 2, cv::LINE_AA);
+  return img;
+}
+
+QImage toQImage(const cv::Mat& rgb)
+{
+  return QImage(rgb.data, rgb.cols, rgb.rows, static_cast<int>(rgb.step), QImage::Format_RGB888).copy();
+}
+
+// The largest difference of any channel of any pixel (INT_MAX if the sizes differ).
+int maxDifference(const QImage& a, const cv::Mat& b)
+{
+  if (a.width() != b.cols || a.height() != b.rows)
+    return std::numeric_limits<int>::max();
+  const QImage rgb = a.convertToFormat(QImage::Format_RGB888);
+  const cv::Mat m(rgb.height(), rgb.width(), CV_8UC3, const_cast<uchar*>(rgb.constBits()),
+                  static_cast<std::size_t>(rgb.bytesPerLine()));
+  cv::Mat d;
+  cv::absdiff(m, b, d);
+  double most = 0.0;
+  cv::minMaxLoc(d.reshape(1), nullptr, &most);
+  return static_cast<int>(most);
+}
+
+cv::Mat rectifiedByImageGeometry(const sensor_msgs::CameraInfo& info, const cv::Mat& raw)
+{
+  image_geometry::PinholeCameraModel m;
+  m.fromCameraInfo(info);
+  cv::Mat out;
+  m.rectifyImage(raw, out);
+  return out;
+}
+
+}  // namespace
+
+TEST(TeleopGuiRectification, TheScalingIsScaledCameraInfos)
+{
+  for (const auto& info : testCameras(1280, 720))
+    for (const auto& size : {std::make_pair(960u, 540u), std::make_pair(640u, 360u), std::make_pair(1280u, 720u)})
+    {
+      const CameraCalibration gui = scaledCalibration(calibrationFromCameraInfo(info), static_cast<int>(size.first),
+                                                      static_cast<int>(size.second));
+      const CameraCalibration ros =
+          calibrationFromCameraInfo(servosila_engineer::scaledCameraInfo(info, size.first, size.second));
+      EXPECT_TRUE(gui == ros) << info.distortion_model << " at " << size.first << "x" << size.second;
+    }
+  sensor_msgs::CameraInfo uncalibrated;
+  uncalibrated.width = 1280;
+  uncalibrated.height = 720;
+  EXPECT_TRUE(scaledCalibration(calibrationFromCameraInfo(uncalibrated), 960, 540) ==
+              calibrationFromCameraInfo(servosila_engineer::scaledCameraInfo(uncalibrated, 960, 540)));
+}
+
+TEST(TeleopGuiRectification, RectifiesAsImageGeometry)
+{
+  const cv::Mat raw = testPicture(640, 480), raw_small = testPicture(480, 270);
+  for (const auto& info : testCameras(640, 480))
+  {
+    Rectifier r;
+    r.setEnabled(true);
+    r.setCalibration(calibrationFromCameraInfo(info));
+    QString note;
+    const QImage rect = r.apply(toQImage(raw), &note);
+    EXPECT_EQ(note, "rectified");
+    EXPECT_LE(maxDifference(rect, rectifiedByImageGeometry(info, raw)), 1) << info.distortion_model;
+    // A stream downscaled from the calibration: as image_geometry with scaledCameraInfo.
+    const QImage small = r.apply(toQImage(raw_small), &note);
+    EXPECT_EQ(note, "rectified (calibrated at 640x480)");
+    EXPECT_LE(
+        maxDifference(small, rectifiedByImageGeometry(servosila_engineer::scaledCameraInfo(info, 480, 270), raw_small)),
+        1)
+        << info.distortion_model << " at 480x270";
+  }
+}
+
+// A camera topic of the test's own with its camera_info beside it: the view shows it
+// as it is until rectified, then (with an uncalibrated camera_info) still as it is,
+// saying so, then (calibrated) rectified as image_geometry rectifies it.
+TEST_F(TeleopGuiRos, ARectifiedViewShowsItsTopicRectifiedWithItsCameraInfo)
+{
+  const int view = 2;  // stereo/right: no such camera in this test
+  ros::NodeHandle nh;
+  ros::Publisher image_pub = nh.advertise<sensor_msgs::Image>("/gui_rectify/image_raw", 1);
+  ros::Publisher info_pub = nh.advertise<sensor_msgs::CameraInfo>("/gui_rectify/camera_info", 1);
+  const cv::Mat raw = testPicture(640, 480);
+  const sensor_msgs::CameraInfo calibrated = testCameras(640, 480)[0];
+  sensor_msgs::CameraInfo uncalibrated;
+  uncalibrated.width = 640;
+  uncalibrated.height = 480;
+  uncalibrated.distortion_model = "plumb_bob";
+  std::mutex mutex;
+  sensor_msgs::CameraInfo info = uncalibrated;
+  std::atomic<bool> stop{false};
+  std::thread camera(
+      [&]
+      {
+        sensor_msgs::Image img;
+        img.width = 640;
+        img.height = 480;
+        img.encoding = "rgb8";
+        img.step = 640 * 3;
+        img.data.assign(raw.data, raw.data + raw.total() * 3);
+        while (!stop)
+        {
+          img.header.stamp = ros::Time::now();
+          {
+            std::lock_guard<std::mutex> l(mutex);
+            info.header.stamp = img.header.stamp;
+            info_pub.publish(info);
+          }
+          image_pub.publish(img);
+          std::this_thread::sleep_for(std::chrono::milliseconds(50));
+        }
+      });
+  const CameraSource before = window_->cameraSource(view);
+  CameraSource src = before;
+  src.kind = CameraSource::Kind::kTopic;
+  src.topic = "/gui_rectify/image_raw";
+  window_->setCameraSource(view, src);
+  CameraView* v = window_->cameraView(view);
+  const cv::Mat expected = rectifiedByImageGeometry(calibrated, raw);
+  auto shows = [&](const cv::Mat& m, const QString& note)
+  { return maxDifference(v->shownImage(), m) <= 1 && v->rectification() == note; };
+  EXPECT_TRUE(waitQt([&] { return shows(raw, ""); }, 15.0)) << v->infoLabel()->text().toStdString();
+  window_->setRectified(view, true);
+  EXPECT_TRUE(waitQt([&] { return shows(raw, "uncalibrated: not rectified"); }, 10.0))
+      << v->rectification().toStdString();
+  EXPECT_TRUE(v->infoLabel()->text().contains("uncalibrated: not rectified")) << v->infoLabel()->text().toStdString();
+  {
+    std::lock_guard<std::mutex> l(mutex);
+    info = calibrated;
+  }
+  EXPECT_TRUE(waitQt([&] { return shows(expected, "rectified"); }, 10.0))
+      << v->rectification().toStdString() << ", " << maxDifference(v->shownImage(), expected);
+  EXPECT_TRUE(v->infoLabel()->text().endsWith("rgb8, rectified")) << v->infoLabel()->text().toStdString();
+  EXPECT_GT(maxDifference(v->shownImage(), raw), 100) << "the picture changed";
+  window_->setRectified(view, false);
+  EXPECT_TRUE(waitQt([&] { return shows(raw, ""); }, 10.0)) << v->rectification().toStdString();
+  stop = true;
+  camera.join();
+  window_->setCameraSource(view, before);
+}
+
 int countCmdVel(int argc, char** argv, const std::string& file, const std::string& topic)
 {
   ros::init(argc, argv, "gui_cmd_vel_counter");

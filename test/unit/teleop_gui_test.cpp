@@ -5,6 +5,11 @@
 // camera views (the grid, enlarging by key and click, their sources in QSettings),
 // a view fed by a real RTSP mount on loopback (the streaming core's server) and one
 // whose server is absent; and the keys driving right after start-up, without a click.
+// The views' rectification: straight lines a plumb_bob, a rational_polynomial and an
+// equidistant camera bend (cv::projectPoints), straight again within 0.5 px, with the
+// maps built once per calibration and size; a 960x540 stream of a 1280x720 calibration
+// as rectifying at 1280x720 then resizing; an uncalibrated camera's frames as they are,
+// and said so; the toggle in QSettings, and the camera_info topic each source asks for.
 #include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
@@ -12,6 +17,7 @@
 #include <unistd.h>
 
 #include <QApplication>
+#include <QCheckBox>
 #include <QComboBox>
 #include <QDialog>
 #include <QElapsedTimer>
@@ -24,10 +30,15 @@
 #include <QTableWidget>
 #include <QTest>
 
+#include <opencv2/calib3d.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <thread>
 #include <vector>
@@ -35,6 +46,7 @@
 #include "servosila_engineer/gui/camera_view.h"
 #include "servosila_engineer/gui/joystick_widget.h"
 #include "servosila_engineer/gui/main_window.h"
+#include "servosila_engineer/gui/rectifier.h"
 #include "servosila_engineer/gui/rtsp_feed.h"
 #include "servosila_engineer/stream/rtsp_streamer.h"
 #include "servosila_engineer/stream/stream_receiver.h"
@@ -1211,6 +1223,433 @@ TEST(TeleopGuiStartUp, KeysDriveWithoutAClick)
     releaseKey(w.windowHandle(), Qt::Key_W);
     w.close();
   }
+}
+
+// --- The views' rectification (rectifier.h) ---------------------------------------------
+namespace
+{
+using servosila_engineer::gui::CameraCalibration;
+
+// A camera of w x h: focal f (fy 1 % more), the principal point a little off centre,
+// R = I, P = K.
+CameraCalibration calibration(const std::string& model, int w, int h, double f, const std::vector<double>& D)
+{
+  CameraCalibration c;
+  c.width = w;
+  c.height = h;
+  c.distortion_model = model;
+  c.D = D;
+  const double cx = (w - 1) / 2.0 + 3.0, cy = (h - 1) / 2.0 - 2.0;
+  c.K = {f, 0, cx, 0, f * 1.01, cy, 0, 0, 1};
+  c.R = {1, 0, 0, 0, 1, 0, 0, 0, 1};
+  c.P = {f, 0, cx, 0, 0, f * 1.01, cy, 0, 0, 0, 1, 0};
+  return c;
+}
+
+CameraCalibration plumbBob(int w = 640, int h = 480)
+{
+  return calibration("plumb_bob", w, h, 420.0 * w / 640, {-0.28, 0.08, 0.0008, -0.0006, -0.01});
+}
+
+// Where ideal (rectified) pixels are in the distorted image: their rays through P
+// (R = I), projected with K and D (cv::projectPoints, or cv::fisheye's).
+std::vector<cv::Point2d> distort(const CameraCalibration& c, const std::vector<cv::Point2d>& ideal)
+{
+  std::vector<cv::Point3d> rays;
+  for (const auto& p : ideal)
+    rays.emplace_back((p.x - c.P[2]) / c.P[0], (p.y - c.P[6]) / c.P[5], 1.0);
+  const cv::Matx33d K(c.K.data());
+  const cv::Vec3d zero(0, 0, 0);
+  std::vector<cv::Point2d> out;
+  if (c.distortion_model == "equidistant")
+    cv::fisheye::projectPoints(rays, out, zero, zero, K, c.D);
+  else
+    cv::projectPoints(rays, zero, zero, K, c.D, out);
+  return out;
+}
+
+// The ideal lines' places across them: y of the horizontal ones, x of the vertical.
+std::vector<double> linePlaces(int extent)
+{
+  std::vector<double> at;
+  for (const double f : {0.2, 0.35, 0.5, 0.65, 0.8})
+    at.push_back(f * extent + 0.3);
+  return at;
+}
+
+// How far a polyline bows from the chord of its ends.
+double bow(const std::vector<cv::Point2d>& p)
+{
+  const cv::Point2d a = p.front(), d = p.back() - p.front();
+  double most = 0.0;
+  for (const auto& q : p)
+    most = std::max(most, std::abs(d.x * (q.y - a.y) - d.y * (q.x - a.x)) / std::hypot(d.x, d.y));
+  return most;
+}
+
+// The camera's picture of straight lines (horizontal or vertical ones), drawn where
+// its distortion puts them; *bowed: how far the most curved of them bows.
+cv::Mat distortedLines(const CameraCalibration& c, bool horizontal, double* bowed)
+{
+  cv::Mat img(c.height, c.width, CV_8UC3, cv::Scalar::all(0));
+  *bowed = 0.0;
+  const int along = horizontal ? c.width : c.height;
+  for (const double at : linePlaces(horizontal ? c.height : c.width))
+  {
+    std::vector<cv::Point2d> ideal;
+    for (double s = 0.05 * along; s <= 0.95 * along; s += 1.0)
+      ideal.push_back(horizontal ? cv::Point2d(s, at) : cv::Point2d(at, s));
+    const std::vector<cv::Point2d> d = distort(c, ideal);
+    *bowed = std::max(*bowed, bow(d));
+    std::vector<cv::Point> fixed;  // 4 bits of sub-pixel
+    for (const auto& p : d)
+      fixed.emplace_back(static_cast<int>(std::lround(p.x * 16)), static_cast<int>(std::lround(p.y * 16)));
+    cv::polylines(img, fixed, false, cv::Scalar::all(255), 2, cv::LINE_AA, 4);
+  }
+  return img;
+}
+
+QImage toQImage(const cv::Mat& rgb)
+{
+  return QImage(rgb.data, rgb.cols, rgb.rows, static_cast<int>(rgb.step), QImage::Format_RGB888).copy();
+}
+
+cv::Mat toMat(const QImage& img)
+{
+  const QImage rgb = img.convertToFormat(QImage::Format_RGB888);
+  return cv::Mat(rgb.height(), rgb.width(), CV_8UC3, const_cast<uchar*>(rgb.constBits()),
+                 static_cast<std::size_t>(rgb.bytesPerLine()))
+      .clone();
+}
+
+// Each line's centre across it (the centroid within 6 px of `at`), every 4th pixel
+// along its middle 70 %: (along, across).
+std::vector<std::vector<cv::Point2d>> lineCentres(const cv::Mat& img, bool horizontal, const std::vector<double>& at)
+{
+  std::vector<std::vector<cv::Point2d>> lines;
+  const int along = horizontal ? img.cols : img.rows;
+  for (const double a : at)
+  {
+    std::vector<cv::Point2d> centres;
+    for (int s = static_cast<int>(0.15 * along); s <= static_cast<int>(0.85 * along); s += 4)
+    {
+      double mass = 0.0, moment = 0.0;
+      for (int k = static_cast<int>(std::lround(a)) - 6; k <= static_cast<int>(std::lround(a)) + 6; ++k)
+      {
+        const double v = horizontal ? img.at<cv::Vec3b>(k, s)[0] : img.at<cv::Vec3b>(s, k)[0];
+        mass += v;
+        moment += v * k;
+      }
+      if (mass > 100.0)
+        centres.emplace_back(s, moment / mass);
+    }
+    lines.push_back(centres);
+  }
+  return lines;
+}
+
+struct Straightness
+{
+  double residual = 0.0;  // largest, from each line's own straight fit (px)
+  double offset = 0.0;    // largest, from where the line should be (px)
+  std::size_t samples = 0;
+};
+
+Straightness straightness(const std::vector<std::vector<cv::Point2d>>& lines, const std::vector<double>& at)
+{
+  Straightness r;
+  for (std::size_t i = 0; i < lines.size(); ++i)
+  {
+    const auto& c = lines[i];
+    r.samples += c.size();
+    if (c.size() < 2)
+      continue;
+    // across = a + b along, least squares
+    double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+    for (const auto& p : c)
+    {
+      n += 1;
+      sx += p.x;
+      sy += p.y;
+      sxx += p.x * p.x;
+      sxy += p.x * p.y;
+    }
+    const double b = (n * sxy - sx * sy) / (n * sxx - sx * sx), a = (sy - b * sx) / n;
+    for (const auto& p : c)
+    {
+      r.residual = std::max(r.residual, std::abs(p.y - (a + b * p.x)));
+      r.offset = std::max(r.offset, std::abs(p.y - at[i]));
+    }
+  }
+  return r;
+}
+
+}  // namespace
+
+TEST(Rectifier, StraightensTheLinesOfPlumbBobRationalAndEquidistantCameras)
+{
+  const CameraCalibration cameras[] = {
+      plumbBob(),
+      calibration("rational_polynomial", 640, 480, 420.0, {-0.25, 0.05, 0.0005, -0.0004, 0.0, 0.02, 0.01, 0.0}),
+      calibration("equidistant", 640, 480, 300.0, {0.03, -0.01, 0.004, -0.001}),
+  };
+  for (const CameraCalibration& c : cameras)
+  {
+    Rectifier r;
+    r.setEnabled(true);
+    r.setCalibration(c);
+    for (const bool horizontal : {true, false})
+    {
+      double bowed = 0.0;
+      const cv::Mat raw = distortedLines(c, horizontal, &bowed);
+      EXPECT_GT(bowed, 3.0) << c.distortion_model << ": the camera's lines bow";
+      QString note;
+      const QImage rect = r.apply(toQImage(raw), &note);
+      EXPECT_EQ(note, "rectified");
+      const std::vector<double> at = linePlaces(horizontal ? c.height : c.width);
+      const Straightness s = straightness(lineCentres(toMat(rect), horizontal, at), at);
+      EXPECT_GT(s.samples, 5u * 60u) << c.distortion_model;
+      EXPECT_LT(s.residual, 0.5) << c.distortion_model << (horizontal ? " horizontal" : " vertical");
+      EXPECT_LT(s.offset, 0.5) << c.distortion_model << (horizontal ? " horizontal" : " vertical");
+      std::printf("%-19s %-10s: raw bow %5.1f px; rectified: residual %.3f px, offset %.3f px (%zu samples)\n",
+                  c.distortion_model.c_str(), horizontal ? "horizontal" : "vertical", bowed, s.residual, s.offset,
+                  s.samples);
+    }
+    EXPECT_EQ(r.mapBuilds(), 1) << "the maps of one calibration and size are built once";
+    r.setCalibration(c);  // each camera_info again
+    QString note;
+    r.apply(toQImage(cv::Mat(c.height, c.width, CV_8UC3, cv::Scalar::all(9))), &note);
+    EXPECT_EQ(r.mapBuilds(), 1) << "the same calibration again keeps them";
+    r.apply(toQImage(cv::Mat(c.height / 2, c.width / 2, CV_8UC3, cv::Scalar::all(9))), &note);
+    EXPECT_EQ(r.mapBuilds(), 2) << "another frame size builds its own";
+    CameraCalibration other = c;
+    other.K[2] += 1.0;
+    r.setCalibration(other);
+    r.apply(toQImage(cv::Mat(c.height / 2, c.width / 2, CV_8UC3, cv::Scalar::all(9))), &note);
+    EXPECT_EQ(r.mapBuilds(), 3) << "another calibration too";
+  }
+}
+
+TEST(Rectifier, ADownscaledStreamIsRectifiedWithTheCalibrationScaled)
+{
+  // front_zoom: calibrated at 1280x720, streamed at 960x540.
+  const CameraCalibration c = plumbBob(1280, 720);
+  const CameraCalibration s = scaledCalibration(c, 960, 540);
+  EXPECT_DOUBLE_EQ(s.K[0], 0.75 * c.K[0]);
+  EXPECT_DOUBLE_EQ(s.K[2], (c.K[2] + 0.5) * 0.75 - 0.5);
+  EXPECT_DOUBLE_EQ(s.P[6], (c.P[6] + 0.5) * 0.75 - 0.5);
+  EXPECT_EQ(s.D, c.D);
+  EXPECT_EQ(s.width, 960);
+  for (const bool horizontal : {true, false})
+  {
+    double bowed = 0.0;
+    const cv::Mat big = distortedLines(c, horizontal, &bowed);
+    cv::Mat small, rect_big, expected;
+    cv::resize(big, small, cv::Size(960, 540), 0, 0, cv::INTER_AREA);
+    Rectifier streamed, full;
+    for (Rectifier* r : {&streamed, &full})
+    {
+      r->setEnabled(true);
+      r->setCalibration(c);
+    }
+    QString note;
+    const cv::Mat rect_small = toMat(streamed.apply(toQImage(small), &note));
+    EXPECT_EQ(note, "rectified (calibrated at 1280x720)");
+    rect_big = toMat(full.apply(toQImage(big), &note));
+    cv::resize(rect_big, expected, cv::Size(960, 540), 0, 0, cv::INTER_AREA);
+    std::vector<double> at;
+    for (const double a : linePlaces(horizontal ? 720 : 1280))
+      at.push_back((a + 0.5) * 0.75 - 0.5);
+    const auto got = lineCentres(rect_small, horizontal, at), want = lineCentres(expected, horizontal, at);
+    ASSERT_EQ(got.size(), want.size());
+    double most = 0.0;
+    std::size_t compared = 0;
+    for (std::size_t i = 0; i < got.size(); ++i)
+      for (const auto& g : got[i])
+        for (const auto& w : want[i])
+          if (w.x == g.x)
+          {
+            most = std::max(most, std::abs(g.y - w.y));
+            ++compared;
+          }
+    EXPECT_GT(compared, 5u * 80u);
+    EXPECT_LT(most, 1.0) << "rectified at 960x540 vs at 1280x720 then resized";
+    const Straightness st = straightness(got, at);
+    EXPECT_LT(st.residual, 0.5);
+    EXPECT_LT(st.offset, 1.0);
+    std::printf(
+        "960x540 of 1280x720 %-10s: raw bow %5.1f px; vs rectify-then-resize %.3f px; residual %.3f px, "
+        "offset %.3f px\n",
+        horizontal ? "horizontal" : "vertical", 0.75 * bowed, most, st.residual, st.offset);
+  }
+}
+
+TEST(Rectifier, AnUncalibratedCameraPassesItsFramesThroughAndSaysSo)
+{
+  double bowed = 0.0;
+  const QImage frame = toQImage(distortedLines(plumbBob(), true, &bowed));
+  Rectifier r;
+  QString note = "x";
+  EXPECT_EQ(r.apply(frame, &note), frame) << "off";
+  EXPECT_TRUE(note.isEmpty());
+  r.setEnabled(true);
+  EXPECT_EQ(r.apply(frame, &note), frame);
+  EXPECT_EQ(note, "no camera_info yet");
+  CameraCalibration uncalibrated;  // K zero: what an uncalibrated driver publishes
+  uncalibrated.width = 640;
+  uncalibrated.height = 480;
+  uncalibrated.distortion_model = "plumb_bob";
+  r.setCalibration(uncalibrated);
+  EXPECT_EQ(r.apply(frame, &note), frame);
+  EXPECT_EQ(note, "uncalibrated: not rectified");
+  CameraCalibration odd = plumbBob();
+  odd.distortion_model = "kannala_brandt";
+  r.setCalibration(odd);
+  EXPECT_EQ(r.apply(frame, &note), frame);
+  EXPECT_EQ(note, "distortion model 'kannala_brandt': not rectified");
+  r.setCalibration(plumbBob());
+  EXPECT_NE(r.apply(frame, &note), frame);
+  EXPECT_EQ(note, "rectified");
+  r.clearCalibration();  // another camera
+  EXPECT_EQ(r.apply(frame, &note), frame);
+  EXPECT_EQ(note, "no camera_info yet");
+
+  // The view shows the frame as it is, never black, and says why.
+  CameraView v(0, "front_zoom");
+  v.resize(400, 320);
+  v.show();
+  ASSERT_TRUE(QTest::qWaitForWindowExposed(&v));
+  ViewFrame f;
+  f.image = frame;
+  f.converted_ns = steadyNs();
+  f.encoding = "rgb8";
+  f.rectification = "uncalibrated: not rectified";
+  v.showFrame(f);
+  EXPECT_TRUE(v.infoLabel()->text().endsWith("rgb8, uncalibrated: not rectified"))
+      << v.infoLabel()->text().toStdString();
+  EXPECT_EQ(v.shownImage(), frame);
+  EXPECT_FALSE(v.pictureLabel()->pixmap(Qt::ReturnByValue).isNull());
+  EXPECT_GT(cv::sum(toMat(v.pictureLabel()->pixmap(Qt::ReturnByValue).toImage()))[0], 0.0) << "not black";
+  f.rectification.clear();  // the toggle off
+  v.showFrame(f);
+  EXPECT_FALSE(v.infoLabel()->text().contains("rectified")) << v.infoLabel()->text().toStdString();
+}
+
+TEST(FeedMailbox, RectifiesInTheDecodersThread)
+{
+  const CameraCalibration c = plumbBob();
+  double bowed = 0.0;
+  const cv::Mat raw = distortedLines(c, true, &bowed);
+  auto rectifier = std::make_shared<Rectifier>();
+  rectifier->setEnabled(true);
+  FeedMailbox box;
+  box.setRectifier(rectifier);
+  const auto decode = [&]
+  {
+    std::thread decoder(
+        [&]
+        {
+          servosila_engineer::stream::DecodedFrame f;
+          f.rgb = raw.data;
+          f.width = static_cast<std::uint32_t>(raw.cols);
+          f.height = static_cast<std::uint32_t>(raw.rows);
+          f.step = static_cast<std::uint32_t>(raw.step);
+          box.put(f);
+        });
+    decoder.join();
+    ViewFrame f;
+    EXPECT_TRUE(box.take(&f));
+    return f;
+  };
+  ViewFrame f = decode();
+  EXPECT_EQ(f.rectification, "no camera_info yet");
+  EXPECT_EQ(f.image, toQImage(raw)) << "as decoded";
+  EXPECT_NE(f.image.constBits(), raw.data) << "a copy, not the decoder's buffer";
+  rectifier->setCalibration(c);
+  f = decode();
+  EXPECT_EQ(f.rectification, "rectified");
+  const std::vector<double> at = linePlaces(c.height);
+  const Straightness s = straightness(lineCentres(toMat(f.image), true, at), at);
+  EXPECT_LT(s.residual, 0.5);
+  EXPECT_LT(s.offset, 0.5);
+  rectifier->setEnabled(false);
+  f = decode();
+  EXPECT_TRUE(f.rectification.isEmpty());
+  EXPECT_EQ(f.image, toQImage(raw));
+}
+
+TEST_F(TeleopGui, TheRectifiedTogglePersistsAndAsksForTheCamerasCameraInfo)
+{
+  std::vector<std::pair<int, QString>> infos;
+  QObject::connect(window.get(), &MainWindow::cameraInfoTopicChanged,
+                   [&](int view, const QString& t) { infos.emplace_back(view, t); });
+  for (int i = 0; i < kCameraViews; ++i)
+  {
+    EXPECT_FALSE(window->rectified(i)) << "off by default";
+    EXPECT_FALSE(window->cameraView(i)->rectifyBox()->isChecked());
+    EXPECT_TRUE(window->cameraInfoTopic(i).isEmpty());
+  }
+  QCheckBox* box = window->cameraView(0)->rectifyBox();
+  QTest::mouseClick(box, Qt::LeftButton, {}, QPoint(4, box->height() / 2));
+  EXPECT_TRUE(window->rectified(0));
+  EXPECT_TRUE(window->rectifier(0)->enabled());
+  ASSERT_EQ(infos.size(), 1u);
+  EXPECT_EQ(infos.back(), std::make_pair(0, QString("/front_zoom/camera_info")));
+  EXPECT_EQ(QSettings().value("cameras/1/rectified").toBool(), true);
+  // The same camera over RTSP: the same camera_info (its mount is its namespace).
+  window->cameraView(0)->kindBox()->setCurrentIndex(1);
+  EXPECT_EQ(window->cameraInfoTopic(0), "/front_zoom/camera_info");
+  EXPECT_EQ(infos.size(), 1u) << "nothing to resubscribe";
+  // A stereo camera over RTSP, rectified.
+  window->cameraView(1)->kindBox()->setCurrentIndex(1);
+  window->setRectified(1, true);
+  EXPECT_TRUE(window->cameraView(1)->rectifyBox()->isChecked());
+  EXPECT_EQ(infos.back(), std::make_pair(1, QString("/stereo/left/camera_info")));
+  // Another topic for view 1: its camera_info.
+  window->cameraView(0)->kindBox()->setCurrentIndex(0);
+  CameraSource grasp = window->cameraSource(0);
+  grasp.topic = "/grasp/image_raw";
+  window->setCameraSource(0, grasp);
+  EXPECT_EQ(infos.back(), std::make_pair(0, QString("/grasp/camera_info")));
+  QTest::mouseClick(box, Qt::LeftButton, {}, QPoint(4, box->height() / 2));
+  EXPECT_EQ(infos.back(), std::make_pair(0, QString())) << "off: unsubscribed";
+  EXPECT_FALSE(window->rectifier(0)->enabled());
+  window->close();
+  window.reset();
+  MainWindow again;
+  EXPECT_FALSE(again.rectified(0));
+  EXPECT_TRUE(again.rectified(1));
+  EXPECT_TRUE(again.cameraView(1)->rectifyBox()->isChecked());
+  EXPECT_EQ(again.cameraInfoTopic(1), "/stereo/left/camera_info");
+}
+
+TEST(CameraInfoTopic, BesideTheTopicOrByTheMountsCamera)
+{
+  auto topic = [](const QString& t)
+  {
+    CameraSource s;
+    s.topic = t;
+    return cameraInfoTopic(s);
+  };
+  auto rtsp = [](const QString& url)
+  {
+    CameraSource s;
+    s.kind = CameraSource::Kind::kRtsp;
+    s.url = url;
+    return cameraInfoTopic(s);
+  };
+  EXPECT_EQ(topic("/front_zoom/image_raw"), "/front_zoom/camera_info");
+  EXPECT_EQ(topic(" /operator/stereo/left/image_raw "), "/operator/stereo/left/camera_info");
+  EXPECT_EQ(topic("image_raw"), "camera_info");
+  EXPECT_EQ(topic(""), "");
+  for (int i = 0; i < kCameraViews; ++i)
+    EXPECT_EQ(rtsp(defaultRtspUrl(i, "robot")), topic(defaultCameraTopic(i)));
+  EXPECT_EQ(rtsp("rtsp://robot:8554/front_zoom"), "/front_zoom/camera_info");
+  EXPECT_EQ(rtsp("rtsp://robot:8554/stereo_left"), "/stereo/left/camera_info");
+  EXPECT_EQ(rtsp("rtsp://robot:8554/stereo_right"), "/stereo/right/camera_info");
+  EXPECT_EQ(rtsp("rtsp://robot:8554/rear/"), "/rear/camera_info");
+  EXPECT_EQ(rtsp("rtsp://user:pw@robot:8554/stereo/right"), "/stereo/right/camera_info");
+  EXPECT_EQ(rtsp("rtsp://robot:8554"), "");
 }
 
 int main(int argc, char** argv)

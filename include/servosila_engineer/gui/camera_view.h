@@ -1,8 +1,10 @@
 // One camera's view in the operator's window: the picture, a header to choose its
-// source (a sensor_msgs/Image topic or an RTSP URL) and a line with the frame rate,
-// the latency (capture stamp to shown) and the bitrate, or why there is no picture
-// ("no video", "connecting", "reconnecting"). ROS-free: frames arrive already
-// converted (ViewFrame), from RosLink's thread or from GStreamer's (RtspFeed).
+// source (a sensor_msgs/Image topic or an RTSP URL) and whether it is shown rectified
+// (the "rectified" box), and a line with the frame rate, the latency (capture stamp to
+// shown), the bitrate and the rectification ("rectified", or why not: "uncalibrated:
+// not rectified", "no camera_info yet"), or why there is no picture ("no video",
+// "connecting", "reconnecting"). ROS-free: frames arrive already converted (ViewFrame),
+// and rectified (rectifier.h), from RosLink's thread or from GStreamer's (RtspFeed).
 #pragma once
 
 #include <QFrame>
@@ -13,6 +15,7 @@
 #include <cstdint>
 #include <deque>
 
+class QCheckBox;
 class QComboBox;
 class QLabel;
 
@@ -34,6 +37,8 @@ struct ViewFrame
   std::int64_t bytes = 0;         ///< their bytes: compressed (RTSP) or messages (topics)
   QString encoding, error;
   QString topic;  ///< the topic it came from ("" over RTSP): a frame of a topic the view left is not shown
+  /// "" if the view's toggle was off, else "rectified ..." or why not (Rectifier::apply)
+  QString rectification;
 };
 
 /// What feeds a view.
@@ -71,6 +76,12 @@ public:
   QLabel* infoLabel() const { return info_; }
   QComboBox* kindBox() const { return kind_; }
   QComboBox* sourceEdit() const { return source_; }
+  /// The "rectified" toggle (the window keeps it in QSettings).
+  QCheckBox* rectifyBox() const { return rectify_; }
+  /// The last frame's rectification ("" if not asked; ViewFrame::rectification).
+  QString rectification() const { return rectification_; }
+  /// The frame shown, at its own size (null while none is).
+  QImage shownImage() const { return last_; }
   /// "" while a picture is shown, else what the picture area says ("no video",
   /// "connecting", "reconnecting", "cannot show ...").
   QString statusText() const { return status_; }
@@ -107,7 +118,8 @@ private:
   int index_;
   QLabel *title_ = nullptr, *picture_ = nullptr, *info_ = nullptr;
   QComboBox *kind_ = nullptr, *source_ = nullptr;
-  QString description_, status_, why_, encoding_, last_error_;
+  QCheckBox* rectify_ = nullptr;
+  QString description_, status_, why_, encoding_, last_error_, rectification_;
   QImage last_;
   std::deque<Arrival> arrivals_;
   std::int64_t last_frame_ns_ = -1, last_error_ns_ = -1;

@@ -4,6 +4,10 @@
 // topic choices leave through signals, and ROS data arrive through slots (RosLink
 // connects both, queued, from its own thread); a view fed over RTSP has its
 // receiver in GStreamer's threads (RtspFeed). Nothing here waits on the network.
+// Each view's "rectified" toggle (in QSettings, like its source) enables the view's
+// Rectifier, used where its frames are converted (RosLink's thread, GStreamer's), and
+// asks for its camera's camera_info (cameraInfoTopicChanged; RosLink subscribes and
+// gives the Rectifier the calibration).
 // No motion from stale input:
 //  - The window deactivated (another window or a dialog took the keyboard), minimised
 //    or hidden, or the application inactive: every held key and button is let go,
@@ -44,6 +48,7 @@
 #include "servosila_engineer/gui/drive_input.h"
 #include "servosila_engineer/gui/estop_station.h"
 #include "servosila_engineer/gui/motor_row.h"
+#include "servosila_engineer/gui/rectifier.h"
 #include "servosila_engineer/teleop/gamepad.h"
 
 class QComboBox;
@@ -74,6 +79,11 @@ QString defaultCameraTopic(int view);
 QString defaultRtspUrl(int view, const QString& host);
 /// The host of ROS_MASTER_URI ("localhost" without one).
 QString rosMasterHost();
+/// The camera_info beside a source's images: a topic's sibling (/front_zoom/image_raw
+/// -> /front_zoom/camera_info); for an RTSP URL its mount's camera (the streamer's mount
+/// is its camera's namespace: rtsp://host:8554/stereo/left -> /stereo/left/camera_info;
+/// the underscore names front_zoom, stereo_left, stereo_right, rear too). "" if none.
+QString cameraInfoTopic(const CameraSource& source);
 
 class MainWindow : public QMainWindow
 {
@@ -104,6 +114,14 @@ public:
   /// Feeds a view from this source (and keeps it in QSettings).
   void setCameraSource(int view, const CameraSource& source);
   CameraView* cameraView(int view) const { return views_[view]; }
+  /// The view's "rectified" toggle (and keeps it in QSettings).
+  void setRectified(int view, bool on);
+  bool rectified(int view) const { return rectifiers_[view]->enabled(); }
+  /// The view's rectification: RosLink's (a topic) or the RTSP feed's converting thread
+  /// applies it; RosLink gives it the camera's calibration.
+  std::shared_ptr<Rectifier> rectifier(int view) const { return rectifiers_[view]; }
+  /// The camera_info topic the view needs: "" while it is not rectified (or none known).
+  QString cameraInfoTopic(int view) const;
   /// The view shown alone, or -1 for the grid.
   int enlargedView() const { return enlarged_; }
   /// Shows this view alone, or the grid again if it is the one enlarged.
@@ -135,6 +153,8 @@ signals:
   void padGripperCommanded(int direction);
   /// The topic to subscribe for a view; "" to unsubscribe (the view went to RTSP).
   void imageTopicChanged(int view, const QString& topic);
+  /// The camera_info to subscribe for a view's rectification; "" to unsubscribe.
+  void cameraInfoTopicChanged(int view, const QString& topic);
   /// true on the bridge's e_stop: the button stops every source, not only this GUI.
   /// Re-sent every 0.1 s until the bridge confirms.
   void eStopRequested();
@@ -204,6 +224,9 @@ private:
   QWidget* buildArmPanel(QWidget* parent);
   QVBoxLayout* buildCamerasAndRobot(QWidget* parent);
   void setUpCameraViews(const QSettings& settings);
+  void setUpRectification(int view, const QSettings& settings);
+  /// cameraInfoTopicChanged if the view's camera_info topic changed.
+  void updateCameraInfoTopic(int view);
   void connectControls();
   /// A key that moves something while it is held (drive and arm keys).
   static bool isHoldKey(int key);
@@ -246,6 +269,8 @@ private:
   std::array<CameraView*, kCameraViews> views_{};
   std::array<CameraSource, kCameraViews> sources_;
   std::array<std::unique_ptr<RtspFeed>, kCameraViews> feeds_;
+  std::array<std::shared_ptr<Rectifier>, kCameraViews> rectifiers_;
+  std::array<QString, kCameraViews> info_topics_;  // as last emitted
   QString rtsp_host_;
   int enlarged_ = -1;
   bool filling_ = false;          // the editors are being set, not edited

@@ -9,6 +9,10 @@
 //    the window's camera views; frames are converted off the widget thread, and for
 //    each view a frame is dropped while the previous one is still waiting to be shown
 //    (its bytes still count for the view's bitrate);
+//  - subscribeCameraInfo (a queued slot) subscribes a view's camera_info while the view
+//    is rectified, and hands each one (calibrationFromCameraInfo) to the view's
+//    Rectifier (the window's, setRectifiers); a topic's frames are rectified here, in
+//    onImage, as they are converted (an RTSP view's in GStreamer's thread);
 //  - publishEStop (a queued slot) publishes true on the bridge's e_stop (next to
 //    cmd_vel: /robot/gui_vel -> /robot/e_stop), and its latched e_stop_state and
 //    active_source come back;
@@ -46,6 +50,7 @@
 #include <mutex>
 
 #include <diagnostic_msgs/DiagnosticArray.h>
+#include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/JointState.h>
 
@@ -54,11 +59,15 @@
 #include "servosila_engineer/Telemetry.h"
 #include "servosila_engineer/gui/link_topics.h"
 #include "servosila_engineer/gui/main_window.h"
+#include "servosila_engineer/gui/rectifier.h"
 
 namespace servosila_engineer
 {
 namespace gui
 {
+/// A camera_info's calibration, ROS-free (binning and ROI are not used).
+CameraCalibration calibrationFromCameraInfo(const sensor_msgs::CameraInfo& info);
+
 class RosLink : public QObject
 {
   Q_OBJECT
@@ -71,6 +80,8 @@ public:
   std::uint64_t velocityPublished() const { return velocity_published_; }
   /// ~release calls made so far (any thread).
   std::uint64_t releaseCalls() const { return release_calls_; }
+  /// The views' rectifications (the window's): before start() and any subscription.
+  void setRectifiers(const std::array<std::shared_ptr<Rectifier>, kCameraViews>& rectifiers);
 
 public slots:
   void start();  // advertise and subscribe (in the link's thread)
@@ -91,6 +102,9 @@ public slots:
   void publishHeadlight(bool on);
   /// The topic of a camera view ("" unsubscribes).
   void subscribeImage(int view, const QString& topic);
+  /// The camera_info of a view's camera ("" unsubscribes); a new topic forgets the
+  /// calibration the view had ("no camera_info yet" until one comes).
+  void subscribeCameraInfo(int view, const QString& topic);
   /// The widgets showed the view's last frame: the next may come.
   void frameShown(int view) { views_[view].pending = false; }
 
@@ -112,6 +126,7 @@ signals:
 private:
   /// generation: the subscription's (a callback of an older one is dropped).
   void onImage(int view, std::uint64_t generation, const sensor_msgs::ImageConstPtr& msg);
+  void onCameraInfo(int view, std::uint64_t generation, const sensor_msgs::CameraInfoConstPtr& msg);
   void onTelemetry(const servosila_engineer::Telemetry::ConstPtr& msg);
   void onJointStates(const sensor_msgs::JointState::ConstPtr& msg);
   void onDiagnostics(const diagnostic_msgs::DiagnosticArray::ConstPtr& msg);
@@ -124,11 +139,15 @@ private:
     ros::Subscriber sub;
     std::atomic<bool> pending{false};
     std::atomic<int> frames{0};
-    std::atomic<std::int64_t> bytes{0};  // since the last frame sent
-    std::uint64_t generation = 0;        // of the subscription, under mutex_
-    QString topic;                       // under mutex_
+    std::atomic<std::int64_t> bytes{0};    // since the last frame sent
+    std::uint64_t generation = 0;          // of the subscription, under mutex_
+    QString topic;                         // under mutex_
+    ros::Subscriber info_sub;              // camera_info, while rectified
+    std::uint64_t info_generation = 0;     // under mutex_
+    QString info_topic;                    // under mutex_
+    std::shared_ptr<Rectifier> rectifier;  // set before start (setRectifiers)
   };
-  std::mutex mutex_;  // the image subscribers, their generations and topics
+  std::mutex mutex_;  // the image and camera_info subscribers, their generations and topics
   ros::NodeHandle nh_;
   ros::Publisher cmd_pub_, e_stop_pub_, joints_pub_, gripper_pub_, headlight_pub_;
   ros::Publisher pad_cmd_pub_, pad_joints_pub_, pad_gripper_pub_;

@@ -1,10 +1,9 @@
 // A camera view fed over RTSP (the wireless link): the streaming core's
 // StreamReceiver decodes in GStreamer's threads, and each frame is converted to a
-// QImage there too. Frames cross to the widget thread by a queued signal through a
-// mailbox that holds at most one frame: a newer frame replaces an older one still
-// waiting (the older is dropped, its bytes and count carried over). The widget
-// thread never waits on the network: stopping a receiver (an RTSP TEARDOWN over a
-// bad link can take seconds) happens in a thread of its own. ROS-free.
+// QImage there too, and rectified there if the view asks (its Rectifier). Frames cross to the widget thread by a queued
+// signal through a mailbox that holds at most one frame: a newer frame replaces an older one still waiting (the older
+// is dropped, its bytes and count carried over). The widget thread never waits on the network: stopping a receiver (an
+// RTSP TEARDOWN over a bad link can take seconds) happens in a thread of its own. ROS-free.
 #pragma once
 
 #include <QObject>
@@ -16,6 +15,7 @@
 #include <mutex>
 
 #include "servosila_engineer/gui/camera_view.h"
+#include "servosila_engineer/gui/rectifier.h"
 
 namespace servosila_engineer
 {
@@ -32,7 +32,10 @@ class FeedMailbox : public QObject
 {
   Q_OBJECT
 public:
-  /// GStreamer's thread: converts and leaves the frame (replacing a waiting one).
+  /// Before the first put: the view's rectification (none: frames as they come).
+  void setRectifier(std::shared_ptr<Rectifier> r) { rectifier_ = std::move(r); }
+  /// GStreamer's thread: converts (and rectifies) and leaves the frame (replacing a
+  /// waiting one).
   void put(const stream::DecodedFrame& f);
   /// Widget thread: the waiting frame, if any.
   bool take(ViewFrame* out);
@@ -44,6 +47,7 @@ signals:
   void stateChanged(int state, const QString& why);
 
 private:
+  std::shared_ptr<Rectifier> rectifier_;  // set before the first put
   std::mutex mutex_;
   bool has_frame_ = false, signalled_ = false;
   ViewFrame pending_;
@@ -58,8 +62,10 @@ public:
   using FrameFn = std::function<void(const ViewFrame&)>;
   using StateFn = std::function<void(FeedState, const QString&)>;
   /// on_frame and on_state are called on context's thread (the widget thread), and
-  /// never after the feed is destroyed.
-  RtspFeed(const QString& url, QObject* context, const FrameFn& on_frame, const StateFn& on_state);
+  /// never after the feed is destroyed. rectifier: the view's (frames are rectified in
+  /// GStreamer's thread while it is enabled), or none.
+  RtspFeed(const QString& url, QObject* context, const FrameFn& on_frame, const StateFn& on_state,
+           std::shared_ptr<Rectifier> rectifier = nullptr);
   ~RtspFeed();
   RtspFeed(const RtspFeed&) = delete;
   RtspFeed& operator=(const RtspFeed&) = delete;

@@ -30,4 +30,12 @@
          base_class_type="nodelet::Nodelet">
     <description>An Xbox 360 or compatible pad (evdev, hot-pluggable) with a dead-man: cmd_vel, joint_velocity_cmd, gripper_cmd, headlight.</description>
   </class>
+  <class name="servosila_engineer/Disparity" type="servosila_engineer::DisparityNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>stereo_image_proc's disparity (same topics and parameters), the left and right frames paired by capture stamp within ~max_stereo_skew; lazy; pairing statistics on diagnostics.</description>
+  </class>
+  <class name="servosila_engineer/PointCloud2" type="servosila_engineer::PointCloud2Nodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>stereo_image_proc's point_cloud2 (same topics): points2 (x, y, z, rgb; NaN where no disparity) from disparity and left/image_rect_color matched by their (left) stamp; lazy.</description>
+  </class>
 </library>

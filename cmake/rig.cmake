@@ -11,7 +11,7 @@ add_library(servosila_engineer_rig STATIC
 )
 set_target_properties(servosila_engineer_rig PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_rig PRIVATE ${SERVOSILA_WARNINGS})
-target_include_directories(servosila_engineer_rig SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_include_directories(servosila_engineer_rig SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 # The OSMesa context comes from the grasp renderer (servosila_engineer/grasp/renderer.h).
 target_link_libraries(servosila_engineer_rig PUBLIC opencv_core opencv_imgproc opencv_calib3d
   PRIVATE servosila_engineer_grasp ${OSMESA_LIBRARY} ${GLU_LIBRARY})

@@ -294,6 +294,8 @@ Scene makeRoomScene(unsigned seed, RoomTruth* truth)
   const int leg_tex = addTexture(&scene, randomTexture(rng, 40, 40, cv::Vec3d(0.5, 0.5, 0.5)), true, true);
   const double tx0 = 0.7, ty0 = 2.3, top = 0.45;
   addBox(&scene, Pose(), cv::Vec3d(tx0, ty0, top - 0.03), cv::Vec3d(tx0 + 0.9, ty0 + 0.9, top), table_tex, 0.005);
+  truth->table_top_y = h - top;  // the camera looks along +y: world y is its z, world x its x
+  truth->table_top_xz = cv::Vec4d(tx0, tx0 + 0.9, ty0, ty0 + 0.9);
   for (int k = 0; k < 4; ++k)
   {
     const int col = k % 2, row = k / 2;  // the leg's corner of the top

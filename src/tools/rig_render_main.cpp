@@ -274,7 +274,9 @@ std::string roomJson(const RoomTruth& t, const StereoRig& lab)
   os << "{\"near_face_z\": " << t.near_face_z << ", \"far_face_z\": " << t.far_face_z << ",\n \"near_face_xy\": ["
      << t.near_face_xy[0] << ", " << t.near_face_xy[1] << ", " << t.near_face_xy[2] << ", " << t.near_face_xy[3]
      << "],\n \"far_face_xy\": [" << t.far_face_xy[0] << ", " << t.far_face_xy[1] << ", " << t.far_face_xy[2] << ", "
-     << t.far_face_xy[3] << "],\n \"left_camera_to_world\": {\"rvec\": " << json(t.left_camera.rvec())
+     << t.far_face_xy[3] << "],\n \"table_top_y\": " << t.table_top_y << ",\n \"table_top_xz\": [" << t.table_top_xz[0]
+     << ", " << t.table_top_xz[1] << ", " << t.table_top_xz[2] << ", " << t.table_top_xz[3]
+     << "],\n \"left_camera_to_world\": {\"rvec\": " << json(t.left_camera.rvec())
      << ", \"t\": " << json(t.left_camera.t) << "},\n \"right_to_left\": {\"rvec\": " << json(lab.right_to_left.rvec())
      << ", \"t\": " << json(lab.right_to_left.t) << "},\n \"lines_in_left_camera\": [";
   for (std::size_t i = 0; i < t.lines.size(); ++i)

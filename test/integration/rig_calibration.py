@@ -188,14 +188,159 @@ class RigCalibration(unittest.TestCase):
         self.assertEqual(list(saved['D']), list(info.D))
         return info
 
+    def stereo_commit(self, boards, views):
+        """StereoCalibrator on the pair's board views, committed as the Commit button does."""
+        sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'calibration'))
+        from calibrate_rendered import load_images  # demosaiced as image_proc does
+        left, right = load_images(boards, 'left', views), load_images(boards, 'right', views)
+        node = CalibrationNode([BOARD], service_check=True, flags=PINHOLE_FLAGS, fisheye_flags=FISHEYE_FLAGS,
+                               camera_name='stereo', queue_size=1)
+        node.c = StereoCalibrator([BOARD], PINHOLE_FLAGS, FISHEYE_FLAGS, name='stereo',
+                                  checkerboard_flags=cv2.CALIB_CB_FAST_CHECK)
+        node.c.cal(left, right)
+        epipolar = [e for e in (node.c.epipolar_error_from_images(l, r) for l, r in zip(left, right)) if e is not None]
+        rms = float(np.sqrt(np.mean(np.square(epipolar))))
+        print('stereo: epipolar error RMS %.4f px over %d pairs (worst %.4f px), baseline %.5f m' %
+              (rms, len(epipolar), max(epipolar), float(np.linalg.norm(node.c.T))), flush=True)
+        self.figures['stereo_calibration'] = {'epipolar_rms_px': rms, 'epipolar_max_px': max(epipolar),
+                                              'pairs': len(epipolar), 'baseline_m': float(np.linalg.norm(node.c.T))}
+        self.assertLess(rms, 0.25)
+        watches = {s: InfoWatch('/stereo/%s/camera_info' % s) for s in ('left', 'right')}
+        self.assertTrue(node.do_upload(), 'Commit (set_camera_info on /stereo/left and /stereo/right) failed')
+        committed, published = rospy.Time.now(), {}
+        for side, want in zip(('left', 'right'), node.c.as_message()):
+            info = watches[side].after(committed)
+            self.assertIsNotNone(info, 'no camera_info from /stereo/%s after the commit' % side)
+            self.assertEqual(list(want.K), list(info.K))
+            self.assertEqual(list(want.P), list(info.P))
+            published[side] = info
+        return committed, published
+
     def test_commit(self):
         case = param('case', 'mono')
         if case == 'mono':
             self.mono('left', False)
         elif case == 'fisheye':
             self.mono('wide', True)
+        elif case == 'stereo':
+            self.stereo()
         else:
             self.fail('unknown ~case %s' % case)
+
+    def stereo(self):
+        views = param('views', 20)
+        room = os.path.join(self.dir, 'room')
+        render(['room', '--seed', '1', '--noise', '1'], room)
+        for side in ('left', 'right'):  # the pair replays the room from now on
+            write_replay([os.path.join(room, side + '.png')], os.path.join(self.dir, 'room_%s.raw' % side), 2)
+        boards = os.path.join(self.dir, 'stereo_boards')
+        render(['boards', '--camera', 'stereo', '--views', str(views), '--seed', '1', '--noise', '1'], boards)
+        committed, infos = self.stereo_commit(boards, views)
+        cloud, disparity = self.cloud_after(committed)
+        self.depth_checks(room, infos['left'], cloud, disparity)
+
+    def cloud_after(self, stamp):
+        """The first /stereo/points2 (and its disparity) of frames captured after stamp."""
+        got, lock = {}, threading.Lock()
+
+        def keep(kind):
+            def cb(m):
+                with lock:
+                    if m.header.stamp > stamp:
+                        got.setdefault(kind, {})[m.header.stamp.to_nsec()] = m
+            return cb
+        from stereo_msgs.msg import DisparityImage
+        subs = [rospy.Subscriber('/stereo/points2', sensor_msgs.msg.PointCloud2, keep('cloud'), queue_size=2),
+                rospy.Subscriber('/stereo/disparity', DisparityImage, keep('disparity'), queue_size=2)]
+        end = time.time() + 60
+        while time.time() < end and not rospy.is_shutdown():
+            with lock:
+                both = set(got.get('cloud', {})) & set(got.get('disparity', {}))
+                if both:
+                    t = min(both)
+                    for s in subs:
+                        s.unregister()
+                    return got['cloud'][t], got['disparity'][t]
+            time.sleep(0.05)
+        self.fail('no /stereo/points2 with its disparity within 60 s of the commit')
+
+    def depth_checks(self, room, left_info, cloud, disparity):
+        """The cloud against the renderer's depth: per region and its coverage."""
+        with open(os.path.join(room, 'room.json')) as f:
+            truth = json.load(f)
+        tl, tr = load_truth(os.path.join(room, 'left.yaml')), load_truth(os.path.join(room, 'right.yaml'))
+        depth_l = np.load(os.path.join(room, 'left_depth.npy'))
+        depth_r = np.load(os.path.join(room, 'right_depth.npy'))
+        h, w = cloud.height, cloud.width
+        self.assertEqual((h, w), (480, 744), 'the cloud is not organised like the image')
+        self.assertEqual(cloud.header.frame_id, 'stereo_left_optical_frame')
+        off = {f.name: f.offset for f in cloud.fields}
+        raw = np.frombuffer(cloud.data, dtype=np.uint8).reshape(h, w, cloud.point_step)
+        xyz = np.stack([raw[:, :, off[c]:off[c] + 4].copy().view(np.float32)[:, :, 0] for c in 'xyz'], -1)
+        # The rectified pixel's ray in the left camera's frame (p_rect = R p_camera), then
+        # where the renderer's depth says it ends.
+        R = np.array(left_info.R).reshape(3, 3)
+        P = np.array(left_info.P).reshape(3, 4)
+        u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+        rays = np.stack([(u - P[0, 2]) / P[0, 0], (v - P[1, 2]) / P[1, 1], np.ones_like(u)], -1) @ R  # R^T each
+        pix, _ = cv2.projectPoints(rays.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), tl['K'], tl['D'])
+        pix = np.rint(pix.reshape(h, w, 2)).astype(int)
+        inside = (pix[..., 0] >= 1) & (pix[..., 0] < w - 1) & (pix[..., 1] >= 1) & (pix[..., 1] < h - 1)
+        px, py = np.clip(pix[..., 0], 1, w - 2), np.clip(pix[..., 1], 1, h - 2)
+        z_true = depth_l[py, px]
+        # Away from depth edges: the 3x3 neighbourhood within 1 % (a pixel there has one truth).
+        nb = np.stack([depth_l[py + dy, px + dx] for dy in (-1, 0, 1) for dx in (-1, 0, 1)], -1)
+        smooth = inside & (z_true > 0) & (np.abs(nb - z_true[..., None]).max(-1) < 0.01 * z_true)
+        X = rays * (z_true / rays[..., 2])[..., None]  # the truth point (left camera frame)
+        # Seen by the right camera too (not outside its image, not hidden there).
+        rl = truth['right_to_left']
+        Rrl, _ = cv2.Rodrigues(np.array(rl['rvec']))
+        Xr = (X - np.array(rl['t'])) @ Rrl  # R_rl^T (X - t)
+        rpix, _ = cv2.projectPoints(Xr.reshape(-1, 1, 3), np.zeros(3), np.zeros(3), tr['K'], tr['D'])
+        rpix = np.rint(rpix.reshape(h, w, 2)).astype(int)
+        rin = (rpix[..., 0] >= 0) & (rpix[..., 0] < w) & (rpix[..., 1] >= 0) & (rpix[..., 1] < h) & (Xr[..., 2] > 0)
+        zr = depth_r[np.clip(rpix[..., 1], 0, h - 1), np.clip(rpix[..., 0], 0, w - 1)]
+        seen = rin & (np.abs(zr - Xr[..., 2]) < 0.01 * Xr[..., 2])
+        vw = disparity.valid_window
+        window = np.zeros((h, w), bool)
+        window[vw.y_offset:vw.y_offset + vw.height, vw.x_offset:vw.x_offset + vw.width] = True
+        est = xyz @ R  # the cloud in the left camera's frame: R^T p_rect
+        finite = np.isfinite(est).all(-1)
+        rel = np.where(finite, np.abs(est[..., 2] - X[..., 2]) / np.maximum(X[..., 2], 1e-9), np.inf)
+        measured = smooth & seen & window
+        covered = measured & (rel < 0.05)
+        coverage = covered.sum() / max(measured.sum(), 1)
+        print('stereo: valid window x %d..%d; %d textured pixels seen by both cameras; %.2f %% have a point within 5 %%'
+              % (vw.x_offset, vw.x_offset + vw.width, measured.sum(), 100 * coverage), flush=True)
+        near, far = truth['near_face_xy'], truth['far_face_xy']
+        tx = truth['table_top_xz']
+        regions = {
+            'box face at 1 m': (np.abs(X[..., 2] - truth['near_face_z']) < 0.002) & (X[..., 0] > near[0] + 0.01) &
+            (X[..., 0] < near[1] - 0.01) & (X[..., 1] > near[2] + 0.01) & (X[..., 1] < near[3] - 0.01), 
+            'box face at 2 m': (np.abs(X[..., 2] - truth['far_face_z']) < 0.004) & (X[..., 0] > far[0] + 0.01) &
+            (X[..., 0] < far[1] - 0.01) & (X[..., 1] > far[2] + 0.01) & (X[..., 1] < far[3] - 0.01),
+            'table top': (np.abs(X[..., 1] - truth['table_top_y']) < 0.002) & (X[..., 0] > tx[0] + 0.02) &
+            (X[..., 0] < tx[1] - 0.02) & (X[..., 2] > tx[2] + 0.02) & (X[..., 2] < tx[3] - 0.02)}
+        limits = {'box face at 1 m': 0.01, 'box face at 2 m': 0.02, 'table top': 0.02}
+        self.figures['stereo_depth'] = {'coverage': float(coverage), 'textured_pixels_seen': int(measured.sum()),
+                                        'valid_window': [vw.x_offset, vw.y_offset, vw.width, vw.height]}
+        for name, mask in regions.items():
+            m = mask & measured
+            vals = rel[m & finite]
+            z_est = np.median(est[..., 2][m & finite]) if vals.size else float('nan')
+            z_truth = np.median(X[..., 2][m]) if m.any() else float('nan')
+            med = abs(z_est - z_truth) / z_truth if vals.size else float('inf')
+            p90 = float(np.percentile(vals, 90)) if vals.size else float('inf')
+            print('stereo: %s: %d pixels, %d with a point; median depth %.4f m, truth %.4f m (%.3f %%); '
+                  'per-pixel error median %.3f %%, 90th percentile %.3f %%' %
+                  (name, m.sum(), vals.size, z_est, z_truth, 100 * med, 100 * float(np.median(vals)) if vals.size else
+                   float('inf'), 100 * p90), flush=True)
+            self.figures['stereo_depth'][name] = {'pixels': int(m.sum()), 'points': int(vals.size),
+                                                  'median_depth_m': float(z_est), 'truth_m': float(z_truth),
+                                                  'error_percent': 100 * float(med), 'p90_percent': 100 * p90}
+            self.assertGreater(m.sum(), 200, '%s: too few pixels to judge' % name)
+            self.assertLess(med, limits[name], '%s: depth %.4f m against %.4f m' % (name, z_est, z_truth))
+        self.assertGreaterEqual(coverage, 0.9, 'the cloud covers %.1f %% of the textured pixels' % (100 * coverage))
 
 
 if __name__ == '__main__':

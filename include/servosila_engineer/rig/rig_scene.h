@@ -118,6 +118,10 @@ struct RoomTruth
   /// The faces' rectangles in the left camera's frame (m): x0, x1 (left to right), y0, y1
   /// (top to bottom; optical y is down).
   cv::Vec4d near_face_xy, far_face_xy;
+  /// The table's top in the left camera's frame: the plane y = table_top_y (m below the
+  /// camera), x0, x1, z0, z1 its extent (m).
+  double table_top_y = 0.0;
+  cv::Vec4d table_top_xz;
   /// Long straight edges in the world (m): the stripes' and boxes' edges, pairs of ends.
   std::vector<std::pair<cv::Vec3d, cv::Vec3d>> lines;
 };

@@ -46,6 +46,31 @@ PINHOLE_FLAGS = cv2.CALIB_FIX_K3 | cv2.CALIB_FIX_K4 | cv2.CALIB_FIX_K5 | cv2.CAL
 FISHEYE_FLAGS = cv2.fisheye.CALIB_RECOMPUTE_EXTRINSIC | cv2.fisheye.CALIB_FIX_SKEW
 
 
+def BOARD_ARGS(camera, views):
+    return ['boards', '--camera', camera, '--views', str(views), '--seed', '1' if camera == 'stereo' else '3',
+            '--noise', '1']
+
+
+ROOM_ARGS = ['room', '--seed', '1', '--noise', '1']
+
+
+def prepare(directory, exe, views=20):
+    """Renders every set and writes the raw files the cameras take (for the V4L2 test
+    machine: its producers need them before they start, and rendering there is slow)."""
+    import shutil
+    shutil.rmtree(os.path.join(directory, 'camera_info'), ignore_errors=True)  # each run starts uncalibrated
+    for camera, raw in (('left', 'mono.raw'), ('wide', 'wide.raw')):
+        out = os.path.join(directory, camera + '_boards')
+        render(BOARD_ARGS(camera, views), out, exe)
+        write_replay([os.path.join(out, '%s_%03d.png' % (camera, i)) for i in range(views)],
+                     os.path.join(directory, raw), 3)
+    render(BOARD_ARGS('stereo', views), os.path.join(directory, 'stereo_boards'), exe)
+    room = os.path.join(directory, 'room')
+    render(ROOM_ARGS, room, exe)
+    for side in ('left', 'right'):
+        write_replay([os.path.join(room, side + '.png')], os.path.join(directory, 'room_%s.raw' % side), 2)
+
+
 def param(name, default):
     return rospy.get_param('~' + name, default)
 
@@ -60,13 +85,13 @@ def load_truth(path):
             'model': y['distortion_model'], 'width': y['image_width'], 'height': y['image_height']}
 
 
-def render(args, out):
+def render(args, out, exe=None):
     """Runs rig_render (args) into out unless out already holds its result."""
     done = os.path.join(out, '.done')
     if os.path.exists(done):
         return
     os.makedirs(out, exist_ok=True)
-    cmd = [param('rig_render', 'rig_render')] + args + ['--out', out]
+    cmd = [exe or param('rig_render', 'rig_render')] + args + ['--out', out]
     print('$ ' + ' '.join(cmd), flush=True)
     subprocess.check_call(cmd)
     open(done, 'w').close()
@@ -134,7 +159,7 @@ class RigCalibration(unittest.TestCase):
         ns = param('camera_ns', '/mono_rig')
         views = param('views', 20)
         out = os.path.join(self.dir, camera + '_boards')
-        render(['boards', '--camera', camera, '--views', str(views), '--seed', '3', '--noise', '1'], out)
+        render(BOARD_ARGS(camera, views), out)
         truth = load_truth(os.path.join(out, camera + '.yaml'))
         pngs = [os.path.join(out, '%s_%03d.png' % (camera, i)) for i in range(views)]
         write_replay(pngs, param('replay_file', ''), 3)
@@ -155,13 +180,13 @@ class RigCalibration(unittest.TestCase):
                     queue_size=1)
         # Until the replay has gone round twice with no new sample (the calibrator
         # takes a view only if it adds to the ones it has), or 120 s.
-        loop = views * 3 / 15.0
+        loop = views * 3 / 30.0  # s: each view 3 frames at 30 fps
         end, last_count, last_change = time.time() + 120, -1, time.time()
         while time.time() < end and not rospy.is_shutdown():
             count = len(node.c.db) if node.c is not None else 0
             if count != last_count:
                 last_count, last_change = count, time.time()
-            elif count >= 10 and time.time() - last_change > 2 * loop + 1:
+            elif count >= 10 and time.time() - last_change > 3 * loop + 2:
                 break
             time.sleep(0.2)
         self.assertIsNotNone(node.c, 'no image from %s/image_mono' % ns)
@@ -230,11 +255,11 @@ class RigCalibration(unittest.TestCase):
     def stereo(self):
         views = param('views', 20)
         room = os.path.join(self.dir, 'room')
-        render(['room', '--seed', '1', '--noise', '1'], room)
+        render(ROOM_ARGS, room)
         for side in ('left', 'right'):  # the pair replays the room from now on
             write_replay([os.path.join(room, side + '.png')], os.path.join(self.dir, 'room_%s.raw' % side), 2)
         boards = os.path.join(self.dir, 'stereo_boards')
-        render(['boards', '--camera', 'stereo', '--views', str(views), '--seed', '1', '--noise', '1'], boards)
+        render(BOARD_ARGS('stereo', views), boards)
         committed, infos = self.stereo_commit(boards, views)
         cloud, disparity = self.cloud_after(committed)
         self.depth_checks(room, infos['left'], cloud, disparity)
@@ -344,5 +369,9 @@ class RigCalibration(unittest.TestCase):
 
 
 if __name__ == '__main__':
+    if len(sys.argv) == 4 and sys.argv[1] == '--prepare':  # rig_calibration.py --prepare DIR RIG_RENDER
+        prepare(sys.argv[2], sys.argv[3])
+        sys.exit(0)
     rospy.init_node('rig_calibration', anonymous=True)
-    rostest.rosrun(PKG, 'rig_calibration_' + rospy.get_param('~case', 'mono'), RigCalibration, sys.argv)
+    rostest.rosrun(PKG, rospy.get_param('~name', 'rig_calibration') + '_' + rospy.get_param('~case', 'mono'),
+                   RigCalibration, sys.argv)

@@ -192,6 +192,7 @@ target_link_libraries(servosila_engineer_nodelets servosila_engineer_ros servosi
 # Stereo (disparity, cloud, pairing by capture stamp) and the rendered calibration rig.
 include(cmake/stereo.cmake)
 include(cmake/rig.cmake)
+include(cmake/bench_stereo.cmake)
 
 # --- executables ----------------------------------------------------------------------
 add_executable(teleop_bridge_node src/nodes/teleop_bridge_node.cpp)

@@ -20,6 +20,8 @@
   <arg name="max_stereo_skew" default="0.02"
        doc="s: the largest capture stamp difference of a pair; just over half a frame at 30 fps, so a free-running pair always pairs"/>
   <arg name="queue_size" default="5" doc="subscriber queues, and the most frames that wait for a partner per side"/>
+  <arg name="cloud_queue_size" default="30"
+       doc="point_cloud2: the colour images kept for their disparity, which comes one disparity computation later (30: 1 s at 30 fps)"/>
   <arg name="interpolation" default="1" doc="rectification: 0 nearest, 1 linear, 2 cubic, 4 lanczos4"/>
   <!-- stereo_image_proc's DisparityConfig (dynamic_reconfigure on NS/disparity); its defaults but the range -->
   <arg name="stereo_algorithm" default="0" doc="0 StereoBM, 1 StereoSGBM"/>
@@ -80,7 +82,7 @@
     </node>
     <node pkg="nodelet" type="nodelet" name="point_cloud2" output="screen"
           args="load servosila_engineer/PointCloud2 $(arg manager_name) --no-bond">
-      <param name="queue_size" type="int" value="$(arg queue_size)"/>
+      <param name="queue_size" type="int" value="$(arg cloud_queue_size)"/>
     </node>
   </group>
 </launch>

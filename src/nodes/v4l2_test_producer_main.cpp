@@ -113,7 +113,7 @@ std::vector<std::vector<std::uint8_t>> readFrames(const std::string& path, std::
 {
   std::ifstream in(path, std::ios::binary);
   const std::vector<std::uint8_t> all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (!in.eof() || all.empty() || size == 0 || all.size() % size != 0)
+  if (!in || all.empty() || size == 0 || all.size() % size != 0)
   {
     std::fprintf(stderr, "v4l2_test_producer: %s: %zu bytes is not a whole number of %zu-byte frames\n", path.c_str(),
                  all.size(), size);

@@ -639,46 +639,43 @@ void CameraDriver::publish(const std::uint8_t* data, std::size_t size, const cam
     max_publish_time_ = took;  // the capture thread is the only writer
 }
 
+bool CameraDriver::publishConverted(const sensor_msgs::Image& raw, MessagePool* pool, image_transport::Publisher* pub,
+                                    bool color)
+{
+  const unsigned channels = color ? 3 : 1;
+  sensor_msgs::ImagePtr out = pool->get(static_cast<std::size_t>(raw.width) * raw.height * channels);
+  const auto convert = color ? &image::toRgb : &image::toMono;
+  const std::string e = convert(raw.data.data(), raw.data.size(), static_cast<int>(raw.width),
+                                static_cast<int>(raw.height), raw.step, raw.encoding, &out->data);
+  if (!e.empty())
+  {
+    ROS_ERROR_THROTTLE(5.0, "camera %s: %s: %s", params_.camera_name.c_str(), color ? "image_color" : "image_mono",
+                       e.c_str());
+    return false;
+  }
+  out->header = raw.header;
+  out->width = raw.width;
+  out->height = raw.height;
+  out->encoding = color ? "rgb8" : "mono8";
+  out->is_bigendian = 0;
+  out->step = raw.width * channels;
+  pub->publish(out);
+  return true;
+}
+
 void CameraDriver::publishColor(const sensor_msgs::Image& raw)
 {
   const double began = camera::MonotonicToRealtime::monotonicNow();
-  sensor_msgs::ImagePtr color = color_messages_->get(static_cast<std::size_t>(raw.width) * raw.height * 3);
-  const std::string e = image::toRgb(raw.data.data(), raw.data.size(), static_cast<int>(raw.width),
-                                     static_cast<int>(raw.height), raw.step, raw.encoding, &color->data);
-  if (!e.empty())
-  {
-    ROS_ERROR_THROTTLE(5.0, "camera %s: image_color: %s", params_.camera_name.c_str(), e.c_str());
+  if (!publishConverted(raw, color_messages_.get(), &color_pub_, true))
     return;
-  }
-  color->header = raw.header;
-  color->width = raw.width;
-  color->height = raw.height;
-  color->encoding = "rgb8";
-  color->is_bigendian = 0;
-  color->step = raw.width * 3;
-  color_pub_.publish(color);
   ++color_published_;
   color_time_ = camera::MonotonicToRealtime::monotonicNow() - began;
 }
 
 void CameraDriver::publishMono(const sensor_msgs::Image& raw)
 {
-  sensor_msgs::ImagePtr mono = mono_messages_->get(static_cast<std::size_t>(raw.width) * raw.height);
-  const std::string e = image::toMono(raw.data.data(), raw.data.size(), static_cast<int>(raw.width),
-                                      static_cast<int>(raw.height), raw.step, raw.encoding, &mono->data);
-  if (!e.empty())
-  {
-    ROS_ERROR_THROTTLE(5.0, "camera %s: image_mono: %s", params_.camera_name.c_str(), e.c_str());
-    return;
-  }
-  mono->header = raw.header;
-  mono->width = raw.width;
-  mono->height = raw.height;
-  mono->encoding = "mono8";
-  mono->is_bigendian = 0;
-  mono->step = raw.width;
-  mono_pub_.publish(mono);
-  ++mono_published_;
+  if (publishConverted(raw, mono_messages_.get(), &mono_pub_, false))
+    ++mono_published_;
 }
 
 void CameraDriver::measureSkew(double stamp)

@@ -30,7 +30,8 @@
 //   the disparity are matched by exact stamp; the geometry is the disparity's own (f, T,
 //   d pre-adjusted for the principal points) with the left camera_info's centre and focal
 //   lengths, so the right camera_info (the latest, whatever its stamp) is only checked
-//   against it. Parameters: ~queue_size (5), ~approximate_sync (accepted and ignored).
+//   against it. Parameters: ~queue_size (30: the colour images wait there for their
+//   disparity, one disparity computation later), ~approximate_sync (accepted and ignored).
 // Both report on /diagnostics (hardware id: the namespace): "stereo pairing" and "point
 // cloud", WARN while frames are dropped or input refused (since the last report), with
 // cumulative counts. Bad input (sizes, encodings, uncalibrated or non-finite
@@ -787,7 +788,7 @@ private:
       s.summary(diagnostic_msgs::DiagnosticStatus::OK, "ok");
   }
 
-  int queue_size_ = 5;
+  int queue_size_ = 30;                       // colour images wait one disparity computation for theirs
   std::mutex connect_mutex_;                  // the subscriptions
   std::mutex mutex_;                          // the pairers, right_info_ and the counters
   std::unique_ptr<FramePairer> left_;         // colour image <-> left camera_info

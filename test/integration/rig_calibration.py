@@ -19,7 +19,6 @@ Figures are printed (they reach the test log) and written to --json.
 """
 
 import json
-import math
 import os
 import subprocess
 import sys
@@ -32,10 +31,8 @@ import numpy as np
 import rospy
 import rostest
 import sensor_msgs.msg
-import yaml
 from camera_calibration.calibrator import CAMERA_MODEL, ChessboardInfo, MonoCalibrator, StereoCalibrator
 from camera_calibration.camera_calibrator import CalibrationNode
-from cv_bridge import CvBridge
 
 PKG = 'servosila_engineer'
 BOARD = ChessboardInfo('chessboard', 8, 6, 0.06)
@@ -75,14 +72,8 @@ def param(name, default):
     return rospy.get_param('~' + name, default)
 
 
-def load_truth(path):
-    with open(path) as f:
-        y = yaml.safe_load(f)
-    return {'K': np.array(y['camera_matrix']['data'], dtype=np.float64).reshape(3, 3),
-            'D': np.array(y['distortion_coefficients']['data'], dtype=np.float64),
-            'R': np.array(y['rectification_matrix']['data'], dtype=np.float64).reshape(3, 3),
-            'P': np.array(y['projection_matrix']['data'], dtype=np.float64).reshape(3, 4),
-            'model': y['distortion_model'], 'width': y['image_width'], 'height': y['image_height']}
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'calibration'))
+from calibrate_rendered import load_images, load_yaml_info as load_truth  # noqa: E402 (shared with the headless check)
 
 
 def render(args, out, exe=None):
@@ -140,7 +131,9 @@ def relative_errors(K, truth_K):
 
 class RigCalibration(unittest.TestCase):
     def setUp(self):
-        self.dir = param('dir', '/tmp/servosila_rig')
+        self.dir = param('dir', '/tmp/servosila_rig')  # written: calibrations, replay files, figures
+        self.frames = param('frames', self.dir)  # the rendered views (read-only in the V4L2 machine)
+        self.v4l2 = param('v4l2', False)  # the cameras capture v4l2loopback devices: no replay files
         self.figures = {}
 
     def tearDown(self):
@@ -158,11 +151,12 @@ class RigCalibration(unittest.TestCase):
         """rig_render's `camera` views, replayed by the driver at ~camera_ns."""
         ns = param('camera_ns', '/mono_rig')
         views = param('views', 20)
-        out = os.path.join(self.dir, camera + '_boards')
+        out = os.path.join(self.frames, camera + '_boards')
         render(BOARD_ARGS(camera, views), out)
         truth = load_truth(os.path.join(out, camera + '.yaml'))
         pngs = [os.path.join(out, '%s_%03d.png' % (camera, i)) for i in range(views)]
-        write_replay(pngs, param('replay_file', ''), 3)
+        if not self.v4l2:
+            write_replay(pngs, param('replay_file', ''), 3)
         watch = InfoWatch(ns + '/camera_info')
 
         class Node(CalibrationNode):
@@ -215,8 +209,6 @@ class RigCalibration(unittest.TestCase):
 
     def stereo_commit(self, boards, views):
         """StereoCalibrator on the pair's board views, committed as the Commit button does."""
-        sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), '..', 'calibration'))
-        from calibrate_rendered import load_images  # demosaiced as image_proc does
         left, right = load_images(boards, 'left', views), load_images(boards, 'right', views)
         node = CalibrationNode([BOARD], service_check=True, flags=PINHOLE_FLAGS, fisheye_flags=FISHEYE_FLAGS,
                                camera_name='stereo', queue_size=1)
@@ -254,11 +246,12 @@ class RigCalibration(unittest.TestCase):
 
     def stereo(self):
         views = param('views', 20)
-        room = os.path.join(self.dir, 'room')
+        room = os.path.join(self.frames, 'room')
         render(ROOM_ARGS, room)
         for side in ('left', 'right'):  # the pair replays the room from now on
-            write_replay([os.path.join(room, side + '.png')], os.path.join(self.dir, 'room_%s.raw' % side), 2)
-        boards = os.path.join(self.dir, 'stereo_boards')
+            if not self.v4l2:
+                write_replay([os.path.join(room, side + '.png')], os.path.join(self.dir, 'room_%s.raw' % side), 2)
+        boards = os.path.join(self.frames, 'stereo_boards')
         render(BOARD_ARGS('stereo', views), boards)
         committed, infos = self.stereo_commit(boards, views)
         cloud, disparity = self.cloud_after(committed)
@@ -275,9 +268,18 @@ class RigCalibration(unittest.TestCase):
                         got.setdefault(kind, {})[m.header.stamp.to_nsec()] = m
             return cb
         from stereo_msgs.msg import DisparityImage
-        subs = [rospy.Subscriber('/stereo/points2', sensor_msgs.msg.PointCloud2, keep('cloud'), queue_size=2),
+        from diagnostic_msgs.msg import DiagnosticArray
+        diags = {}
+
+        def keep_diag(m):
+            with lock:
+                for st in m.status:
+                    if 'stereo' in st.name or 'driver: capture' in st.name:
+                        diags[st.name] = '%s (%s)' % (st.message, ', '.join('%s %s' % (kv.key, kv.value)
+                                                                           for kv in st.values))
+        subs = [rospy.Subscriber('/diagnostics', DiagnosticArray, keep_diag, queue_size=20),rospy.Subscriber('/stereo/points2', sensor_msgs.msg.PointCloud2, keep('cloud'), queue_size=2),
                 rospy.Subscriber('/stereo/disparity', DisparityImage, keep('disparity'), queue_size=2)]
-        end = time.time() + 60
+        end = time.time() + param('cloud_timeout', 60.0)
         while time.time() < end and not rospy.is_shutdown():
             with lock:
                 both = set(got.get('cloud', {})) & set(got.get('disparity', {}))
@@ -287,7 +289,10 @@ class RigCalibration(unittest.TestCase):
                         s.unregister()
                     return got['cloud'][t], got['disparity'][t]
             time.sleep(0.05)
-        self.fail('no /stereo/points2 with its disparity within 60 s of the commit')
+        with lock:
+            said = '\n'.join('  %s: %s' % kv for kv in sorted(diags.items()))
+        self.fail('no /stereo/points2 with its disparity within %.0f s of the commit; diagnostics:\n%s' %
+                  (param('cloud_timeout', 60.0), said))
 
     def depth_checks(self, room, left_info, cloud, disparity):
         """The cloud against the renderer's depth: per region and its coverage."""

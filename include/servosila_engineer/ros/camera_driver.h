@@ -93,6 +93,8 @@ private:
   class MessagePool;
   void publishColor(const sensor_msgs::Image& raw);
   void publishMono(const sensor_msgs::Image& raw);
+  /// raw as rgb8 (color) or mono8 from pool onto pub; false (logged) if it cannot be converted.
+  bool publishConverted(const sensor_msgs::Image& raw, MessagePool* pool, image_transport::Publisher* pub, bool color);
 
   std::unique_ptr<camera::FrameSource> source_;
   std::shared_ptr<MessagePool> messages_;  // the copy path's recycled messages

@@ -216,7 +216,7 @@ std::string makeFolders(const std::string& dir)
   const std::size_t slash = dir.find_last_of('/');
   if (slash != std::string::npos && slash > 0)
   {
-    const std::string e = makeFolders(dir.substr(0, slash));
+    std::string e = makeFolders(dir.substr(0, slash));
     if (!e.empty())
       return e;
   }

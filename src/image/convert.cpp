@@ -82,7 +82,7 @@ std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int hei
                   const std::string& encoding, std::vector<std::uint8_t>* rgb)
 {
   const Conversion* c = find(encoding);
-  const std::string e = checkFrame(c, encoding, size, width, height, step);
+  std::string e = checkFrame(c, encoding, size, width, height, step);
   if (!e.empty())
     return e;
   const cv::Mat in(height, width, c->type, const_cast<std::uint8_t*>(data), step);
@@ -100,7 +100,7 @@ std::string toMono(const std::uint8_t* data, std::size_t size, int width, int he
 {
   static const Conversion kMono{"mono8", CV_8UC1, -1, 1, -1};
   const Conversion* c = encoding == "mono8" ? &kMono : find(encoding);
-  const std::string e = checkFrame(c, encoding, size, width, height, step);
+  std::string e = checkFrame(c, encoding, size, width, height, step);
   if (!e.empty())
     return e;
   const cv::Mat in(height, width, c->type, const_cast<std::uint8_t*>(data), step);

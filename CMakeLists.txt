@@ -502,7 +502,8 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_options(camera_calibration_rostest PRIVATE ${SERVOSILA_WARNINGS})
   target_compile_definitions(camera_calibration_rostest PRIVATE SERVOSILA_CAMERA_EXE="$<TARGET_FILE:camera_node>")
   add_dependencies(camera_calibration_rostest camera_node)
-  target_link_libraries(camera_calibration_rostest servosila_engineer_camera ${catkin_LIBRARIES})
+  target_include_directories(camera_calibration_rostest SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(camera_calibration_rostest servosila_engineer_camera opencv_imgproc opencv_core ${catkin_LIBRARIES})
 
   # The rendered rig through the drivers: camera_calibration's calibrator committing to them.
   add_rostest(test/integration/rig_calibration.test DEPENDENCIES rig_render servosila_engineer_nodelets)

@@ -41,6 +41,10 @@
       <param name="address" value="$(arg stream_address)"/>
       <param name="auth_file" value="$(arg stream_auth_file)"/>
     </node>
+    <!-- stereo:=false: the pair's namespaces still get image_rect and image_rect_color. -->
+    <include if="$(eval arg('rectify') and not arg('stereo'))" file="$(find servosila_engineer)/launch/rectify.launch">
+      <arg name="manager" value="/$(arg manager)"/>
+    </include>
   </group>
   <group ns="stereo/right">
     <node pkg="nodelet" type="nodelet" name="driver" args="load servosila_engineer/Camera /$(arg manager)" output="screen">
@@ -52,6 +56,10 @@
       <param name="address" value="$(arg stream_address)"/>
       <param name="auth_file" value="$(arg stream_auth_file)"/>
     </node>
+    <!-- stereo:=false: the pair's namespaces still get image_rect and image_rect_color. -->
+    <include if="$(eval arg('rectify') and not arg('stereo'))" file="$(find servosila_engineer)/launch/rectify.launch">
+      <arg name="manager" value="/$(arg manager)"/>
+    </include>
   </group>
   <group ns="rear">
     <node pkg="nodelet" type="nodelet" name="driver" args="load servosila_engineer/Camera /$(arg manager)" output="screen">

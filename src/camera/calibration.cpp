@@ -2,8 +2,11 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <fcntl.h>
 #include <sys/stat.h>
 #include <unistd.h>
+
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -170,10 +173,32 @@ void writeMatrix(std::ostream& os, const char* key, std::size_t rows, std::size_
 }
 }  // namespace
 
+namespace
+{
+// s as a YAML scalar: as it is if it is plain (letters, digits, _ . / -), else double-quoted.
+std::string yamlString(const std::string& s)
+{
+  bool plain = !s.empty() && s[0] != '-';
+  for (char ch : s)
+    plain = plain && (std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '.' || ch == '/' || ch == '-');
+  if (plain)
+    return s;
+  std::string q = "\"";
+  for (char ch : s)
+  {
+    if (ch == '"' || ch == '\\')
+      q += '\\';
+    q += ch;
+  }
+  return q + "\"";
+}
+}  // namespace
+
 std::string calibrationToYaml(const Calibration& c)
 {
   std::ostringstream os;
-  os << "image_width: " << c.width << "\nimage_height: " << c.height << "\ncamera_name: " << c.camera_name << "\n";
+  os << "image_width: " << c.width << "\nimage_height: " << c.height << "\ncamera_name: " << yamlString(c.camera_name)
+     << "\n";
   writeMatrix(os, "camera_matrix", 3, 3, c.K.data());
   os << "distortion_model: " << (c.distortion_model.empty() ? kPlumbBob : c.distortion_model.c_str()) << "\n";
   writeMatrix(os, "distortion_coefficients", 1, c.D.size(), c.D.data());
@@ -226,31 +251,58 @@ std::string makeFolders(const std::string& dir)
 }
 }  // namespace
 
+namespace
+{
+// Writes text to path and makes it durable (fsync), so that a power cut right after a
+// commit cannot leave an empty file behind the rename. "" or errno's text.
+std::string writeDurably(const std::string& path, const std::string& text)
+{
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0)
+    return std::strerror(errno);
+  std::size_t done = 0;
+  while (done < text.size())
+  {
+    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
+    if (n < 0 && errno == EINTR)
+      continue;
+    if (n <= 0)
+    {
+      const std::string why = std::strerror(n < 0 ? errno : EIO);
+      ::close(fd);
+      return why;
+    }
+    done += static_cast<std::size_t>(n);
+  }
+  const bool synced = ::fsync(fd) == 0;
+  const std::string why = synced ? "" : std::strerror(errno);
+  ::close(fd);
+  return why;
+}
+}  // namespace
+
 std::string saveCalibrationFile(const std::string& path, const Calibration& c)
 {
   const std::size_t slash = path.find_last_of('/');
-  std::string e = makeFolders(slash == std::string::npos ? std::string() : path.substr(0, slash));
+  const std::string dir = slash == std::string::npos ? std::string(".") : path.substr(0, slash);
+  std::string e = makeFolders(slash == std::string::npos ? std::string() : dir);
   if (!e.empty())
     return "cannot write " + path + ": " + e;
   const std::string tmp = path + ".tmp" + std::to_string(::getpid());
+  e = writeDurably(tmp, calibrationToYaml(c));
+  if (e.empty() && std::rename(tmp.c_str(), path.c_str()) != 0)
+    e = std::strerror(errno);
+  if (!e.empty())
   {
-    std::ofstream out(tmp, std::ios::trunc);
-    if (!out)
-      return "cannot write " + path + ": " + std::strerror(errno);
-    out << calibrationToYaml(c);
-    out.flush();
-    if (!out)
-    {
-      const std::string why = std::strerror(errno);
-      std::remove(tmp.c_str());
-      return "cannot write " + path + ": " + why;
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0)
-  {
-    const std::string why = std::strerror(errno);
     std::remove(tmp.c_str());
-    return "cannot write " + path + ": " + why;
+    return "cannot write " + path + ": " + e;
+  }
+  // The rename itself, durable too: the folder's entry.
+  const int dfd = ::open(dir.empty() ? "/" : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0)
+  {
+    ::fsync(dfd);
+    ::close(dfd);
   }
   return "";
 }

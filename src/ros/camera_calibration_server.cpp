@@ -93,6 +93,11 @@ void CameraCalibrationServer::load()
   c.camera_name = camera_name_;
   source_ = "file";
   use(c);
+  if (!c.calibrated())
+  {
+    ROS_INFO("camera %s: uncalibrated (%s holds a zero K)", camera_name_.c_str(), path_.c_str());
+    return;
+  }
   ROS_INFO("camera %s: calibrated (%s, fx %.2f fy %.2f cx %.2f cy %.2f) from %s", camera_name_.c_str(),
            c.distortion_model.c_str(), c.K[0], c.K[4], c.K[2], c.K[5], path_.c_str());
 }
@@ -133,22 +138,32 @@ sensor_msgs::CameraInfoPtr CameraCalibrationServer::info(const std_msgs::Header&
 bool CameraCalibrationServer::onSet(sensor_msgs::SetCameraInfo::Request& req, sensor_msgs::SetCameraInfo::Response& res)
 {
   const camera::Calibration c = fromCameraInfo(req.camera_info, camera_name_);
-  std::lock_guard<std::mutex> l(mutex_);
-  const std::string why = camera::checkCalibration(c, width_, height_);
-  if (!why.empty())
+  // One call at a time, so that the file ends as the calibration in use; mutex_ (which
+  // the capture thread takes for every frame) is held only to change what is in use,
+  // never while the file is written: a slow card must not hold up the camera.
+  std::lock_guard<std::mutex> one_at_a_time(save_mutex_);
   {
-    ++refused_;
-    res.success = false;
-    res.status_message = "refused, nothing saved: " + why;
-    ROS_ERROR("camera %s: set_camera_info %s", camera_name_.c_str(), res.status_message.c_str());
-    return true;
+    std::lock_guard<std::mutex> l(mutex_);
+    const std::string why = camera::checkCalibration(c, width_, height_);
+    if (!why.empty())
+    {
+      ++refused_;
+      res.success = false;
+      res.status_message = "refused, nothing saved: " + why;
+      ROS_ERROR("camera %s: set_camera_info %s", camera_name_.c_str(), res.status_message.c_str());
+      return true;
+    }
+    use(c);  // published from the next frame on
+    source_ = "set_camera_info";
+    load_error_.clear();
+    size_error_.clear();
   }
-  use(c);  // published from the next frame on
-  source_ = "set_camera_info";
-  load_error_.clear();
-  size_error_.clear();
-  save_error_ = camera::saveCalibrationFile(path_, c);
-  res.success = save_error_.empty();
+  const std::string error = camera::saveCalibrationFile(path_, c);
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    save_error_ = error;
+  }
+  res.success = error.empty();
   if (res.success)
   {
     res.status_message = "saved to " + path_;
@@ -157,7 +172,7 @@ bool CameraCalibrationServer::onSet(sensor_msgs::SetCameraInfo::Request& req, se
   }
   else
   {
-    res.status_message = save_error_ + "; the calibration is in use until the driver restarts";
+    res.status_message = error + "; the calibration is in use until the driver restarts";
     ROS_ERROR("camera %s: %s", camera_name_.c_str(), res.status_message.c_str());
   }
   return true;

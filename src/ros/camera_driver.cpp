@@ -809,9 +809,10 @@ void CameraDriver::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   if (has_color_)
   {
     status.add("image_color frames (rgb8, while subscribed)", color_published_.load());
-    status.add("image_mono frames (mono8, while subscribed)", mono_published_.load());
     status.addf("image_color conversion, last (ms)", "%.2f", 1e3 * color_time_.load());
   }
+  if (has_mono_)
+    status.add("image_mono frames (mono8, while subscribed)", mono_published_.load());
   status.add("bytes copied in all", bytes_copied_.load());
   status.add("waits with every buffer held by subscribers", held_waits_.load());
   status.add("dropped frames", dropped_.load());

@@ -76,6 +76,8 @@ namespace servosila_engineer
 namespace
 {
 namespace enc = sensor_msgs::image_encodings;
+/// The largest image side taken (px): as the camera driver's, so that no size can ask for gigabytes.
+constexpr std::uint32_t kMaxSide = 16384;
 using sensor_msgs::CameraInfoConstPtr;
 using sensor_msgs::ImageConstPtr;
 using stereo::DropReason;
@@ -140,6 +142,9 @@ std::string checkFrame(const sensor_msgs::Image& image, const sensor_msgs::Camer
 {
   if (image.width == 0 || image.height == 0)
     return "empty image";
+  if (image.width > kMaxSide || image.height > kMaxSide)
+    return "image of " + std::to_string(image.width) + "x" + std::to_string(image.height) + ": more than " +
+           std::to_string(kMaxSide) + " px on a side";
   if (mono && image.encoding != enc::MONO8 && image.encoding != enc::TYPE_8UC1)
     return "encoding '" + image.encoding + "' is not mono8 (or 8UC1)";
   int bytes = 0;
@@ -151,8 +156,9 @@ std::string checkFrame(const sensor_msgs::Image& image, const sensor_msgs::Camer
   {
     return "unknown encoding '" + image.encoding + "'";
   }
-  if (image.step < image.width * static_cast<std::uint32_t>(bytes) ||
-      image.data.size() < static_cast<std::size_t>(image.step) * image.height)
+  // In 64 bits: a width of 2^30 must not wrap to a small row.
+  if (std::uint64_t{image.step} < std::uint64_t{image.width} * static_cast<std::uint64_t>(bytes) ||
+      std::uint64_t{image.data.size()} < std::uint64_t{image.step} * image.height)
     return "image data shorter than its width, step and height say";
   if (info.width != image.width || info.height != image.height)
     return "camera_info is " + std::to_string(info.width) + "x" + std::to_string(info.height) + ", the image " +
@@ -461,6 +467,7 @@ private:
     const std::uint64_t drops = skew_drops + other_drops + info_drops;
     s.add("subscribed", subscribed_);
     s.add("pairs used", st.pairs);
+    s.add("restarts after the clock stepped back", st.clock_steps);
     s.add("dropped for skew", skew_drops);
     s.add("dropped for skew (left)", st.dropped[0][0] + st.dropped[0][1]);
     s.add("dropped for skew (right)", st.dropped[1][0] + st.dropped[1][1]);
@@ -509,7 +516,10 @@ std::string checkDisparity(const stereo_msgs::DisparityImage& d, const sensor_ms
   const sensor_msgs::Image& i = d.image;
   if (i.encoding != enc::TYPE_32FC1)
     return "disparity encoding '" + i.encoding + "' is not 32FC1";
-  if (i.step < i.width * 4 || i.data.size() < static_cast<std::size_t>(i.step) * i.height)
+  if (i.width == 0 || i.height == 0 || i.width > kMaxSide || i.height > kMaxSide)
+    return "disparity image of " + std::to_string(i.width) + "x" + std::to_string(i.height);
+  if (std::uint64_t{i.step} < std::uint64_t{i.width} * 4 ||
+      std::uint64_t{i.data.size()} < std::uint64_t{i.step} * i.height)
     return "disparity data shorter than its width, step and height say";
   if (i.width != color.width || i.height != color.height)
     return "disparity and colour image sizes differ";

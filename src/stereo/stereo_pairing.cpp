@@ -61,6 +61,8 @@ void StampPairing::clear()
 void StampPairing::add(Side side, double stamp, std::uint64_t id, Events* events)
 {
   const std::size_t s = index(side);
+  if (std::isfinite(stamp) && settled_[s] > kNever && stamp < settled_[s] - kClockStep)
+    restart(events);
   if (!std::isfinite(stamp) || stamp <= settled_[s])
   {
     // Too late to be decided fairly: what it could have paired with is settled already.
@@ -172,6 +174,15 @@ void StampPairing::drop(std::size_t side, DropReason reason, Events* events)
   settled_[side] = std::max(settled_[side], f.stamp);
   ++stats_.dropped[side][static_cast<std::size_t>(reason)];
   events->drops.push_back(Drop{static_cast<Side>(side), f.id, reason});
+}
+
+void StampPairing::restart(Events* events)
+{
+  for (std::size_t s = 0; s < 2; ++s)
+    while (!queue_[s].empty())
+      drop(s, DropReason::kLate, events);
+  clear();
+  ++stats_.clock_steps;
 }
 
 double StampPairing::minInterval(std::size_t side) const

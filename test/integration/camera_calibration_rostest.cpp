@@ -11,6 +11,7 @@
 #include <spawn.h>
 #include <sys/wait.h>
 
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <mutex>
@@ -20,6 +21,8 @@
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/SetCameraInfo.h>
+
+#include <opencv2/imgproc.hpp>
 
 #include "servosila_engineer/camera/calibration.h"
 #include "servosila_engineer/camera/v4l2_output.h"
@@ -316,28 +319,52 @@ TEST_F(CalibrationTest, BadFilesAreRefusedAtLoadNamingTheFile)
   }
 }
 
-TEST_F(CalibrationTest, ImageMonoIsMono8WithTheImagesStamp)
+TEST_F(CalibrationTest, ImageMonoIsTheRawFramesGreyWithItsStamp)
 {
   std::mutex m;
+  std::map<std::uint64_t, sensor_msgs::Image> raws;
   std::vector<sensor_msgs::Image> monos;
-  ros::Subscriber s = nh_.subscribe<sensor_msgs::Image>("/cal/image_mono", 5,
+  ros::Subscriber r = nh_.subscribe<sensor_msgs::Image>("/cal/image_raw", 20,
+                                                        [&](const sensor_msgs::ImageConstPtr& i)
+                                                        {
+                                                          std::lock_guard<std::mutex> l(m);
+                                                          raws[i->header.stamp.toNSec()] = *i;
+                                                        });
+  ros::Subscriber s = nh_.subscribe<sensor_msgs::Image>("/cal/image_mono", 20,
                                                         [&](const sensor_msgs::ImageConstPtr& i)
                                                         {
                                                           std::lock_guard<std::mutex> l(m);
                                                           monos.push_back(*i);
                                                         });
+  // A mono frame whose raw frame (same stamp) has arrived too.
+  sensor_msgs::Image mono, raw;
   ASSERT_TRUE(waitFor(
       [&]
       {
         std::lock_guard<std::mutex> l(m);
-        return monos.size() >= 3;
+        for (const auto& i : monos)
+        {
+          const auto it = raws.find(i.header.stamp.toNSec());
+          if (it != raws.end())
+          {
+            mono = i;
+            raw = it->second;
+            return true;
+          }
+        }
+        return false;
       },
-      10.0));
-  std::lock_guard<std::mutex> l(m);
-  EXPECT_EQ("mono8", monos[0].encoding);
-  EXPECT_EQ(160u, monos[0].step);
-  EXPECT_EQ(160u * 120u, monos[0].data.size());
-  EXPECT_EQ("cal_optical_frame", monos[0].header.frame_id);
+      10.0))
+      << "no image_mono with an image_raw of the same stamp";
+  EXPECT_EQ("mono8", mono.encoding);
+  EXPECT_EQ("cal_optical_frame", mono.header.frame_id);
+  ASSERT_EQ(160u, mono.step);
+  ASSERT_EQ(160u * 120u, mono.data.size());
+  // The grey of the Bayer frame, as OpenCV (and so image_proc) demosaics GRBG.
+  const cv::Mat bayer(120, 160, CV_8UC1, raw.data.data(), raw.step);
+  cv::Mat grey;
+  cv::cvtColor(bayer, grey, cv::COLOR_BayerGB2GRAY);
+  EXPECT_EQ(0, std::memcmp(grey.data, mono.data.data(), mono.data.size())) << "image_mono is not its frame's grey";
 }
 
 int main(int argc, char** argv)

@@ -93,6 +93,21 @@ TEST(Calibration, SaveThenLoadGivesBackTheSameBits)
   }
 }
 
+TEST(Calibration, ANameThatIsNotPlainYamlIsQuotedAndReadBack)
+{
+  const std::string dir = tempDir();
+  for (const std::string name : {"front zoom: #1", "[rear]", "-x", "say \"cheese\" \\o/"})
+  {
+    Calibration c = lab();
+    c.camera_name = name;
+    ASSERT_EQ("", cam::saveCalibrationFile(dir + "/n.yaml", c));
+    Calibration back;
+    std::string error;
+    ASSERT_EQ(LoadResult::kLoaded, cam::loadCalibrationFile(dir + "/n.yaml", &back, &error)) << name << ": " << error;
+    EXPECT_EQ(name, back.camera_name);
+  }
+}
+
 TEST(Calibration, LoadsWhatCameraCalibrationParsersWrites)
 {
   Calibration c;

@@ -284,6 +284,25 @@ TEST(StereoPairing, OutOfOrderStampsWithinASideAreSortedOrDroppedAsLate)
   EXPECT_EQ(p.stats().pairs, 3u);
 }
 
+TEST(StereoPairing, AClockSteppedBackRestartsThePairingInsteadOfRefusingEverything)
+{
+  Pairer p(options(0.02, 5));
+  const Pairs before = feedOffset(&p, 10, 0.005, 1000.0);
+  EXPECT_EQ(before.size(), 10u);
+  // The system clock steps back 30 min (NTP): every later stamp is older than all that
+  // was settled. Within kClockStep that is a late frame; beyond it, a new start.
+  Pairs late;
+  append(&late, p.addLeft(1000.0 + 9 * kFrame - 0.5, 50));
+  EXPECT_EQ(p.stats().droppedBy(DropReason::kLate), 1u);
+  EXPECT_EQ(p.stats().clock_steps, 0u);
+  const Pairs after = feedOffset(&p, 10, 0.005, 1000.0 - 1800.0);
+  EXPECT_EQ(p.stats().clock_steps, 1u);
+  EXPECT_GE(after.size(), 9u);  // at most the frame that found the old state is lost
+  for (const auto& pr : after)
+    EXPECT_EQ(pr.left, pr.right);
+  EXPECT_TRUE(late.empty());
+}
+
 TEST(StereoPairing, DifferentRatesPairTheNearestAndDropTheRest)
 {
   // Left at 30 fps, right at 15 fps: every right pairs with the nearest left.

@@ -60,6 +60,7 @@ private:
 
   std::string camera_name_, url_, expected_model_, path_;
   std::mutex mutex_;
+  std::mutex save_mutex_;  // one set_camera_info at a time (taken before mutex_)
   camera::Calibration calibration_;
   sensor_msgs::CameraInfo message_;  // calibration_ as a message
   int width_, height_;               // the frames' size: configured, then the last frame's

@@ -20,6 +20,10 @@
 //    use_frame_period) when the earlier side's shortest stamp interval seen so far says
 //    its next frame cannot be nearer. For a 30 fps pair skewed by up to half a frame, a
 //    pair is so emitted when its second frame arrives.
+//  - A stamp more than kClockStep older than what its side has settled means the clock
+//    stepped back (NTP, a manual set): the pairing starts again (the frames waiting are
+//    dropped as late, and counted as a clock step), so it does not refuse every frame
+//    until the clock has caught up.
 //  - Not thread-safe: the caller serialises the calls.
 #pragma once
 
@@ -49,6 +53,7 @@ enum class DropReason : std::uint8_t
   kQueueFull = 3,    ///< more than max_queue frames waited on its side
 };
 constexpr std::size_t kDropReasons = 4;
+constexpr double kClockStep = 1.0;  ///< s: a stamp this much older than its side's settled ones restarts the pairing
 
 struct PairingOptions
 {
@@ -65,6 +70,7 @@ struct PairingStats
   double max_abs_skew = 0.0;                                         ///< s
   double last_skew = 0.0;                                            ///< s, t_right - t_left of the last pair
   std::array<std::array<std::uint64_t, kDropReasons>, 2> dropped{};  ///< [side][reason]
+  std::uint64_t clock_steps = 0;                                     ///< restarts after the clock stepped back
 
   double meanAbsSkew() const { return pairs > 0 ? sum_abs_skew / static_cast<double>(pairs) : 0.0; }
   std::uint64_t droppedBy(DropReason reason) const;  ///< both sides
@@ -116,6 +122,7 @@ private:
   void expireAlone(Events* events);
   void match(Events* events);
   void drop(std::size_t side, DropReason reason, Events* events);
+  void restart(Events* events);  ///< after a clock step: drops what waits, forgets what was settled
   double minInterval(std::size_t side) const;
 
   PairingOptions options_;

@@ -8,7 +8,7 @@
      (stream_client on the operator's machine, a bag). A camera without a calibration publishes a zero K; image_proc then
      logs "camera is uncalibrated" and publishes no image_rect. -->
 <launch>
-  <arg name="manager" doc="the nodelet manager, globally qualified (/camera_manager)"/>
+  <arg name="manager" default="/camera_manager" doc="the nodelet manager, globally qualified (default: the robot's cameras' manager)"/>
   <arg name="interpolation" default="1" doc="0 nearest, 1 linear, 2 cubic, 4 lanczos4 (image_proc's RectifyConfig)"/>
   <arg name="debayer" default="false"
        doc="true: image_proc/debayer makes image_mono and image_color from image_raw (for sources other than our camera driver: stream_client, a bag)"/>

@@ -9,3 +9,4 @@ target_compile_options(stereo_bench PRIVATE ${SERVOSILA_WARNINGS})
 target_include_directories(stereo_bench SYSTEM PRIVATE ${OpenCV_INCLUDE_DIRS})
 target_link_libraries(stereo_bench servosila_engineer_image ${catkin_LIBRARIES} opencv_calib3d opencv_imgcodecs
   opencv_imgproc opencv_core)
+install(TARGETS stereo_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

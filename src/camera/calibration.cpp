@@ -268,14 +268,14 @@ std::string writeDurably(const std::string& path, const std::string& text)
       continue;
     if (n <= 0)
     {
-      const std::string why = std::strerror(n < 0 ? errno : EIO);
+      std::string why = std::strerror(n < 0 ? errno : EIO);
       ::close(fd);
       return why;
     }
     done += static_cast<std::size_t>(n);
   }
   const bool synced = ::fsync(fd) == 0;
-  const std::string why = synced ? "" : std::strerror(errno);
+  std::string why = synced ? "" : std::strerror(errno);
   ::close(fd);
   return why;
 }

@@ -19,6 +19,7 @@ find_package(catkin REQUIRED COMPONENTS
   geometry_msgs
   image_geometry
   image_transport
+  kdl_parser
   message_generation
   nav_msgs
   nodelet
@@ -31,8 +32,13 @@ find_package(catkin REQUIRED COMPONENTS
   stereo_image_proc
   stereo_msgs
   tf2
+  tf2_eigen
+  tf2_geometry_msgs
   tf2_ros
+  urdf
+  visualization_msgs
 )
+find_package(orocos_kdl REQUIRED)
 find_package(Threads REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS calib3d core imgcodecs imgproc videoio)
 find_package(Eigen3 REQUIRED)
@@ -52,17 +58,18 @@ if(NOT OSMESA_INCLUDE_DIR OR NOT OSMESA_LIBRARY OR NOT GLU_LIBRARY)
 endif()
 
 add_message_files(FILES GraspDescriptors.msg MotorState.msg Telemetry.msg)
-add_service_files(FILES SetScene.srv)
-generate_messages(DEPENDENCIES std_msgs)
+add_service_files(FILES Grasp.srv SetScene.srv)
+generate_messages(DEPENDENCIES geometry_msgs std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES servosila_engineer_camera servosila_engineer_core servosila_engineer_image servosila_engineer_grasp servosila_engineer_grasp_ros
     servosila_engineer_ros servosila_engineer_stream
   CATKIN_DEPENDS
-    camera_info_manager cv_bridge diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs image_geometry image_transport message_runtime nav_msgs
-    nodelet pluginlib
-    roscpp roslib sensor_msgs std_msgs std_srvs stereo_image_proc stereo_msgs tf2 tf2_ros
+    camera_info_manager cv_bridge diagnostic_msgs diagnostic_updater dynamic_reconfigure geometry_msgs image_geometry image_transport kdl_parser
+    message_runtime nav_msgs nodelet pluginlib
+    roscpp roslib sensor_msgs std_msgs std_srvs stereo_image_proc stereo_msgs tf2 tf2_eigen tf2_geometry_msgs tf2_ros urdf visualization_msgs
+  DEPENDS orocos_kdl
 )
 
 # Our own targets are warning-free; ROS headers are included as system headers.
@@ -517,3 +524,9 @@ if(CATKIN_ENABLE_TESTING)
 
   roslaunch_add_file_check(launch USE_TEST_DEPENDENCIES)
 endif()
+
+# Issue 22, the grasp on the arm: the kinematics (ROS-free) and its benchmark, the
+# robot's view of the grasp scene, and grasp_executor.
+include(cmake/kinematics.cmake)
+include(cmake/grasp_robot.cmake)
+include(cmake/grasp_executor.cmake)

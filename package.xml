@@ -37,6 +37,12 @@
   <depend>dynamic_reconfigure</depend>
   <depend>tf2</depend>
   <depend>tf2_ros</depend>
+  <depend>tf2_eigen</depend>
+  <depend>tf2_geometry_msgs</depend>
+  <depend>kdl_parser</depend>
+  <depend>orocos_kdl</depend>
+  <depend>urdf</depend>
+  <depend>visualization_msgs</depend>
   <depend>gstreamer1.0</depend>
   <depend>gstreamer1.0-plugins-base</depend>
   <depend>libgstrtspserver-1.0-dev</depend>

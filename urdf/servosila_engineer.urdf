@@ -7,9 +7,9 @@
      0.1 m radius 0.26 m apart (2 x 0.26 + 2 pi 0.1 = 1.15 m), flippers 0.30 m, arm
      segments 0.40 m and 0.35 m. Where the real robot's zero pose lies for each joint
      is not published either: here every joint at 0 is a straight, level arm pointing
-     forward. Frames are REP 103 (x forward, y left, z up); the cameras' optical frames
-     (z forward, x right, y down) carry the frame_ids of config/cameras.yaml. Debian 12
-     has no xacro, so this is plain URDF. check_urdf (liburdfdom-tools) runs on it in
+     forward, with the head (neck 0) pointing down. Frames are REP 103 (x forward, y
+     left, z up); the cameras' optical frames (z forward, x right, y down) carry the
+     frame_ids of config/cameras.yaml. Debian 12 has no xacro, so this is plain URDF. check_urdf (liburdfdom-tools) runs on it in
      scripts/test. -->
 <robot name="servosila_engineer">
   <material name="body"><color rgba="0.85 0.55 0.10 1"/></material>
@@ -161,10 +161,13 @@
       <material name="body"/>
     </visual>
   </link>
+  <!-- The neck's range (0 .. 188.8 degrees) lies on one side of its zero: at 0 the
+       head points straight down from the forearm (the grasping pose), at 90 degrees
+       it continues the forearm, at 188.8 it is folded up and back. -->
   <joint name="neck" type="revolute">
     <parent link="forearm_link"/>
     <child link="head_link"/>
-    <origin xyz="0.35 0 0"/>
+    <origin xyz="0.35 0 0" rpy="0 1.5708 0"/>
     <axis xyz="0 -1 0"/>
     <limit lower="0.0" upper="3.2952" effort="50" velocity="1.0"/>
   </joint>
@@ -181,6 +184,14 @@
     <parent link="head_link"/>
     <child link="gripper_link"/>
     <origin xyz="0.12 0 -0.05"/>
+  </joint>
+  <!-- The point between the fingertips that a grasp pose names: x is the approach
+       direction, z the head's up (REP 103 as the head). -->
+  <link name="gripper_tool_frame"/>
+  <joint name="gripper_tool_joint" type="fixed">
+    <parent link="gripper_link"/>
+    <child link="gripper_tool_frame"/>
+    <origin xyz="0.09 0 0"/>
   </joint>
 
   <!-- The cameras: front zoom and the stereo pair look forward from the head, the

@@ -38,4 +38,8 @@
          base_class_type="nodelet::Nodelet">
     <description>stereo_image_proc's point_cloud2 (same topics): points2 (x, y, z, rgb; NaN where no disparity) from disparity and left/image_rect_color matched by their (left) stamp; lazy.</description>
   </class>
+  <class name="servosila_engineer/GraspExecutor" type="servosila_engineer::GraspExecutorNodelet"
+         base_class_type="nodelet::Nodelet">
+    <description>Grasp poses -> the arm: IK on the URDF's chain, pre-grasp, approach, close, lift, through joint_velocity_cmd and gripper_cmd, closed on joint_states (~grasp, ~grasp_seen, ~home, ~cancel).</description>
+  </class>
 </library>

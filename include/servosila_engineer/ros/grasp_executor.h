@@ -1,0 +1,148 @@
+// grasp_executor (issue 22): a grasp pose -> the arm there and back, through the
+// bridge's joint_velocity_cmd and gripper_cmd only (so the e-stop, the limits and the
+// watchdogs all apply), closed on joint_states.
+//  - ~grasp (servosila_engineer/Grasp): plan (ArmIk on the URDF's chain base_frame ->
+//    tool_frame), the pre-grasp pose pregrasp_distance back along the approach, the
+//    approach, close the gripper, lift, report;
+//  - ~grasp_seen (std_srvs/Trigger): the same for the latest grasp_pose;
+//  - ~home (Trigger): back to ~observation_posture; ~cancel (Trigger): stop now.
+// One job at a time; each runs on the service's own thread (the adapter's callback
+// queue has several), the readings and the e-stop come in on the others.
+#pragma once
+
+#include <ros/callback_queue.h>
+#include <ros/ros.h>
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <mutex>
+#include <string>
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <geometry_msgs/PoseStamped.h>
+#include <sensor_msgs/JointState.h>
+#include <std_msgs/Bool.h>
+#include <std_msgs/String.h>
+#include <std_srvs/Trigger.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
+
+#include "servosila_engineer/Grasp.h"
+#include "servosila_engineer/kinematics/arm_kinematics.h"
+#include "servosila_engineer/kinematics/grasp_plan.h"
+#include "servosila_engineer/kinematics/joint_motion.h"
+
+namespace servosila_engineer
+{
+struct GraspExecutorParams
+{
+  std::string base_frame = "base_link";
+  std::string tool_frame = "gripper_tool_frame";
+  std::string source_name = "autonomy";  ///< the bridge's command source these topics are (active_source)
+  kinematics::Joints observation_posture = kinematics::Joints(0.0, 1.85, -1.5, 0.15);
+  double rate = 20.0;                 ///< Hz, the control loop and its commands
+  double limit_margin = 0.0873;       ///< rad inside every joint limit (the bridge stops at 3 degrees)
+  double joint_states_timeout = 3.0;  ///< s without a reading: abort
+  double move_timeout = 60.0;         ///< s for one move
+  double gripper_open_time = 1.5;     ///< s of gripper_cmd +1
+  double gripper_close_time = 1.5;    ///< s of gripper_cmd -1
+  double grasp_pose_timeout = 2.0;    ///< s: ~grasp_seen takes a grasp_pose no older
+  double transform_timeout = 0.5;     ///< s to wait for tf
+  kinematics::MotionConfig motion;
+  kinematics::GraspPlanConfig plan;
+};
+
+class GraspExecutor
+{
+public:
+  GraspExecutor(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh);
+  ~GraspExecutor();
+  GraspExecutor(const GraspExecutor&) = delete;
+  GraspExecutor& operator=(const GraspExecutor&) = delete;
+
+  /// Reads the parameters and the robot model; throws std::runtime_error naming what
+  /// is wrong (a parameter, robot_description, the chain, its joints).
+  void start();
+  void stop();
+
+private:
+  struct Result
+  {
+    bool success = false;
+    std::string message;
+    double position_error = -1.0, angle_error = -1.0, duration = 0.0;
+  };
+  void readParams();
+  void jointStatesCallback(const sensor_msgs::JointState::ConstPtr& msg);
+  void eStopCallback(const std_msgs::Bool::ConstPtr& msg);
+  void activeSourceCallback(const std_msgs::String::ConstPtr& msg);
+  void graspPoseCallback(const geometry_msgs::PoseStamped::ConstPtr& msg);
+  bool graspService(Grasp::Request& req, Grasp::Response& res);
+  bool graspSeenService(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  bool homeService(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+  bool cancelService(std_srvs::Trigger::Request& req, std_srvs::Trigger::Response& res);
+
+  /// The whole grasp of a target pose, on the calling thread.
+  Result grasp(const geometry_msgs::PoseStamped& target);
+  Result home();
+  /// "" when no job runs and the robot can be commanded; else why not.
+  std::string refuseStart();
+  /// refuseStart(), then marks a job as running; "" or why not (busy).
+  std::string beginJob();
+  /// Calls tick at ~rate until it finishes or returns a reason to stop, or
+  /// abortReason() gives one (then zero speeds and a gripper stop go out); "" or why.
+  std::string runLoop(const std::function<std::string(double now, bool* finished)>& tick);
+  /// One move; "" or why it stopped ("aborted: e-stop").
+  std::string move(const kinematics::Joints& goal, const char* phase);
+  /// Holds still (explicit zero speeds) for seconds, with gripper_cmd = gripper; "" or
+  /// why it stopped.
+  std::string hold(double seconds, int gripper, const char* phase);
+  /// Why the job must stop now, or "".
+  std::string abortReason(double now);
+  void command(const kinematics::Joints& v, double now);
+  void commandGripper(int direction);
+  bool latestReading(kinematics::Joints* q, double* t);
+  void publishMarkers(const kinematics::GraspPlan& plan, const kinematics::Joints& q_now);
+  void setPhase(const std::string& phase);
+  void finish(const Result& r);
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+  static double steadyNow();
+
+  ros::NodeHandle nh_, pnh_;
+  ros::CallbackQueue queue_;
+  std::unique_ptr<ros::AsyncSpinner> spinner_;
+  GraspExecutorParams params_;
+  kinematics::ArmChain chain_;
+  kinematics::ArmIk ik_;
+  std::vector<kinematics::JointLimits> limits_;
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+
+  ros::Subscriber joint_sub_, estop_sub_, source_sub_, pose_sub_;
+  ros::Publisher cmd_pub_, gripper_pub_, marker_pub_;
+  ros::ServiceServer grasp_srv_, seen_srv_, home_srv_, cancel_srv_;
+  diagnostic_updater::Updater updater_;
+  ros::WallTimer diag_timer_;
+
+  std::mutex mutex_;  // everything below
+  kinematics::JointPredictor predictor_{-1.0083};
+  double reading_interval_ = 0.0;  ///< s between readings (smoothed)
+  bool estop_ = false;
+  bool have_estop_ = false;
+  std::string active_source_;
+  geometry_msgs::PoseStamped latest_pose_;
+  double latest_pose_time_ = -1.0;
+  std::string phase_ = "idle";
+  std::string last_result_;
+  kinematics::Joints last_error_ = kinematics::Joints::Zero();
+  double job_start_ = 0.0;
+  int jobs_ = 0, succeeded_ = 0;
+
+  std::atomic<bool> busy_{false};
+  std::atomic<bool> cancel_{false};
+  std::atomic<bool> stopping_{false};
+  bool started_ = false;
+};
+
+}  // namespace servosila_engineer

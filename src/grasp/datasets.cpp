@@ -246,5 +246,32 @@ void toMatrices(const std::vector<DataRow>& rows, Eigen::MatrixXd* x, Eigen::Mat
   }
 }
 
+std::string toMatrices(const std::vector<DataRow>& rows, const std::vector<std::string>& outputs, Eigen::MatrixXd* x,
+                       Eigen::MatrixXd* t)
+{
+  static const char* const kNames[6] = {"x", "y", "z", "roll", "yaw", "pitch"};
+  std::vector<int> column;
+  for (const auto& name : outputs)
+  {
+    int k = 0;
+    while (k < 6 && name != kNames[k])
+      ++k;
+    if (k == 6)
+      return "unknown output '" + name + "' (outputs: x, y, z, roll, yaw, pitch)";
+    column.push_back(k);
+  }
+  Eigen::MatrixXd all;
+  toMatrices(rows, x, &all);
+  t->resize(static_cast<Eigen::Index>(column.size()), static_cast<Eigen::Index>(rows.size()));
+  for (std::size_t i = 0; i < rows.size(); ++i)
+  {
+    const GripperPose& p = rows[i].pose;
+    const double v[6] = {p.x, p.y, p.z, p.roll, p.yaw, p.pitch};
+    for (std::size_t k = 0; k < column.size(); ++k)
+      (*t)(static_cast<Eigen::Index>(k), static_cast<Eigen::Index>(i)) = v[column[k]];
+  }
+  return std::string();
+}
+
 }  // namespace grasp
 }  // namespace servosila_engineer

@@ -1,11 +1,13 @@
 // Model files (YAML): see README, "grasp model file".
 #include <yaml-cpp/yaml.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
 
+#include "robot_view_yaml.h"
 #include "servosila_engineer/grasp/mlp.h"
 
 namespace servosila_engineer
@@ -124,6 +126,20 @@ std::string saveModel(const Model& model, const std::string& path, const std::st
   for (std::size_t i = 0; i + 1 < sizes.size(); ++i)
     s << (i ? ", " : "") << (i + 2 < sizes.size() ? "tanh" : "linear");
   s << "]\n";
+  // The frame, output names and robot view only where they are not the thesis's, so
+  // the thesis's model files stay as they were.
+  const bool thesis_outputs = model.outputs == std::vector<std::string>{"x", "y", "z", "roll"};
+  if (model.frame != kThesisFrame || !thesis_outputs || model.has_robot_view)
+  {
+    s << "frame: " << model.frame << "  # the targets' frame\n";
+    s << "outputs: [";
+    for (std::size_t i = 0; i < model.outputs.size(); ++i)
+      s << (i ? ", " : "") << model.outputs[i];
+    s << "]  # m, m, m, degrees\n";
+  }
+  if (model.has_robot_view)
+    s << "robot_view:  # what the network was trained for (docs/grasp.md, \"the robot's view\")\n"
+      << robotViewYaml(model.robot_view, 2) << "\n";
   s << "input_normalization:  # mapminmax to [-1, 1] per feature; min == max passes through\n";
   s << "  min: " << list(model.input.min) << "\n  max: " << list(model.input.max) << "\n";
   s << "output_normalization:\n";
@@ -187,7 +203,8 @@ std::string loadModel(const std::string& path, Model* model)
       return path + ": 'layers[" + std::to_string(i) + "]' = " + std::to_string(v) + " is out of range 1..10000";
     sizes.push_back(v);
   }
-  Model m{Mlp(sizes), {}, {}};
+  Model m;
+  m.net = Mlp(sizes);
   const YAML::Node in = rd.need(root, "input_normalization", "input_normalization");
   rd.vector(rd.need(in, "min", "input_normalization.min"), "input_normalization.min", sizes.front(), &m.input.min);
   rd.vector(rd.need(in, "max", "input_normalization.max"), "input_normalization.max", sizes.front(), &m.input.max);
@@ -212,6 +229,41 @@ std::string loadModel(const std::string& path, Model* model)
   }
   if (!rd.error.empty())
     return rd.error;
+  // Optional (absent in the thesis's files): the frame, the outputs' names, the robot view.
+  try
+  {
+    if (root["frame"])
+      m.frame = root["frame"].as<std::string>();
+    if (root["outputs"])
+    {
+      const YAML::Node o = root["outputs"];
+      if (!o.IsSequence() || static_cast<int>(o.size()) != sizes.back())
+        return path + ": 'outputs' must name " + std::to_string(sizes.back()) + " outputs";
+      m.outputs.clear();
+      for (std::size_t i = 0; i < o.size(); ++i)
+        m.outputs.push_back(o[i].as<std::string>());
+    }
+    else if (sizes.back() != 4)
+    {
+      m.outputs.clear();
+      for (int i = 0; i < sizes.back(); ++i)
+        m.outputs.push_back("output" + std::to_string(i));
+    }
+  }
+  catch (const YAML::Exception&)
+  {
+    return path + ": 'frame' and 'outputs' must be names";
+  }
+  if (m.frame.empty())
+    return path + ": 'frame' is empty";
+  if (root["robot_view"])
+  {
+    const std::string e = robotViewFromYaml(root["robot_view"], "robot_view.", &m.robot_view);
+    if (!e.empty())
+      return path + ": " + e;
+    m.robot_view.frame = m.frame;
+    m.has_robot_view = true;
+  }
   for (Eigen::Index i = 0; i < m.input.min.size(); ++i)
     if (m.input.min(i) > m.input.max(i))
       return path + ": input_normalization.min[" + std::to_string(i) + "] is above max";
@@ -220,6 +272,46 @@ std::string loadModel(const std::string& path, Model* model)
       return path + ": output_normalization.min[" + std::to_string(i) + "] is above max";
   *model = std::move(m);
   return std::string();
+}
+
+std::string checkModelFrame(const Model& model, const std::string& frame, const std::string& camera_frame)
+{
+  if (model.frame != frame)
+    return "the model's targets are in '" + model.frame + "', not in '" + frame + "'";
+  if (camera_frame.empty())
+    return std::string();
+  if (!model.has_robot_view)
+    return "the model was trained on the thesis's fixed view, not on camera '" + camera_frame + "'";
+  if (model.robot_view.camera_frame != camera_frame)
+    return "the model was trained on camera '" + model.robot_view.camera_frame + "', not on '" + camera_frame + "'";
+  return std::string();
+}
+
+double postureDeviation(const Model& model, const std::vector<std::string>& names, const std::vector<double>& positions,
+                        std::string* why)
+{
+  const auto fail = [&](const std::string& w)
+  {
+    if (why)
+      *why = w;
+    return std::nan("");
+  };
+  if (!model.has_robot_view)
+    return fail("the model has no observation posture (a thesis model)");
+  if (names.size() != positions.size())
+    return fail("joint names and positions differ in number");
+  const ArmPosture& p = model.robot_view.posture;
+  double worst = 0.0;
+  for (std::size_t j = 0; j < p.joints.size(); ++j)
+  {
+    std::size_t k = 0;
+    while (k < names.size() && names[k] != p.joints[j])
+      ++k;
+    if (k == names.size())
+      return fail("no position for joint '" + p.joints[j] + "'");
+    worst = std::max(worst, std::abs(positions[k] - p.positions[j]));
+  }
+  return worst;
 }
 
 }  // namespace grasp

@@ -1,5 +1,7 @@
 #include "servosila_engineer/grasp/renderer.h"
 
+#include "gl_shapes.h"
+
 #include <GL/osmesa.h>
 // osmesa.h before glu.h: it brings GL/gl.h.
 #include <GL/glu.h>
@@ -43,6 +45,10 @@ private:
   std::vector<std::uint8_t> buffer_;
 };
 
+}  // namespace
+
+namespace detail
+{
 // glutSolidCube(1): a unit cube about the origin with a normal per face.
 void solidCube()
 {
@@ -64,6 +70,12 @@ void solidCube()
   }
   glEnd();
 }
+
+}  // namespace detail
+
+namespace
+{
+using detail::solidCube;
 
 void gripperHand(double thick, double len)
 {

@@ -4,9 +4,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <sstream>
 
 #include <geometry_msgs/PoseStamped.h>
 #include <sensor_msgs/image_encodings.h>
+
+#include <opencv2/imgproc.hpp>
 
 #include "servosila_engineer/GraspDescriptors.h"
 #include "servosila_engineer/image/convert.h"
@@ -52,6 +55,17 @@ GraspEstimatorParams GraspEstimator::readParams() const
   readParam(pnh_, "queue_size", &p.queue_size, "an integer");
   if (p.queue_size < 1)
     badParam(pnh_, "queue_size", "must be >= 1");
+  readParam(pnh_, "frame", &p.frame, "a string (the frame grasp poses are wanted in)");
+  if (pnh_.hasParam("observation_posture") && !pnh_.getParam("observation_posture", p.posture))
+    badParam(pnh_, "observation_posture", "must be a list of numbers (rad: waist, shoulder, elbow, neck)");
+  readParam(pnh_, "posture_tolerance", &p.posture_tolerance, "a number (rad)");
+  readParam(pnh_, "camera_tolerance", &p.camera_tolerance, "a number (m)");
+  readParam(pnh_, "camera_angle_tolerance", &p.camera_angle_tolerance, "a number (rad)");
+  readParam(pnh_, "transform_timeout", &p.transform_timeout, "a number (s)");
+  if (!(p.posture_tolerance > 0.0) || !(p.camera_tolerance > 0.0) || !(p.camera_angle_tolerance > 0.0) ||
+      !(p.transform_timeout >= 0.0))
+    badParam(pnh_, "posture_tolerance",
+             "~posture_tolerance, ~camera_tolerance and ~camera_angle_tolerance must be > 0, ~transform_timeout >= 0");
   return p;
 }
 
@@ -65,7 +79,42 @@ void GraspEstimator::start()
   if (sizes.front() != 7 || sizes.back() != 4)
     throw std::runtime_error("grasp_estimator: " + params_.model + ": the network has " +
                              std::to_string(sizes.front()) + " inputs and " + std::to_string(sizes.back()) +
-                             " outputs; the estimator needs 7 descriptors in and x y z roll out");
+                             " outputs; the estimator needs 7 descriptors in and 4 out (x y z roll, or x y z pitch)");
+  robot_ = model_.has_robot_view;
+  if (!robot_ && !pnh_.hasParam("world_frame"))
+    params_.world_frame = model_.frame;
+  if (robot_)
+  {
+    // The frame and the posture it was trained for must be the ones in use.
+    params_.world_frame = model_.frame;
+    if (!params_.frame.empty())
+    {
+      const std::string why = grasp::checkModelFrame(model_, params_.frame);
+      if (!why.empty())
+        throw std::runtime_error("grasp_estimator: " + params_.model + ": " + why + " (~frame)");
+    }
+    const grasp::ArmPosture& trained = model_.robot_view.posture;
+    if (!params_.posture.empty())
+    {
+      std::string why;
+      const double off = grasp::postureDeviation(model_, trained.joints, params_.posture, &why);
+      if (params_.posture.size() != trained.joints.size() || !(off <= params_.posture_tolerance))
+      {
+        std::ostringstream m;
+        m << "grasp_estimator: " << params_.model << " was trained for the observation posture";
+        for (std::size_t i = 0; i < trained.joints.size(); ++i)
+          m << " " << trained.joints[i] << " " << trained.positions[i];
+        m << " rad; ~observation_posture is";
+        for (double q : params_.posture)
+          m << " " << q;
+        m << (why.empty() ? "" : " (" + why + ")") << ": another posture needs a model trained for it";
+        throw std::runtime_error(m.str());
+      }
+    }
+    params_.segment.min_area = model_.robot_view.min_area;
+    tf_buffer_.reset(new tf2_ros::Buffer());
+    tf_listener_.reset(new tf2_ros::TransformListener(*tf_buffer_, nh_));
+  }
   finder_ = grasp::RegionFinder(params_.segment);
   pose_pub_ = nh_.advertise<geometry_msgs::PoseStamped>("grasp_pose", 5);
   descriptors_pub_ = nh_.advertise<GraspDescriptors>("grasp_descriptors", 5);
@@ -74,7 +123,8 @@ void GraspEstimator::start()
   updater_.add("grasp estimator", this, &GraspEstimator::diagnose);
   sub_ = it_.subscribe("image_raw", static_cast<std::uint32_t>(params_.queue_size), &GraspEstimator::onImage, this);
   diag_timer_ = nh_.createTimer(ros::Duration(1.0), [this](const ros::TimerEvent&) { updater_.update(); });
-  ROS_INFO("grasp_estimator: model %s, images from %s", params_.model.c_str(), sub_.getTopic().c_str());
+  ROS_INFO("grasp_estimator: model %s (%s view, poses in %s), images from %s", params_.model.c_str(),
+           robot_ ? "the robot's" : "the thesis's", params_.world_frame.c_str(), sub_.getTopic().c_str());
 }
 
 void GraspEstimator::onImage(const sensor_msgs::ImageConstPtr& msg)
@@ -109,9 +159,46 @@ void GraspEstimator::onImage(const sensor_msgs::ImageConstPtr& msg)
     return;
   }
   last_bad_ = false;
+  int dw = w, dh = h;
+  if (robot_)
+  {
+    const std::string off = checkCameraPose(*msg);
+    if (!off.empty())
+    {
+      ++other_posture_;
+      last_found_ = false;
+      last_problem_ = off;
+      ROS_WARN_THROTTLE(5.0, "grasp_estimator: %s: no grasp_pose", off.c_str());
+      return;
+    }
+    // The network saw images of the view's size: scale to it (the same aspect only).
+    const grasp::CameraIntrinsics& k = model_.robot_view.intrinsics;
+    if (w != k.width || h != k.height)
+    {
+      if (std::fabs(static_cast<double>(w) * k.height - static_cast<double>(h) * k.width) >
+          0.01 * static_cast<double>(w) * k.height)
+      {
+        ++bad_;
+        last_bad_ = true;
+        last_problem_ = sub_.getTopic() + ": " + std::to_string(w) + "x" + std::to_string(h) +
+                        " does not have the aspect of the model's " + std::to_string(k.width) + "x" +
+                        std::to_string(k.height);
+        ROS_ERROR_THROTTLE(5.0, "grasp_estimator: %s", last_problem_.c_str());
+        return;
+      }
+      const cv::Mat in(h, w, CV_8UC3, const_cast<std::uint8_t*>(pixels), stride);
+      scaled_.resize(static_cast<std::size_t>(k.width) * k.height * 3);
+      cv::Mat out(k.height, k.width, CV_8UC3, scaled_.data());
+      cv::resize(in, out, out.size(), 0, 0, cv::INTER_AREA);
+      pixels = scaled_.data();
+      stride = static_cast<std::size_t>(k.width) * 3;
+      dw = k.width;
+      dh = k.height;
+    }
+  }
   grasp::Descriptors d;
   std::string why;
-  const bool found = finder_.describe(pixels, w, h, stride, &d, &why);
+  const bool found = finder_.describe(pixels, dw, dh, stride, &d, &why);
   last_found_ = found;
   if (found)
   {
@@ -124,9 +211,18 @@ void GraspEstimator::onImage(const sensor_msgs::ImageConstPtr& msg)
     pose.pose.position.x = y(0);
     pose.pose.position.y = y(1);
     pose.pose.position.z = y(2);
-    // The network predicts x, y, z and roll; every object of the thesis's sets had
-    // yaw 0, and so has the gripper here.
-    pose.pose.orientation = gripperOrientation(y(3), 0.0, 0.0);
+    if (robot_)
+    {
+      // x y z and the approach pitch (degrees) in the model's frame; the azimuth
+      // towards the object (a 4-joint arm has no roll).
+      pose.pose.orientation = approachOrientation(std::atan2(y(1), y(0)), y(3) * M_PI / 180.0);
+    }
+    else
+    {
+      // The network predicts x, y, z and roll; every object of the thesis's sets had
+      // yaw 0, and so has the gripper here.
+      pose.pose.orientation = gripperOrientation(y(3), 0.0, 0.0);
+    }
     GraspDescriptors dm;
     dm.header = msg->header;
     dm.centroid_x = d.centroid_x;
@@ -146,7 +242,7 @@ void GraspEstimator::onImage(const sensor_msgs::ImageConstPtr& msg)
     ++not_found_;
     last_problem_ = "no object found: " + why;
   }
-  if (debug_pub_.getNumSubscribers() > 0)
+  if (debug_pub_.getNumSubscribers() > 0 && dw == w && dh == h)
   {
     if (pixels != rgb_.data())
       rgb_.assign(pixels, pixels + static_cast<std::size_t>(h) * stride);  // rgb8 in place: copy it
@@ -156,6 +252,38 @@ void GraspEstimator::onImage(const sensor_msgs::ImageConstPtr& msg)
   ms_last_ = ms;
   ms_max_ = std::max(ms_max_, ms);
   ms_sum_ += ms;
+}
+
+std::string GraspEstimator::checkCameraPose(const sensor_msgs::Image& msg)
+{
+  const grasp::RobotView& v = model_.robot_view;
+  if (msg.header.frame_id != v.camera_frame)
+    return "the image is from '" + msg.header.frame_id + "', the model was trained on '" + v.camera_frame + "'";
+  geometry_msgs::TransformStamped t;
+  try
+  {
+    t = tf_buffer_->lookupTransform(v.frame, v.camera_frame, msg.header.stamp,
+                                    ros::Duration(params_.transform_timeout));
+  }
+  catch (const tf2::TransformException& e)
+  {
+    return std::string("cannot check the camera's pose at the image's stamp: ") + e.what();
+  }
+  const auto& p = t.transform.translation;
+  const double dx = p.x - v.camera_pose.t[0], dy = p.y - v.camera_pose.t[1], dz = p.z - v.camera_pose.t[2];
+  const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
+  const auto& q = t.transform.rotation;
+  const auto& m = v.camera_pose.q;
+  const double dot = std::fabs(q.x * m[0] + q.y * m[1] + q.z * m[2] + q.w * m[3]);
+  const double angle = 2.0 * std::acos(std::min(1.0, dot));  // rad between the two orientations
+  if (dist <= params_.camera_tolerance && angle <= params_.camera_angle_tolerance)
+    return std::string();
+  char b[256];
+  std::snprintf(b, sizeof b,
+                "the image was taken from another posture: the camera is %.1f cm and %.1f deg from where the model "
+                "was trained (tf %s <- %s)",
+                dist * 100.0, angle * 180.0 / M_PI, v.frame.c_str(), v.camera_frame.c_str());
+  return b;
 }
 
 void GraspEstimator::publishDebug(const sensor_msgs::Image& in, const std::vector<std::uint8_t>& rgb, bool found,
@@ -223,6 +351,8 @@ void GraspEstimator::diagnose(diagnostic_updater::DiagnosticStatusWrapper& statu
   status.add("object found", found_);
   status.add("no object found", not_found_);
   status.add("unusable images", bad_);
+  if (robot_)
+    status.add("images from another posture", other_posture_);
   status.add("encoding", encoding_);
   status.add("processing ms (last)", ms_last_);
   const unsigned long processed = found_ + not_found_;

@@ -10,7 +10,10 @@
 #include <sensor_msgs/Image.h>
 #include <sensor_msgs/image_encodings.h>
 
+#include <ros/package.h>
+
 #include "servosila_engineer/camera/v4l2_output.h"
+#include "servosila_engineer/grasp/mlp.h"
 #include "servosila_engineer/grasp/renderer.h"
 #include "servosila_engineer/image/convert.h"
 #include "servosila_engineer/ros/grasp_pose.h"
@@ -34,6 +37,14 @@ std::string describe(const grasp::GripperPose& p)
 {
   char b[128];
   std::snprintf(b, sizeof b, "grasp x %.4f y %.4f z %.4f roll %.1f yaw %.1f", p.x, p.y, p.z, p.roll, p.yaw);
+  return b;
+}
+
+std::string describeRobot(const grasp::GripperPose& p, const std::string& frame)
+{
+  char b[160];
+  std::snprintf(b, sizeof b, "grasp in %s: x %.4f y %.4f z %.4f, approach pitch %.1f deg", frame.c_str(), p.x, p.y, p.z,
+                p.pitch);
   return b;
 }
 
@@ -77,6 +88,31 @@ SimCameraParams SimCamera::readParams() const
   readParam(pnh_, "frame_id", &p.frame_id, "a string");
   readParam(pnh_, "world_frame", &p.world_frame, "a string");
   readParam(pnh_, "output_device", &p.output_device, "a string (a V4L2 output device, or empty)");
+  std::string view = "thesis";
+  readParam(pnh_, "view", &view, "a string (thesis or robot)");
+  if (view != "thesis" && view != "robot")
+    badParam(pnh_, "view", "'" + view + "' is not thesis or robot");
+  p.robot_view = view == "robot";
+  if (p.robot_view)
+  {
+    const std::string pkg = ros::package::getPath("servosila_engineer");
+    p.model = (pkg.empty() ? std::string("config") : pkg + "/config") + "/grasp_model_robot.yaml";
+    readParam(pnh_, "model", &p.model, "a string (a grasp_sim model file with a robot_view block)");
+    readParam(pnh_, "use_tf", &p.use_tf, "true or false");
+    grasp::Model model;
+    const std::string e = grasp::loadModel(p.model, &model);
+    if (!e.empty())
+      badParam(pnh_, "model", e);
+    if (!model.has_robot_view)
+      badParam(pnh_, "model", p.model + " has no robot_view block: it is a model of the thesis's view");
+    p.view = model.robot_view;
+    p.frame_id = p.view.camera_frame;
+    p.world_frame = p.view.frame;
+    p.width = p.view.intrinsics.width;
+    p.height = p.view.intrinsics.height;
+    if (!p.output_device.empty())
+      badParam(pnh_, "output_device", "the robot view publishes ROS images only");
+  }
   return p;
 }
 
@@ -93,7 +129,16 @@ void SimCamera::start()
   std::promise<std::string> ready;
   std::future<std::string> started = ready.get_future();
   running_ = true;
-  thread_ = std::thread([this, &ready] { renderLoop(&ready); });
+  if (params_.robot_view)
+  {
+    tf_buffer_.reset(new tf2_ros::Buffer());
+    tf_listener_.reset(new tf2_ros::TransformListener(*tf_buffer_, nh_));
+    thread_ = std::thread([this, &ready] { robotRenderLoop(&ready); });
+  }
+  else
+  {
+    thread_ = std::thread([this, &ready] { renderLoop(&ready); });
+  }
   const std::string e = started.get();
   if (!e.empty())
   {
@@ -180,6 +225,120 @@ void SimCamera::renderLoop(std::promise<std::string>* ready_promise)
   }
 }
 
+bool SimCamera::cameraPose(grasp::RigidPose* pose, ros::Time* stamp, std::string* why)
+{
+  if (!params_.use_tf)
+  {
+    *pose = params_.view.camera_pose;
+    *stamp = ros::Time::now();
+    return true;
+  }
+  try
+  {
+    const geometry_msgs::TransformStamped t =
+        tf_buffer_->lookupTransform(params_.view.frame, params_.view.camera_frame, ros::Time(0));
+    pose->t = {t.transform.translation.x, t.transform.translation.y, t.transform.translation.z};
+    pose->q = {t.transform.rotation.x, t.transform.rotation.y, t.transform.rotation.z, t.transform.rotation.w};
+    // The pose of that moment: the image is stamped with it, so that tf at the image's
+    // stamp gives the camera it was drawn from (robot_state_publisher stamps tf with
+    // joint_states' stamps).
+    *stamp = t.header.stamp.isZero() ? ros::Time::now() : t.header.stamp;
+    return true;
+  }
+  catch (const tf2::TransformException& e)
+  {
+    *why = std::string("no camera pose from tf (") + params_.view.frame + " <- " + params_.view.camera_frame +
+           "): " + e.what();
+    return false;
+  }
+}
+
+void SimCamera::robotRenderLoop(std::promise<std::string>* ready_promise)
+{
+  std::promise<std::string>& ready = *ready_promise;
+  grasp::RobotSceneRenderer renderer(params_.view);
+  if (!renderer.ok())
+  {
+    ready.set_value("cannot render: " + renderer.error());
+    return;
+  }
+  const grasp::CameraIntrinsics& k = params_.view.intrinsics;
+  ROS_INFO("sim_camera: the robot's view of %s, %dx%d (fx %.1f) at %.1f Hz, the camera %s; %s", params_.model.c_str(),
+           k.width, k.height, k.fx, params_.rate,
+           params_.use_tf ? ("from tf (" + params_.view.frame + " <- " + params_.view.camera_frame + ")").c_str()
+                          : "at the model's posture",
+           describe(params_.object).c_str());
+  ready.set_value("");
+  using Clock = std::chrono::steady_clock;
+  const auto period = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(1.0 / params_.rate));
+  auto next = Clock::now();
+  ros::Time last_stamp;
+  while (running_)
+  {
+    next += period;
+    const auto now = Clock::now();
+    if (next < now - period)
+      next = now;
+    std::this_thread::sleep_until(next);
+    const bool images = image_pub_.getNumSubscribers() > 0, truth = truth_pub_.getNumSubscribers() > 0;
+    if (!images && !truth)
+      continue;
+    grasp::SceneObject object;
+    {
+      std::lock_guard<std::mutex> l(mutex_);
+      object = scene_;
+    }
+    grasp::RigidPose pose;
+    ros::Time stamp;
+    std::string e;
+    if (!cameraPose(&pose, &stamp, &e))
+    {
+      std::lock_guard<std::mutex> l(mutex_);
+      ++no_pose_;
+      if (e != last_error_)
+        ROS_WARN("sim_camera: %s", e.c_str());
+      last_error_ = e;
+      continue;
+    }
+    renderer.setCameraPose(pose);
+    const auto t0 = Clock::now();
+    grasp::RgbaFrame f;
+    e = renderer.render(object, &f);
+    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+    if (e.empty())
+    {
+      if (images)
+        publishImage(f, stamp);
+      publishRobotTruth(grasp::robotGroundTruth(object, params_.view.table), stamp);
+    }
+    std::lock_guard<std::mutex> l(mutex_);
+    if (!e.empty())
+    {
+      if (e != last_error_)
+        ROS_ERROR("sim_camera: %s", e.c_str());
+      last_error_ = e;
+      continue;
+    }
+    last_error_.clear();
+    ++frames_;
+    render_ms_ = ms;
+  }
+}
+
+void SimCamera::publishRobotTruth(const grasp::GripperPose& pose, const ros::Time& stamp)
+{
+  // The tool's pose: x (the approach) at the truth's pitch, its azimuth towards the
+  // object from the base's origin (the 4-joint arm has no roll).
+  geometry_msgs::PoseStamped p;
+  p.header.stamp = stamp;
+  p.header.frame_id = params_.view.frame;
+  p.pose.position.x = pose.x;
+  p.pose.position.y = pose.y;
+  p.pose.position.z = pose.z;
+  p.pose.orientation = approachOrientation(std::atan2(pose.y, pose.x), pose.pitch * M_PI / 180.0);
+  truth_pub_.publish(p);
+}
+
 void SimCamera::publishTruth(const grasp::GripperPose& pose, const ros::Time& stamp)
 {
   geometry_msgs::PoseStamped p;
@@ -203,12 +362,22 @@ void SimCamera::publishImage(const grasp::RgbaFrame& f, const ros::Time& stamp)
   img->step = img->width * 3;
   img->data.resize(static_cast<std::size_t>(img->step) * img->height);
   grasp::rgbaToRgb(f, img->data.data());
-  // An orthographic camera: no pinhole model, so K and P stay zero (the scene's
-  // projection is in README, "sim_camera").
+  // The thesis's camera is orthographic: no pinhole model, so K and P stay zero (the
+  // scene's projection is in README, "sim_camera"). The robot's view is a pinhole
+  // camera without distortion: the view's intrinsics.
   sensor_msgs::CameraInfoPtr info(new sensor_msgs::CameraInfo);
   info->header = img->header;
   info->width = img->width;
   info->height = img->height;
+  if (params_.robot_view)
+  {
+    const grasp::CameraIntrinsics& k = params_.view.intrinsics;
+    info->distortion_model = "plumb_bob";
+    info->D.assign(5, 0.0);
+    info->K = {k.fx, 0.0, k.cx, 0.0, k.fy, k.cy, 0.0, 0.0, 1.0};
+    info->R = {1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0};
+    info->P = {k.fx, 0.0, k.cx, 0.0, 0.0, k.fy, k.cy, 0.0, 0.0, 0.0, 1.0, 0.0};
+  }
   image_pub_.publish(img, info);
 }
 
@@ -248,7 +417,9 @@ bool SimCamera::setScene(SetScene::Request& req, SetScene::Response& res)
     ++scene_serial_;
   }
   res.success = true;
-  res.message = describe(o) + "; " + describe(grasp::groundTruthGrasp(o));
+  res.message = describe(o) + "; " +
+                (params_.robot_view ? describeRobot(grasp::robotGroundTruth(o, params_.view.table), params_.view.frame)
+                                    : describe(grasp::groundTruthGrasp(o)));
   ROS_INFO("sim_camera: %s", res.message.c_str());
   return true;
 }
@@ -264,7 +435,11 @@ void SimCamera::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   status.add("frames written to the output device", output_frames_);
   status.add("render ms (last frame)", render_ms_);
   status.add("scene changes", scene_serial_);
-  status.add("ground truth", describe(grasp::groundTruthGrasp(scene_)));
+  status.add("ground truth",
+             params_.robot_view ? describeRobot(grasp::robotGroundTruth(scene_, params_.view.table), params_.view.frame)
+                                : describe(grasp::groundTruthGrasp(scene_)));
+  status.add("view", params_.robot_view ? "robot (" + params_.model + ")" : std::string("thesis"));
+  status.add("frames without a camera pose", no_pose_);
   status.add("output device", params_.output_device.empty() ? std::string("none") : params_.output_device);
 }
 

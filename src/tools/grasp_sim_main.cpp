@@ -9,6 +9,18 @@
 //   grasp_sim predict  --model M --image IMG.png
 //   grasp_sim plot-mse --log CSV --out PNG [--title T]
 //   grasp_sim plot-fit --model M --data FILE --out PNG [--title T]
+// The robot's view (docs/grasp.md, "the robot's view"):
+//   grasp_sim robot-view    --out VIEW.yaml [--urdf URDF] [--posture W,S,E,N] [--table TOP_Z,X,Y,YAW]
+//                           [--calibration CAMERA.yaml] [--size WxH]
+//   grasp_sim robot-dataset --view VIEW.yaml --set SET --out FILE [--seed N] [--per-object N]
+//                           [--snapshots DIR] [--urdf URDF]
+//                           (SET: the thesis's sets; robot-mixed: Table 5's boxes at per-object
+//                           random positions each, per-object cylinders and glasses; robot-shapes:
+//                           49 x per-object boxes of random sizes at random positions)
+//   grasp_sim robot-render  --view VIEW.yaml --object box|cylinder|glass [--height H] [--length L]
+//                           [--x X] [--z Z] --out IMG.png
+//   grasp_sim train ... --view VIEW.yaml   (targets x y z pitch in base_link; the view goes into the model)
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -25,6 +37,8 @@
 #include "servosila_engineer/grasp/datasets.h"
 #include "servosila_engineer/grasp/mlp.h"
 #include "servosila_engineer/grasp/renderer.h"
+#include "servosila_engineer/grasp/robot_kinematics.h"
+#include "servosila_engineer/grasp/robot_view.h"
 #include "servosila_engineer/grasp/vision.h"
 
 using namespace servosila_engineer::grasp;
@@ -47,7 +61,15 @@ int usage(const char* why)
       "                     [--yaw DEG] [--gripper] --out IMG.png\n"
       "  grasp_sim predict  --model M --image IMG.png\n"
       "  grasp_sim plot-mse --log CSV --out PNG [--title T]\n"
-      "  grasp_sim plot-fit --model M --data FILE --out PNG [--title T]\n");
+      "  grasp_sim plot-fit --model M --data FILE --out PNG [--title T]\n"
+      "  grasp_sim robot-view    --out VIEW.yaml [--urdf URDF] [--posture W,S,E,N] [--table TOP_Z,X,Y,YAW]\n"
+      "                          [--calibration CAMERA.yaml] [--size WxH]\n"
+      "  grasp_sim robot-dataset --view VIEW.yaml --set SET --out FILE [--seed N] [--per-object N]\n"
+      "                          [--snapshots DIR] [--urdf URDF]   (SET: train, test1, test2, test3, mixed,\n"
+      "                          positions, robot-mixed, robot-shapes)\n"
+      "  grasp_sim robot-render  --view VIEW.yaml --object box|cylinder|glass [--height H] [--length L]\n"
+      "                          [--x X] [--z Z] --out IMG.png\n"
+      "  grasp_sim train ... --view VIEW.yaml: targets x y z pitch in base_link, the view in the model\n");
   return 2;
 }
 
@@ -223,8 +245,23 @@ int train(Args& a)
     std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
     return 1;
   }
+  Model model;
+  if (a.has("view"))
+  {
+    e = loadRobotView(a.get("view"), &model.robot_view);
+    if (!e.empty())
+    {
+      std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+      return 1;
+    }
+    model.has_robot_view = true;
+    model.frame = model.robot_view.frame;
+    model.outputs = {"x", "y", "z", "pitch"};
+  }
   Eigen::MatrixXd x, t;
-  toMatrices(rows, &x, &t);
+  e = toMatrices(rows, model.outputs, &x, &t);
+  if (!e.empty())
+    return usage(e.c_str());
   FILE* log = a.has("log") ? std::fopen(a.get("log").c_str(), "w") : nullptr;
   if (a.has("log") && !log)
   {
@@ -233,8 +270,9 @@ int train(Args& a)
   }
   if (log)
     std::fprintf(log, "epoch,train_mse,val_mse,test_mse,mu,gradient,seconds\n");
-  Model model;
-  std::printf("training 7-15-10-4 on %zu samples (%s, seed %llu)\n", rows.size(),
+  std::printf("training 7-15-10-4 on %zu samples, targets %s %s %s %s in %s (%s, seed %llu)\n", rows.size(),
+              model.outputs[0].c_str(), model.outputs[1].c_str(), model.outputs[2].c_str(), model.outputs[3].c_str(),
+              model.frame.c_str(),
               o.bayesian ? "trainbr: Bayesian regularisation, every sample trains" : "trainlm, split 70/15/15",
               static_cast<unsigned long long>(o.seed));
   std::printf("%6s %12s %12s %10s %10s %8s\n", "epoch", "train MSE", "val MSE", "mu", "gradient", "ms");
@@ -269,6 +307,7 @@ int train(Args& a)
                 1e3 * total / static_cast<double>(r.history.size()));
   e = saveModel(model, a.get("model"),
                 "grasp_sim train --data " + a.get("data") + " --seed " + std::to_string(o.seed) +
+                    (a.has("view") ? " --view " + a.get("view") : std::string()) +
                     (o.bayesian ? " --bayesian: " + std::to_string(r.history.size() - 1) + " epochs, " + r.stop_reason
                                 : ": " + std::string(which) + " " + std::to_string(returned) + " at epoch " +
                                       std::to_string(r.best_epoch)));
@@ -282,7 +321,7 @@ int train(Args& a)
 }
 
 // The model's outputs (y) for a data file's samples, with their targets (t).
-bool predictData(Args& a, Eigen::MatrixXd* t, Eigen::MatrixXd* y)
+bool predictData(Args& a, Eigen::MatrixXd* t, Eigen::MatrixXd* y, std::vector<std::string>* outputs = nullptr)
 {
   Model model;
   std::string e = loadModel(a.get("model"), &model);
@@ -295,8 +334,15 @@ bool predictData(Args& a, Eigen::MatrixXd* t, Eigen::MatrixXd* y)
     return false;
   }
   Eigen::MatrixXd x;
-  toMatrices(rows, &x, t);
+  e = toMatrices(rows, model.outputs, &x, t);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s: %s\n", a.get("model").c_str(), e.c_str());
+    return false;
+  }
   *y = model.predict(x);
+  if (outputs)
+    *outputs = model.outputs;
   return true;
 }
 
@@ -305,32 +351,51 @@ int evaluate(Args& a)
   if (!a.has("data") || !a.has("model"))
     return usage("evaluate needs --model and --data");
   Eigen::MatrixXd t, y;
-  if (!predictData(a, &t, &y))
+  std::vector<std::string> outputs;
+  if (!predictData(a, &t, &y, &outputs))
     return 1;
   const Eigen::MatrixXd err = (y - t).cwiseAbs();
+  // Success: |error| < 0.01 m on positions, < 4 degrees on the angle (the thesis's roll,
+  // or the robot view's approach pitch).
+  const auto isAngle = [&](Eigen::Index k)
+  {
+    const std::string& n = outputs[static_cast<std::size_t>(k)];
+    return n == "roll" || n == "pitch" || n == "yaw";
+  };
+  const auto success = [&](Eigen::Index s)
+  {
+    for (Eigen::Index k = 0; k < err.rows(); ++k)
+      if (!(err(k, s) < (isAngle(k) ? 4.0 : 0.01)))
+        return false;
+    return true;
+  };
   int ok = 0;
   for (Eigen::Index s = 0; s < err.cols(); ++s)
-    ok += err(0, s) < 0.01 && err(1, s) < 0.01 && err(2, s) < 0.01 && err(3, s) < 4.0;
-  const char* names[4] = {"x (m)", "y (m)", "z (m)", "roll (deg)"};
-  std::printf("%s: %d of %lld grasps succeed (%.1f %%): |error| < 0.01 m on x, y, z and < 4 deg on roll\n",
-              a.get("data").c_str(), ok, static_cast<long long>(err.cols()), 100.0 * ok / err.cols());
+    ok += success(s);
+  std::printf("%s: %d of %lld grasps succeed (%.1f %%): |error| < 0.01 m on x, y, z and < 4 deg on %s\n",
+              a.get("data").c_str(), ok, static_cast<long long>(err.cols()), 100.0 * ok / err.cols(),
+              outputs.back().c_str());
   std::printf("%-11s %10s %10s %10s\n", "", "mean |e|", "max |e|", "rms");
-  for (int k = 0; k < 4; ++k)
-    std::printf("%-11s %10.4f %10.4f %10.4f\n", names[k], err.row(k).mean(), err.row(k).maxCoeff(),
+  for (Eigen::Index k = 0; k < err.rows(); ++k)
+  {
+    const std::string name = outputs[static_cast<std::size_t>(k)] + (isAngle(k) ? " (deg)" : " (m)");
+    std::printf("%-11s %10.4f %10.4f %10.4f\n", name.c_str(), err.row(k).mean(), err.row(k).maxCoeff(),
                 std::sqrt(err.row(k).squaredNorm() / err.cols()));
-  std::printf(
-      "thesis: every box of test parts 1 and 2 grasped (100 %%); the cylinders and glasses of part 3 "
-      "failed\n");
+  }
+  if (outputs.back() == "roll")
+    std::printf(
+        "thesis: every box of test parts 1 and 2 grasped (100 %%); the cylinders and glasses of part 3 "
+        "failed\n");
   const int show = static_cast<int>(a.number("failures", 0));
   if (!a.error.empty())
     return usage(a.error.c_str());
   int shown = 0;
   for (Eigen::Index s = 0; s < err.cols() && shown < show; ++s)
   {
-    if (err(0, s) < 0.01 && err(1, s) < 0.01 && err(2, s) < 0.01 && err(3, s) < 4.0)
+    if (success(s))
       continue;
     if (shown++ == 0)
-      std::printf("failed grasps (sample: target x y z roll -> output):\n");
+      std::printf("failed grasps (sample: target x y z %s -> output):\n", outputs.back().c_str());
     std::printf("  %4lld: %7.4f %7.4f %7.4f %7.2f -> %7.4f %7.4f %7.4f %7.2f\n", static_cast<long long>(s + 1), t(0, s),
                 t(1, s), t(2, s), t(3, s), y(0, s), y(1, s), y(2, s), y(3, s));
   }
@@ -452,12 +517,13 @@ int plotFit(Args& a)
   if (!a.has("model") || !a.has("data") || !a.has("out"))
     return usage("plot-fit needs --model, --data and --out");
   Eigen::MatrixXd t, y;
-  if (!predictData(a, &t, &y))
+  std::vector<std::string> outputs;
+  if (!predictData(a, &t, &y, &outputs) || outputs.size() != 4)
     return 1;
   std::vector<Series> panels = {{"x (m)", {}, {}, 200, 80, 0},
                                 {"y (m)", {}, {}, 0, 150, 0},
                                 {"z (m)", {}, {}, 0, 0, 200},
-                                {"roll (deg)", {}, {}, 150, 0, 150}};
+                                {outputs[3] + " (deg)", {}, {}, 150, 0, 150}};
   for (Eigen::Index s = 0; s < t.cols(); ++s)
     for (int k = 0; k < 4; ++k)
     {
@@ -472,6 +538,265 @@ int plotFit(Args& a)
     return 1;
   }
   std::printf("%s: %lld samples\n", a.get("out").c_str(), static_cast<long long>(t.cols()));
+  return 0;
+}
+
+// --- the robot's view --------------------------------------------------------------
+
+#ifndef SERVOSILA_SOURCE_DIR
+#define SERVOSILA_SOURCE_DIR "."
+#endif
+
+std::string urdfPath(const Args& a)
+{
+  return a.get("urdf", std::string(SERVOSILA_SOURCE_DIR) + "/urdf/servosila_engineer.urdf");
+}
+
+// "a,b,c" -> numbers; false unless exactly n finite ones.
+bool numberList(const std::string& text, std::size_t n, std::vector<double>* out)
+{
+  out->clear();
+  std::size_t start = 0;
+  while (start <= text.size())
+  {
+    const std::size_t end = std::min(text.find(',', start), text.size());
+    const std::string item = text.substr(start, end - start);
+    char* stop = nullptr;
+    const double v = std::strtod(item.c_str(), &stop);
+    if (item.empty() || *stop != '\0' || !std::isfinite(v))
+      return false;
+    out->push_back(v);
+    start = end + 1;
+  }
+  return out->size() == n;
+}
+
+int robotViewCommand(Args& a)
+{
+  if (!a.has("out"))
+    return usage("robot-view needs --out");
+  RobotView v = defaultRobotView();
+  std::vector<double> nums;
+  if (a.has("posture"))
+  {
+    if (!numberList(a.get("posture"), 4, &nums))
+      return usage("--posture needs 4 angles (rad): waist,shoulder,elbow,neck");
+    v.posture.positions = nums;
+  }
+  if (a.has("table"))
+  {
+    if (!numberList(a.get("table"), 4, &nums))
+      return usage("--table needs top_z,x,y,yaw (m, m, m, rad)");
+    v.table.top_z = nums[0];
+    v.table.x = nums[1];
+    v.table.y = nums[2];
+    v.table.yaw = nums[3];
+  }
+  CameraIntrinsics native = defaultFrontZoomIntrinsics();
+  std::string e;
+  if (a.has("calibration"))
+  {
+    e = loadCalibrationIntrinsics(a.get("calibration"), &native);
+    if (!e.empty())
+    {
+      std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+      return 1;
+    }
+    v.intrinsics_source = a.get("calibration");
+  }
+  int w = 640, h = 360;
+  if (a.has("size") && std::sscanf(a.get("size").c_str(), "%dx%d", &w, &h) != 2)
+    return usage("--size is WxH");
+  v.intrinsics = native.scaled(w, h);
+  // The thesis kept regions over 500 px of a 900 x 600 image: the same share of the image.
+  v.min_area = static_cast<std::size_t>(std::lround(500.0 * w * h / (900.0 * 600.0)));
+  std::string urdf;
+  e = readTextFile(urdfPath(a), &urdf);
+  if (e.empty())
+    e = cameraPoseFromUrdf(urdf, &v);
+  if (e.empty())
+    e = checkRobotView(v);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  const auto axis = v.camera_pose.axis(2);
+  std::printf("posture (rad):");
+  for (std::size_t i = 0; i < v.posture.joints.size(); ++i)
+    std::printf(" %s %.4f", v.posture.joints[i].c_str(), v.posture.positions[i]);
+  std::printf("\ncamera %s in %s: at (%.4f, %.4f, %.4f) m, optical axis (%.4f, %.4f, %.4f), pitch %.2f deg\n",
+              v.camera_frame.c_str(), v.frame.c_str(), v.camera_pose.t[0], v.camera_pose.t[1], v.camera_pose.t[2],
+              axis[0], axis[1], axis[2], std::asin(axis[2]) * 180.0 / M_PI);
+  std::printf("intrinsics (%s): %dx%d fx %.3f fy %.3f cx %.3f cy %.3f; min_area %zu px\n", v.intrinsics_source.c_str(),
+              v.intrinsics.width, v.intrinsics.height, v.intrinsics.fx, v.intrinsics.fy, v.intrinsics.cx,
+              v.intrinsics.cy, v.min_area);
+  std::printf("table: top z %.3f, centre (%.3f, %.3f), yaw %.3f rad, %.2f x %.2f m; object area %.2f x %.2f m\n",
+              v.table.top_z, v.table.x, v.table.y, v.table.yaw, v.table.depth, v.table.width, v.table.area_depth,
+              v.table.area_width);
+  // Where the largest objects' corners land: the longest box (0.2 m) and the tallest
+  // (0.2 m) at the area's corners.
+  double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9;
+  const double c = std::cos(v.table.yaw), s = std::sin(v.table.yaw);
+  for (int i = 0; i < 16; ++i)
+  {
+    const double tx = (i & 1 ? 1 : -1) * (v.table.area_depth / 2 + 0.1);
+    const double ty = (i & 2 ? 1 : -1) * (v.table.area_width / 2 + SceneObject::kBoxWidth);
+    const double z = v.table.top_z + (i & 4 ? 0.2 : 0.0);
+    double pu = 0, pv = 0;
+    if (!projectToImage(v, {v.table.x + c * tx - s * ty, v.table.y + s * tx + c * ty, z}, &pu, &pv))
+      pu = pv = -1e9;
+    u0 = std::min(u0, pu);
+    u1 = std::max(u1, pu);
+    v0 = std::min(v0, pv);
+    v1 = std::max(v1, pv);
+  }
+  const bool inside = u0 >= 0 && v0 >= 0 && u1 <= w - 1 && v1 <= h - 1;
+  std::printf("the largest objects span u %.1f .. %.1f, v %.1f .. %.1f px of %dx%d: %s\n", u0, u1, v0, v1, w, h,
+              inside ? "inside the image" : "NOT inside the image");
+  e = saveRobotView(v, a.get("out"));
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  std::printf("view: %s\n", a.get("out").c_str());
+  return inside ? 0 : 1;
+}
+
+int robotDataset(Args& a)
+{
+  if (!a.has("view") || !a.has("set") || !a.has("out"))
+    return usage("robot-dataset needs --view, --set and --out");
+  const auto seed = static_cast<std::uint64_t>(a.number("seed", 1));
+  const int per_object = static_cast<int>(a.number("per-object", 5));
+  if (!a.error.empty())
+    return usage(a.error.c_str());
+  RobotView view;
+  std::string e = loadRobotView(a.get("view"), &view);
+  std::string urdf;
+  if (e.empty())
+    e = readTextFile(urdfPath(a), &urdf);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  std::vector<SceneObject> objects;
+  if (!robotDatasetObjects(a.get("set"), seed, per_object, &objects, &e))
+    return usage(e.c_str());
+  RobotSceneRenderer r(view);
+  if (!r.ok())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", r.error().c_str());
+    return 1;
+  }
+  SegmentParams seg;
+  seg.min_area = view.min_area;
+  RegionFinder finder(seg);
+  const std::string snapshots = a.get("snapshots");
+  std::vector<DataRow> rows;
+  std::vector<GripperPose> truths;
+  std::size_t missing = 0, top = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < objects.size(); ++i)
+  {
+    const SceneObject& o = objects[i];
+    const GripperPose truth = robotGroundTruth(o, view.table);
+    truths.push_back(truth);
+    RgbaFrame frame;
+    e = r.render(o, &frame);
+    if (!e.empty())
+    {
+      std::fprintf(stderr, "\ngrasp_sim: %s\n", e.c_str());
+      return 1;
+    }
+    Descriptors d;
+    std::string why;
+    if (!finder.describe(frame.data, frame.width, frame.height, frame.stride, &d, &why, 4))
+    {
+      ++missing;
+      std::fprintf(stderr, "\ngrasp_sim: sample %zu (%s h %.3f l %.3f at x %.3f y %.3f): %s\n", i, objectName(o.type),
+                   o.height, o.length, truth.x, truth.y, why.c_str());
+    }
+    else
+    {
+      rows.push_back(DataRow{d.features(), truth});
+      top += isTopGrasp(truth);
+    }
+    if (!snapshots.empty())
+    {
+      char name[64];
+      std::snprintf(name, sizeof name, "/%05zu.png", i);
+      savePng(snapshots + name, frame);
+    }
+    const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (i + 1 == objects.size() || i % 25 == 0)
+      progress(i + 1, objects.size(), sec);
+  }
+  const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Every ground-truth grasp must be reachable with a 5 degree margin on every joint.
+  const double margin = a.number("margin", 0.0873);
+  ReachReport reach;
+  e = checkReachable(urdf, truths, margin, &reach);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: inverse kinematics: %s\n", e.c_str());
+    return 1;
+  }
+  std::printf("reachable: %zu of %zu grasps with every joint %.4f rad (%.1f deg) inside its limits", reach.reachable,
+              reach.checked, margin, margin * 180.0 / M_PI);
+  if (reach.reachable > 0)
+    std::printf("; closest to a limit: %s at %.4f rad (%.1f deg) from it (sample %zu)", reach.min_joint.c_str(),
+                reach.min_limit_distance, reach.min_limit_distance * 180.0 / M_PI, reach.min_index);
+  std::printf("\n");
+  for (const auto& f : reach.failures)
+    std::printf("  not reachable: %s\n", f.c_str());
+  e = writeDataFile(a.get("out"), rows,
+                    "grasp_sim robot-dataset --view " + a.get("view") + " --set " + a.get("set") + " --seed " +
+                        std::to_string(seed) + " --per-object " + std::to_string(per_object) + " (frame " + view.frame +
+                        ", roll 0, yaw and pitch in degrees)");
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  std::printf(
+      "%s: %zu samples of %zu objects (%zu without a region; %zu top, %zu side grasps) in %.2f s, %.0f samples/s\n",
+      a.get("out").c_str(), rows.size(), objects.size(), missing, top, rows.size() - top, sec,
+      static_cast<double>(objects.size()) / sec);
+  return reach.reachable == reach.checked && missing == 0 ? 0 : 1;
+}
+
+int robotRender(Args& a)
+{
+  SceneObject o;
+  if (!a.has("view") || !sceneFromArgs(a, &o) || !a.has("out"))
+    return usage(a.error.empty() ? "robot-render needs --view and --out" : a.error.c_str());
+  RobotView view;
+  std::string e = loadRobotView(a.get("view"), &view);
+  if (!e.empty())
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    return 1;
+  }
+  RobotSceneRenderer r(view);
+  RgbaFrame f;
+  e = r.ok() ? r.render(o, &f) : r.error();
+  if (!e.empty() || !savePng(a.get("out"), f))
+  {
+    std::fprintf(stderr, "grasp_sim: %s\n", e.empty() ? ("cannot write " + a.get("out")).c_str() : e.c_str());
+    return 1;
+  }
+  const GripperPose g = robotGroundTruth(o, view.table);
+  Descriptors d;
+  SegmentParams seg;
+  seg.min_area = view.min_area;
+  RegionFinder finder(seg);
+  const bool found = finder.describe(f.data, f.width, f.height, f.stride, &d, nullptr, 4);
+  std::printf("%s: %s h %.3f l %.3f; grasp in %s x %.4f y %.4f z %.4f pitch %.0f; region %zu px%s\n",
+              a.get("out").c_str(), objectName(o.type), o.height, o.length, view.frame.c_str(), g.x, g.y, g.z, g.pitch,
+              found ? d.area : 0, found ? "" : " (none over min_area)");
   return 0;
 }
 
@@ -499,5 +824,11 @@ int main(int argc, char** argv)
     return plotMse(a);
   if (cmd == "plot-fit")
     return plotFit(a);
+  if (cmd == "robot-view")
+    return robotViewCommand(a);
+  if (cmd == "robot-dataset")
+    return robotDataset(a);
+  if (cmd == "robot-render")
+    return robotRender(a);
   return usage(("unknown command '" + cmd + "'").c_str());
 }

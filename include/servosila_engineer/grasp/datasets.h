@@ -46,6 +46,10 @@ std::string readDataFile(const std::string& path, std::vector<DataRow>* rows);
 
 /// Rows as the network's matrices: the 7 descriptors (x, 7 x N) and x y z roll (t, 4 x N).
 void toMatrices(const std::vector<DataRow>& rows, Eigen::MatrixXd* x, Eigen::MatrixXd* t);
+/// The same with the targets chosen by name (x, y, z, roll, yaw, pitch): t has one row
+/// per name. "" on success, else the unknown name.
+std::string toMatrices(const std::vector<DataRow>& rows, const std::vector<std::string>& outputs, Eigen::MatrixXd* x,
+                       Eigen::MatrixXd* t);
 
 }  // namespace grasp
 }  // namespace servosila_engineer

@@ -12,6 +12,8 @@
 #include <string>
 #include <vector>
 
+#include "servosila_engineer/grasp/robot_view.h"
+
 namespace servosila_engineer
 {
 namespace grasp
@@ -112,6 +114,17 @@ struct Model
 {
   Mlp net;
   MinMax input, output;
+  /// The targets' frame: kThesisFrame ("grasp_world", the thesis's scene) for files
+  /// without a `frame` field, "base_link" for the robot's view.
+  std::string frame = kThesisFrame;
+  /// The outputs' names in order: x y z roll (the thesis's), or x y z pitch (the
+  /// robot's view: m in `frame`, the approach pitch in degrees, -90 top, 0 side).
+  std::vector<std::string> outputs{"x", "y", "z", "roll"};
+  /// Set (from the file's `robot_view` block) for a network trained on the robot's
+  /// view: the camera frame and pose, the observation posture, the intrinsics, the
+  /// table and the segmentation's area threshold it was trained for.
+  bool has_robot_view = false;
+  RobotView robot_view;
   Eigen::VectorXd predict(const Eigen::VectorXd& features) const;
   Eigen::MatrixXd predict(const Eigen::MatrixXd& features) const;  ///< one column per sample
 };
@@ -152,6 +165,16 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
 /// "" on success, else what is wrong and where (the field's name).
 std::string saveModel(const Model& model, const std::string& path, const std::string& provenance = "");
 std::string loadModel(const std::string& path, Model* model);
+
+/// "" if the model's targets are in `frame` and, when camera_frame is not empty, it was
+/// trained on images of that camera (a thesis model has no camera: it refuses any);
+/// else why not, naming both frames.
+std::string checkModelFrame(const Model& model, const std::string& frame, const std::string& camera_frame = "");
+/// The largest |angle - the model's observation posture| (rad) over the posture's
+/// joints, from joint names and positions (as sensor_msgs/JointState has them). NaN
+/// and *why if the model has no robot view or a joint is missing.
+double postureDeviation(const Model& model, const std::vector<std::string>& names, const std::vector<double>& positions,
+                        std::string* why = nullptr);
 
 }  // namespace grasp
 }  // namespace servosila_engineer

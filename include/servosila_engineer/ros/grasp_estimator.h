@@ -19,6 +19,8 @@
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <image_transport/image_transport.h>
 #include <sensor_msgs/Image.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
 
 #include "servosila_engineer/grasp/mlp.h"
 #include "servosila_engineer/grasp/vision.h"
@@ -31,6 +33,13 @@ struct GraspEstimatorParams
   std::string world_frame = "grasp_world";
   grasp::SegmentParams segment;
   int queue_size = 1;
+  // A model of the robot's view (its file has a robot_view block):
+  std::string frame;                       // the frame in use (""; the model's): another refuses the model
+  std::vector<double> posture;             // the observation posture in use (rad; empty: the model's)
+  double posture_tolerance = 0.02;         // rad: a model for another posture is refused
+  double camera_tolerance = 0.01;          // m: an image from a camera this far from the model's is not used
+  double camera_angle_tolerance = 0.0175;  // rad: nor one turned this far
+  double transform_timeout = 0.1;          // s to wait for tf at an image's stamp
 };
 
 class GraspEstimator
@@ -51,6 +60,9 @@ public:
 private:
   GraspEstimatorParams readParams() const;
   void onImage(const sensor_msgs::ImageConstPtr& msg);
+  /// Robot view: "" if the image was taken from the camera pose the model was trained
+  /// for (tf at the image's stamp), else why not.
+  std::string checkCameraPose(const sensor_msgs::Image& msg);
   void publishDebug(const sensor_msgs::Image& in, const std::vector<std::uint8_t>& rgb, bool found,
                     const grasp::Descriptors& d);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
@@ -73,6 +85,11 @@ private:
   std::string last_problem_, encoding_;
   bool last_found_ = false;
   bool last_bad_ = false;
+  bool robot_ = false;  // the model is of the robot's view
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  std::vector<std::uint8_t> scaled_;
+  unsigned long other_posture_ = 0;
 };
 
 }  // namespace servosila_engineer

@@ -10,4 +10,9 @@ namespace servosila_engineer
 /// gripper (the scene's frame: metres, y up).
 geometry_msgs::Quaternion gripperOrientation(double roll, double yaw, double pitch);
 
+/// The robot's tool orientation (REP 103, z up) for an approach of azimuth (about z)
+/// and pitch (rad, -pi/2 straight down): Rz(azimuth) * Ry(-pitch), its x axis the
+/// approach, as grasp_executor reads a grasp pose (kinematics::toolOrientation).
+geometry_msgs::Quaternion approachOrientation(double azimuth, double pitch);
+
 }  // namespace servosila_engineer

@@ -22,9 +22,12 @@
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <geometry_msgs/PoseStamped.h>
 #include <image_transport/image_transport.h>
+#include <tf2_ros/buffer.h>
+#include <tf2_ros/transform_listener.h>
 
 #include "servosila_engineer/SetScene.h"
 #include "servosila_engineer/grasp/renderer.h"
+#include "servosila_engineer/grasp/robot_view.h"
 #include "servosila_engineer/grasp/scene.h"
 
 namespace servosila_engineer
@@ -43,6 +46,13 @@ struct SimCameraParams
   std::string frame_id = "grasp_camera";
   std::string world_frame = "grasp_world";
   std::string output_device;  // a V4L2 output device to feed YUYV frames into; "" for none
+  // ~view: "thesis" (the thesis's orthographic scene) or "robot" (the robot's front
+  // camera, eye in hand: the view of ~model's robot_view block, the camera where tf
+  // has it, the table in front of the robot, grasp_truth in the view's frame).
+  bool robot_view = false;
+  std::string model;   // robot view: the model file whose robot_view block is drawn
+  bool use_tf = true;  // robot view: the camera's pose from tf (false: the view's own)
+  grasp::RobotView view;
 };
 
 class SimCamera
@@ -64,6 +74,11 @@ private:
   /// The render thread: the GL context and the device are its own; *ready gets ""
   /// once it has them, or why not (then it returns).
   void renderLoop(std::promise<std::string>* ready);
+  void robotRenderLoop(std::promise<std::string>* ready);
+  /// The camera's pose now (frame <- camera_frame) and its stamp; false and *why if tf
+  /// does not have it.
+  bool cameraPose(grasp::RigidPose* pose, ros::Time* stamp, std::string* why);
+  void publishRobotTruth(const grasp::GripperPose& pose, const ros::Time& stamp);
   void publishImage(const grasp::RgbaFrame& frame, const ros::Time& stamp);
   /// grasp_truth: the ground-truth pose of the image of this stamp, in ~world_frame.
   void publishTruth(const grasp::GripperPose& pose, const ros::Time& stamp);
@@ -88,6 +103,9 @@ private:
 
   std::thread thread_;
   std::atomic<bool> running_{false};
+  std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
+  std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
+  unsigned long no_pose_ = 0;  // robot view: frames skipped, no camera pose from tf
 };
 
 }  // namespace servosila_engineer

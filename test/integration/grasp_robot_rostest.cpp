@@ -1,0 +1,188 @@
+// rostest: the grasp on the arm end to end (launch/grasp_robot.launch). sim_camera draws
+// the robot's front camera where tf has it, grasp_estimator predicts from that image
+// with config/grasp_model_robot.yaml, grasp_executor moves mock_robot's arm through the
+// bridge (~grasp_seen). The test compares forward kinematics (KDL on the URDF) of the
+// mock's joint counts at the moment the gripper closed with the rendered object's true
+// grasp (grasp_truth, base_link): within 0.01 m on x, y and z and 4 degrees of pitch.
+//
+// Private parameters: motors_csv (the mock's --record-motors file), objects (20), seed,
+// min_rate (0.95): the share of objects that must be grasped within the tolerance.
+#include <gtest/gtest.h>
+#include <ros/ros.h>
+#include <ros/topic.h>
+
+#include <cmath>
+#include <mutex>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <geometry_msgs/PoseStamped.h>
+#include <sensor_msgs/JointState.h>
+#include <std_srvs/Trigger.h>
+
+#include "servosila_engineer/SetScene.h"
+#include "servosila_test/mock_motors.h"
+
+namespace
+{
+using servosila_test::ArmModel;
+using servosila_test::MotorRow;
+
+double wallNow()
+{
+  return ros::WallTime::now().toSec();
+}
+
+// Table 5: the training boxes' heights, each with its seven lengths (m).
+struct Shape
+{
+  double height, length;
+};
+std::vector<Shape> table5()
+{
+  const double heights[7] = {0.025, 0.05, 0.07, 0.09, 0.12, 0.16, 0.20};
+  const double lengths[4][7] = {{0.03, 0.05, 0.07, 0.09, 0.12, 0.16, 0.20},
+                                {0.03, 0.05, 0.07, 0.10, 0.12, 0.16, 0.20},
+                                {0.03, 0.06, 0.09, 0.12, 0.14, 0.16, 0.20},
+                                {0.03, 0.06, 0.09, 0.12, 0.15, 0.18, 0.20}};
+  std::vector<Shape> s;
+  for (double h : heights)
+  {
+    const int row = h <= 0.09 ? 0 : h == 0.12 ? 1 : h == 0.16 ? 2 : 3;
+    for (double l : lengths[row])
+      s.push_back({h, l});
+  }
+  return s;
+}
+
+class Latest
+{
+public:
+  void onPose(const geometry_msgs::PoseStamped::ConstPtr& m)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    last_ = *m;
+    received_ = wallNow();
+  }
+  bool since(double t, geometry_msgs::PoseStamped* out)
+  {
+    std::lock_guard<std::mutex> l(mutex_);
+    if (received_ < t)
+      return false;
+    *out = last_;
+    return true;
+  }
+
+private:
+  std::mutex mutex_;
+  geometry_msgs::PoseStamped last_;
+  double received_ = -1.0;
+};
+
+TEST(GraspRobot, GraspsRandomTable5BoxesSeenByTheRobotsCamera)
+{
+  ros::NodeHandle nh, pnh("~");
+  std::string csv;
+  ASSERT_TRUE(pnh.getParam("motors_csv", csv));
+  int objects = 20, seed = 5;
+  double min_rate = 0.95;
+  pnh.param("objects", objects, objects);
+  pnh.param("seed", seed, seed);
+  pnh.param("min_rate", min_rate, min_rate);
+  ArmModel arm;
+  ASSERT_EQ(arm.load(nh, "/teleop_bridge"), "");
+  ASSERT_TRUE(ros::topic::waitForMessage<sensor_msgs::JointState>("joint_states", nh, ros::Duration(30.0)));
+  ros::ServiceClient scene = nh.serviceClient<servosila_engineer::SetScene>("/grasp/camera/set_scene");
+  ros::ServiceClient home = nh.serviceClient<std_srvs::Trigger>("/grasp_executor/home");
+  ros::ServiceClient seen = nh.serviceClient<std_srvs::Trigger>("/grasp_executor/grasp_seen");
+  ASSERT_TRUE(scene.waitForExistence(ros::Duration(30.0)));
+  ASSERT_TRUE(seen.waitForExistence(ros::Duration(30.0)));
+  Latest truth, pose;
+  ros::Subscriber truth_sub = nh.subscribe("/grasp/grasp_truth", 5, &Latest::onPose, &truth);
+  ros::Subscriber pose_sub = nh.subscribe("/grasp/grasp_pose", 5, &Latest::onPose, &pose);
+
+  const std::vector<Shape> shapes = table5();
+  std::mt19937 rng(static_cast<unsigned>(seed));
+  std::uniform_int_distribution<std::size_t> pick(0, shapes.size() - 1);
+  std::uniform_real_distribution<double> ux(0.25, 0.73), uz(0.3, 0.7);
+  int within = 0, executed = 0;
+  double grasp_time = 0.0;
+  for (int i = 0; i < objects; ++i)
+  {
+    const Shape s = shapes[pick(rng)];
+    servosila_engineer::SetScene set;
+    set.request.object = "box";
+    set.request.height = s.height;
+    set.request.length = s.length;
+    set.request.x = ux(rng);
+    set.request.z = uz(rng);
+    set.request.yaw = 0.0;
+    ASSERT_TRUE(scene.call(set));
+    ASSERT_TRUE(set.response.success) << set.response.message;
+    std_srvs::Trigger h;
+    ASSERT_TRUE(home.call(h));
+    ASSERT_TRUE(h.response.success) << h.response.message;
+    // A pose and the truth from images taken at the observation posture, of this object.
+    const double at_home = wallNow();
+    geometry_msgs::PoseStamped predicted, true_grasp;
+    const double until = at_home + 10.0;
+    while (!(pose.since(at_home + 0.3, &predicted) && truth.since(at_home + 0.3, &true_grasp)) && wallNow() < until)
+      ros::WallDuration(0.05).sleep();
+    ASSERT_TRUE(pose.since(at_home + 0.3, &predicted)) << "no grasp_pose at the observation posture";
+    ASSERT_TRUE(truth.since(at_home + 0.3, &true_grasp));
+    EXPECT_EQ(true_grasp.header.frame_id, "base_link");
+    EXPECT_EQ(predicted.header.frame_id, "base_link");
+    const double t0 = wallNow();
+    std_srvs::Trigger g;
+    ASSERT_TRUE(seen.call(g));
+    const auto& tp = true_grasp.pose.position;
+    const double true_pitch =
+        std::asin(std::max(-1.0, std::min(1.0, 2.0 * (true_grasp.pose.orientation.x * true_grasp.pose.orientation.z -
+                                                      true_grasp.pose.orientation.w * true_grasp.pose.orientation.y))));
+    if (!g.response.success)
+    {
+      std::printf("object %2d: box %.3f x %.3f at thesis x %.3f z %.3f: %s\n", i, s.height, s.length, set.request.x,
+                  set.request.z, g.response.message.c_str());
+      continue;
+    }
+    ++executed;
+    // Lifted, the camera sees the scene from another posture: the estimator says so and
+    // publishes no pose (it would be a wrong one).
+    const double lifted = wallNow();
+    ros::WallDuration(1.5).sleep();
+    geometry_msgs::PoseStamped stray;
+    EXPECT_FALSE(pose.since(lifted + 0.3, &stray)) << "a grasp_pose from an image taken away from the posture";
+    const auto rows = servosila_test::readMotorCsv(csv);
+    const MotorRow* at = servosila_test::graspRow(rows, t0);
+    ASSERT_NE(at, nullptr) << "the gripper never opened then closed";
+    const KDL::Frame f = arm.tool(*at);
+    const double ex = f.p.x() - tp.x, ey = f.p.y() - tp.y, ez = f.p.z() - tp.z;
+    const double ea = std::fabs(ArmModel::pitch(f) - true_pitch) * 180.0 / M_PI;
+    const bool ok = std::fabs(ex) < 0.01 && std::fabs(ey) < 0.01 && std::fabs(ez) < 0.01 && ea < 4.0;
+    within += ok ? 1 : 0;
+    // The time of the grasp itself, from the executor's report ("..., 14.2 s").
+    const auto comma = g.response.message.rfind(", ");
+    if (comma != std::string::npos)
+      grasp_time += std::atof(g.response.message.c_str() + comma + 2);
+    std::printf(
+        "object %2d: box %.3f x %.3f, %s grasp at (%.3f, %.3f, %.3f): the arm %+.1f %+.1f %+.1f mm, %.2f deg "
+        "off: %s [%s]\n",
+        i, s.height, s.length, true_pitch < -0.7 ? "top" : "side", tp.x, tp.y, tp.z, ex * 1000.0, ey * 1000.0,
+        ez * 1000.0, ea, ok ? "ok" : "MISSED", g.response.message.c_str());
+  }
+  std::printf("grasped within 0.01 m and 4 deg: %d of %d objects (%d executed); mean grasp %.1f s\n", within, objects,
+              executed, executed ? grasp_time / executed : 0.0);
+  EXPECT_GE(within, static_cast<int>(std::ceil(min_rate * objects)));
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  testing::InitGoogleTest(&argc, argv);
+  ros::init(argc, argv, "grasp_robot_rostest");
+  ros::AsyncSpinner spinner(2);
+  spinner.start();
+  return RUN_ALL_TESTS();
+}

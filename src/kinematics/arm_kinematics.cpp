@@ -645,6 +645,7 @@ IkResult ArmIk::solve(const ArmTarget& target, const Eigen::VectorXd& seed) cons
   int n_geo = 0;
   double reach_miss = std::numeric_limits<double>::infinity();  // m, > 0: out of reach
   bool reach_too_close = false;
+  bool skipped_backward = false;  // with t.outward: candidates left out for pointing back
   const Eigen::Vector2d rel = t.position.head<2>() - p.waist_xy;
   const double r2 = rel.squaredNorm(), d = p.lateral;
   const double u_abs = std::sqrt(std::max(0.0, r2 - d * d));
@@ -683,6 +684,11 @@ IkResult ArmIk::solve(const ArmTarget& target, const Eigen::VectorXd& seed) cons
       if (face == 1 && std::abs(angleDiff(phi, t.pitch)) < 1e-12)
       {
         break;  // straight up or down: one direction
+      }
+      if (t.outward && std::cos(phi) * u < -1e-9)
+      {
+        skipped_backward = true;
+        continue;  // the approach would point back towards the waist axis
       }
       const double sum = phi - p.pitch0;  // of the three signed pitch angles
       const Eigen::Vector2d wrist = tool - rot2(sum, p.neck_to_tool);
@@ -846,7 +852,9 @@ IkResult ArmIk::solve(const ArmTarget& target, const Eigen::VectorXd& seed) cons
   else
   {
     res.status = IkStatus::kOutOfReach;
-    res.reason = format(reach_too_close ? "too close by %.1f cm" : "out of reach by %.1f cm", 100.0 * reach_miss);
+    res.reason = !std::isfinite(reach_miss) && skipped_backward
+                     ? std::string("reachable only with the approach pointing back towards the robot")
+                     : format(reach_too_close ? "too close by %.1f cm" : "out of reach by %.1f cm", 100.0 * reach_miss);
   }
   // The nearest reachable angles within the limits, from every candidate and the seed.
   starts[n_starts++] = seed4;

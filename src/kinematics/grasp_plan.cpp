@@ -58,13 +58,12 @@ GraspPlan planGrasp(const ArmIk& ik, const GraspPlanConfig& config, const Eigen:
     p.reason = "refused: the target's orientation is not a rotation (a quaternion of length 0?)";
     return p;
   }
-  const Eigen::Vector3d approach = r.col(0);
   p.grasp.position = target.translation();
   p.grasp.pitch = approachPitch(target);
-  p.pregrasp.position = p.grasp.position - config.pregrasp_distance * approach;
-  p.pregrasp.pitch = p.grasp.pitch;
+  p.grasp.outward = true;  // never an approach back towards the robot
+  p.pregrasp = p.grasp;
+  p.lift = p.grasp;
   p.lift.position = p.grasp.position + Eigen::Vector3d(0, 0, config.lift_distance);
-  p.lift.pitch = p.grasp.pitch;
   std::ostringstream s;
   s << std::fixed << std::setprecision(3);
   if (p.grasp.position.x() < config.min_x)
@@ -75,10 +74,10 @@ GraspPlan planGrasp(const ArmIk& ik, const GraspPlanConfig& config, const Eigen:
     p.reason = s.str();
     return p;
   }
-  if (p.grasp.position.z() < config.min_z || p.pregrasp.position.z() < config.min_z)
+  if (p.grasp.position.z() < config.min_z)
   {
-    s << "refused: the target is at z = " << p.grasp.position.z() << " m (pre-grasp " << p.pregrasp.position.z()
-      << " m), below the ground (z = " << config.min_z << " m)";
+    s << "refused: the target is at z = " << p.grasp.position.z() << " m, below the ground (z = " << config.min_z
+      << " m)";
     p.reason = s.str();
     return p;
   }
@@ -107,6 +106,17 @@ GraspPlan planGrasp(const ArmIk& ik, const GraspPlanConfig& config, const Eigen:
     return p;
   }
   p.q_grasp = g.q;
+  // The pre-grasp pose lies back along the approach the arm will have (the target's
+  // azimuth and roll are not the arm's to choose).
+  p.approach = ik.chain().forward(Eigen::VectorXd(p.q_grasp)).linear().col(0);
+  p.pregrasp.position = p.grasp.position - config.pregrasp_distance * p.approach;
+  if (p.pregrasp.position.z() < config.min_z)
+  {
+    s << "refused: the pre-grasp pose is at z = " << p.pregrasp.position.z()
+      << " m, below the ground (z = " << config.min_z << " m)";
+    p.reason = s.str();
+    return p;
+  }
   for (const Step& st : {Step{"pre-grasp", &p.pregrasp, &p.q_pregrasp}, Step{"lift", &p.lift, &p.q_lift}})
   {
     const IkResult r2 = ik.solve(*st.target, Eigen::VectorXd(p.q_grasp));

@@ -215,7 +215,9 @@ void GraspEstimator::onImage(const sensor_msgs::ImageConstPtr& msg)
     {
       // x y z and the approach pitch (degrees) in the model's frame; the azimuth
       // towards the object (a 4-joint arm has no roll).
-      pose.pose.orientation = approachOrientation(std::atan2(y(1), y(0)), y(3) * M_PI / 180.0);
+      // (A pitch past straight down or up would turn the approach back: clamped.)
+      const double pitch = std::max(-90.0, std::min(90.0, y(3)));
+      pose.pose.orientation = approachOrientation(std::atan2(y(1), y(0)), pitch * M_PI / 180.0);
     }
     else
     {

@@ -167,10 +167,17 @@ void GraspExecutor::stop()
     return;
   started_ = false;
   stopping_ = true;
-  cancel_ = true;
-  // A running job sees stopping_ within one control period and commands zero speeds.
-  for (int i = 0; i < 200 && busy_; ++i)
+  // A running job sees stopping_ within one control period and commands zero speeds
+  // (command() sends nothing else from now on).
+  for (int i = 0; i < 200; ++i)
+  {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      if (!job_active_)
+        break;
+    }
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   if (spinner_)
     spinner_->stop();
   diag_timer_.stop();
@@ -213,12 +220,14 @@ void GraspExecutor::eStopCallback(const std_msgs::Bool::ConstPtr& msg)
   std::lock_guard<std::mutex> lock(mutex_);
   estop_ = msg->data;
   have_estop_ = true;
+  estop_count_ += msg->data ? 1 : 0;
 }
 
 void GraspExecutor::activeSourceCallback(const std_msgs::String::ConstPtr& msg)
 {
   std::lock_guard<std::mutex> lock(mutex_);
   active_source_ = msg->data;
+  have_source_ = true;
 }
 
 void GraspExecutor::graspPoseCallback(const geometry_msgs::PoseStamped::ConstPtr& msg)
@@ -244,49 +253,48 @@ void GraspExecutor::setPhase(const std::string& phase)
   phase_ = phase;
 }
 
-std::string GraspExecutor::refuseStart()
-{
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (estop_)
-    return "refused: the e-stop is engaged";
-  if (!predictor_.haveReading())
-    return "refused: no joint_states yet";
-  const double age = steadyNow() - predictor_.readingTime();
-  if (age > params_.joint_states_timeout)
-    return "refused: the last joint_states is " + fixed(age, 1) + " s old";
-  if (!active_source_.empty() && active_source_ != "none" && active_source_ != params_.source_name)
-    return "refused: " + active_source_ + " owns the robot (active_source); " + params_.source_name +
-           "'s commands would be dropped";
-  return std::string();
-}
-
 std::string GraspExecutor::abortReason(double now)
 {
   std::lock_guard<std::mutex> lock(mutex_);
+  return abortReasonLocked(now);
+}
+
+std::string GraspExecutor::abortReasonLocked(double now) const
+{
   if (stopping_)
     return "aborted: grasp_executor is shutting down";
-  if (estop_)
+  if (estop_ || estop_count_ != job_estop_mark_)
     return "aborted: e-stop";
-  if (cancel_)
+  if (cancel_count_ != job_cancel_mark_)
     return "aborted: cancelled";
   if (!active_source_.empty() && active_source_ != "none" && active_source_ != params_.source_name)
     return "aborted: preempted by " + active_source_;
+  // Once it has commanded for a second, the bridge must be taking its commands (a
+  // lock, or a bridge that does not know the source, leaves them unheard).
+  if (job_first_command_ >= 0.0 && now - job_first_command_ > 1.0 && active_source_ != params_.source_name)
+    return "aborted: the bridge does not take " + params_.source_name + "'s commands (active_source is '" +
+           active_source_ + "')";
   const double age = now - predictor_.readingTime();
   if (age > params_.joint_states_timeout)
     return "aborted: no joint_states for " + fixed(age, 1) + " s";
   return std::string();
 }
 
-void GraspExecutor::command(const k::Joints& v, double now)
+void GraspExecutor::command(const k::Joints& wanted, double now)
 {
+  // Checked and published under the lock: after an e-stop, a ~cancel or stop() no
+  // speed but zero goes out, even from a control tick computed just before.
+  std::lock_guard<std::mutex> lock(mutex_);
+  k::Joints v = wanted;
+  if (v != k::Joints::Zero() && (!job_active_ || !abortReasonLocked(now).empty()))
+    v = k::Joints::Zero();
+  if (v != k::Joints::Zero() && job_first_command_ < 0.0)
+    job_first_command_ = now;
+  predictor_.commanded(v, now);
   sensor_msgs::JointState m;
   m.header.stamp = ros::Time::now();
   m.name = kJoints;
   m.velocity.assign(v.data(), v.data() + 4);
-  {
-    std::lock_guard<std::mutex> lock(mutex_);
-    predictor_.commanded(v, now);
-  }
   cmd_pub_.publish(m);
 }
 
@@ -404,9 +412,7 @@ void GraspExecutor::publishMarkers(const k::GraspPlan& plan, const k::Joints& q_
   };
   // The target: an arrow along the approach, ending at the grasp point.
   visualization_msgs::Marker target = base(0, visualization_msgs::Marker::ARROW, "target");
-  const Eigen::Vector3d dir(std::cos(plan.grasp.pitch), 0.0, std::sin(plan.grasp.pitch));
-  const double az = std::atan2(plan.grasp.position.y(), plan.grasp.position.x());
-  const Eigen::Vector3d d = Eigen::AngleAxisd(az, Eigen::Vector3d::UnitZ()) * dir;
+  const Eigen::Vector3d& d = plan.approach;  // the approach the arm will have
   target.points = {point(plan.grasp.position - 0.08 * d), point(plan.grasp.position)};
   target.scale.x = 0.01;
   target.scale.y = 0.02;
@@ -467,8 +473,9 @@ GraspExecutor::Result GraspExecutor::grasp(const geometry_msgs::PoseStamped& tar
   {
     try
     {
-      const geometry_msgs::TransformStamped tf = tf_buffer_->lookupTransform(params_.base_frame, frame, ros::Time(0),
-                                                                             ros::Duration(params_.transform_timeout));
+      // At the target's stamp (0: the latest): a pose seen in a camera frame moves with the head.
+      const geometry_msgs::TransformStamped tf = tf_buffer_->lookupTransform(
+          params_.base_frame, frame, target_msg.header.stamp, ros::Duration(params_.transform_timeout));
       tf2::doTransform(target_msg, in_base, tf);
     }
     catch (const tf2::TransformException& e)
@@ -548,18 +555,42 @@ GraspExecutor::Result GraspExecutor::home()
 
 std::string GraspExecutor::beginJob()
 {
-  std::string refused = refuseStart();
-  if (!refused.empty())
-    return refused;
-  if (busy_.exchange(true))
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (job_active_)
+    return "refused: busy (" + phase_ + ")";
+  if (stopping_)
+    return "refused: grasp_executor is shutting down";
+  if (!have_estop_ || estop_)
+    return have_estop_ ? "refused: the e-stop is engaged"
+                       : "refused: no e_stop_state from the bridge yet (" + nh_.resolveName("e_stop_state") + ")";
+  if (!have_source_)
+    return "refused: no active_source from the bridge yet (" + nh_.resolveName("active_source") + ")";
+  if (!predictor_.haveReading())
+    return "refused: no joint_states yet";
+  const double now = steadyNow();
+  const double age = now - predictor_.readingTime();
+  if (age > params_.joint_states_timeout)
+    return "refused: the last joint_states is " + fixed(age, 1) + " s old";
+  if (!active_source_.empty() && active_source_ != "none" && active_source_ != params_.source_name)
+    return "refused: " + active_source_ + " owns the robot (active_source); " + params_.source_name +
+           "'s commands would be dropped";
+  job_active_ = true;
+  job_estop_mark_ = estop_count_;
+  job_cancel_mark_ = cancel_count_;
+  job_first_command_ = -1.0;
+  job_start_ = now;
+  return std::string();
+}
+
+void GraspExecutor::endJob()
+{
+  const double now = steadyNow();
   {
     std::lock_guard<std::mutex> lock(mutex_);
-    return "refused: busy (" + phase_ + ")";
+    job_active_ = false;
   }
-  cancel_ = false;
-  std::lock_guard<std::mutex> lock(mutex_);
-  job_start_ = steadyNow();
-  return std::string();
+  command(k::Joints::Zero(), now);
+  commandGripper(0);
 }
 
 void GraspExecutor::finish(const Result& r)
@@ -581,14 +612,17 @@ bool GraspExecutor::graspService(Grasp::Request& req, Grasp::Response& res)
     ROS_WARN("grasp_executor: ~grasp %s", res.message.c_str());
     return true;
   }
-  const Result r = grasp(req.target);
+  Result r;
+  {
+    const JobGuard guard(this);  // ends the job (zero speeds) however grasp() returns
+    r = grasp(req.target);
+  }
   res.success = r.success;
   res.message = r.message;
   res.position_error = r.position_error;
   res.angle_error = r.angle_error;
   res.duration = r.duration;
   finish(r);
-  busy_ = false;
   if (r.success)
     ROS_INFO("grasp_executor: %s", r.message.c_str());
   else
@@ -635,23 +669,31 @@ bool GraspExecutor::homeService(std_srvs::Trigger::Request&, std_srvs::Trigger::
     ROS_WARN("grasp_executor: ~home %s", res.message.c_str());
     return true;
   }
-  const Result r = home();
+  Result r;
+  {
+    const JobGuard guard(this);
+    r = home();
+  }
   res.success = r.success;
   res.message = r.message;
   finish(r);
-  busy_ = false;
   return true;
 }
 
 bool GraspExecutor::cancelService(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res)
 {
-  const bool was_busy = busy_;
-  cancel_ = true;
-  // Zero speeds now, from this thread too: the job's next tick repeats them.
+  bool was_busy = false;
+  std::string phase;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    was_busy = job_active_;
+    phase = phase_;
+    ++cancel_count_;  // the running job's mark no longer matches: it stops
+  }
+  // Zero speeds now, from this thread too; command() sends nothing else for that job.
   command(k::Joints::Zero(), steadyNow());
   res.success = true;
-  std::lock_guard<std::mutex> lock(mutex_);
-  res.message = was_busy ? "cancelled: " + phase_ : "nothing to cancel: the arm was idle (zero speeds sent)";
+  res.message = was_busy ? "cancelled: " + phase : "nothing to cancel: the arm was idle (zero speeds sent)";
   return true;
 }
 
@@ -664,7 +706,7 @@ void GraspExecutor::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   status.add("last result", last_result_.empty() ? std::string("none yet") : last_result_);
   status.add("jobs", jobs_);
   status.add("succeeded", succeeded_);
-  status.add("elapsed (s)", busy_ ? steadyNow() - job_start_ : 0.0);
+  status.add("elapsed (s)", job_active_ ? steadyNow() - job_start_ : 0.0);
   for (std::size_t j = 0; j < kJoints.size(); ++j)
     status.add(kJoints[j] + " error (rad)", last_error_[static_cast<int>(j)]);
   status.add("reading interval (s)", reading_interval_);

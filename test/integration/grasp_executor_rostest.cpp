@@ -288,6 +288,33 @@ TEST_F(GraspExecutorTest, TheGamepadTakingOverAbortsTheGrasp)
   ros::WallDuration(1.0).sleep();
 }
 
+TEST_F(GraspExecutorTest, AnEStopReleasedAtOnceStillEndsTheGrasp)
+{
+  // Pressed and released within a few milliseconds, between two of the executor's
+  // control periods: the grasp must not carry on after the release.
+  ros::ServiceClient release = nh_.serviceClient<std_srvs::Trigger>(bridge_ + "/release");
+  ASSERT_TRUE(release.waitForExistence(ros::Duration(5.0)));
+  servosila_engineer::Grasp g;
+  auto call = startGrasp(&g, target(0.45, 0.05, 0.05, 0.0));
+  ASSERT_FALSE(lastRow().armStill()) << "the arm never moved";
+  std_msgs::Bool b;
+  b.data = true;
+  const double t0 = wallNow();
+  estop_pub_.publish(b);
+  std_srvs::Trigger r;
+  // The release is refused until the bridge has taken the press.
+  for (int i = 0; i < 100 && !(release.call(r) && r.response.success); ++i)
+    ros::WallDuration(0.005).sleep();
+  ASSERT_TRUE(r.response.success) << r.response.message;
+  const double released = wallNow();
+  ASSERT_TRUE(call.get());
+  EXPECT_FALSE(g.response.success);
+  EXPECT_EQ(g.response.message, "aborted: e-stop");
+  std::printf("e-stop pressed and released %.0f ms later: %s\n", (released - t0) * 1000.0, g.response.message.c_str());
+  ros::WallDuration(1.5).sleep();
+  expectArmStill(t0 + 0.3, wallNow(), "after an e-stop released at once");
+}
+
 TEST_F(GraspExecutorTest, EStopDuringAGraspStopsTheArmWithinAPacketPeriod)
 {
   servosila_engineer::Grasp g;

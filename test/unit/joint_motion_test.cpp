@@ -309,3 +309,44 @@ TEST(GraspPlan, RefusesWhatItCannotDoWithTheReason)
   EXPECT_FALSE(p.ok);
   EXPECT_NE(p.reason.find("non-finite"), std::string::npos) << p.reason;
 }
+
+TEST(GraspPlan, AnObliqueApproachNeverPointsBackTowardsTheRobot)
+{
+  // Near the robot, a pitch of -57 degrees is also reached with the tool pointing back
+  // and down (the same asin); the plan takes only the outward one, and the pre-grasp
+  // pose lies back along it.
+  Arm arm;
+  const k::Joints home(0.0, 1.85, -1.5, 0.15);
+  int planned = 0;
+  for (double x : {0.30, 0.35, 0.40})
+  {
+    SCOPED_TRACE(x);
+    const k::GraspPlan p = k::planGrasp(arm.ik, k::GraspPlanConfig(), pose(x, 0.0, 0.0, -1.0), home);
+    planned += p.ok ? 1 : 0;
+    if (!p.ok)
+    {
+      EXPECT_EQ(p.reason.find("back towards"), std::string::npos) << p.reason;
+      continue;
+    }
+    const Eigen::Matrix3d r = arm.chain.forward(Eigen::VectorXd(p.q_grasp)).linear();
+    EXPECT_GT(r.col(0).x(), 0.0) << "the approach points back: " << r.col(0).transpose();
+    EXPECT_NEAR(r.col(0).z(), std::sin(-1.0), 1e-6);
+    EXPECT_NEAR((p.approach - r.col(0)).norm(), 0.0, 1e-9);
+    const Eigen::Vector3d pre = arm.chain.forward(Eigen::VectorXd(p.q_pregrasp)).translation();
+    EXPECT_NEAR((pre - (Eigen::Vector3d(x, 0.0, 0.0) - 0.05 * r.col(0))).norm(), 0.0, 1e-6);
+  }
+  EXPECT_GE(planned, 1);
+  // Asked outward only, the solver says so when only the backward branch exists.
+  k::ArmTarget t;
+  t.position = Eigen::Vector3d(0.35, 0.0, 0.0);
+  t.pitch = -1.0;
+  t.outward = false;
+  const k::IkResult both = arm.ik.solve(t, Eigen::VectorXd(home));
+  t.outward = true;
+  const k::IkResult out = arm.ik.solve(t, Eigen::VectorXd(home));
+  if (both.status == k::IkStatus::kSolved && out.status == k::IkStatus::kSolved)
+  {
+    const Eigen::Matrix3d r = arm.chain.forward(out.q).linear();
+    EXPECT_GT(r.col(0).x(), 0.0);
+  }
+}

@@ -72,6 +72,9 @@ struct ArmTarget
 {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  ///< m, in the chain's base frame
   double pitch = 0.0;                                  ///< rad
+  /// Only solutions whose approach points away from the waist axis (horizontally
+  /// outwards, or straight down or up): a grasp never comes back towards the robot.
+  bool outward = false;
 };
 
 /// The approach pitch of a tool pose: asin of its x axis' z component.

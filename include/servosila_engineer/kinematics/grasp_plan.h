@@ -32,6 +32,9 @@ struct GraspPlan
   std::string reason;  ///< why not: "refused: ..." with numbers
   ArmTarget grasp, pregrasp, lift;
   Joints q_pregrasp = Joints::Zero(), q_grasp = Joints::Zero(), q_lift = Joints::Zero();
+  /// The tool's x axis at the grasp (base frame): the approach the arm will have; the
+  /// pre-grasp pose lies pregrasp_distance back along it.
+  Eigen::Vector3d approach = Eigen::Vector3d::UnitX();
   /// Refused for reach or limits: the nearest reachable tool pose to the grasp.
   bool have_nearest = false;
   Eigen::Vector3d nearest = Eigen::Vector3d::Zero();

@@ -86,10 +86,19 @@ private:
   /// The whole grasp of a target pose, on the calling thread.
   Result grasp(const geometry_msgs::PoseStamped& target);
   Result home();
-  /// "" when no job runs and the robot can be commanded; else why not.
-  std::string refuseStart();
-  /// refuseStart(), then marks a job as running; "" or why not (busy).
+  /// Under one lock: refuses (the reason) when a job runs or the robot cannot be
+  /// commanded, else marks a job as running from now; "".
   std::string beginJob();
+  /// Zero speeds, and the job is over (also when the job threw).
+  void endJob();
+  struct JobGuard
+  {
+    explicit JobGuard(GraspExecutor* e) : executor(e) {}
+    ~JobGuard() { executor->endJob(); }
+    JobGuard(const JobGuard&) = delete;
+    JobGuard& operator=(const JobGuard&) = delete;
+    GraspExecutor* executor;
+  };
   /// Calls tick at ~rate until it finishes or returns a reason to stop, or
   /// abortReason() gives one (then zero speeds and a gripper stop go out); "" or why.
   std::string runLoop(const std::function<std::string(double now, bool* finished)>& tick);
@@ -98,8 +107,9 @@ private:
   /// Holds still (explicit zero speeds) for seconds, with gripper_cmd = gripper; "" or
   /// why it stopped.
   std::string hold(double seconds, int gripper, const char* phase);
-  /// Why the job must stop now, or "".
+  /// Why the job must stop now, or "" (abortReasonLocked: with mutex_ held).
   std::string abortReason(double now);
+  std::string abortReasonLocked(double now) const;
   void command(const kinematics::Joints& v, double now);
   void commandGripper(int direction);
   bool latestReading(kinematics::Joints* q, double* t);
@@ -129,8 +139,15 @@ private:
   kinematics::JointPredictor predictor_{-1.0083};
   double reading_interval_ = 0.0;  ///< s between readings (smoothed)
   bool estop_ = false;
-  bool have_estop_ = false;
+  bool have_estop_ = false, have_source_ = false;
   std::string active_source_;
+  // Every e-stop engagement and every ~cancel is counted; a job records the counts when
+  // it starts and stops when either changes, so a press released between two control
+  // periods still stops it, and a cancel cannot be lost to a job starting.
+  unsigned long estop_count_ = 0, cancel_count_ = 0;
+  unsigned long job_estop_mark_ = 0, job_cancel_mark_ = 0;
+  bool job_active_ = false;
+  double job_first_command_ = -1.0;  ///< when the job first commanded a speed; < 0: not yet
   geometry_msgs::PoseStamped latest_pose_;
   double latest_pose_time_ = -1.0;
   std::string phase_ = "idle";
@@ -139,8 +156,6 @@ private:
   double job_start_ = 0.0;
   int jobs_ = 0, succeeded_ = 0;
 
-  std::atomic<bool> busy_{false};
-  std::atomic<bool> cancel_{false};
   std::atomic<bool> stopping_{false};
   bool started_ = false;
 };

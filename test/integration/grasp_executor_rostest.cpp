@@ -76,7 +76,14 @@ protected:
   void goHome()
   {
     std_srvs::Trigger t;
-    ASSERT_TRUE(home_.call(t));
+    // At start-up the executor refuses until the bridge's latched e_stop_state and
+    // active_source have reached it ("... yet").
+    const double until = wallNow() + 15.0;
+    do
+    {
+      ASSERT_TRUE(home_.call(t));
+    } while (!t.response.success && t.response.message.find(" yet") != std::string::npos && wallNow() < until &&
+             (ros::WallDuration(0.2).sleep(), true));
     ASSERT_TRUE(t.response.success) << t.response.message;
   }
 

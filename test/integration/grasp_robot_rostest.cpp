@@ -121,7 +121,14 @@ TEST(GraspRobot, GraspsRandomTable5BoxesSeenByTheRobotsCamera)
     ASSERT_TRUE(scene.call(set));
     ASSERT_TRUE(set.response.success) << set.response.message;
     std_srvs::Trigger h;
-    ASSERT_TRUE(home.call(h));
+    // At start-up the executor refuses until the bridge's latched e_stop_state and
+    // active_source have reached it ("... yet").
+    const double ready_until = wallNow() + 15.0;
+    do
+    {
+      ASSERT_TRUE(home.call(h));
+    } while (!h.response.success && h.response.message.find(" yet") != std::string::npos && wallNow() < ready_until &&
+             (ros::WallDuration(0.2).sleep(), true));
     ASSERT_TRUE(h.response.success) << h.response.message;
     // A pose and the truth from images taken at the observation posture, of this object.
     const double at_home = wallNow();

@@ -1,4 +1,4 @@
-// The grasp experiment's speed figures (README, "Grasp learning"), and the export and
+// The grasp experiment's speed figures (docs/grasp.md), and the export and
 // comparison for a reference Levenberg-Marquardt (bench/grasp_lm_reference.py). ROS-free.
 //   grasp_bench speed      [--runs N] [--samples N]
 //   grasp_bench lm-export  --data FILE --out DIR [--seed N]

@@ -4,7 +4,7 @@
 //     received here (same process, one steady clock), N per run, several runs;
 //  2. the bridge process's CPU use (utime + stime from /proc) while idle at 5 Hz and
 //     while cmd_vel arrives at 100 Hz.
-// Prints the figures that README quotes.
+// Prints the figures that docs/benchmarks.md quotes.
 #include <ros/ros.h>
 #include <unistd.h>
 

@@ -1,6 +1,6 @@
 # The robot's four cameras (launch/cameras.launch loads this file as it is: each
 # <namespace>/driver map holds the private parameters of one servosila_engineer/Camera
-# nodelet; see README.md, "camera"). The devices are launch arguments.
+# nodelet; see docs/nodes/camera.md). The devices are launch arguments.
 # Each <namespace>/streamer map holds the private parameters of that camera's
 # servosila_engineer/VideoStreamer (H.264 over RTSP on port 8554, mount = the
 # namespace). The four budgets add up to 4.8 Mbit/s of video (about 5 Mbit/s on the

@@ -1,4 +1,4 @@
-# A grasp network of servosila_engineer (README: "grasp model file").
+# A grasp network of servosila_engineer (docs/grasp.md, "grasp model file").
 format: servosila_engineer/grasp_mlp
 version: 1
 provenance: "scripts/grasp-experiment (2026-12-15, after e4d7556): grasp_sim dataset --set mixed --seed 1, then grasp_sim train --data mixed.txt --seed 1 --bayesian (trainbr on all 1275 samples: Table 5's 49 boxes, a cylinder and a glass on the 5 x 5 grid); 1000 epochs. On that run's test parts: 100 % (part 1), 100 % (part 2), 100 % (part 3, cylinders and glasses); 100 % on Table 5's boxes at 245 random positions (--set positions --seed 5)."

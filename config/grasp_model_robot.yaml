@@ -1,4 +1,4 @@
-# A grasp network of servosila_engineer (README: "grasp model file").
+# A grasp network of servosila_engineer (docs/grasp.md, "grasp model file").
 format: servosila_engineer/grasp_mlp
 version: 1
 provenance: "grasp_sim train --data .ws/grasp-robot-results/robot_train.txt --seed 6 --view .ws/grasp-robot-results/view.yaml --bayesian: 500 epochs, maximum epochs reached"

@@ -5,7 +5,7 @@
      headlight. After a mode switch or the dead-man press a stick moves nothing until it
      has been centred. It publishes on its own topics, joy_vel, joy_joint_velocity_cmd
      and joy_gripper_cmd, which the bridge arbitrates as the source "gamepad"
-     (config/teleop.yaml, ~topics). README, "gamepad_teleop". -->
+     (config/teleop.yaml, ~topics). docs/nodes/gamepad_teleop.md. -->
 <launch>
   <arg name="ns" default="/" doc="the bridge's namespace (its joy_vel, joy_joint_velocity_cmd, ..., headlight_state)"/>
   <arg name="device" default="" doc="an evdev path; empty: the first pad found (hot-pluggable)"/>

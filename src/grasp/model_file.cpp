@@ -1,4 +1,4 @@
-// Model files (YAML): see README, "grasp model file".
+// Model files (YAML): see docs/grasp.md, "grasp model file".
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -114,7 +114,7 @@ std::string saveModel(const Model& model, const std::string& path, const std::st
 {
   const auto& sizes = model.net.sizes();
   std::ostringstream s;
-  s << "# A grasp network of servosila_engineer (README: \"grasp model file\").\n";
+  s << "# A grasp network of servosila_engineer (docs/grasp.md, \"grasp model file\").\n";
   s << "format: " << kFormat << "\nversion: 1\n";
   YAML::Emitter quoted;
   quoted << YAML::DoubleQuoted << provenance;

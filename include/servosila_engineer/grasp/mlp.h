@@ -161,7 +161,7 @@ TrainResult levenbergMarquardt(const Eigen::MatrixXd& xn, const Eigen::MatrixXd&
                                const std::vector<int>& val, const std::vector<int>& test, const TrainOptions& options,
                                Mlp* net, const std::function<void(const EpochRecord&)>& on_epoch = {});
 
-/// Model files: YAML (format documented in README, "grasp model file").
+/// Model files: YAML (format documented in docs/grasp.md, "grasp model file").
 /// "" on success, else what is wrong and where (the field's name).
 std::string saveModel(const Model& model, const std::string& path, const std::string& provenance = "");
 std::string loadModel(const std::string& path, Model* model);

@@ -16,7 +16,7 @@ invert_angular: true
 control_frame_type: 1
 telemetry_frame_type: 2
 odom_frame: odom
-base_frame: base_link
+base_frame: base_footprint    # REP 120: odom -> base_footprint (the URDF root, on the ground)
 publish_tf: true
 cmd_vel_transport: udp      # UDPROS first (a lost datagram costs one command), TCP fallback; tcp: TCP only
 # The arm, the flippers, the gripper and the headlight (README.md, "teleop_bridge").

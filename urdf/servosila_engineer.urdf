@@ -17,7 +17,17 @@
   <material name="arm"><color rgba="0.75 0.75 0.75 1"/></material>
   <material name="lens"><color rgba="0.05 0.05 0.30 1"/></material>
 
-  <!-- base_link: the chassis' centre on the ground plane's normal, at sprocket height. -->
+  <!-- REP 120: base_footprint is the root, on the ground under the chassis' centre
+       (odometry's child frame: the bridge publishes odom -> base_footprint); base_link
+       is the chassis' centre at sprocket height, 0.1 m above it (the sprockets' radius:
+       the tracks' and the sprockets' bottom is z = 0 of base_footprint). The arm, the
+       cameras and every grasp pose hang off base_link. -->
+  <link name="base_footprint"/>
+  <joint name="base_footprint_joint" type="fixed">
+    <parent link="base_footprint"/>
+    <child link="base_link"/>
+    <origin xyz="0 0 0.1"/>
+  </joint>
   <link name="base_link">
     <visual>
       <origin xyz="0 0 0.02"/>
@@ -29,12 +39,6 @@
       <geometry><box size="0.46 0.30 0.15"/></geometry>
     </collision>
   </link>
-  <link name="base_footprint"/>
-  <joint name="base_footprint_joint" type="fixed">
-    <parent link="base_link"/>
-    <child link="base_footprint"/>
-    <origin xyz="0 0 -0.1"/>
-  </joint>
 
   <!-- The tracks: a belt around two sprockets; the front sprocket turns with the belt
        (its angle is joint_states' <side>_track_wheel: travel / 0.1 m). -->

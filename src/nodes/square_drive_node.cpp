@@ -1,12 +1,26 @@
 // square_drive: the demo's scripted drive. Publishes cmd_vel for a square (drive a
 // side, turn 90 degrees left, four times), prints the robot's telemetry as it
 // arrives and the bridge's dead-reckoned pose after every leg, then stops and exits.
+//
+// Each leg closes the loop on the bridge's odometry, never on square_drive's own
+// clock: the bridge integrates what it sends from the moment a command reaches it, and
+// a command can arrive late or not at all (over UDPROS the first cmd_vel datagrams
+// after the connection are often lost: the first side came out 0.02 m short). So a leg
+// starts when odom shows the commanded speed, ends when odom (extrapolated at that
+// speed between its messages, as the bridge integrates) reaches the corner or the
+// heading, and is over when odom shows the stop; the pose printed is that fresh one.
+// A residual beyond ~tolerance / ~yaw_tolerance is driven out (at most
+// ~max_corrections times), and the robot stands still for ~settle before the next leg,
+// so that its tracks, which accelerate, have really stopped.
 #include <ros/ros.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
 #include <cstdio>
 #include <mutex>
+#include <string>
 
 #include <geometry_msgs/Twist.h>
 #include <nav_msgs/Odometry.h>
@@ -17,8 +31,17 @@
 
 namespace
 {
+/// One odom message, as far as square_drive uses it.
+struct Odom
+{
+  ros::Time stamp;
+  double x = 0, y = 0, yaw = 0;  ///< m, m, rad
+  double v = 0, w = 0;           ///< the speeds in effect: what the bridge last sent
+};
+
 std::mutex g_mutex;
-nav_msgs::Odometry g_odom;
+std::condition_variable g_odom_cv;
+Odom g_odom;
 bool g_have_odom = false;
 
 double yawOf(const nav_msgs::Odometry& o)
@@ -29,16 +52,14 @@ double yawOf(const nav_msgs::Odometry& o)
   return yaw;
 }
 
-void printPose(const char* what)
+double wrap(double a)
 {
-  std::lock_guard<std::mutex> lock(g_mutex);
-  if (!g_have_odom)
-  {
-    std::printf("%-22s (no odom yet)\n", what);
-    return;
-  }
-  std::printf("%-22s odom x=%+.3f m  y=%+.3f m  yaw=%+7.2f deg\n", what, g_odom.pose.pose.position.x,
-              g_odom.pose.pose.position.y, yawOf(g_odom) * 180.0 / M_PI);
+  return std::remainder(a, 2.0 * M_PI);
+}
+
+void printPose(const char* what, const Odom& o)
+{
+  std::printf("%-22s odom x=%+.3f m  y=%+.3f m  yaw=%+7.2f deg\n", what, o.x, o.y, o.yaw * 180.0 / M_PI);
   std::fflush(stdout);
 }
 
@@ -66,34 +87,142 @@ void onTelemetry(const servosila_engineer::Telemetry::ConstPtr& t)
 
 void onOdom(const nav_msgs::Odometry::ConstPtr& o)
 {
-  std::lock_guard<std::mutex> lock(g_mutex);
-  g_odom = *o;
-  g_have_odom = true;
+  {
+    std::lock_guard<std::mutex> lock(g_mutex);
+    g_odom.stamp = o->header.stamp;
+    g_odom.x = o->pose.pose.position.x;
+    g_odom.y = o->pose.pose.position.y;
+    g_odom.yaw = yawOf(*o);
+    g_odom.v = o->twist.twist.linear.x;
+    g_odom.w = o->twist.twist.angular.z;
+    g_have_odom = true;
+  }
+  g_odom_cv.notify_all();
 }
 
-// Publishes (v, w) at rate for exactly `seconds`: the last wait is cut short, so a
-// leg is not stretched to the next publish tick.
-bool drive(ros::Publisher& pub, double v, double w, double seconds, double rate)
+struct Settings
 {
+  double rate = 10.0;            ///< Hz of cmd_vel
+  double ack_timeout = 5.0;      ///< s for odom to show a command
+  double settle = 0.5;           ///< s standing still after each leg
+  double tolerance = 0.005;      ///< m
+  double yaw_tolerance = 0.005;  ///< rad
+  int max_corrections = 3;
+};
+
+/// Publishes (v, w) at ~rate until odom satisfies done (given the latest odom) or
+/// until the wall time `until`; true with *out the odom that satisfied it.
+template <typename Done>
+bool publishUntil(ros::Publisher& pub, double v, double w, const Settings& s, const ros::WallTime& until, Done done,
+                  Odom* out)
+{
+  // A changed command goes out at once, a repeated one at ~rate, across calls.
+  static ros::WallTime next;
+  static double last_v = 0.0, last_w = 0.0;
+  if (v != last_v || w != last_w)
+    next = ros::WallTime();
+  last_v = v;
+  last_w = w;
   geometry_msgs::Twist t;
   t.linear.x = v;
   t.angular.z = w;
-  const ros::WallTime end = ros::WallTime::now() + ros::WallDuration(seconds);
+  std::unique_lock<std::mutex> lock(g_mutex);
   while (ros::ok())
   {
-    pub.publish(t);
-    const double left = (end - ros::WallTime::now()).toSec();
-    if (left <= 0.0)
+    const ros::WallTime now = ros::WallTime::now();
+    if (now >= next)
     {
-      break;
+      lock.unlock();
+      pub.publish(t);
+      lock.lock();
+      next = now + ros::WallDuration(1.0 / s.rate);
     }
-    ros::WallDuration(std::min(left, 1.0 / rate)).sleep();
-    if (ros::WallTime::now() >= end)
+    if (g_have_odom && done(g_odom))
     {
-      break;
+      *out = g_odom;
+      return true;
+    }
+    if (now >= until)
+      return false;
+    const double wait = std::max(0.0, (std::min(next, until) - now).toSec());
+    g_odom_cv.wait_for(lock, std::chrono::duration<double>(std::min(wait, 0.05)));
+  }
+  return false;
+}
+
+/// One motion at (v, w), v or w zero, closed on odom: remaining(odom) is what is left
+/// in the direction of motion (m or rad, > 0 before the goal). Waits for odom to show
+/// the speed (the bridge has the command), stops when odom, extrapolated at that
+/// speed, reaches the goal, and waits for odom to show the stop; *stopped is that odom.
+/// An empty string on success, else what went wrong.
+template <typename Remaining>
+std::string move(ros::Publisher& pub, double v, double w, Remaining remaining, const Settings& s, Odom* stopped)
+{
+  const bool linear = v != 0.0;
+  const double sign = linear ? (v > 0 ? 1.0 : -1.0) : (w > 0 ? 1.0 : -1.0);
+  const auto moving = [&](const Odom& o)
+  { return linear ? (o.v * sign > 0 && o.w == 0.0) : (o.w * sign > 0 && o.v == 0.0); };
+  const ros::Time sent = ros::Time::now();
+  Odom ack;
+  if (!publishUntil(
+          pub, v, w, s, ros::WallTime::now() + ros::WallDuration(s.ack_timeout),
+          [&](const Odom& o) { return o.stamp >= sent && moving(o); }, &ack))
+    return ros::ok() ? "odom does not show the command after " + std::to_string(s.ack_timeout) +
+                           " s (e-stop engaged, link down, or another source owns the robot?)"
+                     : "shut down";
+  // Where odom says the goal is reached: the bridge integrates the speed it sent,
+  // constant until the next command, so the stamp plus what remains over that speed.
+  const auto goalTime = [&](const Odom& o)
+  {
+    const double speed = std::fabs(linear ? o.v : o.w);
+    return ros::WallTime(o.stamp.toSec() + std::max(0.0, remaining(o)) / speed);
+  };
+  ros::WallTime goal = goalTime(ack);
+  Odom latest = ack;
+  // Later odom of the same motion (one per bridge packet) refines the estimate.
+  while (ros::ok() && ros::WallTime::now() < goal)
+  {
+    Odom o;
+    if (publishUntil(
+            pub, v, w, s, goal, [&](const Odom& x) { return x.stamp > latest.stamp && moving(x); }, &o))
+    {
+      latest = o;
+      goal = goalTime(o);
     }
   }
-  return ros::ok();
+  const ros::Time stop_sent = ros::Time::now();
+  if (!publishUntil(
+          pub, 0.0, 0.0, s, ros::WallTime::now() + ros::WallDuration(s.ack_timeout),
+          [&](const Odom& o) { return o.stamp >= stop_sent && o.v == 0.0 && o.w == 0.0; }, stopped))
+    return ros::ok() ? "odom does not show the stop after " + std::to_string(s.ack_timeout) + " s" : "shut down";
+  return "";
+}
+
+/// A leg: a move, then corrections while the residual is beyond tolerance.
+template <typename Remaining>
+std::string leg(ros::Publisher& pub, bool linear, double speed, Remaining remaining, double tolerance,
+                const Settings& s, const char* unit, double unit_scale, Odom* done)
+{
+  std::string err = move(pub, linear ? speed : 0.0, linear ? 0.0 : speed, remaining, s, done);
+  for (int i = 0; err.empty() && i < s.max_corrections && std::fabs(remaining(*done)) > tolerance; ++i)
+  {
+    const double r = remaining(*done);
+    std::printf("  residual %+.3f %s: correcting\n", r * unit_scale, unit);
+    const double sv = r > 0 ? speed : -speed;
+    err = move(
+        pub, linear ? sv : 0.0, linear ? 0.0 : sv, [&](const Odom& o) { return r > 0 ? remaining(o) : -remaining(o); },
+        s, done);
+  }
+  if (!err.empty())
+    return err;
+  // Standing still, so the tracks have stopped before the next leg starts.
+  Odom ignored;
+  publishUntil(
+      pub, 0.0, 0.0, s, ros::WallTime::now() + ros::WallDuration(s.settle), [](const Odom&) { return false; },
+      &ignored);
+  std::lock_guard<std::mutex> lock(g_mutex);
+  *done = g_odom;
+  return "";
 }
 
 }  // namespace
@@ -105,11 +234,20 @@ int main(int argc, char** argv)
   const double side = pnh.param("side", 1.0);
   const double speed = pnh.param("speed", 0.3);
   const double turn_speed = pnh.param("turn_speed", 0.6);
-  const double rate = pnh.param("rate", 10.0);
   const double wait = pnh.param("wait_for_bridge", 10.0);
-  if (!(side > 0 && speed > 0 && turn_speed > 0 && rate > 0 && rate <= 100))
+  Settings s;
+  s.rate = pnh.param("rate", s.rate);
+  s.settle = pnh.param("settle", s.settle);
+  s.tolerance = pnh.param("tolerance", s.tolerance);
+  s.yaw_tolerance = pnh.param("yaw_tolerance", s.yaw_tolerance);
+  s.max_corrections = pnh.param("max_corrections", s.max_corrections);
+  s.ack_timeout = pnh.param("ack_timeout", s.ack_timeout);
+  if (!(side > 0 && speed > 0 && turn_speed > 0 && s.rate > 0 && s.rate <= 100 && wait > 0 && s.settle >= 0 &&
+        s.tolerance > 0 && s.yaw_tolerance > 0 && s.max_corrections >= 0 && s.ack_timeout > 0))
   {
-    ROS_FATAL("square_drive: ~side, ~speed, ~turn_speed must be > 0 and ~rate in (0, 100]");
+    ROS_FATAL(
+        "square_drive: ~side, ~speed, ~turn_speed, ~wait_for_bridge, ~tolerance, ~yaw_tolerance, ~ack_timeout must "
+        "be > 0, ~settle and ~max_corrections >= 0 and ~rate in (0, 100]");
     return 1;
   }
   ros::Publisher pub = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
@@ -118,38 +256,72 @@ int main(int argc, char** argv)
   ros::AsyncSpinner spinner(1);
   spinner.start();
 
+  // The bridge is there when it takes cmd_vel and its odom (5 Hz) comes in.
   const ros::WallTime give_up = ros::WallTime::now() + ros::WallDuration(wait);
-  while (ros::ok() && pub.getNumSubscribers() == 0 && ros::WallTime::now() < give_up)
+  Odom start;
+  const bool ready = [&]
   {
-    ros::WallDuration(0.05).sleep();
-  }
-  if (pub.getNumSubscribers() == 0)
+    while (ros::ok() && pub.getNumSubscribers() == 0 && ros::WallTime::now() < give_up)
+      ros::WallDuration(0.05).sleep();
+    return pub.getNumSubscribers() > 0 && publishUntil(
+                                              pub, 0.0, 0.0, s, give_up, [](const Odom&) { return true; }, &start);
+  }();
+  if (!ready)
   {
-    ROS_FATAL("square_drive: nobody subscribes cmd_vel after %.1f s: is teleop_bridge running?", wait);
+    ROS_FATAL("square_drive: no cmd_vel subscriber or no odom after %.1f s: is teleop_bridge running?", wait);
     return 1;
   }
   std::printf("square_drive: %.2f m sides at %.2f m/s, 90 deg left turns at %.2f rad/s\n", side, speed, turn_speed);
-  printPose("start");
-  char label[64];
-  for (int leg = 1; leg <= 4 && ros::ok(); ++leg)
+  printPose("start", start);
+  // The square's corners and headings in odom, from the start pose.
+  const auto corner = [&](int k, double* x, double* y)
   {
-    drive(pub, speed, 0.0, side / speed, rate);
-    std::snprintf(label, sizeof(label), "side %d done", leg);
-    printPose(label);
-    drive(pub, 0.0, turn_speed, 0.5 * M_PI / turn_speed, rate);
-    std::snprintf(label, sizeof(label), "turn %d done", leg);
-    printPose(label);
+    const double c[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+    const double ux = c[k % 4][0] * side, uy = c[k % 4][1] * side;
+    *x = start.x + ux * std::cos(start.yaw) - uy * std::sin(start.yaw);
+    *y = start.y + ux * std::sin(start.yaw) + uy * std::cos(start.yaw);
+  };
+  char label[64];
+  Odom done = start;
+  for (int k = 0; k < 4 && ros::ok(); ++k)
+  {
+    const double h = start.yaw + 0.5 * M_PI * k;
+    double gx = 0, gy = 0;
+    corner(k + 1, &gx, &gy);
+    // What is left of the side along its heading, to the next corner.
+    const auto along = [&](const Odom& o) { return (gx - o.x) * std::cos(h) + (gy - o.y) * std::sin(h); };
+    std::string err = leg(pub, true, speed, along, s.tolerance, s, "m", 1.0, &done);
+    if (!err.empty())
+    {
+      ROS_FATAL("square_drive: side %d: %s", k + 1, err.c_str());
+      return 1;
+    }
+    std::snprintf(label, sizeof(label), "side %d done", k + 1);
+    printPose(label, done);
+    const double heading = wrap(h + 0.5 * M_PI);
+    const auto turn_left = [&](const Odom& o) { return wrap(heading - o.yaw); };
+    err = leg(pub, false, turn_speed, turn_left, s.yaw_tolerance, s, "deg", 180.0 / M_PI, &done);
+    if (!err.empty())
+    {
+      ROS_FATAL("square_drive: turn %d: %s", k + 1, err.c_str());
+      return 1;
+    }
+    std::snprintf(label, sizeof(label), "turn %d done", k + 1);
+    printPose(label, done);
   }
-  drive(pub, 0.0, 0.0, 1.5, rate);  // a stop, and time for the last telemetry
-  double x = 0, y = 0;
+  // A stop, and time for the last telemetry.
+  Odom ignored;
+  publishUntil(
+      pub, 0.0, 0.0, s, ros::WallTime::now() + ros::WallDuration(1.5), [](const Odom&) { return false; }, &ignored);
+  Odom end;
   {
     std::lock_guard<std::mutex> lock(g_mutex);
-    x = g_odom.pose.pose.position.x;
-    y = g_odom.pose.pose.position.y;
+    end = g_odom;
   }
-  printPose("finished");
-  std::printf("square_drive: closing error %.3f m (dead reckoning of the commanded speeds)\n", std::hypot(x, y));
+  printPose("finished", end);
+  std::printf("square_drive: closing error %.3f m, %.2f deg (dead reckoning of the commanded speeds)\n",
+              std::hypot(end.x - start.x, end.y - start.y), wrap(end.yaw - start.yaw) * 180.0 / M_PI);
   std::fflush(stdout);
   spinner.stop();
-  return 0;
+  return ros::ok() ? 0 : 1;
 }

@@ -224,11 +224,21 @@ void TeleopBridge::startDiagnostics()
   updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));
   updater_->setHardwareID("servosila_engineer@" + robot_.toString());
   updater_->add("link", this, &TeleopBridge::diagnose);
-  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
-                                           [this](const ros::WallTimerEvent&)
+  // One wakeup per report (~diagnostic_period, 1 s by default), not the usual 10 Hz
+  // update() poll, as the camera driver does. At least 0.1 s: a ~diagnostic_period of 0
+  // must not make the timer spin. A changed period takes effect at the next report.
+  const auto period = [this] { return std::max(0.1, updater_->getPeriod()); };
+  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(period()),
+                                           [this, period, last = period()](const ros::WallTimerEvent&) mutable
                                            {
-                                             if (updater_)
-                                               updater_->update();
+                                             if (!updater_)
+                                               return;
+                                             updater_->force_update();  // re-reads ~diagnostic_period
+                                             if (period() != last)
+                                             {
+                                               last = period();
+                                               diagnostics_timer_.setPeriod(ros::WallDuration(last), false);
+                                             }
                                            });
   // The calls that wait on the master (the e-stop's state to the parameter server,
   // the sources' types from it) run on a queue and a thread of their own: a slow or

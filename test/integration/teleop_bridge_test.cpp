@@ -27,6 +27,7 @@
 
 #include <diagnostic_msgs/DiagnosticArray.h>
 #include <geometry_msgs/Twist.h>
+#include <nav_msgs/Odometry.h>
 #include <nodelet/NodeletLoad.h>
 #include <nodelet/NodeletUnload.h>
 #include <rosgraph_msgs/Log.h>
@@ -34,6 +35,7 @@
 #include <std_msgs/Bool.h>
 #include <std_msgs/Int8.h>
 #include <std_srvs/Trigger.h>
+#include <tf2_msgs/TFMessage.h>
 #include <xmlrpcpp/XmlRpcClient.h>
 
 #include "servosila_engineer/Telemetry.h"
@@ -537,6 +539,50 @@ TEST_F(BridgeTest, TelemetryAndJointStates)
   }
   EXPECT_EQ(diag_level_, 0) << "link should be up";
   EXPECT_EQ(diag_["link"], "up");
+}
+
+// REP 120: odometry and its tf are odom -> base_footprint, the URDF's root on the
+// ground (config/teleop.yaml's base_frame, also the bridge's default).
+TEST_F(BridgeTest, OdometryIsOdomToBaseFootprint)
+{
+  std::mutex m;
+  nav_msgs::Odometry odom;
+  geometry_msgs::TransformStamped tf;
+  bool got_odom = false, got_tf = false;
+  ros::NodeHandle nh;
+  ros::Subscriber odom_sub = nh.subscribe<nav_msgs::Odometry>("odom", 10,
+                                                              [&](const nav_msgs::Odometry::ConstPtr& o)
+                                                              {
+                                                                std::lock_guard<std::mutex> l(m);
+                                                                odom = *o;
+                                                                got_odom = true;
+                                                              });
+  ros::Subscriber tf_sub = nh.subscribe<tf2_msgs::TFMessage>("/tf", 10,
+                                                             [&](const tf2_msgs::TFMessage::ConstPtr& msg)
+                                                             {
+                                                               std::lock_guard<std::mutex> l(m);
+                                                               for (const auto& t : msg->transforms)
+                                                                 if (t.header.frame_id == "odom")
+                                                                 {
+                                                                   tf = t;
+                                                                   got_tf = true;
+                                                                 }
+                                                             });
+  ASSERT_TRUE(waitFor(
+      [&]
+      {
+        std::lock_guard<std::mutex> l(m);
+        return got_odom && got_tf;
+      },
+      5.0))
+      << "no odom, or no tf with the parent odom, in 5 s";
+  odom_sub.shutdown();
+  tf_sub.shutdown();
+  std::lock_guard<std::mutex> l(m);
+  EXPECT_EQ(odom.header.frame_id, "odom");
+  EXPECT_EQ(odom.child_frame_id, "base_footprint");
+  EXPECT_EQ(tf.child_frame_id, "base_footprint");
+  EXPECT_EQ(tf.transform.translation.z, 0.0) << "base_footprint is on the ground";
 }
 
 TEST_F(BridgeTest, GarbageAndForeignDatagramsAreCountedAndDropped)

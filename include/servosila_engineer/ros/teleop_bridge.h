@@ -53,7 +53,7 @@ struct TeleopBridgeParams
   double link_timeout = 2.5;  // s
   int telemetry_frame_type = protocol::kDefaultTelemetryFrameType;
   std::string odom_frame = "odom";
-  std::string base_frame = "base_link";
+  std::string base_frame = "base_footprint";  // REP 120: odom -> base_footprint
   bool publish_tf = true;
   std::string cmd_vel_transport = "udp";  // udp: UDPROS first, TCP fallback; tcp: TCP only
   teleop::DriveConfig drive;

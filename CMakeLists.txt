@@ -48,6 +48,14 @@ find_package(Qt5 REQUIRED COMPONENTS Widgets Test)
 # libgstreamer-plugins-base1.0-dev, libgstrtspserver-1.0-dev; scripts/setup installs them).
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(GST REQUIRED IMPORTED_TARGET gstreamer-1.0 gstreamer-app-1.0 gstreamer-rtsp-server-1.0 gstreamer-sdp-1.0)
+# GStreamer >= 1.20: the streamer's appsrc uses leaky-type and
+# gst_app_src_get_current_level_buffers (both 1.20). Fail here, not with a compile error.
+foreach(_gst_module gstreamer-1.0 gstreamer-app-1.0 gstreamer-rtsp-server-1.0)
+  if("${GST_${_gst_module}_VERSION}" VERSION_LESS "1.20")
+    message(FATAL_ERROR "${_gst_module} ${GST_${_gst_module}_VERSION} is too old: the RTSP streamer needs GStreamer "
+                        ">= 1.20 (appsrc leaky-type, gst_app_src_get_current_level_buffers)")
+  endif()
+endforeach()
 include_directories(SYSTEM ${EIGEN3_INCLUDE_DIRS})
 # OSMesa (off-screen Mesa) and GLU for the grasp scene renderer.
 find_path(OSMESA_INCLUDE_DIR GL/osmesa.h)
@@ -109,6 +117,7 @@ target_link_libraries(servosila_engineer_camera ${YAML_CPP_LIBRARIES} Threads::T
 
 # --- ROS-free streaming core: H.264 over RTSP with capture stamps (GStreamer) ------------
 add_library(servosila_engineer_stream
+  src/stream/auth_file.cpp
   src/stream/frame_stamp.cpp
   src/stream/rtsp_streamer.cpp
   src/stream/stream_receiver.cpp
@@ -530,3 +539,7 @@ endif()
 include(cmake/kinematics.cmake)
 include(cmake/grasp_robot.cmake)
 include(cmake/grasp_executor.cmake)
+# Issue 23 (the house, round 3): the operator side's stream checks, the hostile-image
+# test over every sensor_msgs/Image consumer.
+include(cmake/stream_client.cmake OPTIONAL)
+include(cmake/hostile_images.cmake OPTIONAL)

@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <stdexcept>
 
@@ -20,6 +21,15 @@ double wallNow()
 // The ranges of the two settings, as parameters and through ~set_parameters.
 constexpr int kMinBitrate = 16, kMaxBitrate = 100000;  // kbit/s
 constexpr int kMaxFps = 240;
+
+// Whether address serves only this machine.
+bool loopbackOnly(const std::string& address)
+{
+  return address.compare(0, 4, "127.") == 0 || address == "::1" || address == "localhost";
+}
+
+// The no-authentication warning: once per process, not once per mount.
+std::atomic<bool> g_warned_no_auth{false};
 
 }  // namespace
 
@@ -40,7 +50,9 @@ VideoStreamerParams VideoStreamer::readParams() const
   r.mount = nh_.getNamespace();
   readParam(p, "address", &r.server.address, "a string (an interface address; 0.0.0.0 = all)");
   readParam(p, "port", &r.server.port, "an integer (TCP port)");
-  readParam(p, "auth_file", &r.server.auth_file, "a string (path of a user:password file)");
+  readParam(p, "auth_file", &r.server.auth_file,
+            "a string (path of an htdigest or user:password file, chmod 600; empty: no authentication)");
+  readParam(p, "auth_realm", &r.server.realm, "a string (the digest realm of the auth_file's htdigest lines)");
   readParam(p, "session_timeout", &r.server.session_timeout, "a number (s)");
   readParam(p, "mount", &r.mount, "a string (/front_zoom)");
   readParam(p, "encoder", &r.encoder.encoder, "a string (a GStreamer H.264 encoder element)");
@@ -72,6 +84,8 @@ VideoStreamerParams VideoStreamer::readParams() const
     badParam(p, "max_clients", std::to_string(r.max_clients) + " is out of range 1..64");
   if (!(r.server.session_timeout >= 1.0 && r.server.session_timeout <= 3600.0))
     badParam(p, "session_timeout", "must be within [1, 3600] s");
+  if (!r.server.auth_file.empty() && r.server.realm.empty())
+    badParam(p, "auth_realm", "is empty: an auth_file needs a realm (its htdigest lines' realm)");
   if (r.mount.empty() || r.mount == "/")
     badParam(p, "mount", "is empty: set ~mount or start the streamer in its camera's namespace");
   if (r.mount[0] != '/')
@@ -119,48 +133,91 @@ void VideoStreamer::start()
       e.bitrate, e.max_fps, e.max_fps == 0 ? " (the source's rate)" : "", e.width, e.height, e.keyframe_interval,
       rtx.c_str(), params_.max_clients,
       params_.server.auth_file.empty() ? "no authentication" : "digest authentication (~auth_file)");
+  if (params_.server.auth_file.empty() && !loopbackOnly(params_.server.address) && !g_warned_no_auth.exchange(true))
+    ROS_WARN(
+        "serving RTSP on %s:%d without authentication: anyone on the network can watch; set auth_file (an "
+        "htdigest file, chmod 600: htdigest -c FILE %s USER) to require digest authentication",
+        params_.server.address.c_str(), params_.server.port, params_.server.realm.c_str());
 
   updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));
   updater_->setHardwareID(url_);
   updater_->add("stream", this, &VideoStreamer::diagnose);
   last_time_ = wallNow();
-  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
-                                           [this](const ros::WallTimerEvent&)
+  // One wakeup per report (~diagnostic_period, 1 s by default), not a 10 Hz update()
+  // poll, as the camera driver does; at least 0.1 s, so that a period of 0 cannot spin.
+  const auto period = [this] { return std::max(0.1, updater_->getPeriod()); };
+  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(period()),
+                                           [this, period, last = period()](const ros::WallTimerEvent&) mutable
                                            {
-                                             if (updater_)
-                                               updater_->update();
+                                             if (!updater_)
+                                               return;
+                                             updater_->force_update();  // re-reads ~diagnostic_period
+                                             if (period() != last)
+                                             {
+                                               last = period();
+                                               diagnostics_timer_.setPeriod(ros::WallDuration(last), false);
+                                             }
                                            });
   controls_.reset(new CameraControlServer(
       private_nh_, [this](const std::string& n, std::int64_t v) { return setControl(n, v); },
       [this] { return controls(); }));
   controls_->refresh();
+  stopping_ = false;
+  subscriber_thread_ = std::thread([this] { followWishes(); });
 }
 
 void VideoStreamer::stop()
 {
   diagnostics_timer_.stop();
-  mount_.reset();  // its last ActiveFn(false) may still unsubscribe
   {
-    std::lock_guard<std::mutex> lock(sub_mutex_);
-    sub_.shutdown();
+    std::lock_guard<std::mutex> lock(wish_mutex_);
+    stopping_ = true;
   }
+  wish_cv_.notify_all();
+  if (subscriber_thread_.joinable())
+    subscriber_thread_.join();
+  sub_.shutdown();  // waits for a callback in progress: no push() into a mount that goes
+  mount_.reset();   // its last ActiveFn(false) only records a wish
   server_.reset();
   controls_.reset();
   updater_.reset();
 }
 
+// On the RTSP server's GLib thread, which every mount of the port shares: only the
+// wish is recorded here. (Un)subscribing waits on the ROS master and on a running
+// callback, and must not stall the other mounts' clients.
 void VideoStreamer::onActive(bool active)
 {
-  std::lock_guard<std::mutex> lock(sub_mutex_);
-  if (active && !sub_)
   {
-    // Queue of one: a frame that waits is an old frame. In the cameras' manager the
-    // message arrives as the camera's own shared pointer (no copy, no serialisation).
-    sub_ = nh_.subscribe("image_raw", 1, &VideoStreamer::onImage, this, ros::TransportHints().tcpNoDelay());
+    std::lock_guard<std::mutex> lock(wish_mutex_);
+    want_subscribed_ = active;
   }
-  else if (!active && sub_)
+  wish_cv_.notify_all();
+}
+
+// The subscriber thread: makes the subscription follow the latest wish. A rapid
+// on/off/on is coalesced into the state wished last.
+void VideoStreamer::followWishes()
+{
+  std::unique_lock<std::mutex> lock(wish_mutex_);
+  while (true)
   {
-    sub_.shutdown();
+    wish_cv_.wait(lock, [this] { return stopping_ || want_subscribed_ != static_cast<bool>(sub_); });
+    if (stopping_)
+      return;
+    const bool want = want_subscribed_;
+    lock.unlock();
+    if (want)
+    {
+      // Queue of one: a frame that waits is an old frame. In the cameras' manager the
+      // message arrives as the camera's own shared pointer (no copy, no serialisation).
+      sub_ = nh_.subscribe("image_raw", 1, &VideoStreamer::onImage, this, ros::TransportHints().tcpNoDelay());
+    }
+    else
+    {
+      sub_.shutdown();
+    }
+    lock.lock();
   }
 }
 
@@ -280,6 +337,7 @@ void VideoStreamer::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   status.add("clients refused (max_clients)", s.refused);
   status.add("wrong credentials (401, this port)", server.auth_failures);
   status.add("unknown mounts (404, this port)", server.not_found);
+  status.add("idle connections closed (no SETUP for session_timeout, this port)", server.idle_closed);
   status.add("last error", s.last_error.empty() ? std::string("-") : s.last_error);
   last_stats_ = s;
   last_time_ = now;

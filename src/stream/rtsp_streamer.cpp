@@ -1,9 +1,11 @@
 #include "servosila_engineer/stream/rtsp_streamer.h"
 #include "servosila_engineer/common/clock.h"
+#include "servosila_engineer/stream/auth_file.h"
 
 #include <gst/app/gstappsrc.h>
 #include <gst/gst.h>
 #include <gst/rtsp-server/rtsp-server.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <array>
@@ -32,6 +34,11 @@ double steadyNow()
 {
   return monotonicSeconds();
 }
+
+/// The largest frame side pushed (pixels): a larger one is refused, never allocated.
+constexpr std::uint32_t kMaxFrameSide = 16384;
+/// s between two "wrong credentials" warnings of a server.
+constexpr double kAuthWarnPeriod = 10.0;
 
 struct EncodingCaps
 {
@@ -156,13 +163,21 @@ public:
   std::mutex mutex_;
   std::map<std::string, RtspMount::Impl*> mounts_;                   // server thread + add/remove
   std::map<GstRTSPClient*, std::vector<GstRTSPSession*>> sessions_;  // server thread only
+  std::map<GstRTSPClient*, guint> idle_timers_;                      // server thread only: the idle check
+  std::set<GstRTSPClient*> connected_;                               // server thread only
   ServerStats stats_;
+  // The "wrong credentials" warning, at most one per kAuthWarnPeriod (under mutex_).
+  double last_auth_warn_ = -1e9;
+  std::uint64_t auth_unwarned_ = 0;
 
   static void onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpointer self);
+  static void onSessionRemoved(GstRTSPSessionPool*, GstRTSPSession* session, gpointer self);
 };
 
 namespace
 {
+void onClosed(GstRTSPClient* c, gpointer p);  // a connection gone (below)
+
 // The frame as a GstBuffer: its own memory, kept alive by its owner (no copy), or a
 // copy when its rows are padded otherwise than GStreamer's default stride.
 GstBuffer* wrapFrame(const RawFrame& f, const EncodingCaps& ec, std::size_t stride)
@@ -171,18 +186,24 @@ GstBuffer* wrapFrame(const RawFrame& f, const EncodingCaps& ec, std::size_t stri
   if (f.step == stride && f.owner)
   {
     auto* holder = new std::shared_ptr<const void>(f.owner);
-    buf = gst_buffer_new_wrapped_full(GST_MEMORY_FLAG_READONLY, const_cast<std::uint8_t*>(f.data), stride * f.height, 0,
-                                      stride * f.height, holder,
-                                      [](gpointer p) { delete static_cast<std::shared_ptr<const void>*>(p); });
+    const std::size_t bytes = stride * static_cast<std::size_t>(f.height);
+    buf = gst_buffer_new_wrapped_full(GST_MEMORY_FLAG_READONLY, const_cast<std::uint8_t*>(f.data), bytes, 0, bytes,
+                                      holder, [](gpointer p) { delete static_cast<std::shared_ptr<const void>*>(p); });
   }
   else
   {
-    buf = gst_buffer_new_allocate(nullptr, stride * f.height, nullptr);
+    buf = gst_buffer_new_allocate(nullptr, stride * static_cast<std::size_t>(f.height), nullptr);
     GstMapInfo map;
-    gst_buffer_map(buf, &map, GST_MAP_WRITE);
+    if (!buf)
+      return nullptr;
+    if (!gst_buffer_map(buf, &map, GST_MAP_WRITE))
+    {
+      gst_buffer_unref(buf);
+      return nullptr;
+    }
     const std::size_t row = static_cast<std::size_t>(f.width) * ec.bytes_per_pixel;
     for (std::uint32_t y = 0; y < f.height; ++y)
-      std::memcpy(map.data + y * stride, f.data + static_cast<std::size_t>(y) * f.step, row);
+      std::memcpy(map.data + static_cast<std::size_t>(y) * stride, f.data + static_cast<std::size_t>(y) * f.step, row);
     gst_buffer_unmap(buf, &map);
   }
   return buf;
@@ -212,7 +233,8 @@ struct RtspMount::Impl
   std::uint32_t media_width = 0, media_height = 0;
   int media_fps = 0;                 // the frame rate in the caps
   std::uint64_t first_stamp_ns = 0;  // max_fps 0: the first frame's stamp, for the source's rate
-  std::set<GstRTSPClient*> clients;
+  /// The sessions playing this mount (max_clients limits them) and their connections.
+  std::map<GstRTSPSession*, GstRTSPClient*> sessions;
   MountStats stats;
   GstClockTime last_pts = GST_CLOCK_TIME_NONE;
   std::uint32_t sequence = 0;
@@ -260,32 +282,34 @@ namespace
 std::mutex g_registry_mutex;
 std::map<int, std::weak_ptr<RtspServer>> g_servers;
 
-std::vector<std::pair<std::string, std::string>> readAuthFile(const std::string& file)
+// The htdigest users, through gst-rtsp-server's own reader: it takes a file, so the
+// lines our parser validated go to a private temporary file (0600), read and removed.
+void addHtdigestUsers(GstRTSPAuth* auth, const std::vector<AuthEntry>& users, GstRTSPToken* token,
+                      const std::string& file)
 {
-  std::ifstream in(file);
-  if (!in)
-    throw std::runtime_error("cannot read the RTSP credentials file " + file);
-  std::vector<std::pair<std::string, std::string>> users;
-  std::string line;
-  int n = 0;
-  while (std::getline(in, line))
+  std::string text;
+  for (const auto& u : users)
   {
-    ++n;
-    while (!line.empty() && (line.back() == '\r' || line.back() == ' ' || line.back() == '\t'))
-      line.pop_back();
-    const auto first = line.find_first_not_of(" \t");
-    if (first == std::string::npos || line[first] == '#')
-      continue;
-    line = line.substr(first);
-    const auto colon = line.find(':');
-    if (colon == std::string::npos || colon == 0 || colon + 1 >= line.size())
-      throw std::runtime_error("RTSP credentials file " + file + ", line " + std::to_string(n) +
-                               ": expected user:password");
-    users.emplace_back(line.substr(0, colon), line.substr(colon + 1));
+    if (!u.ha1.empty())
+      text += u.user + ":" + u.realm + ":" + u.ha1 + "\n";
   }
-  if (users.empty())
-    throw std::runtime_error("RTSP credentials file " + file + " has no user:password line");
-  return users;
+  if (text.empty())
+    return;
+  gchar* dir = g_strdup(g_get_tmp_dir());
+  std::string tmpl = std::string(dir) + "/servosila_htdigest_XXXXXX";
+  g_free(dir);
+  std::vector<char> name(tmpl.begin(), tmpl.end());
+  name.push_back('\0');
+  const int fd = mkstemp(name.data());  // 0600
+  if (fd < 0)
+    throw std::runtime_error(file + ": cannot pass its htdigest users to the server: cannot create a temporary file: " +
+                             std::strerror(errno));
+  const bool written = write(fd, text.data(), text.size()) == static_cast<ssize_t>(text.size());
+  close(fd);
+  const gboolean parsed = written && gst_rtsp_auth_parse_htdigest(auth, name.data(), token);
+  unlink(name.data());
+  if (!parsed)
+    throw std::runtime_error(file + ": cannot pass its htdigest users to the server");
 }
 
 }  // namespace
@@ -303,9 +327,10 @@ std::shared_ptr<RtspServer> acquireServer(const ServerConfig& config, RtspMount:
   {
     if (auto s = it->second.lock())
     {
-      if (s->config_.address != config.address || s->config_.auth_file != config.auth_file)
+      if (s->config_.address != config.address || s->config_.auth_file != config.auth_file ||
+          s->config_.realm != config.realm)
         throw std::runtime_error("RTSP port " + std::to_string(config.port) +
-                                 " is already served in this process with another address or auth_file (" +
+                                 " is already served in this process with another address, auth_file or realm (" +
                                  s->config_.address + ")");
       return s;
     }
@@ -324,9 +349,22 @@ ServerStats serverStats(const RtspServer& server)
 
 RtspServer::RtspServer(const ServerConfig& config, RtspMount::LogFn log) : config_(config), log_(std::move(log))
 {
-  std::vector<std::pair<std::string, std::string>> users;
+  std::vector<AuthEntry> users;
   if (!config.auth_file.empty())
+  {
+    if (config.realm.empty())
+      throw std::runtime_error("the RTSP realm is empty: an auth_file needs one (the realm of its htdigest lines)");
     users = readAuthFile(config.auth_file);
+    // A HA1 hashes the password with the realm: a user of another realm could never log in.
+    for (const auto& u : users)
+    {
+      if (!u.ha1.empty() && u.realm != config.realm)
+        throw std::runtime_error(config.auth_file + ":" + std::to_string(u.line) + ": user '" + u.user +
+                                 "' is of realm '" + u.realm + "', the server's realm is '" + config.realm +
+                                 "' (realm): write the line with htdigest " + config.auth_file + " '" + config.realm +
+                                 "' " + u.user);
+    }
+  }
   context_ = g_main_context_new();
   loop_ = g_main_loop_new(context_, FALSE);
   server_ = gst_rtsp_server_new();
@@ -336,12 +374,27 @@ RtspServer::RtspServer(const ServerConfig& config, RtspMount::LogFn log) : confi
   {
     auth_ = gst_rtsp_auth_new();
     gst_rtsp_auth_set_supported_methods(auth_, GST_RTSP_AUTH_DIGEST);
-    for (const auto& u : users)
+    gst_rtsp_auth_set_realm(auth_, config.realm.c_str());
+    GstRTSPToken* token = gst_rtsp_token_new(GST_RTSP_TOKEN_MEDIA_FACTORY_ROLE, G_TYPE_STRING, "viewer", nullptr);
+    try
     {
-      GstRTSPToken* token = gst_rtsp_token_new(GST_RTSP_TOKEN_MEDIA_FACTORY_ROLE, G_TYPE_STRING, "viewer", nullptr);
-      gst_rtsp_auth_add_digest(auth_, u.first.c_str(), u.second.c_str(), token);
-      gst_rtsp_token_unref(token);
+      for (const auto& u : users)
+      {
+        if (!u.password.empty())
+          gst_rtsp_auth_add_digest(auth_, u.user.c_str(), u.password.c_str(), token);
+      }
+      addHtdigestUsers(auth_, users, token, config.auth_file);
     }
+    catch (...)
+    {
+      gst_rtsp_token_unref(token);
+      g_object_unref(auth_);
+      g_object_unref(server_);
+      g_main_loop_unref(loop_);
+      g_main_context_unref(context_);
+      throw;
+    }
+    gst_rtsp_token_unref(token);
     gst_rtsp_server_set_auth(server_, auth_);
   }
   GError* err = nullptr;
@@ -362,6 +415,7 @@ RtspServer::RtspServer(const ServerConfig& config, RtspMount::LogFn log) : confi
   GSource* watch = gst_rtsp_session_pool_create_watch(pool);
   pool_watch_id_ = g_source_attach(watch, context_);
   g_source_unref(watch);
+  g_signal_connect(pool, "session-removed", G_CALLBACK(onSessionRemoved), this);
   g_object_unref(pool);
   g_signal_connect(server_, "client-connected", G_CALLBACK(onClientConnected), this);
   thread_ = std::thread(
@@ -384,15 +438,19 @@ RtspServer::~RtspServer()
   invoke(
       [this]
       {
-        // Close every connection, so that no client callback runs after this.
+        // Close every connection, so that no client callback runs after this. A client
+        // that still has sessions emits "closed" only when they time out, maybe after
+        // this server has gone: our handlers go first and its clean-up is done here.
         gst_rtsp_server_client_filter(
             server_,
-            [](GstRTSPServer*, GstRTSPClient* c, gpointer)
+            [](GstRTSPServer*, GstRTSPClient* c, gpointer self)
             {
+              g_signal_handlers_disconnect_by_data(c, self);
+              onClosed(c, self);
               gst_rtsp_client_close(c);
               return GST_RTSP_FILTER_REMOVE;
             },
-            nullptr);
+            this);
         GSource* s = g_main_context_find_source_by_id(context_, source_id_);
         if (s)
           g_source_destroy(s);
@@ -404,6 +462,9 @@ RtspServer::~RtspServer()
   if (thread_.joinable())
     thread_.join();
   g_signal_handlers_disconnect_by_data(server_, this);
+  GstRTSPSessionPool* pool = gst_rtsp_server_get_session_pool(server_);
+  g_signal_handlers_disconnect_by_data(pool, this);
+  g_object_unref(pool);
   if (auth_)
     g_object_unref(auth_);
   g_object_unref(server_);
@@ -509,16 +570,23 @@ GstRTSPStatusCode admit(GstRTSPClient* client, GstRTSPContext* ctx, gpointer sel
   if (!m)
     return GST_RTSP_STS_OK;  // the server answers 404 itself
   std::unique_lock<std::mutex> lock(m->mutex);
-  if (m->clients.count(client) || static_cast<int>(m->clients.size()) < m->max_clients)
+  // A SETUP in a session that already plays this mount (another stream of it) adds
+  // no session; any other SETUP would, and so would the DESCRIBE before it.
+  if (ctx && ctx->session && m->sessions.count(ctx->session))
+    return GST_RTSP_STS_OK;
+  if (static_cast<int>(m->sessions.size()) < m->max_clients)
     return GST_RTSP_STS_OK;
   ++m->stats.refused;
-  const int n = static_cast<int>(m->clients.size());
+  const int n = static_cast<int>(m->sessions.size());
   lock.unlock();
-  m->say(1, "refused a client from " + peerOf(client) + " (503): max_clients " + std::to_string(n) + " already watch");
+  m->say(1, "refused a client from " + peerOf(client) + " (503): max_clients " + std::to_string(n) +
+                " sessions already play it");
   return GST_RTSP_STS_SERVICE_UNAVAILABLE;
 }
 
-void forgetClient(RtspServer* s, GstRTSPClient* client, const std::string& only_path)
+// Forgets the sessions that match (a session, or every session of a connection) in
+// the mounts that match (one path, or "" for all).
+void forgetSessions(RtspServer* s, GstRTSPSession* session, GstRTSPClient* client, const std::string& only_path)
 {
   std::vector<RtspMount::Impl*> mounts;
   {
@@ -532,29 +600,80 @@ void forgetClient(RtspServer* s, GstRTSPClient* client, const std::string& only_
   for (auto* m : mounts)
   {
     std::lock_guard<std::mutex> lock(m->mutex);
-    m->clients.erase(client);
-    m->stats.clients = static_cast<int>(m->clients.size());
+    for (auto it = m->sessions.begin(); it != m->sessions.end();)
+    {
+      if ((session && it->first == session) || (client && it->second == client))
+        it = m->sessions.erase(it);
+      else
+        ++it;
+    }
+    m->stats.clients = static_cast<int>(m->sessions.size());
   }
 }
 
-// setup-request: the client watches the mount from now on (max_clients counts it).
+// setup-request: the session plays the mount from now on (max_clients counts it).
 void onSetupRequest(GstRTSPClient* c, GstRTSPContext* ctx, gpointer p)
 {
   RtspServer* srv = serverOf(p);
   RtspMount::Impl* m = srv->mountFor(requestPath(ctx), nullptr);
-  if (!m)
+  if (!m || !ctx->session)
     return;
   std::lock_guard<std::mutex> lock(m->mutex);
-  m->clients.insert(c);
-  m->stats.clients = static_cast<int>(m->clients.size());
+  m->sessions[ctx->session] = c;
+  m->stats.clients = static_cast<int>(m->sessions.size());
 }
 
-void onTeardownRequest(GstRTSPClient* c, GstRTSPContext* ctx, gpointer p)
+// teardown-request: that session stops playing the mount (the connection's other
+// sessions still do).
+void onTeardownRequest(GstRTSPClient*, GstRTSPContext* ctx, gpointer p)
 {
   RtspServer* srv = serverOf(p);
   std::string path;
-  if (srv->mountFor(requestPath(ctx), &path))
-    forgetClient(srv, c, path);
+  if (ctx->session && srv->mountFor(requestPath(ctx), &path))
+    forgetSessions(srv, ctx->session, nullptr, path);
+}
+
+// Every session_timeout s: a connection without a session at this check and at the
+// one before (or, the first time, since it connected) is closed, so a connection
+// that never does SETUP holds no socket or memory for long.
+struct IdleCheck
+{
+  RtspServer* server;
+  GstRTSPClient* client;
+  bool idle_before = true;
+};
+
+gboolean idleCheckCb(gpointer p)
+{
+  auto* check = static_cast<IdleCheck*>(p);
+  GList* sessions = gst_rtsp_client_session_filter(check->client, nullptr, nullptr);
+  const bool has_session = sessions != nullptr;
+  g_list_free_full(sessions, g_object_unref);
+  if (has_session || !check->idle_before)
+  {
+    check->idle_before = !has_session;
+    return G_SOURCE_CONTINUE;
+  }
+  RtspServer* srv = check->server;
+  GstRTSPClient* client = check->client;
+  srv->idle_timers_.erase(client);  // this source ends by returning G_SOURCE_REMOVE
+  {
+    std::lock_guard<std::mutex> lock(srv->mutex_);
+    ++srv->stats_.idle_closed;
+  }
+  if (srv->log_)
+  {
+    char t[32];
+    std::snprintf(t, sizeof t, "%g", srv->config_.session_timeout);
+    srv->log_(
+        0, "closed an RTSP connection from " + peerOf(client) + ": no session (SETUP) for session_timeout " + t + " s");
+  }
+  // Our own reference while it closes: closing drops the server's, and the client
+  // must not be finalised inside gst_rtsp_client_close (it holds the client's lock).
+  g_object_ref(client);
+  gst_rtsp_client_close(client);
+  g_object_unref(client);
+  return G_SOURCE_REMOVE;
 }
 
 void onNewSession(GstRTSPClient* c, GstRTSPSession* session, gpointer p)
@@ -564,16 +683,26 @@ void onNewSession(GstRTSPClient* c, GstRTSPSession* session, gpointer p)
   srv->sessions_[c].push_back(GST_RTSP_SESSION(g_object_ref(session)));
 }
 
+// A connection gone: its idle check, its sessions (a client that vanished without
+// TEARDOWN: they go now, not at their timeout, so the last one frees the encoder at once).
 void onClosed(GstRTSPClient* c, gpointer p)
 {
   RtspServer* srv = serverOf(p);
-  forgetClient(srv, c, "");
+  auto timer = srv->idle_timers_.find(c);
+  if (timer != srv->idle_timers_.end())
+  {
+    GSource* s = g_main_context_find_source_by_id(srv->context_, timer->second);
+    if (s)
+      g_source_destroy(s);
+    srv->idle_timers_.erase(timer);
+  }
+  forgetSessions(srv, nullptr, c, "");
+  if (srv->connected_.erase(c) == 0)
+    return;  // already closed
   {
     std::lock_guard<std::mutex> lock(srv->mutex_);
     --srv->stats_.connections;
   }
-  // A client that vanished without TEARDOWN: its sessions go now, not
-  // at their timeout, so the last one frees the encoder at once.
   auto it = srv->sessions_.find(c);
   if (it == srv->sessions_.end())
     return;
@@ -601,13 +730,29 @@ void onSendMessage(GstRTSPClient* c, GstRTSPContext* ctx, GstRTSPMessage* messag
     gchar* value = nullptr;
     if (gst_rtsp_message_get_header(ctx->request, GST_RTSP_HDR_AUTHORIZATION, &value, 0) == GST_RTSP_OK)
     {
+      // At most one warning per kAuthWarnPeriod (a password guesser must not flood
+      // the log); the count stays exact. The peer and the path only: never the credentials.
+      std::uint64_t unwarned = 0;
+      bool warn = false;
       {
         std::lock_guard<std::mutex> lock(srv->mutex_);
         ++srv->stats_.auth_failures;
+        const double now = steadyNow();
+        if (now - srv->last_auth_warn_ >= kAuthWarnPeriod)
+        {
+          warn = true;
+          unwarned = srv->auth_unwarned_;
+          srv->auth_unwarned_ = 0;
+          srv->last_auth_warn_ = now;
+        }
+        else
+        {
+          ++srv->auth_unwarned_;
+        }
       }
-      // The peer and the path only: never the credentials.
-      if (srv->log_)
-        srv->log_(1, "rejected wrong credentials from " + peerOf(c) + " for " + path + " (401)");
+      if (warn && srv->log_)
+        srv->log_(1, "rejected wrong credentials from " + peerOf(c) + " for " + path + " (401)" +
+                         (unwarned ? "; " + std::to_string(unwarned) + " more since the last warning" : std::string()));
     }
   }
   else if (code == GST_RTSP_STS_NOT_FOUND)
@@ -619,13 +764,25 @@ void onSendMessage(GstRTSPClient* c, GstRTSPContext* ctx, GstRTSPMessage* messag
 
 }  // namespace
 
+void RtspServer::onSessionRemoved(GstRTSPSessionPool*, GstRTSPSession* session, gpointer self)
+{
+  // Torn down, timed out or its connection closed: it plays nothing any more.
+  forgetSessions(serverOf(self), session, nullptr, "");
+}
+
 void RtspServer::onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpointer self)
 {
   RtspServer* s = serverOf(self);
+  s->connected_.insert(client);
   {
     std::lock_guard<std::mutex> lock(s->mutex_);
     ++s->stats_.connections;
   }
+  GSource* idle = g_timeout_source_new(static_cast<guint>(std::max(1.0, s->config_.session_timeout) * 1000.0));
+  g_source_set_callback(idle, idleCheckCb, new IdleCheck{s, client},
+                        [](gpointer p) { delete static_cast<IdleCheck*>(p); });
+  s->idle_timers_[client] = g_source_attach(idle, s->context_);
+  g_source_unref(idle);
   g_signal_connect(client, "pre-describe-request", G_CALLBACK(admit), self);
   g_signal_connect(client, "pre-setup-request", G_CALLBACK(admit), self);
   g_signal_connect(client, "setup-request", G_CALLBACK(onSetupRequest), self);
@@ -930,7 +1087,8 @@ RtspMount::~RtspMount()
           if (m.media)
             media = GST_RTSP_MEDIA(g_object_ref(m.media));
           m.releaseMediaLocked();
-          watching = m.clients;
+          for (const auto& session : m.sessions)
+            watching.insert(session.second);
         }
         // Its clients first, so that no session is left playing a pipeline that goes.
         gst_rtsp_server_client_filter(
@@ -953,12 +1111,23 @@ RtspMount::~RtspMount()
 
 bool RtspMount::Impl::admit(const RawFrame& f, const EncodingCaps& ec)
 {
-  if (f.width < 2 || f.height < 2 || f.step < f.width * ec.bytes_per_pixel ||
-      f.size < static_cast<std::size_t>(f.step) * f.height)
+  // Every size in 64 bits: a 32-bit width x bytes per pixel wraps (2^31 x 2 = 0).
+  const std::uint64_t row = static_cast<std::uint64_t>(f.width) * static_cast<std::uint64_t>(ec.bytes_per_pixel);
+  const std::uint64_t need = static_cast<std::uint64_t>(f.step) * static_cast<std::uint64_t>(f.height);
+  std::string why;
+  if (f.width < 2 || f.height < 2 || f.width > kMaxFrameSide || f.height > kMaxFrameSide)
+    why = "frame " + std::to_string(f.width) + "x" + std::to_string(f.height) + " is outside 2.." +
+          std::to_string(kMaxFrameSide) + " pixels a side";
+  else if (f.step < row)
+    why = "step " + std::to_string(f.step) + " < width " + std::to_string(f.width) + " x " +
+          std::to_string(ec.bytes_per_pixel) + " bytes";
+  else if (!f.data || f.size < need)
+    why = "frame " + std::to_string(f.width) + "x" + std::to_string(f.height) + " step " + std::to_string(f.step) +
+          " needs " + std::to_string(need) + " bytes, has " + std::to_string(f.data ? f.size : 0);
+  if (!why.empty())
   {
     ++stats.frames_rejected;
-    stats.last_error = "frame " + std::to_string(f.width) + "x" + std::to_string(f.height) + " step " +
-                       std::to_string(f.step) + " has " + std::to_string(f.size) + " bytes";
+    stats.last_error = why;
     return false;
   }
   // max_fps, by capture time (a little early is on time: the source's jitter).
@@ -1057,8 +1226,17 @@ void RtspMount::push(const RawFrame& f)
   }
   if (!m.admit(f, *ec))
     return;
-  const std::size_t stride = roundUp4(static_cast<std::size_t>(f.width) * ec->bytes_per_pixel);
+  // admit() bounds width to kMaxFrameSide: no overflow.
+  const std::size_t stride =
+      roundUp4(static_cast<std::size_t>(f.width) * static_cast<std::size_t>(ec->bytes_per_pixel));
   GstBuffer* buf = wrapFrame(f, *ec, stride);
+  if (!buf)
+  {
+    ++m.stats.frames_rejected;
+    m.stats.last_error = "cannot allocate " + std::to_string(stride * f.height) + " bytes for a " +
+                         std::to_string(f.width) + "x" + std::to_string(f.height) + " frame";
+    return;
+  }
   const GstClockTime pts = m.nextPts();
   GST_BUFFER_PTS(buf) = pts;
   GST_BUFFER_DTS(buf) = pts;

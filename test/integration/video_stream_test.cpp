@@ -4,12 +4,16 @@
 //  - lazy end to end: no operator subscriber, no RTSP client, an idle camera;
 //  - every frame on the operator's side carries the camera's own header.stamp;
 //  - max_fps and bitrate change at runtime (dynamic_reconfigure) without a reconnect;
-//  - start-up refuses an unknown encoder, naming it.
+//  - start-up refuses an unknown encoder, naming it, and an auth file others can read;
+//  - serving all interfaces without authentication is said at WARN, once per process.
 #include <dynamic_reconfigure/Reconfigure.h>
 #include <gtest/gtest.h>
+#include <nodelet/NodeletUnload.h>
 #include <ros/ros.h>
+#include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
+#include <sys/stat.h>
 
 #include <cstdio>
 #include <fstream>
@@ -284,6 +288,129 @@ TEST_F(VideoStreamTest, AnUnknownEncoderStopsStartUp)
         &out);
     EXPECT_EQ(rc2, 1) << out;
     EXPECT_NE(out.find("18555"), std::string::npos) << out;
+  }
+}
+
+TEST_F(VideoStreamTest, AnAuthFileOthersCanReadStopsStartUp)
+{
+  const std::string file = g_replay + ".auth";
+  std::ofstream(file) << "operator:s3cret\n";
+  ASSERT_EQ(chmod(file.c_str(), 0644), 0);
+  const std::string needle = "permissions 0644 are too open (others can read it); chmod 600 " + file;
+  if (g_mode == "nodelet")
+  {
+    const std::string name = "/open_auth_streamer";
+    EXPECT_EQ(servosila_test::nodeletLoadFails(
+                  g_manager, name, "servosila_engineer/VideoStreamer",
+                  [&]
+                  {
+                    ros::param::set(name + "/auth_file", file);
+                    ros::param::set(name + "/port", 18596);
+                    ros::param::set(name + "/mount", "/open_auth");
+                  },
+                  needle),
+              "");
+  }
+  else
+  {
+    std::string out;
+    const int rc = servosila_test::runProcess({SERVOSILA_STREAMER_EXE, "__name:=open_auth_streamer",
+                                               "_auth_file:=" + file, "_port:=18596", "_mount:=/open_auth"},
+                                              20.0, &out);
+    EXPECT_EQ(rc, 1) << out;
+    EXPECT_NE(out.find(needle), std::string::npos) << out;
+    EXPECT_EQ(out.find("s3cret"), std::string::npos) << "a password in the output: " << out;
+  }
+  std::remove(file.c_str());
+}
+
+// Every interface, no auth_file: one WARN per process saying how to turn
+// authentication on, however many mounts the process serves.
+TEST_F(VideoStreamTest, NoAuthenticationOnAllInterfacesIsWarnedOnce)
+{
+  const std::string needle = "without authentication: anyone on the network can watch";
+  const auto count = [&](const std::vector<std::string>& lines)
+  {
+    return std::count_if(lines.begin(), lines.end(),
+                         [&](const std::string& l) { return l.find(needle) != std::string::npos; });
+  };
+  if (g_mode == "nodelet")
+  {
+    std::vector<std::string> warnings;
+    std::mutex m;
+    ros::Subscriber rosout = nh_.subscribe<rosgraph_msgs::Log>("/rosout", 100,
+                                                               [&](const rosgraph_msgs::Log::ConstPtr& l)
+                                                               {
+                                                                 std::lock_guard<std::mutex> lock(m);
+                                                                 if (l->level == rosgraph_msgs::Log::WARN)
+                                                                   warnings.push_back(l->msg);
+                                                               });
+    ros::ServiceClient load = nh_.serviceClient<nodelet::NodeletLoad>(g_manager + "/load_nodelet");
+    ros::ServiceClient unload = nh_.serviceClient<nodelet::NodeletUnload>(g_manager + "/unload_nodelet");
+    ASSERT_TRUE(load.waitForExistence(ros::Duration(10.0)));
+    // Connected to every /rosout publisher the master lists (the manager among them)
+    // before the nodelets log, as nodeletLoadFails does.
+    XmlRpc::XmlRpcValue sargs, sresult, state;
+    sargs[0] = ros::this_node::getName();
+    ASSERT_TRUE(ros::master::execute("getSystemState", sargs, sresult, state, true));
+    int publishers = 0;
+    for (int i = 0; i < state[0].size(); ++i)
+      if (std::string(state[0][i][0]) == "/rosout")
+        publishers = state[0][i][1].size();
+    ASSERT_TRUE(waitFor([&] { return static_cast<int>(rosout.getNumPublishers()) >= publishers - 1; }, 10.0))
+        << rosout.getNumPublishers() << " of " << publishers;
+    ros::WallDuration(0.5).sleep();
+    for (const std::string name : {"/open_a", "/open_b"})
+    {
+      ros::param::set(name + "/address", "0.0.0.0");
+      ros::param::set(name + "/port", 18597);
+      ros::param::set(name + "/mount", name);
+      nodelet::NodeletLoad srv;
+      srv.request.name = name;
+      srv.request.type = "servosila_engineer/VideoStreamer";
+      EXPECT_TRUE(load.call(srv) && srv.response.success) << name;
+    }
+    EXPECT_TRUE(waitFor(
+        [&]
+        {
+          std::lock_guard<std::mutex> lock(m);
+          return count(warnings) >= 1;
+        },
+        10.0));
+    ros::WallDuration(1.0).sleep();  // a second warning, if there were one, would be in by now
+    {
+      std::lock_guard<std::mutex> lock(m);
+      EXPECT_EQ(count(warnings), 1) << "once per process, not once per mount";
+      for (const auto& w : warnings)
+      {
+        if (w.find(needle) != std::string::npos)
+        {
+          EXPECT_NE(w.find("0.0.0.0:18597"), std::string::npos) << w;
+          EXPECT_NE(w.find("set auth_file"), std::string::npos) << w;
+        }
+      }
+    }
+    for (const std::string name : {"/open_a", "/open_b"})
+    {
+      nodelet::NodeletUnload srv;
+      srv.request.name = name;
+      EXPECT_TRUE(unload.call(srv) && srv.response.success) << name;
+      ros::param::del(name);
+    }
+  }
+  else
+  {
+    // The node serves until killed: its first seconds' output.
+    std::string out;
+    servosila_test::runProcess(
+        {SERVOSILA_STREAMER_EXE, "__name:=open_streamer", "_address:=0.0.0.0", "_port:=18597", "_mount:=/open"}, 4.0,
+        &out);
+    std::vector<std::string> lines;
+    std::size_t b = 0;
+    for (std::size_t e; (e = out.find('\n', b)) != std::string::npos; b = e + 1)
+      lines.push_back(out.substr(b, e - b));
+    EXPECT_EQ(count(lines), 1) << out;
+    EXPECT_NE(out.find("[ WARN]"), std::string::npos) << out;
   }
 }
 

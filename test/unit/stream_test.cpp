@@ -1,15 +1,18 @@
 // The streaming core without ROS: the capture stamp's SEI, and a real RTSP server
 // and client on loopback (GStreamer, x264enc, avdec_h264).
 #include <arpa/inet.h>
+#include <glib.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -17,6 +20,7 @@
 #include <thread>
 #include <vector>
 
+#include "servosila_engineer/stream/auth_file.h"
 #include "servosila_engineer/stream/frame_stamp.h"
 #include "servosila_engineer/stream/rtsp_streamer.h"
 #include "servosila_engineer/stream/stream_receiver.h"
@@ -70,6 +74,115 @@ std::string rtspAnswer(int port, const std::string& method, const std::string& p
   }
   close(fd);
   return s.empty() ? "no answer" : s;
+}
+
+// An RTSP connection kept open across requests (SETUP, TEARDOWN by hand).
+class RtspConnection
+{
+public:
+  explicit RtspConnection(int port) : port_(port)
+  {
+    fd_ = socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(port));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    connected_ = connect(fd_, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0;
+    timeval tv{10, 0};
+    setsockopt(fd_, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  }
+  ~RtspConnection() { close(fd_); }
+  RtspConnection(const RtspConnection&) = delete;
+  RtspConnection& operator=(const RtspConnection&) = delete;
+  bool connected() const { return connected_; }
+  /// The whole answer to one request, or "" if the connection was closed (or timed out).
+  std::string request(const std::string& method, const std::string& path, const std::string& headers = "")
+  {
+    const std::string req = method + " rtsp://127.0.0.1:" + std::to_string(port_) + path +
+                            " RTSP/1.0\r\nCSeq: " + std::to_string(++cseq_) + "\r\n" + headers + "\r\n";
+    if (write(fd_, req.data(), req.size()) != static_cast<ssize_t>(req.size()))
+      return "";
+    std::string s;
+    char buf[2048];
+    for (;;)
+    {
+      const std::size_t end = s.find("\r\n\r\n");
+      if (end != std::string::npos)
+      {
+        const std::size_t cl = s.find("Content-Length: ");
+        const std::size_t want = cl == std::string::npos || cl > end ? 0 : std::stoul(s.substr(cl + 16));
+        if (s.size() >= end + 4 + want)
+          break;
+      }
+      const ssize_t n = read(fd_, buf, sizeof buf);
+      if (n <= 0)
+        return "";
+      s.append(buf, static_cast<std::size_t>(n));
+    }
+    return s;
+  }
+  /// True if the server closes the connection (read() returns 0) within the socket's 10 s timeout.
+  bool closedByServer()
+  {
+    char c;
+    return read(fd_, &c, 1) == 0;
+  }
+
+private:
+  int port_, fd_ = -1, cseq_ = 0;
+  bool connected_ = false;
+};
+
+std::string statusLine(const std::string& answer)
+{
+  return answer.substr(0, answer.find("\r\n"));
+}
+
+// The session id of a SETUP answer ("" if none).
+std::string sessionOf(const std::string& answer)
+{
+  const std::size_t h = answer.find("Session: ");
+  if (h == std::string::npos)
+    return "";
+  const std::size_t b = h + 9, e = answer.find_first_of(";\r", b);
+  return answer.substr(b, e - b);
+}
+
+const char* kTcpTransport = "Transport: RTP/AVP/TCP;unicast;interleaved=0-1\r\n";
+
+// A private file (chmod 600, as readAuthFile demands) with this text; removed on destruction.
+struct AuthFixture
+{
+  explicit AuthFixture(const std::string& text, mode_t mode = 0600)
+  {
+    static int n = 0;
+    path = "/tmp/servosila_stream_test_auth_" + std::to_string(getpid()) + "_" + std::to_string(++n);
+    std::ofstream(path) << text;
+    chmod(path.c_str(), mode);
+  }
+  ~AuthFixture() { std::remove(path.c_str()); }
+  std::string path;
+};
+
+std::string md5Hex(const std::string& s)
+{
+  gchar* h = g_compute_checksum_for_string(G_CHECKSUM_MD5, s.c_str(), -1);
+  std::string r = h;
+  g_free(h);
+  return r;
+}
+
+std::string errorOf(const std::function<void()>& f)
+{
+  try
+  {
+    f();
+  }
+  catch (const std::runtime_error& e)
+  {
+    return e.what();
+  }
+  return "no error";
 }
 
 // The status line of the answer.
@@ -396,8 +509,8 @@ TEST(RtspStream, UnknownMountIs404AndMaxClientsIs503)
 TEST(RtspStream, DigestAuthenticationCountsWrongPasswords)
 {
   const int port = freePort();
-  const std::string file = "/tmp/servosila_stream_test_auth_" + std::to_string(port);
-  std::ofstream(file) << "# operators\noperator:s3cret\n";
+  const AuthFixture auth("# operators\noperator:s3cret\n");
+  const std::string& file = auth.path;
   ServerConfig sc;
   sc.address = "127.0.0.1";
   sc.port = port;
@@ -441,7 +554,6 @@ TEST(RtspStream, DigestAuthenticationCountsWrongPasswords)
     logged |= l.find("401") != std::string::npos;
   }
   EXPECT_TRUE(logged);
-  std::remove(file.c_str());
 }
 
 TEST(RtspStream, StartUpErrorsNameTheirCause)
@@ -595,4 +707,285 @@ TEST(RtspStream, RetransmissionIsOfferedBesidePlainRtpAvp)
   c.stop();
   cam.stop();
   plain_cam.stop();
+}
+
+// --- auth files (stream/auth_file.h) -----------------------------------------------------
+
+TEST(AuthFile, ReadsHtdigestAndPasswordLines)
+{
+  const std::string ha1 = md5Hex("viewer:servosila_engineer:pa:ss");
+  const AuthFixture f("# operators\n\n   operator:s3cret  \r\n\tviewer:servosila_engineer:" + ha1 +
+                      "\nuser2:with:colon\nupper:realm:" + std::string(32, 'A') + "\n  # indented comment\n");
+  const auto e = readAuthFile(f.path);
+  ASSERT_EQ(e.size(), 4u);
+  EXPECT_EQ(e[0].user, "operator");
+  EXPECT_EQ(e[0].password, "s3cret") << "surrounding whitespace is trimmed";
+  EXPECT_EQ(e[0].realm, "");
+  EXPECT_EQ(e[0].ha1, "");
+  EXPECT_EQ(e[0].line, 3);
+  EXPECT_EQ(e[1].user, "viewer");
+  EXPECT_EQ(e[1].realm, "servosila_engineer");
+  EXPECT_EQ(e[1].ha1, ha1);
+  EXPECT_EQ(e[1].password, "");
+  EXPECT_EQ(e[1].line, 4);
+  EXPECT_EQ(e[2].user, "user2");
+  EXPECT_EQ(e[2].password, "with:colon") << "not 32 hex: a password with ':'";
+  EXPECT_EQ(e[3].ha1, std::string(32, 'a')) << "HA1 in lowercase";
+  const Credentials c = clientCredentials(f.path);
+  EXPECT_EQ(c.user, "operator");
+  EXPECT_EQ(c.password, "s3cret");
+}
+
+TEST(AuthFile, MalformedLinesNameFileAndLine)
+{
+  const auto err = [](const std::string& text) { return errorOf([&] { readAuthFile(AuthFixture(text).path); }); };
+  const std::string dir = "/tmp/servosila_stream_test_auth_";
+  std::string e = err("# c\nalice:\n");
+  EXPECT_NE(e.find(":2: empty password"), std::string::npos) << e;
+  EXPECT_EQ(e.find(dir), 0u) << e;
+  e = err(":secret\n");
+  EXPECT_NE(e.find(":1: empty user"), std::string::npos) << e;
+  e = err("alice\n");
+  EXPECT_NE(e.find(":1: "), std::string::npos) << e;
+  e = err("bob:realm:" + std::string(31, 'f') + "\n");
+  EXPECT_NE(e.find(":1: bad HA1"), std::string::npos) << e;
+  EXPECT_EQ(e.find(std::string(31, 'f')), std::string::npos) << "a hash in a message: " << e;
+  e = err("bob::" + std::string(32, 'f') + "\n");
+  EXPECT_NE(e.find(":1: empty realm"), std::string::npos) << e;
+  e = err("# only a comment\n\n");
+  EXPECT_NE(e.find(": no user in the file"), std::string::npos) << e;
+  e = errorOf([] { readAuthFile("/nonexistent/credentials"); });
+  EXPECT_EQ(e, "/nonexistent/credentials: cannot read: No such file or directory");
+  // No password in a message.
+  e = err("alice:s3cret\nbob\n");
+  EXPECT_EQ(e.find("s3cret"), std::string::npos) << e;
+}
+
+TEST(AuthFile, RefusesAFileOthersCanReadOrWrite)
+{
+  const AuthFixture f("operator:s3cret\n", 0644);
+  EXPECT_EQ(errorOf([&] { readAuthFile(f.path); }),
+            f.path + ": permissions 0644 are too open (others can read it); chmod 600 " + f.path);
+  const AuthFixture g("operator:s3cret\n", 0620);
+  EXPECT_NE(errorOf([&] { readAuthFile(g.path); }).find("(group can write it)"), std::string::npos);
+  const AuthFixture ok("operator:s3cret\n", 0400);
+  EXPECT_EQ(readAuthFile(ok.path).size(), 1u);
+  // The server refuses it too, naming the file.
+  ServerConfig sc;
+  sc.address = "127.0.0.1";
+  sc.port = freePort();
+  sc.auth_file = f.path;
+  EXPECT_NE(errorOf([&] { acquireServer(sc); }).find("chmod 600 " + f.path), std::string::npos);
+}
+
+TEST(AuthFile, AClientNeedsAPassword)
+{
+  const AuthFixture f("# hashes only\nviewer:servosila_engineer:" + md5Hex("viewer:servosila_engineer:x") + "\n");
+  EXPECT_EQ(errorOf([&] { clientCredentials(f.path); }),
+            f.path + ": a client needs user:password lines, not htdigest hashes");
+  const AuthFixture mixed("viewer:servosila_engineer:" + md5Hex("a") + "\noperator:s3cret\n");
+  EXPECT_EQ(clientCredentials(mixed.path).user, "operator");
+}
+
+TEST(RtspStream, HtdigestUsersAreAdmittedThroughTheRealm)
+{
+  const int port = freePort();
+  const AuthFixture auth("viewer:servosila_engineer:" + md5Hex("viewer:servosila_engineer:s3cr:et") + "\n");
+  ServerConfig sc;
+  sc.address = "127.0.0.1";
+  sc.port = port;
+  sc.auth_file = auth.path;
+  // Another realm: the HA1 could never match, so the server refuses the file.
+  ServerConfig other = sc;
+  other.port = freePort();
+  other.realm = "elsewhere";
+  const std::string e = errorOf([&] { acquireServer(other); });
+  EXPECT_NE(e.find(auth.path + ":1: user 'viewer' is of realm 'servosila_engineer'"), std::string::npos) << e;
+  auto server = acquireServer(sc);
+  FakeCamera cam("mono8", 160, 120, 30);
+  RtspMount mount(server, "/front_zoom", EncoderConfig{}, 4, cam.activeFn(), {});
+  cam.start(&mount);
+  EXPECT_NE(rtspStatus(port, "DESCRIBE", "/front_zoom").find("401"), std::string::npos);
+  Received bad_rx;
+  ReceiverConfig bad = receiverFor(port, "/front_zoom");
+  bad.user = "viewer";
+  bad.password = "wrong";
+  {
+    StreamReceiver r(bad, bad_rx.fn());
+    r.start();
+    EXPECT_TRUE(waitFor([&] { return serverStats(*server).auth_failures >= 1; }, 10.0));
+  }
+  EXPECT_EQ(bad_rx.count(), 0u);
+  Received rx;
+  ReceiverConfig good = bad;
+  good.password = "s3cr:et";
+  StreamReceiver r(good, rx.fn());
+  r.start();
+  EXPECT_TRUE(waitFor([&] { return rx.count() >= 5; }, 30.0)) << rx.count() << " frames";
+  r.stop();
+  cam.stop();
+}
+
+TEST(RtspStream, WrongCredentialWarningsAreThrottledCountsExact)
+{
+  const int port = freePort();
+  const AuthFixture auth("operator:s3cret\n");
+  ServerConfig sc;
+  sc.address = "127.0.0.1";
+  sc.port = port;
+  sc.auth_file = auth.path;
+  std::mutex log_mutex;
+  std::vector<std::string> warnings;
+  auto server = acquireServer(sc,
+                              [&](int level, const std::string& m)
+                              {
+                                std::lock_guard<std::mutex> lock(log_mutex);
+                                if (level == 1 && m.find("wrong credentials") != std::string::npos)
+                                  warnings.push_back(m);
+                              });
+  RtspMount mount(server, "/front_zoom", EncoderConfig{}, 4, {}, {});
+  const std::string bogus =
+      "Authorization: Digest username=\"operator\", realm=\"servosila_engineer\", "
+      "nonce=\"0\", uri=\"rtsp://127.0.0.1/front_zoom\", response=\"" +
+      std::string(32, '0') + "\"\r\n";
+  constexpr int kTries = 6;
+  for (int i = 0; i < kTries; ++i)
+  {
+    RtspConnection c(port);
+    EXPECT_NE(statusLine(c.request("DESCRIBE", "/front_zoom", bogus)).find("401"), std::string::npos);
+  }
+  EXPECT_EQ(serverStats(*server).auth_failures, static_cast<std::uint64_t>(kTries));
+  std::lock_guard<std::mutex> lock(log_mutex);
+  EXPECT_EQ(warnings.size(), 1u) << "at most one warning per 10 s";
+}
+
+// --- hostile frames and the session limit -------------------------------------------------
+
+TEST(RtspStream, HostileFramesAreRefusedAndCountedTheStreamGoesOn)
+{
+  const int port = freePort();
+  auto server = loopbackServer(port);
+  FakeCamera cam("mono8", 160, 120, 30);
+  RtspMount mount(server, "/hostile", EncoderConfig{}, 4, cam.activeFn(), {});
+  cam.start(&mount);
+  Received rx;
+  StreamReceiver r(receiverFor(port, "/hostile"), rx.fn());
+  r.start();
+  ASSERT_TRUE(waitFor([&] { return rx.count() >= 3; }, 30.0));
+  ASSERT_TRUE(mount.active());
+  auto small = std::make_shared<std::vector<std::uint8_t>>(160 * 120, 0);
+  struct Case
+  {
+    std::uint32_t w, h, step;
+    std::size_t size;
+    std::string encoding;
+    bool null_data;
+    std::string reason;  // in last_error
+  };
+  const std::uint32_t big = 1U << 31, max = 0xFFFFFFFFU;
+  const std::vector<Case> cases = {
+      {0, 120, 160, small->size(), "mono8", false, "outside 2..16384"},
+      {160, 0, 160, small->size(), "mono8", false, "outside 2..16384"},
+      {1, 1, 1, 1, "mono8", false, "outside 2..16384"},
+      {0, 0, 0, 0, "mono8", false, "outside 2..16384"},
+      {big, 2, 0, small->size(), "yuv422_yuy2", false, "2147483648"},
+      {big, big, big, small->size(), "mono8", false, "2147483648"},
+      {max, max, max, small->size(), "rgb8", false, "4294967295"},
+      {160, 120, 0, small->size(), "mono8", false, "step 0 < width 160 x 1 bytes"},
+      {160, 120, 1, small->size(), "mono8", false, "step 1 < width 160 x 1 bytes"},
+      {160, 2, 159, small->size(), "yuv422_yuy2", false, "step 159 < width 160 x 2 bytes"},
+      {160, 120, max, small->size(), "mono8", false, "needs 515396075400 bytes"},
+      {160, 120, big, small->size(), "mono8", false, "needs"},
+      {160, 120, 160, 160 * 119, "mono8", false, "needs 19200 bytes, has 19040"},
+      {160, 120, 160, 160 * 120, "mono8", true, "has 0"},
+      {160, 120, 160, small->size(), "mono16", false, "unsupported encoding 'mono16'"},
+      {160, 120, 160, small->size(), "", false, "unsupported encoding ''"},
+  };
+  const std::uint64_t before = mount.stats().frames_rejected;
+  std::uint64_t n = 0;
+  for (const auto& c : cases)
+  {
+    RawFrame f;
+    f.data = c.null_data ? nullptr : small->data();
+    f.size = c.size;
+    f.width = c.w;
+    f.height = c.h;
+    f.step = c.step;
+    f.encoding = c.encoding;
+    f.stamp_ns = 1;
+    f.owner = small;
+    mount.push(f);
+    ++n;
+    const MountStats st = mount.stats();
+    EXPECT_EQ(st.frames_rejected - before, n) << c.w << "x" << c.h << " step " << c.step << ": " << st.last_error;
+    EXPECT_NE(st.last_error.find(c.reason), std::string::npos) << st.last_error;
+  }
+  const std::size_t good_before = rx.count();
+  EXPECT_TRUE(waitFor([&] { return rx.count() >= good_before + 5; }, 10.0)) << "good frames still arrive";
+  const MountStats st = mount.stats();
+  EXPECT_EQ(st.width, 160u);
+  EXPECT_EQ(st.height, 120u);
+  r.stop();
+  cam.stop();
+}
+
+TEST(RtspStream, MaxClientsLimitsSessionsNotConnections)
+{
+  const int port = freePort();
+  auto server = loopbackServer(port);
+  FakeCamera cam("mono8", 160, 120, 30);
+  EncoderConfig ec;
+  ec.retransmission_time = 0.0;  // one m= line, control stream=0
+  RtspMount mount(server, "/rear", ec, 2, cam.activeFn(), {});
+  cam.start(&mount);
+  RtspConnection c(port);
+  ASSERT_TRUE(c.connected());
+  const std::string sdp = c.request("DESCRIBE", "/rear", "Accept: application/sdp\r\n");
+  ASSERT_NE(statusLine(sdp).find("200"), std::string::npos) << sdp;
+  ASSERT_NE(sdp.find("a=control:stream=0"), std::string::npos) << sdp;
+  // Two sessions from one connection: both count; a third is refused.
+  const std::string a = c.request("SETUP", "/rear/stream=0", kTcpTransport);
+  ASSERT_NE(statusLine(a).find("200"), std::string::npos) << a;
+  const std::string b = c.request("SETUP", "/rear/stream=0", kTcpTransport);
+  ASSERT_NE(statusLine(b).find("200"), std::string::npos) << b;
+  ASSERT_NE(sessionOf(a), "");
+  ASSERT_NE(sessionOf(a), sessionOf(b));
+  // (The server counts the session on its thread, around its answer.)
+  EXPECT_TRUE(waitFor([&] { return mount.stats().clients == 2; }, 10.0)) << mount.stats().clients;
+  const std::string third = c.request("SETUP", "/rear/stream=0", kTcpTransport);
+  EXPECT_NE(statusLine(third).find("503"), std::string::npos) << third;
+  EXPECT_EQ(mount.stats().refused, 1u);
+  // Another connection is refused too: the mount's limit, whoever asks.
+  {
+    RtspConnection d(port);
+    EXPECT_NE(statusLine(d.request("SETUP", "/rear/stream=0", kTcpTransport)).find("503"), std::string::npos);
+  }
+  EXPECT_EQ(mount.stats().refused, 2u);
+  // Teardown of one session: the other still counts, so only one more fits.
+  const std::string t = c.request("TEARDOWN", "/rear", "Session: " + sessionOf(a) + "\r\n");
+  EXPECT_NE(statusLine(t).find("200"), std::string::npos) << t;
+  EXPECT_TRUE(waitFor([&] { return mount.stats().clients == 1; }, 10.0)) << mount.stats().clients;
+  EXPECT_NE(statusLine(c.request("SETUP", "/rear/stream=0", kTcpTransport)).find("200"), std::string::npos);
+  EXPECT_TRUE(waitFor([&] { return mount.stats().clients == 2; }, 10.0)) << mount.stats().clients;
+  EXPECT_NE(statusLine(c.request("SETUP", "/rear/stream=0", kTcpTransport)).find("503"), std::string::npos);
+  EXPECT_EQ(mount.stats().refused, 3u);
+  cam.stop();
+}
+
+TEST(RtspStream, AConnectionWithoutSetupIsClosedAfterSessionTimeout)
+{
+  const int port = freePort();
+  ServerConfig sc;
+  sc.address = "127.0.0.1";
+  sc.port = port;
+  sc.session_timeout = 1.0;
+  auto server = acquireServer(sc);
+  RtspMount mount(server, "/rear", EncoderConfig{}, 4, {}, {});
+  RtspConnection idle(port);
+  ASSERT_TRUE(idle.connected());
+  EXPECT_NE(statusLine(idle.request("OPTIONS", "/rear")).find("200"), std::string::npos);
+  EXPECT_TRUE(idle.closedByServer()) << "an idle connection must not be kept";
+  EXPECT_EQ(serverStats(*server).idle_closed, 1u);
+  EXPECT_TRUE(waitFor([&] { return serverStats(*server).connections == 0; }, 10.0))
+      << serverStats(*server).connections << " connections";
 }

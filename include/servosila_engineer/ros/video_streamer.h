@@ -9,9 +9,11 @@
 #include <ros/ros.h>
 #include <sensor_msgs/Image.h>
 
+#include <condition_variable>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <thread>
 
 #include <diagnostic_updater/diagnostic_updater.h>
 
@@ -41,6 +43,7 @@ public:
 private:
   VideoStreamerParams readParams() const;
   void onActive(bool active);
+  void followWishes();
   void onImage(const sensor_msgs::ImageConstPtr& image);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
   std::string setControl(const std::string& name, std::int64_t value);
@@ -55,7 +58,12 @@ private:
   ros::WallTimer diagnostics_timer_;
   std::string url_;
 
-  std::mutex sub_mutex_;
+  // The subscription follows the mount's ActiveFn on subscriber_thread_ (only that
+  // thread touches sub_ until stop() has joined it).
+  std::mutex wish_mutex_;
+  std::condition_variable wish_cv_;
+  bool want_subscribed_ = false, stopping_ = false;
+  std::thread subscriber_thread_;
   ros::Subscriber sub_;
 
   std::mutex diag_mutex_;

@@ -26,10 +26,17 @@ struct ServerConfig
 {
   std::string address = "0.0.0.0";  ///< interface address to bind; 0.0.0.0 = all
   int port = 8554;
-  /// "user:password" lines (# comments); empty = no authentication. With a file,
-  /// every mount needs RTSP digest authentication by one of its users.
+  /// Users for RTSP digest authentication (stream/auth_file.h): htdigest lines
+  /// "user:realm:HA1" (`htdigest -c FILE servosila_engineer USER`) or legacy
+  /// "user:password" lines; the file must be chmod 600. Empty = no authentication.
+  /// With a file, every mount needs digest authentication by one of its users.
   std::string auth_file;
-  double session_timeout = 10.0;  ///< s without RTCP or RTSP keep-alive before a session is dropped
+  /// The digest realm; the realm of every htdigest line must be this one (a HA1 hashes it).
+  std::string realm = "servosila_engineer";
+  /// s. A session without RTCP or RTSP keep-alive for this long is dropped; a connection
+  /// without a session (it never did SETUP, or tore all down) for this long is closed
+  /// (checked every session_timeout s, so within 1..2 x session_timeout).
+  double session_timeout = 10.0;
 };
 
 struct EncoderConfig
@@ -63,18 +70,18 @@ struct RawFrame
 /// Counters since the mount was created (monotonic; rates are the caller's diffs).
 struct MountStats
 {
-  int clients = 0;                      ///< clients playing this mount now
+  int clients = 0;                      ///< sessions playing this mount now (max_clients limits them)
   std::uint64_t frames_in = 0;          ///< frames offered by push()
   std::uint64_t frames_skipped = 0;     ///< not sent because of max_fps
   std::uint64_t frames_pushed = 0;      ///< handed to the encoder
   std::uint64_t frames_dropped = 0;     ///< dropped while the encoder was busy (never queued)
-  std::uint64_t frames_rejected = 0;    ///< unsupported encoding or bad size
+  std::uint64_t frames_rejected = 0;    ///< unsupported encoding or bad size (last_error says which)
   std::uint64_t frames_encoded = 0;     ///< access units out of the encoder
   std::uint64_t bytes_encoded = 0;      ///< their bytes (SEI included)
   double encode_seconds = 0.0;          ///< sum of encoder latencies (frame pushed -> access unit out)
   std::uint64_t frames_timed = 0;       ///< frames in encode_seconds
   double encode_max = 0.0;              ///< the largest, s
-  std::uint64_t refused = 0;            ///< clients refused (503) by max_clients
+  std::uint64_t refused = 0;            ///< DESCRIBE/SETUPs refused (503): max_clients sessions already play
   std::uint64_t sessions = 0;           ///< pipelines started
   std::string last_error;               ///< e.g. "unsupported encoding 'mono16'"
   std::string encoding;                 ///< of the last frame pushed
@@ -87,6 +94,7 @@ struct ServerStats
   std::uint64_t auth_failures = 0;  ///< 401 answers to requests with wrong credentials
   std::uint64_t not_found = 0;      ///< 404 answers (unknown mount)
   int connections = 0;              ///< RTSP connections open
+  std::uint64_t idle_closed = 0;    ///< connections closed for having no session for session_timeout
 };
 
 class RtspServer;
@@ -102,8 +110,9 @@ std::string initGStreamer();
 
 /// The server of this process for config.address:port, started on first use.
 /// Throws std::runtime_error naming the port if it cannot bind it, or the auth file
-/// if it cannot be read; a second acquire of the same port with another address or
-/// auth file is an error too.
+/// if readAuthFile refuses it (stream/auth_file.h) or one of its htdigest lines is of
+/// another realm; a second acquire of the same port with another address, auth file
+/// or realm is an error too.
 std::shared_ptr<RtspServer> acquireServer(const ServerConfig& config,
                                           std::function<void(int level, const std::string& message)> log = {});
 
@@ -115,7 +124,9 @@ public:
   using ActiveFn = std::function<void(bool active)>;
   using LogFn = std::function<void(int level, const std::string& message)>;  ///< 0 info, 1 warn, 2 error
 
-  /// Mounts path ("/front_zoom") on server. Throws std::runtime_error on a bad path,
+  /// Mounts path ("/front_zoom") on server. max_clients: sessions that may play it at
+  /// once; a DESCRIBE or SETUP that would start one more gets 503 (stats().refused).
+  /// Throws std::runtime_error on a bad path,
   /// a path already mounted, an unknown encoder element or bad settings.
   RtspMount(std::shared_ptr<RtspServer> server, const std::string& path, const EncoderConfig& config, int max_clients,
             ActiveFn on_active, LogFn log);
@@ -123,8 +134,11 @@ public:
   RtspMount(const RtspMount&) = delete;
   RtspMount& operator=(const RtspMount&) = delete;
 
-  /// Hands a frame to the encoder if a client watches; never blocks. If the encoder
-  /// still has a frame waiting, that older frame is dropped (and counted).
+  /// Hands a frame to the encoder if a client watches; never blocks, never throws. If
+  /// the encoder still has a frame waiting, that older frame is dropped (and counted).
+  /// A frame of an unknown encoding, a side outside 2..16384, a step below width x
+  /// bytes per pixel or fewer bytes than step x height is refused: frames_rejected
+  /// counts it and last_error says why (sizes are checked in 64 bits).
   void push(const RawFrame& frame);
   /// Changes apply to the running stream without reconnecting clients.
   void setBitrate(int kbps);

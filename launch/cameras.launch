@@ -11,7 +11,7 @@
   <arg name="streams" default="true" doc="an RTSP streamer per camera (H.264, rtsp://ROBOT:stream_port/front_zoom, ...)"/>
   <arg name="stream_port" default="8554"/>
   <arg name="stream_address" default="0.0.0.0" doc="the interface the RTSP server binds (0.0.0.0: all)"/>
-  <arg name="stream_auth_file" default="" doc="user:password lines for RTSP digest authentication; empty: none"/>
+  <arg name="stream_auth_file" default="" doc="htdigest file (htdigest -c FILE servosila_engineer USER; chmod 600) or user:password lines for RTSP digest authentication; empty: none"/>
   <arg name="rectify" default="true" doc="image_rect and image_rect_color in each camera's namespace (image_proc/rectify, lazy)"/>
   <arg name="stereo" default="true" doc="/stereo/disparity and /stereo/points2 from the pair (launch/stereo.launch, lazy)"/>
 

@@ -13,8 +13,11 @@ std::string frameToRgb(const std::uint8_t* data, std::size_t size, int width, in
   if (!mono8 && !mono16)
     return image::toRgb(data, size, width, height, step, encoding, rgb);
   const std::size_t pixel = mono8 ? 1 : 2;
-  if (width < 1 || height < 1 || step < pixel * static_cast<std::size_t>(width) ||
-      size < step * static_cast<std::size_t>(height))
+  // 64-bit, and no product wraps: the sizes are at most kMaxImageSide, and step * height
+  // is compared as size / height.
+  if (width < 1 || height < 1 || static_cast<std::uint32_t>(width) > image::kMaxImageSide ||
+      static_cast<std::uint32_t>(height) > image::kMaxImageSide || step < pixel * static_cast<std::size_t>(width) ||
+      step > size / static_cast<std::size_t>(height))
     return encoding + ": " + std::to_string(width) + "x" + std::to_string(height) + ", step " + std::to_string(step) +
            " does not fit " + std::to_string(size) + " bytes";
   rgb->resize(static_cast<std::size_t>(width) * height * 3);
@@ -30,6 +33,30 @@ std::string frameToRgb(const std::uint8_t* data, std::size_t size, int width, in
     }
   }
   return std::string();
+}
+
+std::string FrameConverter::convert(const ImageFrame& f, std::vector<std::uint8_t>* rgb)
+{
+  std::string e = image::checkImage(f.width, f.height, f.step, f.size, f.encoding);
+  // (checkImage keeps the sizes within kMaxImageSide: the int conversions below are exact.)
+  if (e.empty())
+    e = frameToRgb(f.data, f.size, static_cast<int>(f.width), static_cast<int>(f.height), f.step, f.encoding,
+                   f.big_endian, rgb);
+  if (e.empty())
+  {
+    ++converted_;
+    return e;
+  }
+  ++refused_;
+  std::lock_guard<std::mutex> l(mutex_);
+  last_refusal_ = e;
+  return e;
+}
+
+std::string FrameConverter::lastRefusal() const
+{
+  std::lock_guard<std::mutex> l(mutex_);
+  return last_refusal_;
 }
 
 }  // namespace gui

@@ -1,5 +1,7 @@
 #include "servosila_engineer/image/convert.h"
 
+#include <cstdint>
+
 #include <opencv2/imgproc.hpp>
 
 namespace servosila_engineer
@@ -57,6 +59,15 @@ bool isSupportedEncoding(const std::string& encoding)
 
 namespace
 {
+// rows * step bytes, or false if that does not fit a size_t.
+bool rowsBytes(std::size_t step, std::size_t rows, std::size_t* bytes)
+{
+  if (rows != 0 && step > SIZE_MAX / rows)
+    return false;
+  *bytes = step * rows;
+  return true;
+}
+
 // "" if a width x height frame of `step` bytes a row and `size` bytes fits c.
 std::string checkFrame(const Conversion* c, const std::string& encoding, std::size_t size, int width, int height,
                        std::size_t step)
@@ -68,15 +79,77 @@ std::string checkFrame(const Conversion* c, const std::string& encoding, std::si
   if (width < c->min_width || height < c->min_width || (c->min_width == 2 && (width % 2 || height % 2)))
     return encoding + ": a " + std::to_string(width) + "x" + std::to_string(height) + " image is not possible" +
            (c->min_width == 2 ? " (even sizes of at least 2x2 needed)" : "");
+  if (static_cast<std::uint32_t>(width) > kMaxImageSide || static_cast<std::uint32_t>(height) > kMaxImageSide)
+    return encoding + ": a " + std::to_string(width) + "x" + std::to_string(height) + " image is larger than " +
+           std::to_string(kMaxImageSide) + " px a side";
+  // (width <= kMaxImageSide: pixel * width cannot wrap.)
   if (step < pixel * static_cast<std::size_t>(width))
     return encoding + ": step " + std::to_string(step) + " is less than " + std::to_string(width) + " pixels of " +
            std::to_string(pixel) + " bytes";
-  if (size < step * static_cast<std::size_t>(height))
+  std::size_t need = 0;
+  if (!rowsBytes(step, static_cast<std::size_t>(height), &need) || size < need)
     return encoding + ": " + std::to_string(size) + " bytes of data, " + std::to_string(height) + " rows of " +
-           std::to_string(step) + " need " + std::to_string(step * static_cast<std::size_t>(height));
+           std::to_string(step) + " need " +
+           (need >= step ? std::to_string(need) : std::string("more than a size_t holds"));
   return std::string();
 }
+
+struct Layout
+{
+  const char* encoding;
+  std::size_t bytes_per_pixel;
+  bool even_width, even_height;
+};
+
+const Layout kLayouts[] = {
+    {"mono8", 1, false, false},     {"mono16", 2, false, false},     {"rgb8", 3, false, false},
+    {"bgr8", 3, false, false},      {"rgba8", 4, false, false},      {"bgra8", 4, false, false},
+    {"yuv422", 2, true, false},     {"yuv422_yuy2", 2, true, false}, {"bayer_grbg8", 1, true, true},
+    {"bayer_rggb8", 1, true, true}, {"bayer_bggr8", 1, true, true},  {"bayer_gbrg8", 1, true, true},
+};
+
+const Layout* findLayout(const std::string& encoding)
+{
+  for (const auto& l : kLayouts)
+    if (encoding == l.encoding)
+      return &l;
+  return nullptr;
+}
 }  // namespace
+
+std::size_t bytesPerPixel(const std::string& encoding)
+{
+  const Layout* l = findLayout(encoding);
+  return l ? l->bytes_per_pixel : 0;
+}
+
+std::string checkImage(std::uint32_t width, std::uint32_t height, std::uint32_t step, std::size_t size,
+                       const std::string& encoding)
+{
+  const Layout* l = findLayout(encoding);
+  const std::string what = "'" + encoding + "' " + std::to_string(width) + "x" + std::to_string(height) + ", step " +
+                           std::to_string(step) + ", " + std::to_string(size) + " bytes of data: ";
+  if (!l)
+  {
+    std::string known;
+    for (const auto& k : kLayouts)
+      known += (known.empty() ? "" : ", ") + std::string(k.encoding);
+    return what + "unknown encoding (known: " + known + ")";
+  }
+  if (width < 2 || height < 2 || width > kMaxImageSide || height > kMaxImageSide)
+    return what + "width and height must be within 2.." + std::to_string(kMaxImageSide) + " px";
+  if ((l->even_width && width % 2) || (l->even_height && height % 2))
+    return what + (l->even_height ? "even sizes needed" : "an even width needed");
+  // 64-bit: width <= kMaxImageSide, step and height < 2^32, so neither product wraps.
+  const std::uint64_t row = static_cast<std::uint64_t>(width) * l->bytes_per_pixel;
+  if (step < row)
+    return what + "step is less than " + std::to_string(width) + " pixels of " + std::to_string(l->bytes_per_pixel) +
+           " bytes (" + std::to_string(row) + ")";
+  const std::uint64_t need = static_cast<std::uint64_t>(step) * height;
+  if (static_cast<std::uint64_t>(size) < need)
+    return what + std::to_string(height) + " rows of " + std::to_string(step) + " bytes need " + std::to_string(need);
+  return std::string();
+}
 
 std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
                   const std::string& encoding, std::vector<std::uint8_t>* rgb)

@@ -127,37 +127,49 @@ void GraspEstimator::start()
            robot_ ? "the robot's" : "the thesis's", params_.world_frame.c_str(), sub_.getTopic().c_str());
 }
 
+std::string GraspImageInput::take(const sensor_msgs::Image& msg, Pixels* out)
+{
+  *out = Pixels();
+  std::string e = image::checkImage(msg.width, msg.height, msg.step, msg.data.size(), msg.encoding);
+  // (checkImage keeps the sizes within image::kMaxImageSide: the int conversions are exact.)
+  const int w = static_cast<int>(msg.width), h = static_cast<int>(msg.height);
+  if (e.empty() && msg.encoding == sensor_msgs::image_encodings::RGB8)
+  {
+    // rgb8 is segmented in place.
+    *out = Pixels{msg.data.data(), msg.step, w, h};
+    return e;
+  }
+  if (e.empty())
+    e = image::toRgb(msg.data.data(), msg.data.size(), w, h, msg.step, msg.encoding, &rgb_);
+  if (!e.empty())
+  {
+    ++refused_;
+    return e;
+  }
+  *out = Pixels{rgb_.data(), static_cast<std::size_t>(w) * 3, w, h};
+  return e;
+}
+
 void GraspEstimator::onImage(const sensor_msgs::ImageConstPtr& msg)
 {
   const auto t0 = std::chrono::steady_clock::now();
   std::lock_guard<std::mutex> l(mutex_);
   ++frames_;
   encoding_ = msg->encoding;
-  const int w = static_cast<int>(msg->width), h = static_cast<int>(msg->height);
-  const std::uint8_t* pixels = nullptr;
-  std::size_t stride = 0;
-  // rgb8 is segmented in place; everything else is converted first.
-  std::string e;
-  if (msg->encoding == sensor_msgs::image_encodings::RGB8 && msg->step >= msg->width * 3 &&
-      msg->data.size() >= static_cast<std::size_t>(msg->step) * msg->height)
-  {
-    pixels = msg->data.data();
-    stride = msg->step;
-  }
-  else
-  {
-    e = image::toRgb(msg->data.data(), msg->data.size(), w, h, msg->step, msg->encoding, &rgb_);
-    pixels = rgb_.data();
-    stride = static_cast<std::size_t>(w) * 3;
-  }
+  GraspImageInput::Pixels px;
+  const std::string e = input_.take(*msg, &px);
   if (!e.empty())
   {
     ++bad_;
     last_bad_ = true;
-    last_problem_ = sub_.getTopic() + ": " + e;
-    ROS_ERROR_THROTTLE(5.0, "grasp_estimator: %s", last_problem_.c_str());
+    last_problem_ = sub_.getTopic() + ": image refused: " + e;
+    ROS_WARN_THROTTLE(5.0, "grasp_estimator: %s (%llu refused so far)", last_problem_.c_str(),
+                      static_cast<unsigned long long>(input_.refused()));
     return;
   }
+  const int w = px.width, h = px.height;
+  const std::uint8_t* pixels = px.data;
+  std::size_t stride = px.stride;
   last_bad_ = false;
   int dw = w, dh = h;
   if (robot_)
@@ -245,11 +257,7 @@ void GraspEstimator::onImage(const sensor_msgs::ImageConstPtr& msg)
     last_problem_ = "no object found: " + why;
   }
   if (debug_pub_.getNumSubscribers() > 0 && dw == w && dh == h)
-  {
-    if (pixels != rgb_.data())
-      rgb_.assign(pixels, pixels + static_cast<std::size_t>(h) * stride);  // rgb8 in place: copy it
-    publishDebug(*msg, rgb_, found, d);
-  }
+    publishDebug(*msg, px, found, d);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   ms_last_ = ms;
   ms_max_ = std::max(ms_max_, ms);
@@ -288,9 +296,10 @@ std::string GraspEstimator::checkCameraPose(const sensor_msgs::Image& msg)
   return b;
 }
 
-void GraspEstimator::publishDebug(const sensor_msgs::Image& in, const std::vector<std::uint8_t>& rgb, bool found,
+void GraspEstimator::publishDebug(const sensor_msgs::Image& in, const GraspImageInput::Pixels& px, bool found,
                                   const grasp::Descriptors& d)
 {
+  // (in's sizes are px's: checked by GraspImageInput::take, at most image::kMaxImageSide.)
   sensor_msgs::ImagePtr out(new sensor_msgs::Image);
   out->header = in.header;
   out->width = in.width;
@@ -298,12 +307,11 @@ void GraspEstimator::publishDebug(const sensor_msgs::Image& in, const std::vecto
   out->encoding = sensor_msgs::image_encodings::RGB8;
   out->step = in.width * 3;
   out->data.resize(static_cast<std::size_t>(out->step) * out->height);
-  const std::size_t stride = rgb.size() / std::max<std::uint32_t>(1, in.height);
   const std::vector<std::uint8_t>& mask = finder_.mask();
-  for (std::uint32_t r = 0; r < in.height; ++r)
-    for (std::uint32_t c = 0; c < in.width; ++c)
+  for (std::size_t r = 0; r < in.height; ++r)
+    for (std::size_t c = 0; c < in.width; ++c)
     {
-      const std::uint8_t* p = &rgb[r * stride + c * 3];
+      const std::uint8_t* p = px.data + r * px.stride + c * 3;
       std::uint8_t* q = &out->data[r * out->step + c * 3];
       if (mask[r * in.width + c])
       {
@@ -353,6 +361,7 @@ void GraspEstimator::diagnose(diagnostic_updater::DiagnosticStatusWrapper& statu
   status.add("object found", found_);
   status.add("no object found", not_found_);
   status.add("unusable images", bad_);
+  status.add("images refused", input_.refused());
   if (robot_)
     status.add("images from another posture", other_posture_);
   status.add("encoding", encoding_);

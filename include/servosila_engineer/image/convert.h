@@ -19,10 +19,32 @@ std::string supportedEncodings();
 /// True if toRgb takes `encoding`.
 bool isSupportedEncoding(const std::string& encoding);
 
+/// The largest width and height any of the package's image consumers takes, px: more
+/// than any camera gives, little enough for OpenCV's int sizes (the RTSP streamer's
+/// limit too: stream/rtsp_streamer.h).
+constexpr std::uint32_t kMaxImageSide = 16384;
+
+/// Bytes per pixel of the sensor_msgs encodings the package's image consumers know:
+/// mono8, mono16, rgb8, bgr8, rgba8, bgra8, yuv422, yuv422_yuy2 and bayer_*8; 0 for
+/// any other (an unknown encoding).
+std::size_t bytesPerPixel(const std::string& encoding);
+
+/// Whether a sensor_msgs/Image's header (its width, height, step and encoding, and the
+/// size of its data) describes a frame that its data holds: a known encoding
+/// (bytesPerPixel), width and height within 2..kMaxImageSide (yuv422 and yuv422_yuy2:
+/// an even width; bayer_*8: even sizes), step at least width * bytes per pixel and the
+/// data at least step * height bytes. The arithmetic is 64-bit: no value of the
+/// message's uint32 fields wraps (width 2^31 of a 2-byte encoding is 2^32 bytes a row,
+/// not 0). "" if so, else what is wrong, with the figures. Every consumer of
+/// sensor_msgs/Image in the package refuses what this refuses.
+std::string checkImage(std::uint32_t width, std::uint32_t height, std::uint32_t step, std::size_t size,
+                       const std::string& encoding);
+
 /// Converts one frame (width x height, `step` bytes a row) to packed RGB, top row
 /// first, in *rgb (width * height * 3 bytes). rgb8 is copied. "" on success, else what
-/// is wrong: an unsupported encoding (mono8 has no hue), or a step or size that does
-/// not fit the encoding.
+/// is wrong: an unsupported encoding (mono8 has no hue), or a size, step or data size
+/// that does not fit the encoding (negative or too large sizes included; the checks
+/// are 64-bit, as checkImage's).
 std::string toRgb(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
                   const std::string& encoding, std::vector<std::uint8_t>* rgb);
 

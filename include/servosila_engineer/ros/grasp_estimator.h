@@ -7,14 +7,18 @@
 //    (servosila_engineer/GraspDescriptors) and, only while subscribed, ~debug_image
 //    (the mask over the image);
 //  - "no object found" and unsupported encodings are diagnostics, as is the
-//    processing time per frame.
+//    processing time per frame; an image whose header does not describe its data
+//    (sizes, step, data size, encoding: image::checkImage) is refused, counted
+//    ("images refused") and named in a throttled WARN.
 // Segmentation and the network are the ROS-free grasp core.
 #pragma once
 
 #include <ros/ros.h>
 
+#include <cstdint>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <image_transport/image_transport.h>
@@ -42,6 +46,30 @@ struct GraspEstimatorParams
   double transform_timeout = 0.1;          // s to wait for tf at an image's stamp
 };
 
+/// The estimator's image entry, without a roscore: checks a sensor_msgs/Image's header
+/// (image::checkImage, 64-bit: what every consumer of images in the package refuses)
+/// and gives its pixels as packed RGB for the segmentation: rgb8 in place, the other
+/// encodings image::toRgb takes converted. Counts the images it refuses.
+class GraspImageInput
+{
+public:
+  struct Pixels
+  {
+    const std::uint8_t* data = nullptr;  ///< the message's own data (rgb8) or the converted copy
+    std::size_t stride = 0;              ///< bytes a row
+    int width = 0, height = 0;           ///< px (at most image::kMaxImageSide)
+  };
+  /// "" and *out, valid while msg lives and until the next take(); or why the image is
+  /// refused (counted in refused(), *out left empty).
+  std::string take(const sensor_msgs::Image& msg, Pixels* out);
+  /// Images refused since construction.
+  std::uint64_t refused() const { return refused_; }
+
+private:
+  std::vector<std::uint8_t> rgb_;
+  std::uint64_t refused_ = 0;
+};
+
 class GraspEstimator
 {
 public:
@@ -63,7 +91,7 @@ private:
   /// Robot view: "" if the image was taken from the camera pose the model was trained
   /// for (tf at the image's stamp), else why not.
   std::string checkCameraPose(const sensor_msgs::Image& msg);
-  void publishDebug(const sensor_msgs::Image& in, const std::vector<std::uint8_t>& rgb, bool found,
+  void publishDebug(const sensor_msgs::Image& in, const GraspImageInput::Pixels& px, bool found,
                     const grasp::Descriptors& d);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
@@ -79,7 +107,7 @@ private:
 
   std::mutex mutex_;  // the image callback against diagnostics
   grasp::RegionFinder finder_;
-  std::vector<std::uint8_t> rgb_;
+  GraspImageInput input_;
   unsigned long frames_ = 0, found_ = 0, not_found_ = 0, bad_ = 0;
   double ms_last_ = 0.0, ms_max_ = 0.0, ms_sum_ = 0.0;
   std::string last_problem_, encoding_;

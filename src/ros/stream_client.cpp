@@ -1,9 +1,9 @@
 #include "servosila_engineer/ros/stream_client.h"
+#include "servosila_engineer/ros/diagnostics_timer.h"
 
 #include <algorithm>
 #include <cctype>
 #include <cstring>
-#include <fstream>
 #include <stdexcept>
 
 #include <sensor_msgs/CameraInfo.h>
@@ -12,6 +12,7 @@
 
 #include "servosila_engineer/ros/camera_info_scaling.h"
 #include "servosila_engineer/ros/params.h"
+#include "servosila_engineer/stream/auth_file.h"
 #include "servosila_engineer/stream/rtsp_streamer.h"
 
 namespace servosila_engineer
@@ -64,8 +65,8 @@ StreamClientParams StreamClient::readParams() const
   readParam(p, "auth_file", &r.auth_file, "a string (path of a user:password file)");
   readParam(p, "lazy", &r.lazy, "a boolean");
   if (r.receiver.url.compare(0, 7, "rtsp://") != 0)
-    badParam(p, "url", "'" + r.receiver.url + "' is not an rtsp:// URL");
-  if (r.receiver.url.find('@') != std::string::npos)
+    badParam(p, "url", "'" + stream::urlWithoutUserinfo(r.receiver.url) + "' is not an rtsp:// URL");
+  if (stream::urlHasUserinfo(r.receiver.url) || r.receiver.url.find('@') != std::string::npos)
     badParam(p, "url", "must not carry credentials (they would be on the parameter server): use ~auth_file");
   if (r.receiver.latency_ms < 0 || r.receiver.latency_ms > 5000)
     badParam(p, "latency", std::to_string(r.receiver.latency_ms) + " is out of range 0..5000 ms");
@@ -85,27 +86,18 @@ StreamClientParams StreamClient::readParams() const
   }
   if (!r.auth_file.empty())
   {
-    std::ifstream in(r.auth_file);
-    if (!in)
-      badParam(p, "auth_file", "cannot read " + r.auth_file);
-    std::string line;
-    bool found = false;
-    while (std::getline(in, line))
+    // The one parser of auth files (the server's too): it refuses a file others can
+    // read, and one with only htdigest hashes; its messages never hold a password.
+    try
     {
-      while (!line.empty() && (line.back() == '\r' || line.back() == ' '))
-        line.pop_back();
-      if (line.empty() || line[0] == '#')
-        continue;
-      const auto colon = line.find(':');
-      if (colon == std::string::npos || colon == 0)
-        badParam(p, "auth_file", r.auth_file + ": expected user:password");
-      r.receiver.user = line.substr(0, colon);
-      r.receiver.password = line.substr(colon + 1);
-      found = true;
-      break;
+      const stream::Credentials c = stream::clientCredentials(r.auth_file);
+      r.receiver.user = c.user;
+      r.receiver.password = c.password;
     }
-    if (!found)
-      badParam(p, "auth_file", r.auth_file + " has no user:password line");
+    catch (const std::runtime_error& e)
+    {
+      badParam(p, "auth_file", e.what());
+    }
   }
   return r;
 }
@@ -121,15 +113,11 @@ void StreamClient::start()
   auto changed = [this](const auto&) { connectionChanged(); };
   pub_ = it_->advertiseCamera("image_raw", 1, changed, changed, changed, changed);
   updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));
-  updater_->setHardwareID(params_.receiver.url);
+  updater_->setHardwareID(stream::urlWithoutUserinfo(params_.receiver.url));
   updater_->add("stream", this, &StreamClient::diagnose);
   window_start_ = ros::WallTime::now().toSec();
-  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(0.1),
-                                           [this](const ros::WallTimerEvent&)
-                                           {
-                                             if (updater_)
-                                               updater_->update();
-                                           });
+  // One forced update per ~diagnostic_period (ros/diagnostics_timer.h), not a 10 Hz poll.
+  diagnostics_timer_.start(nh_, updater_.get());
   ROS_INFO("%s: %s -> %s (rgb8, frame_id %s), jitter buffer %d ms, %s%s%s", private_nh_.getNamespace().c_str(),
            params_.receiver.url.c_str(), nh_.resolveName("image_raw").c_str(), params_.frame_id.c_str(),
            params_.receiver.latency_ms, params_.receiver.tcp ? "RTP over TCP" : "RTP over UDP",
@@ -190,21 +178,40 @@ void StreamClient::logSummary(const stream::ReceiverStats& s) const
   // One line a person (or test/link/analyze.py) reads after a session.
   ROS_INFO(
       "%s: summary: %llu frames, %llu reconnects, %s, RTP packets lost %llu, retransmissions asked for %llu, "
-      "in time %llu",
+      "in time %llu, frames dropped: %llu damaged, %llu backwards",
       private_nh_.getNamespace().c_str(), static_cast<unsigned long long>(s.frames),
       static_cast<unsigned long long>(s.reconnects), s.retransmission ? "RTP/AVPF" : "RTP/AVP",
       static_cast<unsigned long long>(s.packets_lost), static_cast<unsigned long long>(s.rtx_requests),
-      static_cast<unsigned long long>(s.rtx_recovered));
+      static_cast<unsigned long long>(s.rtx_recovered), static_cast<unsigned long long>(s.frames_damaged),
+      static_cast<unsigned long long>(s.frames_backwards + backwardsHere()));
+}
+
+std::uint64_t StreamClient::backwardsHere() const
+{
+  std::lock_guard<std::mutex> lock(stats_mutex_);
+  return backwards_;
 }
 
 void StreamClient::onFrame(const stream::DecodedFrame& f)
 {
-  sensor_msgs::ImagePtr img(new sensor_msgs::Image);
+  // The receiver passes on only whole frames whose capture stamps increase
+  // (stream::FrameGate). A stream without stamps (another encoder) gets the time it
+  // arrived, and that too never goes backwards on this topic.
   ros::Time stamp;
   if (f.has_stamp)
     stamp.fromNSec(f.stamp_ns);
   else
     stamp = ros::Time::now();
+  {
+    std::lock_guard<std::mutex> lock(stats_mutex_);
+    if (!last_stamp_.isZero() && stamp <= last_stamp_)
+    {
+      ++backwards_;
+      return;
+    }
+    last_stamp_ = stamp;
+  }
+  sensor_msgs::ImagePtr img(new sensor_msgs::Image);
   img->header.stamp = stamp;
   img->header.frame_id = params_.frame_id;
   img->width = f.width;
@@ -278,7 +285,22 @@ void StreamClient::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   else
     status.summaryf(diagnostic_msgs::DiagnosticStatus::WARN, "%s%s%s", state, state_why_.empty() ? "" : ": ",
                     state_why_.c_str());
-  status.add("url", params_.receiver.url);
+  // Frames whose stamps are not after the last published, since the last report: the
+  // robot's clock stepped back (they are published again once its stamps pass the last
+  // one), or the frames came out of order.
+  const std::uint64_t backwards = rs.frames_backwards + backwards_;
+  if (backwards > reported_backwards_)
+  {
+    status.mergeSummaryf(diagnostic_msgs::DiagnosticStatus::WARN,
+                         "%llu frames dropped: capture stamp not after the last published (robot clock stepped back?)",
+                         static_cast<unsigned long long>(backwards - reported_backwards_));
+    ROS_WARN_THROTTLE(10.0,
+                      "%s: dropped frames whose capture stamp is not after the last one published (%llu so far): "
+                      "did the robot's clock step back? Publishing resumes when its stamps pass the last one",
+                      private_nh_.getNamespace().c_str(), static_cast<unsigned long long>(backwards));
+  }
+  reported_backwards_ = backwards;
+  status.add("url", stream::urlWithoutUserinfo(params_.receiver.url));
   status.add("state", state);
   status.addf("fps", "%.2f", fps);
   status.addf("bitrate (kbit/s)", "%.1f", kbps);
@@ -286,6 +308,8 @@ void StreamClient::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   status.addf("latency max (ms)", "%.1f", 1e3 * latency_max_);
   status.add("frames published", published_);
   status.add("frames without a capture stamp", unstamped_);
+  status.add("frames dropped: damaged", rs.frames_damaged);
+  status.add("frames dropped: stamp backwards", backwards);
   status.add("reconnects", rs.reconnects);
   status.add("sequence gaps", rs.sequence_gaps);
   status.add("retransmission", rs.retransmission ? "yes (RTP/AVPF)" : "no (RTP/AVP)");

@@ -110,6 +110,22 @@ std::size_t firstVclOffset(const std::uint8_t* data, std::size_t size)
   return found;
 }
 
+bool hasIdrSlice(const std::uint8_t* data, std::size_t size)
+{
+  bool found = false;
+  forEachNal(data, size,
+             [&](const Nal& n)
+             {
+               if (n.payload < n.end && (data[n.payload] & 0x1F) == 5)
+               {
+                 found = true;
+                 return false;
+               }
+               return true;
+             });
+  return found;
+}
+
 std::vector<std::uint8_t> insertStampSei(const std::uint8_t* data, std::size_t size, const FrameStamp& stamp)
 {
   const std::vector<std::uint8_t> sei = makeStampSei(stamp);

@@ -33,6 +33,62 @@ double steadyNow()
 
 }  // namespace
 
+std::string urlWithoutUserinfo(const std::string& url)
+{
+  // Everything up to the last '@' after the scheme: a password may hold '/', '?' or '#'
+  // (not valid in a URL, but typed all the same), and a credential must never survive
+  // into a log or QSettings. Our mounts and queries hold no '@'.
+  const auto scheme = url.find("://");
+  const std::size_t host = scheme == std::string::npos ? 0 : scheme + 3;
+  const auto at = url.rfind('@');
+  if (at == std::string::npos || at < host)
+    return url;
+  return url.substr(0, host) + url.substr(at + 1);
+}
+
+bool urlHasUserinfo(const std::string& url)
+{
+  return urlWithoutUserinfo(url) != url;
+}
+
+bool FrameGate::accessUnit(bool packets_missing, bool keyframe, bool has_stamp)
+{
+  if (has_stamp)
+    stamps_seen_ = true;
+  // A stream with stamps carries one in every AU, in the SEI of its first packet: an
+  // AU without it lost that packet.
+  const bool whole = !packets_missing && (has_stamp || !stamps_seen_);
+  if (!whole)
+    chain_intact_ = false;
+  else if (keyframe)
+    chain_intact_ = true;
+  if (!chain_intact_)
+    ++damaged_;
+  return chain_intact_;
+}
+
+FrameGate::Verdict FrameGate::frame(bool au_known, bool au_passed, bool has_stamp, std::uint64_t stamp_ns)
+{
+  if (!au_known)
+  {
+    ++damaged_;
+    return Verdict::kDamaged;
+  }
+  if (!au_passed)
+    return Verdict::kDamaged;  // counted as its AU was refused
+  if (has_stamp)
+  {
+    if (have_last_ && stamp_ns <= last_stamp_ns_)
+    {
+      ++backwards_;
+      return Verdict::kBackwards;
+    }
+    have_last_ = true;
+    last_stamp_ns_ = stamp_ns;
+  }
+  return Verdict::kPass;
+}
+
 const char* receiverStateName(ReceiverState s)
 {
   switch (s)
@@ -67,12 +123,22 @@ struct StreamReceiver::Impl
   bool have_sequence = false;
   std::uint32_t last_sequence = 0;
 
+  // Damaged access units (FrameGate): RTP sequence numbers into the depayloader, and
+  // whether packets went missing since the last AU it put out.
+  FrameGate gate;
+  bool have_rtp_seq = false;
+  std::uint16_t last_rtp_seq = 0;
+  bool loss_pending = false;
+  bool first_au = true;           // of this session (its DISCONT flag says nothing)
+  std::uint64_t rtp_packets = 0;  // into the depayloader (test_drop_every counts them)
+
   struct Entry
   {
     GstClockTime pts = GST_CLOCK_TIME_NONE;
     FrameStamp stamp;
     std::size_t bytes = 0;
     bool has_stamp = false;
+    bool passed = false;  // FrameGate::accessUnit's verdict
   };
   std::array<Entry, 64> stamps{};
   std::size_t stamps_next = 0;
@@ -143,6 +209,13 @@ struct StreamReceiver::Impl
   static void jitterbufferCb(GstElement*, GstElement* jitterbuffer, guint, guint, gpointer p)
   {
     auto* self = static_cast<Impl*>(p);
+    // Retransmission only for a real gap (a later packet came), not for a packet that
+    // is merely later than the jitter buffer's guess from the last frames' spacing: with
+    // that guess, a frame arriving after a longer interval (a lower rate, a stalled
+    // camera) lost its first packet, the one with the stamp SEI, by the deadline of a
+    // short jitter buffer, though it was never lost on the wire.
+    if (g_object_class_find_property(G_OBJECT_GET_CLASS(jitterbuffer), "rtx-next-seqnum"))
+      g_object_set(jitterbuffer, "rtx-next-seqnum", FALSE, nullptr);
     std::lock_guard<std::mutex> lock(self->mutex);
     self->jitterbuffers.push_back(GST_ELEMENT(gst_object_ref(jitterbuffer)));
   }
@@ -192,6 +265,59 @@ struct StreamReceiver::Impl
     base_recovered = stats.rtx_recovered;
   }
 
+  // RTP packets into the depayloader (after the jitter buffer): a gap in their sequence
+  // numbers, or the jitter buffer's packet-lost event, means the next AU out is
+  // damaged or follows a damaged one.
+  static GstPadProbeReturn rtpCb(GstPad*, GstPadProbeInfo* info, gpointer p)
+  {
+    auto* self = static_cast<Impl*>(p);
+    if (info->type & GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM)
+    {
+      GstEvent* ev = GST_PAD_PROBE_INFO_EVENT(info);
+      const GstStructure* st = ev ? gst_event_get_structure(ev) : nullptr;
+      if (ev && GST_EVENT_TYPE(ev) == GST_EVENT_CUSTOM_DOWNSTREAM && st &&
+          gst_structure_has_name(st, "GstRTPPacketLost"))
+      {
+        std::lock_guard<std::mutex> lock(self->mutex);
+        self->loss_pending = true;
+      }
+      return GST_PAD_PROBE_OK;
+    }
+    if (info->type & GST_PAD_PROBE_TYPE_BUFFER_LIST)
+    {
+      GstBufferList* list = GST_PAD_PROBE_INFO_BUFFER_LIST(info);
+      const guint n = list ? gst_buffer_list_length(list) : 0;
+      std::lock_guard<std::mutex> lock(self->mutex);
+      for (guint i = 0; i < n; ++i)
+        self->seePacket(gst_buffer_list_get(list, i), false);  // (test drops: single buffers only)
+      return GST_PAD_PROBE_OK;
+    }
+    GstBuffer* buf = GST_PAD_PROBE_INFO_BUFFER(info);
+    if (!buf)
+      return GST_PAD_PROBE_OK;
+    std::lock_guard<std::mutex> lock(self->mutex);
+    return self->seePacket(buf, true) ? GST_PAD_PROBE_OK : GST_PAD_PROBE_DROP;
+  }
+
+  // One RTP packet into the depayloader (mutex held): false to drop it (tests only).
+  bool seePacket(GstBuffer* buf, bool may_drop)
+  {
+    std::uint8_t head[4];
+    if (!buf || gst_buffer_extract(buf, 0, head, sizeof head) != sizeof head || (head[0] >> 6) != 2)
+      return true;
+    const auto seq = static_cast<std::uint16_t>((head[2] << 8) | head[3]);
+    ++rtp_packets;
+    if (may_drop && config.test_drop_every > 0 && rtp_packets % config.test_drop_every == 0)
+      return false;  // the next packet shows the gap
+    if (have_rtp_seq && seq != last_rtp_seq && seq != static_cast<std::uint16_t>(last_rtp_seq + 1))
+      loss_pending = true;
+    if (GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_CORRUPTED))
+      loss_pending = true;
+    have_rtp_seq = true;
+    last_rtp_seq = seq;
+    return true;
+  }
+
   static GstPadProbeReturn tapCb(GstPad*, GstPadProbeInfo* info, gpointer p)
   {
     auto* self = static_cast<Impl*>(p);
@@ -205,8 +331,26 @@ struct StreamReceiver::Impl
     e.pts = GST_BUFFER_PTS(buf);
     e.bytes = map.size;
     e.has_stamp = findStampSei(map.data, map.size, &e.stamp);
+    const bool keyframe = hasIdrSlice(map.data, map.size);
     gst_buffer_unmap(buf, &map);
+    const bool flagged =
+        GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_CORRUPTED) || GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_DISCONT);
     std::lock_guard<std::mutex> lock(self->mutex);
+    const bool missing = self->loss_pending || (flagged && !self->first_au);
+    self->loss_pending = false;
+    self->first_au = false;
+    // A further buffer of the AU just seen (the same PTS): part of it, not an AU of its
+    // own (the stamp SEI is only in the first); a loss before it damages the AU.
+    Entry& prev = self->stamps[(self->stamps_next + self->stamps.size() - 1) % self->stamps.size()];
+    if (e.pts != GST_CLOCK_TIME_NONE && prev.pts == e.pts)
+    {
+      prev.bytes += e.bytes;
+      // (Refused already: the chain is broken since, as no AU came after it.)
+      if (missing && prev.passed)
+        prev.passed = self->gate.accessUnit(true, false, prev.has_stamp);
+      return GST_PAD_PROBE_OK;
+    }
+    e.passed = self->gate.accessUnit(missing, keyframe, e.has_stamp);
     self->stamps[self->stamps_next] = e;
     self->stamps_next = (self->stamps_next + 1) % self->stamps.size();
     return GST_PAD_PROBE_OK;
@@ -237,12 +381,16 @@ struct StreamReceiver::Impl
       f.step = (static_cast<std::uint32_t>(w) * 3 + 3) & ~3u;  // GStreamer's RGB stride
       f.decoded_ns = systemNs();
       const GstClockTime pts = GST_BUFFER_PTS(buf);
+      bool pass = false;
       {
         std::lock_guard<std::mutex> lock(self->mutex);
+        bool known = false, passed = true;
         for (const auto& e : self->stamps)
         {
           if (e.pts != pts || pts == GST_CLOCK_TIME_NONE)
             continue;
+          known = true;
+          passed = passed && e.passed;
           f.access_unit_bytes += e.bytes;  // an access unit can arrive in more than one buffer
           if (e.has_stamp)
           {
@@ -251,6 +399,14 @@ struct StreamReceiver::Impl
             f.sequence = e.stamp.sequence;
           }
         }
+        self->last_frame = steadyNow();  // the stream is alive, whether or not this frame is passed on
+        pass = self->gate.frame(known, passed, f.has_stamp, f.stamp_ns) == FrameGate::Verdict::kPass;
+        f.frames_damaged = self->gate.damaged();
+        f.frames_backwards = self->gate.backwards();
+      }
+      if (pass)
+      {
+        std::lock_guard<std::mutex> lock(self->mutex);
         ++self->stats.frames;
         self->stats.bytes += f.access_unit_bytes;
         if (!f.has_stamp)
@@ -262,9 +418,8 @@ struct StreamReceiver::Impl
           self->have_sequence = true;
           self->last_sequence = f.sequence;
         }
-        self->last_frame = steadyNow();
       }
-      if (map.size >= static_cast<std::size_t>(f.step) * f.height)
+      if (pass && map.size >= static_cast<std::size_t>(f.step) * f.height)
       {
         self->setState(ReceiverState::kPlaying, "");
         if (self->on_frame)
@@ -309,7 +464,8 @@ void StreamReceiver::start()
 {
   checkReceiverElements();
   if (impl_->config.url.compare(0, 7, "rtsp://") != 0 && impl_->config.url.compare(0, 8, "rtsps://") != 0)
-    throw std::runtime_error("not an RTSP URL: '" + impl_->config.url + "' (expected rtsp://host:port/mount)");
+    throw std::runtime_error("not an RTSP URL: '" + urlWithoutUserinfo(impl_->config.url) +
+                             "' (expected rtsp://host:port/mount)");
   if (impl_->running.exchange(true))
     return;
   auto impl = impl_;
@@ -335,7 +491,10 @@ ReceiverState StreamReceiver::state() const
 ReceiverStats StreamReceiver::stats() const
 {
   std::lock_guard<std::mutex> lock(impl_->mutex);
-  return impl_->stats;
+  ReceiverStats s = impl_->stats;
+  s.frames_damaged = impl_->gate.damaged();
+  s.frames_backwards = impl_->gate.backwards();
+  return s;
 }
 
 void StreamReceiver::Impl::run()
@@ -369,12 +528,20 @@ std::string StreamReceiver::Impl::playOnce()
   {
     std::lock_guard<std::mutex> lock(mutex);
     have_sequence = false;
+    // A new session: its PTS start again (no stamp of the last one may pair with its
+    // frames), and its first frames wait for a key frame.
+    stamps.fill(Entry{});
+    stamps_next = 0;
+    gate.restart();
+    have_rtp_seq = false;
+    loss_pending = false;
+    first_au = true;
     last_frame = steadyNow();
     media_avpf.clear();
     stats.retransmission = false;
   }
   if (gst_element_set_state(pipeline, GST_STATE_PLAYING) == GST_STATE_CHANGE_FAILURE)
-    why = "cannot start playing " + config.url;
+    why = "cannot start playing " + urlWithoutUserinfo(config.url);
   else
     why = watch(pipeline);
   readJitterbuffers();  // the last counts, while the session still holds them
@@ -423,6 +590,12 @@ void StreamReceiver::Impl::configureSource(GstElement* pipeline)
 void StreamReceiver::Impl::attachTaps(GstElement* pipeline)
 {
   GstElement* depay = gst_bin_get_by_name(GST_BIN(pipeline), "depay");
+  GstPad* rtp = gst_element_get_static_pad(depay, "sink");
+  gst_pad_add_probe(rtp,
+                    static_cast<GstPadProbeType>(GST_PAD_PROBE_TYPE_BUFFER | GST_PAD_PROBE_TYPE_BUFFER_LIST |
+                                                 GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM),
+                    &Impl::rtpCb, this, nullptr);
+  gst_object_unref(rtp);
   GstPad* pad = gst_element_get_static_pad(depay, "src");
   gst_pad_add_probe(pad, GST_PAD_PROBE_TYPE_BUFFER, &Impl::tapCb, this, nullptr);
   gst_object_unref(pad);

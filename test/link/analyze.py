@@ -201,21 +201,28 @@ def video_fps_check(name, a, b, frames, settings, stalls, lim, limit_name, repor
         # the same number twice: the camera delivered one frame twice (v4l2loopback's
         # reader can see a slot again); a figure, not a failure of the link
         repeated = sum(1 for x, y in zip(numbers, numbers[1:]) if y == x)
+        # header.stamp in the order the frames arrived: each later than the one before
+        # (stream_client drops a damaged frame and a stamp not after the last, and
+        # counts both in its summary line); no allowance
+        stamps = [f[1] for f in fs]
+        stamps_back = sum(1 for x, y in zip(stamps, stamps[1:]) if y <= x)
         lat = [(f[2] - f[1]) * 1000.0 for f in fs]
         want = lim['video_fps_fraction'] * settings[i][0]
         # Under the guest's limits also a floor over the whole phase, stalls and all,
         # so that a stream losing a quarter of its frames still fails.
         floor = lim['video_fps_floor_fraction'] * settings[i][0]
-        good = fps >= want and fps_all >= floor and backwards == 0 and len(numbers) >= 0.5 * len(fs) > 0
+        good = (fps >= want and fps_all >= floor and backwards == 0 and stamps_back == 0 and
+                len(numbers) >= 0.5 * len(fs) > 0)
         ok = ok and good
         over = ' (%.1f over the whole phase, >= %.1f)' % (fps_all, floor) if ran < (b - a) - 1e-9 else ''
-        lines.append('%s %.1f fps (>= %.1f)%s, %d of %d numbers read, %d backwards, %d repeated, latency p50 %.0f '
-                     'p99 %.0f ms' % (cam, fps, want, over, len(numbers), len(fs), backwards, repeated,
-                                      percentile(lat, 50), percentile(lat, 99)))
+        lines.append('%s %.1f fps (>= %.1f)%s, %d of %d numbers read, %d backwards, %d repeated, %d stamps backwards, '
+                     'latency p50 %.0f p99 %.0f ms' % (cam, fps, want, over, len(numbers), len(fs), backwards, repeated,
+                                                       stamps_back, percentile(lat, 50), percentile(lat, 99)))
     if ran < (b - a) - 1e-9:
         lines.append('fps over the %.1f s of %.1f s the guest ran (stalls left out)' % (ran, b - a))
     report.add('video_%s' % name, ok, '%s: ' % name + '; '.join(lines),
-               'limits (%s): >= %.0f %% of max_fps, frame numbers increasing, at least half readable' % (
+               'limits (%s): >= %.0f %% of max_fps, frame numbers and header.stamp increasing (0 backwards), '
+               'at least half readable' % (
                    limit_name, 100 * lim['video_fps_fraction']))
     figures.append('video %s: ' % name + ', '.join(l.split(',')[0] for l in lines))
 
@@ -251,13 +258,15 @@ def video_resume_check(ob, frames, lim, report, figures):
 
 def stream_summary(path):
     """The last summary line of a stream_client's log: frames, reconnects, profile, lost,
-    asked for again, back in time; None without one."""
+    asked for again, back in time, frames dropped as damaged and as stamp backwards
+    (None in a log of a version without them); None without one."""
     summary = None
     if os.path.exists(path):
         with open(path, errors='replace') as f:
             for line in f:
                 m = re.search(r'summary: (\d+) frames, (\d+) reconnects, (RTP/AVPF?), RTP packets lost (\d+), '
-                              r'retransmissions asked for (\d+), in time (\d+)', line)
+                              r'retransmissions asked for (\d+), in time (\d+)'
+                              r'(?:, frames dropped: (\d+) damaged, (\d+) backwards)?', line)
                 if m:
                     summary = m.groups()
     return summary
@@ -273,11 +282,11 @@ def retransmission_check(d, lim, report, figures):
             ok = False
             lines.append('%s: no summary in %s' % (cam, os.path.basename(path)))
             continue
-        frames_n, reconnects, profile, lost, asked, in_time = summary
+        frames_n, reconnects, profile, lost, asked, in_time, damaged, dropped_back = summary
         total_in_time += int(in_time)
         ok = ok and profile == 'RTP/AVPF' and int(asked) > 0 and (int(in_time) > 0 or not lim['rtx_each_stream'])
-        lines.append('%s %s, %s asked for again, %s back in time, %s lost for good' % (cam, profile, asked, in_time,
-                                                                                      lost))
+        lines.append('%s %s, %s asked for again, %s back in time, %s lost for good, frames dropped: %s damaged, %s '
+                     'stamp backwards' % (cam, profile, asked, in_time, lost, damaged or '?', dropped_back or '?'))
     ok = ok and total_in_time > 0
     report.add('video_retransmission', ok, 'RTP over the whole run: ' + '; '.join(lines),
                'each stream negotiated RTP/AVPF and asked for lost packets again, and %s got packets back in time'

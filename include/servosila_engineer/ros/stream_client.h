@@ -16,6 +16,7 @@
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <image_transport/image_transport.h>
 
+#include "servosila_engineer/ros/diagnostics_timer.h"
 #include "servosila_engineer/stream/stream_receiver.h"
 
 namespace servosila_engineer
@@ -26,7 +27,7 @@ struct StreamClientParams
   std::string frame_id;         ///< default: from the URL's path, /stereo/left -> stereo_left_optical_frame
   std::string camera_name;      ///< default: the same without _optical_frame
   std::string camera_info_url;  ///< camera_info_manager URL; empty: K = 0, the size of the frames
-  std::string auth_file;        ///< first "user:password" line; never on the parameter server
+  std::string auth_file;        ///< read by stream::clientCredentials; the password never on the parameter server
   bool lazy = true;
 };
 
@@ -50,6 +51,7 @@ private:
   void onFrame(const stream::DecodedFrame& f);
   void onState(stream::ReceiverState s, const std::string& why);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+  std::uint64_t backwardsHere() const;  // frames onFrame dropped (no stamp, arrival time not later)
 
   ros::NodeHandle nh_, private_nh_;
   StreamClientParams params_;
@@ -57,13 +59,16 @@ private:
   image_transport::CameraPublisher pub_;
   std::unique_ptr<camera_info_manager::CameraInfoManager> info_manager_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
-  ros::WallTimer diagnostics_timer_;
+  DiagnosticsTimer diagnostics_timer_;  // one forced update per report
 
   std::mutex receiver_mutex_;
   std::unique_ptr<stream::StreamReceiver> receiver_;
 
-  std::mutex stats_mutex_;
+  mutable std::mutex stats_mutex_;
   std::uint64_t published_ = 0, unstamped_ = 0, bytes_ = 0;
+  std::uint64_t backwards_ = 0;           // dropped here: a stamp not after last_stamp_
+  ros::Time last_stamp_;                  // the last header.stamp published
+  std::uint64_t reported_backwards_ = 0;  // frames dropped backwards at the last report
   double latency_sum_ = 0.0, latency_max_ = 0.0;
   std::uint64_t latency_n_ = 0;
   std::uint64_t window_published_ = 0, window_bytes_ = 0;

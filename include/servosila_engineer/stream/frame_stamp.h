@@ -30,6 +30,10 @@ std::vector<std::uint8_t> makeStampSei(const FrameStamp& stamp);
 /// Annex B access unit, or size if there is none.
 std::size_t firstVclOffset(const std::uint8_t* data, std::size_t size);
 
+/// Whether an Annex B access unit holds an IDR slice (NAL type 5): a key frame, which
+/// references no earlier picture.
+bool hasIdrSlice(const std::uint8_t* data, std::size_t size);
+
 /// The access unit with the stamp's SEI inserted before its first VCL NAL unit (an
 /// SEI must not follow the picture's slices). An access unit with no VCL NAL unit
 /// gets it at the end.

@@ -30,6 +30,9 @@ struct ReceiverConfig
   /// it); false, or a server without the offer: RTP/AVP, a lost packet stays lost.
   bool retransmission = true;
   std::string user, password;  ///< for RTSP authentication; never logged
+  /// Tests only: drop every Nth RTP packet after the jitter buffer (a loss nothing can
+  /// repair: the next frames are damaged until a key frame); 0 = none.
+  unsigned test_drop_every = 0;
 };
 
 struct DecodedFrame
@@ -41,6 +44,8 @@ struct DecodedFrame
   std::uint32_t sequence = 0;         ///< the streamer's frame counter, if has_stamp
   std::uint64_t decoded_ns = 0;       ///< system_clock time the frame left the decoder
   std::size_t access_unit_bytes = 0;  ///< compressed size of this frame
+  /// ReceiverStats::frames_damaged and frames_backwards when this frame was passed on
+  std::uint64_t frames_damaged = 0, frames_backwards = 0;
 };
 
 enum class ReceiverState
@@ -54,13 +59,72 @@ const char* receiverStateName(ReceiverState s);
 
 struct ReceiverStats
 {
+  /// frames: those passed to the callback (published); frames_without_stamp among them.
   std::uint64_t frames = 0, frames_without_stamp = 0, bytes = 0, reconnects = 0, sequence_gaps = 0;
+  /// Frames dropped (never passed to the callback), each kind counted apart (FrameGate):
+  /// damaged: from an access unit with missing packets, or whose reference chain lost one
+  /// (every frame after a loss until the next intact key frame, and before a session's
+  /// first key frame); backwards: a capture stamp not later than the last one passed on.
+  std::uint64_t frames_damaged = 0, frames_backwards = 0;
   /// RTP packets, from the jitter buffer (summed over reconnections): lost for good
   /// (neither arrived nor resent in time), retransmissions asked for, and those that
   /// came back in time.
   std::uint64_t packets_lost = 0, rtx_requests = 0, rtx_recovered = 0;
   bool retransmission = false;  ///< the session in use negotiated RTP/AVPF with retransmission
   std::string last_error;
+};
+
+/// The URL without its userinfo ("user:password@", up to the last @ after the scheme):
+/// rtsp://u:p@h:8554/m -> rtsp://h:8554/m.
+/// What may be stored, logged or shown.
+std::string urlWithoutUserinfo(const std::string& url);
+/// Whether the URL carries userinfo (credentials belong in an auth file).
+bool urlHasUserinfo(const std::string& url);
+
+/// What may reach a consumer, decided from what the receiver knows of each access unit
+/// (AU) as it leaves the depayloader (decode order) and of each decoded frame. The rule:
+/// a frame is passed on only if its AU arrived whole and every AU since the last key
+/// frame (IDR) did too, and its capture stamp is later than the last one passed on.
+/// An AU is incomplete if RTP packets were lost before it (a sequence-number gap, the
+/// jitter buffer's packet-lost event, a DISCONT or CORRUPTED buffer), or if it lacks the
+/// stamp SEI on a stream that has carried stamps (the SEI travels in the AU's first
+/// packet). A new session (restart()) waits for its first key frame; the last stamp
+/// stays, so a stream's stamps never go backwards across reconnections. ROS-free,
+/// GStreamer-free; not thread-safe (the receiver holds its lock around it).
+class FrameGate
+{
+public:
+  /// An AU in decode order: true if frames decoded from it may be passed on. Counts
+  /// a refused AU as one damaged frame.
+  bool accessUnit(bool packets_missing, bool keyframe, bool has_stamp);
+
+  enum class Verdict
+  {
+    kPass,
+    kDamaged,   ///< its AU was refused, or no AU is known for it (counted if unknown)
+    kBackwards  ///< stamp <= the last passed on (counted)
+  };
+  /// A decoded frame. au_known: an AU with its PTS went through accessUnit; au_passed:
+  /// what accessUnit said for it.
+  Verdict frame(bool au_known, bool au_passed, bool has_stamp, std::uint64_t stamp_ns);
+
+  /// A new session: wait for a key frame; whether it carries stamps is learnt again
+  /// (the last stamp and the counts stay).
+  void restart()
+  {
+    chain_intact_ = false;
+    stamps_seen_ = false;
+  }
+
+  std::uint64_t damaged() const { return damaged_; }
+  std::uint64_t backwards() const { return backwards_; }
+
+private:
+  bool chain_intact_ = false;  // every AU since the last key frame arrived whole
+  bool stamps_seen_ = false;   // the stream carries stamps
+  bool have_last_ = false;
+  std::uint64_t last_stamp_ns_ = 0;
+  std::uint64_t damaged_ = 0, backwards_ = 0;
 };
 
 /// Throws std::runtime_error naming the first GStreamer element a receiver needs

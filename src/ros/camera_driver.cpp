@@ -1,4 +1,5 @@
 #include "servosila_engineer/ros/camera_driver.h"
+#include "servosila_engineer/ros/diagnostics_timer.h"
 
 #include <algorithm>
 #include <cmath>
@@ -243,24 +244,8 @@ void CameraDriver::setUpDiagnostics()
                     : ros::names::clean(ros::names::parentNamespace(board_key_) + "/" + params_.stereo_peer);
     updater_->add("stereo skew", this, &CameraDriver::diagnoseSkew);
   }
-  // One wakeup per report (~diagnostic_period, 1 s by default), not the usual 10 Hz
-  // update() poll: an idle camera's only periodic work is this and the capture thread's
-  // presence check.
-  // At least 0.1 s, as update()'s usual 10 Hz poll allowed: a ~diagnostic_period of 0
-  // must not make the timer spin. A changed period takes effect at the next report.
-  const auto period = [this] { return std::max(0.1, updater_->getPeriod()); };
-  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(period()),
-                                           [this, period, last = period()](const ros::WallTimerEvent&) mutable
-                                           {
-                                             if (!updater_)
-                                               return;
-                                             updater_->force_update();  // re-reads ~diagnostic_period
-                                             if (period() != last)
-                                             {
-                                               last = period();
-                                               diagnostics_timer_.setPeriod(ros::WallDuration(last), false);
-                                             }
-                                           });
+  // One forced update per ~diagnostic_period (ros/diagnostics_timer.h), not a 10 Hz poll.
+  diagnostics_timer_.start(nh_, updater_.get());
 }
 
 void CameraDriver::start()

@@ -33,6 +33,7 @@
 
 #include "servosila_engineer/camera/v4l2_output.h"
 #include "servosila_engineer/image/convert.h"
+#include "servosila_engineer/ros/diagnostics_timer.h"
 #include "servosila_engineer/ros/image_stats.h"
 #include "servosila_engineer/ros/params.h"
 
@@ -152,20 +153,8 @@ private:
       updater_->add(topic->name, [raw](diagnostic_updater::DiagnosticStatusWrapper& s) { report(raw, s); });
       topics_.push_back(std::move(topic));
     }
-    // One wakeup per report (~diagnostic_period, 1 s by default), not update()'s usual
-    // 10 Hz poll (as the camera driver's). At least 0.1 s: a ~diagnostic_period of 0
-    // must not make the timer spin. A changed period takes effect at the next report.
-    const auto period = [this] { return std::max(0.1, updater_->getPeriod()); };
-    timer_ = nh.createWallTimer(ros::WallDuration(period()),
-                                [this, period, last = period()](const ros::WallTimerEvent&) mutable
-                                {
-                                  updater_->force_update();  // re-reads ~diagnostic_period
-                                  if (period() != last)
-                                  {
-                                    last = period();
-                                    timer_.setPeriod(ros::WallDuration(last), false);
-                                  }
-                                });
+    // One forced update per ~diagnostic_period (ros/diagnostics_timer.h), not a 10 Hz poll.
+    timer_.start(nh, updater_.get());
   }
 
   static void report(Topic* t, diagnostic_updater::DiagnosticStatusWrapper& s)
@@ -197,7 +186,7 @@ private:
   int check_every_ = 8;
   std::vector<std::unique_ptr<Topic>> topics_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
-  ros::WallTimer timer_;
+  DiagnosticsTimer timer_;  // one forced update per report
 };
 
 }  // namespace servosila_engineer

@@ -1,5 +1,6 @@
 #include "servosila_engineer/ros/teleop_bridge.h"
 #include "servosila_engineer/common/clock.h"
+#include "servosila_engineer/ros/diagnostics_timer.h"
 
 #include <algorithm>
 #include <chrono>
@@ -224,22 +225,8 @@ void TeleopBridge::startDiagnostics()
   updater_.reset(new diagnostic_updater::Updater(nh_, private_nh_, private_nh_.getNamespace()));
   updater_->setHardwareID("servosila_engineer@" + robot_.toString());
   updater_->add("link", this, &TeleopBridge::diagnose);
-  // One wakeup per report (~diagnostic_period, 1 s by default), not the usual 10 Hz
-  // update() poll, as the camera driver does. At least 0.1 s: a ~diagnostic_period of 0
-  // must not make the timer spin. A changed period takes effect at the next report.
-  const auto period = [this] { return std::max(0.1, updater_->getPeriod()); };
-  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(period()),
-                                           [this, period, last = period()](const ros::WallTimerEvent&) mutable
-                                           {
-                                             if (!updater_)
-                                               return;
-                                             updater_->force_update();  // re-reads ~diagnostic_period
-                                             if (period() != last)
-                                             {
-                                               last = period();
-                                               diagnostics_timer_.setPeriod(ros::WallDuration(last), false);
-                                             }
-                                           });
+  // One forced update per ~diagnostic_period (ros/diagnostics_timer.h), not a 10 Hz poll.
+  diagnostics_timer_.start(nh_, updater_.get());
   // The calls that wait on the master (the e-stop's state to the parameter server,
   // the sources' types from it) run on a queue and a thread of their own: a slow or
   // dead master must not hold up e_stop, ~release or any command's callback.

@@ -1,11 +1,15 @@
 #include "servosila_engineer/ros/video_streamer.h"
+#include "servosila_engineer/ros/diagnostics_timer.h"
 
 #include <unistd.h>
 
 #include <algorithm>
-#include <atomic>
+#include <chrono>
 #include <cmath>
+#include <mutex>
+#include <set>
 #include <stdexcept>
+#include <string>
 
 #include "servosila_engineer/ros/params.h"
 
@@ -28,8 +32,29 @@ bool loopbackOnly(const std::string& address)
   return address.compare(0, 4, "127.") == 0 || address == "::1" || address == "localhost";
 }
 
-// The no-authentication warning: once per process, not once per mount.
-std::atomic<bool> g_warned_no_auth{false};
+// The no-authentication warning: once per server (address:port) in the process,
+// not once per mount.
+std::mutex g_warned_no_auth_mutex;
+std::set<std::string> g_warned_no_auth;
+
+bool firstNoAuthWarning(const std::string& address, int port)
+{
+  std::lock_guard<std::mutex> lock(g_warned_no_auth_mutex);
+  return g_warned_no_auth.insert(address + ":" + std::to_string(port)).second;
+}
+
+// The server's log (idle connections closed, wrong credentials). The server outlives
+// the streamer that created it (the cameras of a manager share a port), so this names
+// the port and refers to no streamer.
+void serverLog(int port, int level, const std::string& m)
+{
+  if (level >= 2)
+    ROS_ERROR_NAMED("video_streamer", "RTSP server :%d: %s", port, m.c_str());
+  else if (level == 1)
+    ROS_WARN_NAMED("video_streamer", "RTSP server :%d: %s", port, m.c_str());
+  else
+    ROS_INFO_NAMED("video_streamer", "RTSP server :%d: %s", port, m.c_str());
+}
 
 }  // namespace
 
@@ -108,7 +133,9 @@ void VideoStreamer::start()
   };
   try
   {
-    server_ = stream::acquireServer(params_.server, log);
+    const int port = params_.server.port;
+    server_ =
+        stream::acquireServer(params_.server, [port](int level, const std::string& m) { serverLog(port, level, m); });
     mount_.reset(new stream::RtspMount(
         server_, params_.mount, e, params_.max_clients, [this](bool on) { onActive(on); }, log));
   }
@@ -133,7 +160,8 @@ void VideoStreamer::start()
       e.bitrate, e.max_fps, e.max_fps == 0 ? " (the source's rate)" : "", e.width, e.height, e.keyframe_interval,
       rtx.c_str(), params_.max_clients,
       params_.server.auth_file.empty() ? "no authentication" : "digest authentication (~auth_file)");
-  if (params_.server.auth_file.empty() && !loopbackOnly(params_.server.address) && !g_warned_no_auth.exchange(true))
+  if (params_.server.auth_file.empty() && !loopbackOnly(params_.server.address) &&
+      firstNoAuthWarning(params_.server.address, params_.server.port))
     ROS_WARN(
         "serving RTSP on %s:%d without authentication: anyone on the network can watch; set auth_file (an "
         "htdigest file, chmod 600: htdigest -c FILE %s USER) to require digest authentication",
@@ -143,21 +171,8 @@ void VideoStreamer::start()
   updater_->setHardwareID(url_);
   updater_->add("stream", this, &VideoStreamer::diagnose);
   last_time_ = wallNow();
-  // One wakeup per report (~diagnostic_period, 1 s by default), not a 10 Hz update()
-  // poll, as the camera driver does; at least 0.1 s, so that a period of 0 cannot spin.
-  const auto period = [this] { return std::max(0.1, updater_->getPeriod()); };
-  diagnostics_timer_ = nh_.createWallTimer(ros::WallDuration(period()),
-                                           [this, period, last = period()](const ros::WallTimerEvent&) mutable
-                                           {
-                                             if (!updater_)
-                                               return;
-                                             updater_->force_update();  // re-reads ~diagnostic_period
-                                             if (period() != last)
-                                             {
-                                               last = period();
-                                               diagnostics_timer_.setPeriod(ros::WallDuration(last), false);
-                                             }
-                                           });
+  // One forced update per ~diagnostic_period (ros/diagnostics_timer.h), not a 10 Hz poll.
+  diagnostics_timer_.start(nh_, updater_.get());
   controls_.reset(new CameraControlServer(
       private_nh_, [this](const std::string& n, std::int64_t v) { return setControl(n, v); },
       [this] { return controls(); }));
@@ -211,7 +226,27 @@ void VideoStreamer::followWishes()
     {
       // Queue of one: a frame that waits is an old frame. In the cameras' manager the
       // message arrives as the camera's own shared pointer (no copy, no serialisation).
-      sub_ = nh_.subscribe("image_raw", 1, &VideoStreamer::onImage, this, ros::TransportHints().tcpNoDelay());
+      ros::Subscriber s;
+      try
+      {
+        s = nh_.subscribe("image_raw", 1, &VideoStreamer::onImage, this, ros::TransportHints().tcpNoDelay());
+      }
+      catch (const std::exception& ex)
+      {
+        ROS_ERROR_THROTTLE(10.0, "%s: cannot subscribe to %s: %s (retrying every second)",
+                           private_nh_.getNamespace().c_str(), nh_.resolveName("image_raw").c_str(), ex.what());
+      }
+      if (!s)
+      {
+        lock.lock();
+        // ROS shuts down (subscribe returns an empty Subscriber then): nothing to follow.
+        if (!ros::ok())
+          return;
+        // A failed subscribe is retried after a second, never in a busy loop.
+        wish_cv_.wait_for(lock, std::chrono::seconds(1), [this] { return stopping_; });
+        continue;
+      }
+      sub_ = s;
     }
     else
     {

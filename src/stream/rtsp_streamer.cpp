@@ -161,8 +161,10 @@ public:
   guint source_id_ = 0, pool_watch_id_ = 0;
 
   std::mutex mutex_;
-  std::map<std::string, RtspMount::Impl*> mounts_;                   // server thread + add/remove
-  std::map<GstRTSPClient*, std::vector<GstRTSPSession*>> sessions_;  // server thread only
+  std::map<std::string, RtspMount::Impl*> mounts_;  // server thread + add/remove
+  // Server thread only: every client is attached to context_ (the thread pool has
+  // max_threads 0), so every client, session-pool and media-factory signal runs there.
+  std::map<GstRTSPClient*, std::vector<GstRTSPSession*>> sessions_;  // server thread only (refs)
   std::map<GstRTSPClient*, guint> idle_timers_;                      // server thread only: the idle check
   std::set<GstRTSPClient*> connected_;                               // server thread only
   ServerStats stats_;
@@ -397,6 +399,14 @@ RtspServer::RtspServer(const ServerConfig& config, RtspMount::LogFn log) : confi
     gst_rtsp_token_unref(token);
     gst_rtsp_server_set_auth(server_, auth_);
   }
+  // No client threads: gst-rtsp-server then attaches each connection to the context of
+  // the source that accepted it, context_, so every client callback (admit, SETUP,
+  // TEARDOWN, new-session, closed, send-message, media-configure) runs on thread_,
+  // serialised with the idle check and with invoke(). The default pool has one client
+  // thread of its own, which would race with thread_.
+  GstRTSPThreadPool* threads = gst_rtsp_server_get_thread_pool(server_);
+  gst_rtsp_thread_pool_set_max_threads(threads, 0);
+  g_object_unref(threads);
   GError* err = nullptr;
   GSource* source = gst_rtsp_server_create_source(server_, nullptr, &err);
   if (!source)
@@ -457,14 +467,21 @@ RtspServer::~RtspServer()
         s = g_main_context_find_source_by_id(context_, pool_watch_id_);
         if (s)
           g_source_destroy(s);
+        // On this thread, where they run: none is inside a handler now.
+        g_signal_handlers_disconnect_by_data(server_, this);
+        GstRTSPSessionPool* pool = gst_rtsp_server_get_session_pool(server_);
+        g_signal_handlers_disconnect_by_data(pool, this);
+        g_object_unref(pool);
+        for (auto& c : sessions_)
+        {
+          for (GstRTSPSession* session : c.second)
+            g_object_unref(session);
+        }
+        sessions_.clear();
       });
   g_main_loop_quit(loop_);
   if (thread_.joinable())
     thread_.join();
-  g_signal_handlers_disconnect_by_data(server_, this);
-  GstRTSPSessionPool* pool = gst_rtsp_server_get_session_pool(server_);
-  g_signal_handlers_disconnect_by_data(pool, this);
-  g_object_unref(pool);
   if (auth_)
     g_object_unref(auth_);
   g_object_unref(server_);
@@ -639,7 +656,7 @@ void onTeardownRequest(GstRTSPClient*, GstRTSPContext* ctx, gpointer p)
 struct IdleCheck
 {
   RtspServer* server;
-  GstRTSPClient* client;
+  GstRTSPClient* client;  // a reference, dropped with the check
   bool idle_before = true;
 };
 
@@ -668,11 +685,9 @@ gboolean idleCheckCb(gpointer p)
     srv->log_(
         0, "closed an RTSP connection from " + peerOf(client) + ": no session (SETUP) for session_timeout " + t + " s");
   }
-  // Our own reference while it closes: closing drops the server's, and the client
-  // must not be finalised inside gst_rtsp_client_close (it holds the client's lock).
-  g_object_ref(client);
+  // The check's reference keeps the client while it closes (closing drops the
+  // server's; it must not be finalised inside gst_rtsp_client_close).
   gst_rtsp_client_close(client);
-  g_object_unref(client);
   return G_SOURCE_REMOVE;
 }
 
@@ -681,6 +696,8 @@ void onNewSession(GstRTSPClient* c, GstRTSPSession* session, gpointer p)
   RtspServer* srv = serverOf(p);
   gst_rtsp_session_set_timeout(session, static_cast<guint>(std::max(1.0, srv->config_.session_timeout)));
   srv->sessions_[c].push_back(GST_RTSP_SESSION(g_object_ref(session)));
+  std::lock_guard<std::mutex> lock(srv->mutex_);
+  ++srv->stats_.sessions;
 }
 
 // A connection gone: its idle check, its sessions (a client that vanished without
@@ -706,14 +723,21 @@ void onClosed(GstRTSPClient* c, gpointer p)
   auto it = srv->sessions_.find(c);
   if (it == srv->sessions_.end())
     return;
+  // Out of the map first: removing a session from the pool emits session-removed
+  // (onSessionRemoved), which must find nothing left to drop.
+  const std::vector<GstRTSPSession*> sessions = std::move(it->second);
+  srv->sessions_.erase(it);
+  {
+    std::lock_guard<std::mutex> lock(srv->mutex_);
+    srv->stats_.sessions -= static_cast<int>(sessions.size());
+  }
   GstRTSPSessionPool* pool = gst_rtsp_server_get_session_pool(srv->server_);
-  for (GstRTSPSession* session : it->second)
+  for (GstRTSPSession* session : sessions)
   {
     gst_rtsp_session_pool_remove(pool, session);
     g_object_unref(session);
   }
   g_object_unref(pool);
-  srv->sessions_.erase(it);
 }
 
 // send-message: counts the server's 401s to wrong credentials and its 404s.
@@ -766,8 +790,26 @@ void onSendMessage(GstRTSPClient* c, GstRTSPContext* ctx, GstRTSPMessage* messag
 
 void RtspServer::onSessionRemoved(GstRTSPSessionPool*, GstRTSPSession* session, gpointer self)
 {
-  // Torn down, timed out or its connection closed: it plays nothing any more.
-  forgetSessions(serverOf(self), session, nullptr, "");
+  // Torn down, timed out or its connection closed: it plays nothing any more, and
+  // its connection no longer holds it (a SETUP/TEARDOWN loop must not grow sessions_).
+  RtspServer* srv = serverOf(self);
+  forgetSessions(srv, session, nullptr, "");
+  for (auto it = srv->sessions_.begin(); it != srv->sessions_.end(); ++it)
+  {
+    auto& v = it->second;
+    auto s = std::find(v.begin(), v.end(), session);
+    if (s == v.end())
+      continue;
+    v.erase(s);
+    if (v.empty())
+      srv->sessions_.erase(it);
+    {
+      std::lock_guard<std::mutex> lock(srv->mutex_);
+      --srv->stats_.sessions;
+    }
+    g_object_unref(session);  // the pool holds its own reference while it emits this
+    break;
+  }
 }
 
 void RtspServer::onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpointer self)
@@ -779,8 +821,13 @@ void RtspServer::onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpoint
     ++s->stats_.connections;
   }
   GSource* idle = g_timeout_source_new(static_cast<guint>(std::max(1.0, s->config_.session_timeout) * 1000.0));
-  g_source_set_callback(idle, idleCheckCb, new IdleCheck{s, client},
-                        [](gpointer p) { delete static_cast<IdleCheck*>(p); });
+  g_source_set_callback(idle, idleCheckCb, new IdleCheck{s, GST_RTSP_CLIENT(g_object_ref(client))},
+                        [](gpointer p)
+                        {
+                          auto* check = static_cast<IdleCheck*>(p);
+                          g_object_unref(check->client);
+                          delete check;
+                        });
   s->idle_timers_[client] = g_source_attach(idle, s->context_);
   g_source_unref(idle);
   g_signal_connect(client, "pre-describe-request", G_CALLBACK(admit), self);

@@ -8,6 +8,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -988,4 +989,120 @@ TEST(RtspStream, AConnectionWithoutSetupIsClosedAfterSessionTimeout)
   EXPECT_EQ(serverStats(*server).idle_closed, 1u);
   EXPECT_TRUE(waitFor([&] { return serverStats(*server).connections == 0; }, 10.0))
       << serverStats(*server).connections << " connections";
+}
+
+// SETUP/TEARDOWN in a loop on one connection: every torn-down session leaves the
+// server's books (the map of sessions per connection does not grow), and once the
+// connection holds none it is closed as idle like any other.
+TEST(RtspStream, SetupTeardownCyclesLeaveNoSessionBehindAndTheConnectionIdlesOut)
+{
+  const int port = freePort();
+  ServerConfig sc;
+  sc.address = "127.0.0.1";
+  sc.port = port;
+  sc.session_timeout = 1.0;
+  auto server = acquireServer(sc);
+  FakeCamera cam("mono8", 160, 120, 30);
+  EncoderConfig ec;
+  ec.retransmission_time = 0.0;  // one m= line, control stream=0
+  RtspMount mount(server, "/rear", ec, 4, cam.activeFn(), {});
+  cam.start(&mount);
+  RtspConnection c(port);
+  ASSERT_TRUE(c.connected());
+  ASSERT_NE(statusLine(c.request("DESCRIBE", "/rear", "Accept: application/sdp\r\n")).find("200"), std::string::npos);
+  constexpr int kCycles = 20;
+  int max_sessions = 0;
+  for (int i = 0; i < kCycles; ++i)
+  {
+    const std::string a = c.request("SETUP", "/rear/stream=0", kTcpTransport);
+    ASSERT_NE(statusLine(a).find("200"), std::string::npos) << "cycle " << i << ": " << a;
+    max_sessions = std::max(max_sessions, serverStats(*server).sessions);
+    const std::string t = c.request("TEARDOWN", "/rear", "Session: " + sessionOf(a) + "\r\n");
+    ASSERT_NE(statusLine(t).find("200"), std::string::npos) << "cycle " << i << ": " << t;
+  }
+  EXPECT_LE(max_sessions, 1) << "sessions of torn-down SETUPs are kept";
+  EXPECT_TRUE(waitFor([&] { return serverStats(*server).sessions == 0; }, 10.0))
+      << serverStats(*server).sessions << " sessions after " << kCycles << " SETUP/TEARDOWN cycles";
+  EXPECT_EQ(mount.stats().clients, 0);
+  EXPECT_TRUE(c.closedByServer()) << "a connection that tore all its sessions down must idle out";
+  EXPECT_EQ(serverStats(*server).idle_closed, 1u);
+  EXPECT_TRUE(waitFor([&] { return serverStats(*server).connections == 0; }, 10.0))
+      << serverStats(*server).connections << " connections";
+  cam.stop();
+}
+
+// A connection that plays, with keep-alives as a real client sends them
+// (GET_PARAMETER in its session), is never closed by the idle check: it plays on
+// well past 2 x session_timeout.
+TEST(RtspStream, AConnectionWithALiveSessionSurvivesTheIdleCheck)
+{
+  const int port = freePort();
+  ServerConfig sc;
+  sc.address = "127.0.0.1";
+  sc.port = port;
+  sc.session_timeout = 1.0;
+  auto server = acquireServer(sc);
+  FakeCamera cam("mono8", 160, 120, 30);
+  EncoderConfig ec;
+  ec.retransmission_time = 0.0;
+  RtspMount mount(server, "/rear", ec, 4, cam.activeFn(), {});
+  cam.start(&mount);
+  // RTP and RTCP over UDP to two local sockets (the TCP connection stays RTSP only).
+  int rtp = socket(AF_INET, SOCK_DGRAM, 0), rtcp = socket(AF_INET, SOCK_DGRAM, 0);
+  int rtp_port = 0;
+  for (int p = 40000 + 2 * (getpid() % 10000); p < 65000 && rtp_port == 0; p += 2)
+  {
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    a.sin_port = htons(static_cast<std::uint16_t>(p));
+    if (bind(rtp, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0)
+      continue;
+    a.sin_port = htons(static_cast<std::uint16_t>(p + 1));
+    if (bind(rtcp, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0)
+    {
+      close(rtp);
+      rtp = socket(AF_INET, SOCK_DGRAM, 0);
+      continue;
+    }
+    rtp_port = p;
+  }
+  ASSERT_NE(rtp_port, 0) << "no free UDP port pair";
+  timeval tv{0, 100000};
+  setsockopt(rtp, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  RtspConnection c(port);
+  ASSERT_TRUE(c.connected());
+  ASSERT_NE(statusLine(c.request("DESCRIBE", "/rear", "Accept: application/sdp\r\n")).find("200"), std::string::npos);
+  const std::string a = c.request("SETUP", "/rear/stream=0",
+                                  "Transport: RTP/AVP;unicast;client_port=" + std::to_string(rtp_port) + "-" +
+                                      std::to_string(rtp_port + 1) + "\r\n");
+  ASSERT_NE(statusLine(a).find("200"), std::string::npos) << a;
+  const std::string session = "Session: " + sessionOf(a) + "\r\n";
+  ASSERT_NE(statusLine(c.request("PLAY", "/rear", session)).find("200"), std::string::npos);
+  // 3.5 x session_timeout: the idle check runs three times at least.
+  std::uint64_t bytes_late = 0;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::milliseconds(3500);
+  const auto late = end - std::chrono::milliseconds(1000);
+  while (std::chrono::steady_clock::now() < end)
+  {
+    const std::string k = c.request("GET_PARAMETER", "/rear", session);
+    ASSERT_NE(statusLine(k).find("200"), std::string::npos) << "keep-alive: " << (k.empty() ? "connection closed" : k);
+    // Drain the RTP socket for ~0.3 s; count what arrives in the last second.
+    const auto until = std::chrono::steady_clock::now() + std::chrono::milliseconds(300);
+    char buf[2048];
+    while (std::chrono::steady_clock::now() < until)
+    {
+      const ssize_t n = recv(rtp, buf, sizeof buf, 0);
+      if (n > 0 && std::chrono::steady_clock::now() >= late)
+        bytes_late += static_cast<std::uint64_t>(n);
+    }
+  }
+  EXPECT_GT(bytes_late, 0u) << "no RTP in the last second: the stream stopped";
+  EXPECT_EQ(serverStats(*server).idle_closed, 0u);
+  EXPECT_EQ(serverStats(*server).connections, 1);
+  EXPECT_EQ(mount.stats().clients, 1);
+  EXPECT_NE(statusLine(c.request("TEARDOWN", "/rear", session)).find("200"), std::string::npos);
+  close(rtp);
+  close(rtcp);
+  cam.stop();
 }

@@ -21,6 +21,7 @@
 #include "servosila_engineer/camera/frame_source.h"
 #include "servosila_engineer/ros/camera_calibration_server.h"
 #include "servosila_engineer/ros/camera_controls.h"
+#include "servosila_engineer/ros/diagnostics_timer.h"
 
 namespace servosila_engineer
 {
@@ -116,7 +117,7 @@ private:
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   std::unique_ptr<diagnostic_updater::FrequencyStatus> frequency_;
   double min_freq_ = 0.0, max_freq_ = 0.0;
-  ros::WallTimer diagnostics_timer_;
+  DiagnosticsTimer diagnostics_timer_;  // one forced update per report
   std::unique_ptr<CameraControlServer> controls_;
   // Held by the capture thread while it opens or closes the device and by control
   // calls from ROS callbacks, so a control never goes to a closed (or reused) fd.

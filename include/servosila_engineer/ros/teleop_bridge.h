@@ -35,6 +35,7 @@
 #include <std_srvs/Trigger.h>
 #include <tf2_ros/transform_broadcaster.h>
 
+#include "servosila_engineer/ros/diagnostics_timer.h"
 #include "servosila_engineer/teleop/arm_controller.h"
 #include "servosila_engineer/teleop/command_mux.h"
 #include "servosila_engineer/teleop/drive_controller.h"
@@ -183,7 +184,7 @@ private:
   bool published_light_ = false, have_published_light_ = false;  // guarded by mutex_
   std::unique_ptr<tf2_ros::TransformBroadcaster> tf_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
-  ros::WallTimer diagnostics_timer_;
+  DiagnosticsTimer diagnostics_timer_;  // one forced update per report
 };
 
 }  // namespace servosila_engineer

@@ -18,6 +18,7 @@
 #include <diagnostic_updater/diagnostic_updater.h>
 
 #include "servosila_engineer/ros/camera_controls.h"
+#include "servosila_engineer/ros/diagnostics_timer.h"
 #include "servosila_engineer/stream/rtsp_streamer.h"
 
 namespace servosila_engineer
@@ -55,7 +56,7 @@ private:
   std::unique_ptr<stream::RtspMount> mount_;
   std::unique_ptr<diagnostic_updater::Updater> updater_;
   std::unique_ptr<CameraControlServer> controls_;
-  ros::WallTimer diagnostics_timer_;
+  DiagnosticsTimer diagnostics_timer_;  // one forced update per report
   std::string url_;
 
   // The subscription follows the mount's ActiveFn on subscriber_thread_ (only that

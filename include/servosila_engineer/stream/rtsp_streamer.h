@@ -94,6 +94,7 @@ struct ServerStats
   std::uint64_t auth_failures = 0;  ///< 401 answers to requests with wrong credentials
   std::uint64_t not_found = 0;      ///< 404 answers (unknown mount)
   int connections = 0;              ///< RTSP connections open
+  int sessions = 0;                 ///< sessions the open connections hold (SETUP adds, TEARDOWN/timeout/close remove)
   std::uint64_t idle_closed = 0;    ///< connections closed for having no session for session_timeout
 };
 

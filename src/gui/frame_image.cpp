@@ -1,5 +1,7 @@
 #include "servosila_engineer/gui/frame_image.h"
 
+#include <utility>
+
 #include "servosila_engineer/image/convert.h"
 
 namespace servosila_engineer
@@ -35,6 +37,12 @@ std::string frameToRgb(const std::uint8_t* data, std::size_t size, int width, in
   return std::string();
 }
 
+std::string FrameConverter::check(const ImageFrame& f)
+{
+  std::string e = image::checkImage(f.width, f.height, f.step, f.size, f.encoding);
+  return e.empty() ? e : refuse(std::move(e));
+}
+
 std::string FrameConverter::convert(const ImageFrame& f, std::vector<std::uint8_t>* rgb)
 {
   std::string e = image::checkImage(f.width, f.height, f.step, f.size, f.encoding);
@@ -42,15 +50,18 @@ std::string FrameConverter::convert(const ImageFrame& f, std::vector<std::uint8_
   if (e.empty())
     e = frameToRgb(f.data, f.size, static_cast<int>(f.width), static_cast<int>(f.height), f.step, f.encoding,
                    f.big_endian, rgb);
-  if (e.empty())
-  {
-    ++converted_;
-    return e;
-  }
+  if (!e.empty())
+    return refuse(std::move(e));
+  ++converted_;
+  return e;
+}
+
+std::string FrameConverter::refuse(std::string why)
+{
   ++refused_;
   std::lock_guard<std::mutex> l(mutex_);
-  last_refusal_ = e;
-  return e;
+  last_refusal_ = why;
+  return why;
 }
 
 std::string FrameConverter::lastRefusal() const

@@ -22,13 +22,17 @@
 #include <QVBoxLayout>
 
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "servosila_engineer/gui/frame_image.h"
 #include "servosila_engineer/gui/gamepad_feed.h"
 #include "servosila_engineer/gui/joystick_widget.h"
 #include "servosila_engineer/gui/rtsp_feed.h"
+#include "servosila_engineer/stream/auth_file.h"
 
 namespace servosila_engineer
 {
@@ -129,6 +133,19 @@ QString cameraInfoTopic(const CameraSource& source)
   return "/" + mount + "/camera_info";
 }
 
+namespace
+{
+/// Packed RGB (width * height * 3 bytes) as a QImage of its own.
+QImage rgbImage(const std::vector<std::uint8_t>& rgb, int width, int height)
+{
+  QImage img(width, height, QImage::Format_RGB888);
+  for (int y = 0; y < height; ++y)
+    std::copy_n(rgb.data() + static_cast<std::size_t>(y) * width * 3, static_cast<std::size_t>(width) * 3,
+                img.scanLine(y));
+  return img;
+}
+}  // namespace
+
 QImage imageFromFrame(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
                       const std::string& encoding, bool big_endian, QString* error)
 {
@@ -140,17 +157,34 @@ QImage imageFromFrame(const std::uint8_t* data, std::size_t size, int width, int
       *error = QString::fromStdString(e);
     return QImage();
   }
-  QImage img(width, height, QImage::Format_RGB888);
-  for (int y = 0; y < height; ++y)
-    std::copy_n(rgb.data() + static_cast<std::size_t>(y) * width * 3, static_cast<std::size_t>(width) * 3,
-                img.scanLine(y));
   if (error)
     error->clear();
-  return img;
+  return rgbImage(rgb, width, height);
 }
 
-MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host)
-    : QMainWindow(parent), rtsp_host_(rtsp_host.isEmpty() ? rosMasterHost() : rtsp_host)
+QImage imageFromFrame(const ImageFrame& frame, FrameConverter* converter, QString* error)
+{
+  std::vector<std::uint8_t> rgb;
+  const std::string e = converter->convert(frame, &rgb);
+  if (!e.empty())
+  {
+    if (error)
+      *error = QString("%1 (%2 frames refused)")
+                   .arg(QString::fromStdString(e))
+                   .arg(static_cast<qulonglong>(converter->refused()));
+    return QImage();
+  }
+  if (error)
+    error->clear();
+  // (convert checked the sizes: at most kMaxImageSide, so the ints are exact.)
+  return rgbImage(rgb, static_cast<int>(frame.width), static_cast<int>(frame.height));
+}
+
+MainWindow::MainWindow(QWidget* parent, const QString& rtsp_host, const stream::Credentials& rtsp_credentials)
+    : QMainWindow(parent),
+      rtsp_host_(rtsp_host.isEmpty() ? rosMasterHost() : rtsp_host),
+      rtsp_user_(rtsp_credentials.user),
+      rtsp_password_(rtsp_credentials.password)
 {
   qRegisterMetaType<MotorRow>();
   qRegisterMetaType<QVector<MotorRow>>();
@@ -299,7 +333,8 @@ void MainWindow::setUpCameraViews(const QSettings& s)
     src.url = s.value(settingsKey(i, "url"), defaultRtspUrl(i, rtsp_host_)).toString();
     src.kind = s.value(settingsKey(i, "source"), "topic").toString() == "rtsp" ? CameraSource::Kind::kRtsp
                                                                                : CameraSource::Kind::kTopic;
-    applySource(i, src, false);
+    // Settings of an earlier version may hold a URL with its password: stored again without.
+    applySource(i, src, displayUrl(src.url) != src.url.trimmed());
     CameraView* v = views_[i];
     connect(v, &CameraView::clicked, this,
             [this](int view)
@@ -442,8 +477,43 @@ void MainWindow::setCameraSource(int view, const CameraSource& source)
   applySource(view, source, true);
 }
 
-void MainWindow::applySource(int view, const CameraSource& source, bool save)
+QString MainWindow::setRtspAuthFile(const QString& path)
 {
+  try
+  {
+    const stream::Credentials c = stream::clientCredentials(path.toStdString());
+    rtsp_user_ = c.user;
+    rtsp_password_ = c.password;
+  }
+  catch (const std::runtime_error& e)
+  {
+    return QString::fromStdString(e.what());
+  }
+  for (int i = 0; i < kCameraViews; ++i)
+  {
+    if (sources_[i].kind != CameraSource::Kind::kRtsp)
+      continue;
+    feeds_[i].reset();  // reconnects with the credentials
+    applySource(i, sources_[i], false);
+  }
+  return QString();
+}
+
+void MainWindow::applySource(int view, const CameraSource& requested, bool save)
+{
+  // Credentials never live in a URL here: not in QSettings, not on the screen, not in a
+  // message (they come from the auth file, setRtspAuthFile).
+  CameraSource source = requested;
+  source.url = displayUrl(requested.url);
+  const bool had_userinfo = source.url != requested.url.trimmed();
+  if (had_userinfo)
+  {
+    save = true;
+    std::fprintf(stderr,
+                 "teleop_gui: view %d: credentials removed from the RTSP URL %s: give them in the auth file "
+                 "(teleop_gui's ~auth_file, a user:password line, chmod 600)\n",
+                 view + 1, source.url.toUtf8().constData());
+  }
   const bool rtsp = source.kind == CameraSource::Kind::kRtsp;
   const bool same = sources_[view] == source && (!rtsp || feeds_[view]);
   const QString old_topic = imageTopic(view);
@@ -465,8 +535,11 @@ void MainWindow::applySource(int view, const CameraSource& source, bool save)
   {
     feeds_[view].reset(new RtspFeed(
         source.url, v, [v](const ViewFrame& f) { v->showFrame(f); },
-        [v](FeedState st, const QString& why) { v->setFeedState(st, why); }, rectifiers_[view]));
-    v->setFeedState(FeedState::kConnecting, QString());
+        [v](FeedState st, const QString& why) { v->setFeedState(st, why); }, rectifiers_[view], rtsp_user_,
+        rtsp_password_));
+    v->setFeedState(
+        FeedState::kConnecting,
+        had_userinfo ? tr("credentials removed from the URL: they belong in the auth file (~auth_file)") : QString());
     feeds_[view]->start();
   }
   if (imageTopic(view) != old_topic)

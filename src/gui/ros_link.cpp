@@ -336,11 +336,17 @@ void RosLink::onImage(int view, std::uint64_t generation, const sensor_msgs::Ima
   }
   ++v.frames;
   v.bytes += static_cast<std::int64_t>(ros::serialization::serializationLength(*msg));
+  const ImageFrame in{msg->data.data(), msg->data.size(),      msg->width, msg->height, msg->step,
+                      msg->encoding,    msg->is_bigendian != 0};
   if (v.pending.exchange(true))
-    return;  // the widgets are behind: this one is dropped, the next will do
+  {
+    // The widgets are behind: this one is dropped, the next will do. Its header is
+    // still checked, so that every refused frame is counted.
+    v.converter.check(in);
+    return;
+  }
   ViewFrame f;
-  f.image = imageFromFrame(msg->data.data(), msg->data.size(), static_cast<int>(msg->width),
-                           static_cast<int>(msg->height), msg->step, msg->encoding, msg->is_bigendian != 0, &f.error);
+  f.image = imageFromFrame(in, &v.converter, &f.error);
   if (f.error.isEmpty() && v.rectifier)
     f.image = v.rectifier->apply(f.image, &f.rectification);  // off: the frame itself
   f.has_stamp = !msg->header.stamp.isZero();

@@ -1,7 +1,5 @@
 #include "servosila_engineer/gui/rtsp_feed.h"
 
-#include <QUrl>
-
 #include <chrono>
 #include <exception>
 #include <thread>
@@ -85,6 +83,10 @@ void FeedMailbox::put(const stream::DecodedFrame& f)
     v.age_at_convert = 1e-9 * static_cast<double>(systemNs() - static_cast<std::int64_t>(f.stamp_ns));
   v.converted_ns = steadyNs();
   v.encoding = "h264";
+  if (f.frames_damaged > 0 || f.frames_backwards > 0)
+    v.encoding += QString(", dropped %1 damaged, %2 stamp backwards")
+                      .arg(static_cast<qulonglong>(f.frames_damaged))
+                      .arg(static_cast<qulonglong>(f.frames_backwards));
   bool signal = false;
   {
     std::lock_guard<std::mutex> lock(mutex_);
@@ -116,8 +118,8 @@ bool FeedMailbox::take(ViewFrame* out)
 }
 
 RtspFeed::RtspFeed(const QString& url, QObject* context, const FrameFn& on_frame, const StateFn& on_state,
-                   std::shared_ptr<Rectifier> rectifier)
-    : url_(url)
+                   std::shared_ptr<Rectifier> rectifier, const std::string& user, const std::string& password)
+    : url_(displayUrl(url))
 {
   // Deleted in its own (the widget) thread, whichever thread lets it go last.
   mailbox_.reset(new FeedMailbox(), [](FeedMailbox* m) { m->deleteLater(); });
@@ -141,18 +143,20 @@ RtspFeed::RtspFeed(const QString& url, QObject* context, const FrameFn& on_frame
       },
       Qt::QueuedConnection);
   stream::ReceiverConfig c;
-  c.url = url.trimmed().toStdString();
+  c.url = url_.toStdString();  // never a URL's own credentials
+  c.user = user;
+  c.password = password;
   std::shared_ptr<FeedMailbox> m = mailbox_;
-  const QString shown = displayUrl(url);
   receiver_.reset(new stream::StreamReceiver(
       c, [m](const stream::DecodedFrame& f) { m->put(f); },
-      [m, c, shown](stream::ReceiverState s, const std::string& why)
+      [m, password](stream::ReceiverState s, const std::string& why)
       {
         if (m->closed())
           return;
-        // Messages may name the URL: never with its password.
+        // Messages may name the URL (never with userinfo), never the password.
         QString w = QString::fromStdString(why);
-        w.replace(QString::fromStdString(c.url), shown);
+        if (!password.empty())
+          w.replace(QString::fromStdString(password), "***");
         emit m->stateChanged(static_cast<int>(feedState(s)), w);
       }));
 }
@@ -184,10 +188,7 @@ void joinRetiredFeeds()
 
 QString displayUrl(const QString& url)
 {
-  const QUrl u(url.trimmed());
-  if (!u.isValid() || u.password().isEmpty())
-    return url.trimmed();
-  return u.toDisplayString(QUrl::RemovePassword);
+  return QString::fromStdString(stream::urlWithoutUserinfo(url.trimmed().toStdString()));
 }
 
 }  // namespace gui

@@ -13,7 +13,9 @@
 // ~joints/<joint>/{count_min,count_max,deg_at_min,deg_at_max} for the arm panel's bars
 // (as the bridge's; operator.launch loads config/teleop.yaml). The four camera views'
 // sources (topics or RTSP URLs, whose default host is the ROS master's) and the limits
-// are the window's (QSettings).
+// are the window's (QSettings), never with credentials: ~auth_file ("" = none) names the
+// RTSP views' credentials file, read as stream_client's (stream/auth_file.h: a
+// user:password line, chmod 600); a bad file stops the GUI with its message.
 // --screenshot FILE [--after S]: save the window to FILE after S seconds (5) and quit.
 #include <ros/ros.h>
 
@@ -28,9 +30,12 @@
 #include <cerrno>
 #include <cmath>
 #include <csignal>
+#include <stdexcept>
+#include <string>
 
 #include "servosila_engineer/gui/main_window.h"
 #include "servosila_engineer/gui/ros_link.h"
+#include "servosila_engineer/stream/auth_file.h"
 #include "servosila_engineer/teleop/arm_controller.h"
 #include "servosila_engineer/teleop/gamepad.h"
 
@@ -197,7 +202,24 @@ int main(int argc, char** argv)
   ros::AsyncSpinner spinner(2);
   spinner.start();
 
-  g::MainWindow window(nullptr, QString::fromStdString(ros::master::getHost()));
+  // The RTSP views' credentials before the window, so that no view first connects
+  // without them (and gets the robot's 401s).
+  const std::string auth_file = pnh.param<std::string>("auth_file", "");
+  servosila_engineer::stream::Credentials credentials;
+  if (!auth_file.empty())
+  {
+    try
+    {
+      credentials = servosila_engineer::stream::clientCredentials(auth_file);
+    }
+    catch (const std::runtime_error& e)
+    {
+      ROS_FATAL("teleop_gui: ~auth_file: %s", e.what());
+      return 1;
+    }
+    ROS_INFO("teleop_gui: RTSP credentials of user '%s' from %s", credentials.user.c_str(), auth_file.c_str());
+  }
+  g::MainWindow window(nullptr, QString::fromStdString(ros::master::getHost()), credentials);
   window.setJointRanges(jointRanges(pnh));
   window.setJoystickDeadzone(joystickDeadzone(pnh));
   if (pnh.param("gamepad", true))

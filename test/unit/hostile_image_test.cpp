@@ -273,6 +273,16 @@ TEST(HostileImages, TheGuiRefusesEachAndCountsIt)
   EXPECT_EQ(view.refused(), ++refused);
   m16.step = kW * 2;
   EXPECT_EQ(view.convert(frameOf(m16), &rgb), "");
+  // The frames a view drops unconverted (its widgets are behind) are checked alone,
+  // and each hostile one is counted all the same.
+  for (const Hostile& h : hostileImages())
+  {
+    const auto m = message(h);
+    EXPECT_NE(view.check(frameOf(*m)), "") << describe(h);
+    EXPECT_EQ(view.refused(), ++refused) << describe(h);
+    EXPECT_EQ(view.check(frameOf(*goodImage(goodEncodingFor(h.encoding, true)))), "") << "after " << describe(h);
+    EXPECT_EQ(view.refused(), refused) << "the good one is not counted";
+  }
 }
 
 // grasp_estimator: its image entry (GraspEstimator::onImage takes every image through it).

@@ -14,6 +14,7 @@
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <QApplication>
@@ -21,6 +22,7 @@
 #include <QComboBox>
 #include <QDialog>
 #include <QElapsedTimer>
+#include <QFile>
 #include <QLabel>
 #include <QLineEdit>
 #include <QProgressBar>
@@ -28,6 +30,7 @@
 #include <QSettings>
 #include <QSlider>
 #include <QTableWidget>
+#include <QTemporaryDir>
 #include <QTest>
 
 #include <opencv2/calib3d.hpp>
@@ -880,12 +883,14 @@ using servosila_test::freePort;
 class LoopbackCamera
 {
 public:
-  explicit LoopbackCamera(const std::string& path) : port_(freePort())
+  /// auth_file: the server's (digest authentication), "" for none.
+  explicit LoopbackCamera(const std::string& path, const std::string& auth_file = std::string()) : port_(freePort())
   {
     namespace st = servosila_engineer::stream;
     st::ServerConfig sc;
     sc.address = "127.0.0.1";
     sc.port = port_;
+    sc.auth_file = auth_file;
     server_ = st::acquireServer(sc);
     mount_.reset(new st::RtspMount(server_, path, st::EncoderConfig{}, 4, [this](bool on) { active_ = on; }, {}));
     url_ = "rtsp://127.0.0.1:" + std::to_string(port_) + path;
@@ -1134,6 +1139,92 @@ TEST_F(TeleopGui, RtspViewWithoutItsServerSaysReconnecting)
   EXPECT_EQ(v->statusText(), "no video");
   QTest::qWait(1500);
   EXPECT_EQ(v->statusText(), "no video") << "nothing of the old receiver reaches the view";
+}
+
+namespace
+{
+// A file of one line, chmod mode.
+std::string writeFile(const QTemporaryDir& dir, const char* name, const std::string& text, int mode)
+{
+  std::string path = dir.filePath(name).toStdString();
+  FILE* f = std::fopen(path.c_str(), "w");
+  EXPECT_NE(f, nullptr) << path;
+  if (f)
+  {
+    std::fputs(text.c_str(), f);
+    std::fclose(f);
+  }
+  EXPECT_EQ(::chmod(path.c_str(), static_cast<mode_t>(mode)), 0) << path;
+  return path;
+}
+
+// Every value in the settings, and the settings file's bytes.
+std::string allSettings()
+{
+  QSettings s;
+  s.sync();
+  std::string all;
+  for (const QString& k : s.allKeys())
+    all += k.toStdString() + "=" + s.value(k).toString().toStdString() + "\n";
+  QFile file(s.fileName());
+  if (file.open(QIODevice::ReadOnly))
+    all += file.readAll().toStdString();
+  return all;
+}
+}  // namespace
+
+TEST_F(TeleopGui, RtspCredentialsComeFromTheAuthFileNeverFromTheUrlOrTheSettings)
+{
+  QTemporaryDir dir;
+  ASSERT_TRUE(dir.isValid());
+  const std::string password = "s3cret-Pw";
+  const std::string server_auth = writeFile(dir, "server.auth", "op:" + password + "\n", 0600);
+  LoopbackCamera camera("/front_zoom", server_auth);
+  // The one shared parser's refusals come back with the file named.
+  const std::string open_file = writeFile(dir, "open.auth", "op:" + password + "\n", 0644);
+  const QString refused = window->setRtspAuthFile(QString::fromStdString(open_file));
+  EXPECT_TRUE(refused.contains(QString::fromStdString(open_file))) << refused.toStdString();
+  EXPECT_FALSE(refused.contains(QString::fromStdString(password))) << refused.toStdString();
+  const QString missing = window->setRtspAuthFile(dir.filePath("missing.auth"));
+  EXPECT_TRUE(missing.contains("missing.auth")) << missing.toStdString();
+  const std::string client_auth = writeFile(dir, "client.auth", "# the operator\nop:" + password + "\n", 0600);
+  EXPECT_EQ(window->setRtspAuthFile(QString::fromStdString(client_auth)), QString());
+
+  // Credentials typed into the URL: removed, never stored; the view says where they belong.
+  const QString with_password = QString("rtsp://op:%1@127.0.0.1:%2/front_zoom")
+                                    .arg(QString::fromStdString(password))
+                                    .arg(camera.url().section(':', 2).section('/', 0, 0));
+  window->setCameraSource(0, rtspSource(with_password));
+  CameraView* v = window->cameraView(0);
+  EXPECT_EQ(window->cameraSource(0).url, camera.url());
+  EXPECT_EQ(v->sourceEdit()->currentText(), camera.url());
+  EXPECT_TRUE(v->infoLabel()->text().contains("auth file")) << v->infoLabel()->text().toStdString();
+  // The server asks for digest authentication: a picture means the auth file's
+  // credentials went to it (the URL no longer has any).
+  ASSERT_TRUE(waitQt([&] { return !v->pictureLabel()->pixmap(Qt::ReturnByValue).isNull(); }, 30.0))
+      << v->statusText().toStdString() << " / " << v->infoLabel()->text().toStdString();
+  EXPECT_EQ(v->feedState(), FeedState::kPlaying);
+  EXPECT_EQ(v->infoLabel()->text().toStdString().find(password), std::string::npos);
+
+  const std::string settings = allSettings();
+  EXPECT_NE(settings.find(camera.url().toStdString()), std::string::npos) << settings;
+  EXPECT_EQ(settings.find(password), std::string::npos) << "the password reached QSettings:\n" << settings;
+  EXPECT_EQ(settings.find("op@"), std::string::npos) << settings;
+  window->close();  // saves every source again
+  EXPECT_EQ(allSettings().find(password), std::string::npos);
+
+  // Settings of an earlier version with a password in the URL: read, then stored without it.
+  QSettings().setValue("cameras/2/source", "rtsp");
+  QSettings().setValue("cameras/2/url", "rtsp://op:" + QString::fromStdString(password) + "@robot:8554/stereo/left");
+  {
+    MainWindow again;
+    EXPECT_EQ(again.cameraSource(1).url, "rtsp://robot:8554/stereo/left");
+  }
+  EXPECT_EQ(allSettings().find(password), std::string::npos);
+  CameraSource topic = window->cameraSource(0);
+  topic.kind = CameraSource::Kind::kTopic;
+  window->setCameraSource(0, topic);
+  joinRetiredFeeds();
 }
 
 TEST(FeedMailbox, HoldsOneFrameTheNewestWithTheCountsOfTheDropped)

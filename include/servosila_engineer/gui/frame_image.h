@@ -44,6 +44,10 @@ public:
   /// "" and *rgb (width * height * 3 bytes, top row first), or why the frame is refused
   /// (counted in refused(); *rgb is then left as it was).
   std::string convert(const ImageFrame& frame, std::vector<std::uint8_t>* rgb);
+  /// The header check alone (image::checkImage), counted in refused() if it fails: for
+  /// the frames a view drops unconverted because its widgets are behind, so that every
+  /// refused frame is counted, not only those converted.
+  std::string check(const ImageFrame& frame);
   /// Frames refused since construction.
   std::uint64_t refused() const { return refused_.load(); }
   /// Frames converted since construction.
@@ -52,6 +56,7 @@ public:
   std::string lastRefusal() const;
 
 private:
+  std::string refuse(std::string why);
   std::atomic<std::uint64_t> refused_{0}, converted_{0};
   mutable std::mutex mutex_;
   std::string last_refusal_;

@@ -42,13 +42,16 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <string>
 
 #include "servosila_engineer/gui/arm_input.h"
 #include "servosila_engineer/gui/camera_view.h"
 #include "servosila_engineer/gui/drive_input.h"
 #include "servosila_engineer/gui/estop_station.h"
+#include "servosila_engineer/gui/frame_image.h"
 #include "servosila_engineer/gui/motor_row.h"
 #include "servosila_engineer/gui/rectifier.h"
+#include "servosila_engineer/stream/auth_file.h"
 #include "servosila_engineer/teleop/gamepad.h"
 
 class QComboBox;
@@ -72,6 +75,9 @@ class RtspFeed;
 /// A camera frame converted for display ("" error), or why it could not be.
 QImage imageFromFrame(const std::uint8_t* data, std::size_t size, int width, int height, std::size_t step,
                       const std::string& encoding, bool big_endian, QString* error);
+/// The same through a view's converter: the header checked first (image::checkImage)
+/// and a refused frame counted in it; *error then says how many it has refused.
+QImage imageFromFrame(const ImageFrame& frame, FrameConverter* converter, QString* error);
 
 /// The camera views' default topics and RTSP mounts, in grid order.
 constexpr int kCameraViews = 4;
@@ -90,7 +96,10 @@ class MainWindow : public QMainWindow
   Q_OBJECT
 public:
   /// rtsp_host: the default RTSP URLs' host ("" = the ROS master's, from ROS_MASTER_URI).
-  explicit MainWindow(QWidget* parent = nullptr, const QString& rtsp_host = QString());
+  /// rtsp_credentials: for the RTSP views from their first connection (teleop_gui reads
+  /// them from ~auth_file before the window exists, so no view first tries without).
+  explicit MainWindow(QWidget* parent = nullptr, const QString& rtsp_host = QString(),
+                      const stream::Credentials& rtsp_credentials = stream::Credentials());
   ~MainWindow() override;
 
   DriveInput& drive() { return *drive_; }
@@ -111,8 +120,15 @@ public:
   /// The topic a view shows; "" if it is fed over RTSP.
   QString imageTopic(int view) const;
   CameraSource cameraSource(int view) const { return sources_[view]; }
-  /// Feeds a view from this source (and keeps it in QSettings).
+  /// Feeds a view from this source (and keeps it in QSettings). A URL's userinfo
+  /// (user:password@) is removed first, so it is never stored, logged or shown: the
+  /// credentials come from setRtspAuthFile; the view says so.
   void setCameraSource(int view, const CameraSource& source);
+  /// RTSP credentials for every RTSP view, from an auth file read by
+  /// stream::clientCredentials (chmod 600, a user:password line); the RTSP views
+  /// reconnect with them. "" if taken, else why not (the file named; never the password);
+  /// the credentials in use are then kept.
+  QString setRtspAuthFile(const QString& path);
   CameraView* cameraView(int view) const { return views_[view]; }
   /// The view's "rectified" toggle (and keeps it in QSettings).
   void setRectified(int view, bool on);
@@ -272,6 +288,7 @@ private:
   std::array<std::shared_ptr<Rectifier>, kCameraViews> rectifiers_;
   std::array<QString, kCameraViews> info_topics_;  // as last emitted
   QString rtsp_host_;
+  std::string rtsp_user_, rtsp_password_;  // from setRtspAuthFile; never stored
   int enlarged_ = -1;
   bool filling_ = false;          // the editors are being set, not edited
   double last_link_wall_ = -1.0;  // the bridge's last link report (up or down)

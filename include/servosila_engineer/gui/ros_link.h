@@ -57,6 +57,7 @@
 #include <map>
 
 #include "servosila_engineer/Telemetry.h"
+#include "servosila_engineer/gui/frame_image.h"
 #include "servosila_engineer/gui/link_topics.h"
 #include "servosila_engineer/gui/main_window.h"
 #include "servosila_engineer/gui/rectifier.h"
@@ -146,6 +147,7 @@ private:
     std::uint64_t info_generation = 0;     // under mutex_
     QString info_topic;                    // under mutex_
     std::shared_ptr<Rectifier> rectifier;  // set before start (setRectifiers)
+    FrameConverter converter;              // checks and counts every frame (ROS thread)
   };
   std::mutex mutex_;  // the image and camera_info subscribers, their generations and topics
   ros::NodeHandle nh_;

@@ -13,6 +13,7 @@
 #include <functional>
 #include <memory>
 #include <mutex>
+#include <string>
 
 #include "servosila_engineer/gui/camera_view.h"
 #include "servosila_engineer/gui/rectifier.h"
@@ -35,7 +36,8 @@ public:
   /// Before the first put: the view's rectification (none: frames as they come).
   void setRectifier(std::shared_ptr<Rectifier> r) { rectifier_ = std::move(r); }
   /// GStreamer's thread: converts (and rectifies) and leaves the frame (replacing a
-  /// waiting one).
+  /// waiting one). Its encoding says "h264", and the frames the receiver dropped
+  /// (damaged, stamp backwards: stream::FrameGate) once there are any.
   void put(const stream::DecodedFrame& f);
   /// Widget thread: the waiting frame, if any.
   bool take(ViewFrame* out);
@@ -64,8 +66,11 @@ public:
   /// on_frame and on_state are called on context's thread (the widget thread), and
   /// never after the feed is destroyed. rectifier: the view's (frames are rectified in
   /// GStreamer's thread while it is enabled), or none.
+  /// user, password: for RTSP authentication (from an auth file); a URL's own
+  /// userinfo is never used (the URL is taken as displayUrl gives it).
   RtspFeed(const QString& url, QObject* context, const FrameFn& on_frame, const StateFn& on_state,
-           std::shared_ptr<Rectifier> rectifier = nullptr);
+           std::shared_ptr<Rectifier> rectifier = nullptr, const std::string& user = std::string(),
+           const std::string& password = std::string());
   ~RtspFeed();
   RtspFeed(const RtspFeed&) = delete;
   RtspFeed& operator=(const RtspFeed&) = delete;
@@ -84,7 +89,7 @@ private:
 /// Waits for the receivers being stopped in the background (at exit).
 void joinRetiredFeeds();
 
-/// The URL without its password, for showing.
+/// The URL without its userinfo (user and password), for showing, storing and logging.
 QString displayUrl(const QString& url);
 
 }  // namespace gui

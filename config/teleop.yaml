@@ -1,4 +1,4 @@
-# teleop_bridge parameters (private). Units and ranges: README.md, "teleop_bridge".
+# teleop_bridge parameters (private). Units and ranges: docs/nodes/teleop_bridge.md.
 robot_address: 10.42.0.1     # the robot's controller, from the lab's client code
 robot_port: 10000
 local_port: 10001
@@ -19,7 +19,7 @@ odom_frame: odom
 base_frame: base_footprint    # REP 120: odom -> base_footprint (the URDF root, on the ground)
 publish_tf: true
 cmd_vel_transport: udp      # UDPROS first (a lost datagram costs one command), TCP fallback; tcp: TCP only
-# The arm, the flippers, the gripper and the headlight (README.md, "teleop_bridge").
+# The arm, the flippers, the gripper and the headlight (docs/nodes/teleop_bridge.md).
 joint_timeout: 0.5           # s: each joint's and the gripper's own watchdog
 sprocket_radius: 0.1         # m: the tracks' wheel angle in joint_states = travel / radius (approximate)
 track_travel_per_count: 0.001  # m of track per telemetry position count (mock_robot: mm; unknown on the robot)

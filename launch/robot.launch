@@ -1,8 +1,8 @@
 <!-- On the robot's computer: the four cameras (cameras.launch), the teleop bridge
      (teleop.launch) and the robot model (urdf/servosila_engineer.urdf on
      robot_description, robot_state_publisher turning the bridge's joint_states into
-     tf). Operators connect with operator.launch from their own machine (README,
-     "multi-machine set-up"); launch/rviz.launch shows the model there.
+     tf). Operators connect with operator.launch from their own machine (docs/operator.md,
+     "Multi-machine set-up"); launch/rviz.launch shows the model there.
      The bridge arbitrates three command sources (config/teleop.yaml, docs/safety.md):
      the game pad on joy_vel (priority 100), teleop_gui on gui_vel (90) and autonomy
      (move_base and the like) on cmd_vel (10), each with a 0.5 s timeout; the owner is

@@ -12,13 +12,28 @@
 // A residual beyond ~tolerance / ~yaw_tolerance is driven out (at most
 // ~max_corrections times), and the robot stands still for ~settle before the next leg,
 // so that its tracks, which accelerate, have really stopped.
+//
+// Safety: square_drive never trusts the bridge's clock. Each odom is stamped with the
+// local wall time when it arrives and counted (a local sequence number): a command is
+// acknowledged by an odom received after it went out that shows it, and the goal is
+// extrapolated from the arrival time. Every move has a hard deadline
+// (1.5 * distance / speed + ~ack_timeout), after which it stops the robot and fails.
+// Every exit path (an error, an exception, SIGINT/SIGTERM, the end) publishes a burst
+// of zero cmd_vel before ros::shutdown(), so the robot does not depend on the bridge's
+// cmd_vel timeout to stop. A shutdown ROS itself starts (rosnode kill, a node of the
+// same name, the master gone) leaves nothing to publish with: then the bridge's
+// timeout (0.5 s) stops it.
 #include <ros/ros.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <csignal>
+#include <cstdint>
 #include <cstdio>
+#include <exception>
 #include <mutex>
 #include <string>
 
@@ -31,10 +46,29 @@
 
 namespace
 {
+/// Set by SIGINT / SIGTERM: stop the robot and exit.
+std::atomic<bool> g_stop_requested{false};
+static_assert(std::atomic<bool>::is_always_lock_free, "the signal handler needs a lock-free flag");
+}  // namespace
+
+extern "C" void squareDriveOnSignal(int /*signal*/)
+{
+  g_stop_requested.store(true);
+}
+
+namespace
+{
+/// True while square_drive may go on driving.
+bool running()
+{
+  return ros::ok() && !g_stop_requested.load();
+}
+
 /// One odom message, as far as square_drive uses it.
 struct Odom
 {
-  ros::Time stamp;
+  ros::WallTime received;        ///< local wall time when it arrived (never the bridge's stamp)
+  std::uint64_t seq = 0;         ///< local count of odom messages, 1 for the first
   double x = 0, y = 0, yaw = 0;  ///< m, m, rad
   double v = 0, w = 0;           ///< the speeds in effect: what the bridge last sent
 };
@@ -89,7 +123,8 @@ void onOdom(const nav_msgs::Odometry::ConstPtr& o)
 {
   {
     std::lock_guard<std::mutex> lock(g_mutex);
-    g_odom.stamp = o->header.stamp;
+    g_odom.received = ros::WallTime::now();
+    ++g_odom.seq;
     g_odom.x = o->pose.pose.position.x;
     g_odom.y = o->pose.pose.position.y;
     g_odom.yaw = yawOf(*o);
@@ -110,32 +145,65 @@ struct Settings
   int max_corrections = 3;
 };
 
+// A changed command goes out at once, a repeated one at ~rate, across calls.
+ros::WallTime g_next_publish;
+double g_last_v = 0.0, g_last_w = 0.0;
+
+/// Publishes zero cmd_vel `count` times, `period` apart: the stop on every exit path,
+/// not left to the bridge's cmd_vel timeout. Several, as cmd_vel may go over UDPROS.
+void stopBurst(ros::Publisher& pub, int count = 5, double period = 0.02)
+{
+  const geometry_msgs::Twist zero;
+  for (int i = 0; i < count && ros::ok(); ++i)
+  {
+    pub.publish(zero);
+    ros::WallDuration(period).sleep();
+  }
+  g_last_v = 0.0;
+  g_last_w = 0.0;
+  g_next_publish = ros::WallTime::now();
+}
+
+/// Stops the robot when it goes out of scope (every return of the drive, an error or
+/// not); must be destroyed before ros::shutdown().
+class StopGuard
+{
+public:
+  explicit StopGuard(ros::Publisher& pub) : pub_(pub) {}
+  ~StopGuard() { stopBurst(pub_); }
+  StopGuard(const StopGuard&) = delete;
+  StopGuard& operator=(const StopGuard&) = delete;
+  StopGuard(StopGuard&&) = delete;
+  StopGuard& operator=(StopGuard&&) = delete;
+
+private:
+  ros::Publisher& pub_;
+};
+
 /// Publishes (v, w) at ~rate until odom satisfies done (given the latest odom) or
-/// until the wall time `until`; true with *out the odom that satisfied it.
+/// until the wall time `until`; true with *out the odom that satisfied it. False at
+/// `until` or when square_drive is to stop (see running()).
 template <typename Done>
 bool publishUntil(ros::Publisher& pub, double v, double w, const Settings& s, const ros::WallTime& until, Done done,
                   Odom* out)
 {
-  // A changed command goes out at once, a repeated one at ~rate, across calls.
-  static ros::WallTime next;
-  static double last_v = 0.0, last_w = 0.0;
-  if (v != last_v || w != last_w)
-    next = ros::WallTime();
-  last_v = v;
-  last_w = w;
+  if (v != g_last_v || w != g_last_w)
+    g_next_publish = ros::WallTime();
+  g_last_v = v;
+  g_last_w = w;
   geometry_msgs::Twist t;
   t.linear.x = v;
   t.angular.z = w;
   std::unique_lock<std::mutex> lock(g_mutex);
-  while (ros::ok())
+  while (running())
   {
     const ros::WallTime now = ros::WallTime::now();
-    if (now >= next)
+    if (now >= g_next_publish)
     {
       lock.unlock();
       pub.publish(t);
       lock.lock();
-      next = now + ros::WallDuration(1.0 / s.rate);
+      g_next_publish = now + ros::WallDuration(1.0 / s.rate);
     }
     if (g_have_odom && done(g_odom))
     {
@@ -144,57 +212,100 @@ bool publishUntil(ros::Publisher& pub, double v, double w, const Settings& s, co
     }
     if (now >= until)
       return false;
-    const double wait = std::max(0.0, (std::min(next, until) - now).toSec());
+    const double wait = std::max(0.0, (std::min(g_next_publish, until) - now).toSec());
     g_odom_cv.wait_for(lock, std::chrono::duration<double>(std::min(wait, 0.05)));
   }
   return false;
 }
 
+/// What a failed wait means: interrupted, or `what`.
+std::string failure(const std::string& what)
+{
+  return running() ? what : "interrupted (SIGINT/SIGTERM or ROS shutdown)";
+}
+
 /// One motion at (v, w), v or w zero, closed on odom: remaining(odom) is what is left
 /// in the direction of motion (m or rad, > 0 before the goal). Waits for odom to show
 /// the speed (the bridge has the command), stops when odom, extrapolated at that
-/// speed, reaches the goal, and waits for odom to show the stop; *stopped is that odom.
-/// An empty string on success, else what went wrong.
+/// speed from its local arrival time, reaches the goal, and waits for odom to show the
+/// stop; *stopped is that odom. A hard deadline of 1.5 * remaining / speed +
+/// ~ack_timeout from the command bounds the whole motion: past it, the robot is
+/// stopped and the move fails. An empty string on success, else what went wrong.
 template <typename Remaining>
 std::string move(ros::Publisher& pub, double v, double w, Remaining remaining, const Settings& s, Odom* stopped)
 {
   const bool linear = v != 0.0;
   const double sign = linear ? (v > 0 ? 1.0 : -1.0) : (w > 0 ? 1.0 : -1.0);
+  const double commanded = std::fabs(linear ? v : w);
+  const char* unit = linear ? "m" : "rad";
   const auto moving = [&](const Odom& o)
   { return linear ? (o.v * sign > 0 && o.w == 0.0) : (o.w * sign > 0 && o.v == 0.0); };
-  const ros::Time sent = ros::Time::now();
+  // The odom received so far: an acknowledgement must come after it.
+  std::uint64_t sent_seq = 0;
+  double remaining0 = 0.0;
+  {
+    std::lock_guard<std::mutex> lock(g_mutex);
+    sent_seq = g_odom.seq;
+    remaining0 = remaining(g_odom);
+  }
+  const double allowed = 1.5 * std::fabs(remaining0) / commanded + s.ack_timeout;
+  const ros::WallTime deadline = ros::WallTime::now() + ros::WallDuration(allowed);
+  const auto overdue = [&](const char* what)
+  {
+    stopBurst(pub);
+    char buf[256];
+    std::snprintf(buf, sizeof(buf),
+                  "%s after %.2f s, the move's deadline (1.5 * %.3f %s / %.3f %s/s + ~ack_timeout): stopped", what,
+                  allowed, std::fabs(remaining0), unit, commanded, unit);
+    return std::string(buf);
+  };
   Odom ack;
   if (!publishUntil(
-          pub, v, w, s, ros::WallTime::now() + ros::WallDuration(s.ack_timeout),
-          [&](const Odom& o) { return o.stamp >= sent && moving(o); }, &ack))
-    return ros::ok() ? "odom does not show the command after " + std::to_string(s.ack_timeout) +
-                           " s (e-stop engaged, link down, or another source owns the robot?)"
-                     : "shut down";
+          pub, v, w, s, std::min(deadline, ros::WallTime::now() + ros::WallDuration(s.ack_timeout)),
+          [&](const Odom& o) { return o.seq > sent_seq && moving(o); }, &ack))
+    return failure("odom does not show the command after " + std::to_string(s.ack_timeout) +
+                   " s (e-stop engaged, link down, or another source owns the robot?)");
   // Where odom says the goal is reached: the bridge integrates the speed it sent,
-  // constant until the next command, so the stamp plus what remains over that speed.
+  // constant until the next command, so the arrival time plus what remains over that
+  // speed. Later odom of the same motion (one per bridge packet) refines the estimate.
   const auto goalTime = [&](const Odom& o)
   {
     const double speed = std::fabs(linear ? o.v : o.w);
-    return ros::WallTime(o.stamp.toSec() + std::max(0.0, remaining(o)) / speed);
+    return o.received + ros::WallDuration(std::max(0.0, remaining(o)) / speed);
   };
-  ros::WallTime goal = goalTime(ack);
   Odom latest = ack;
-  // Later odom of the same motion (one per bridge packet) refines the estimate.
-  while (ros::ok() && ros::WallTime::now() < goal)
+  while (remaining(latest) > 0.0)
   {
+    const ros::WallTime goal = goalTime(latest);
+    const ros::WallTime now = ros::WallTime::now();
+    if (now >= goal)
+      break;  // the extrapolated remaining is <= 0
+    if (now >= deadline)
+      return overdue("the goal is not reached");
     Odom o;
     if (publishUntil(
-            pub, v, w, s, goal, [&](const Odom& x) { return x.stamp > latest.stamp && moving(x); }, &o))
+            pub, v, w, s, std::min(goal, deadline), [&](const Odom& x) { return x.seq > latest.seq; }, &o))
     {
+      if (!moving(o))
+      {
+        stopBurst(pub);
+        return "odom shows the robot no longer moving mid-move (bridge cmd_vel timeout, e-stop, or another source?): "
+               "stopped";
+      }
       latest = o;
-      goal = goalTime(o);
     }
+    else if (!running())
+      return failure("");
   }
-  const ros::Time stop_sent = ros::Time::now();
+  std::uint64_t stop_seq = 0;
+  {
+    std::lock_guard<std::mutex> lock(g_mutex);
+    stop_seq = g_odom.seq;
+  }
   if (!publishUntil(
           pub, 0.0, 0.0, s, ros::WallTime::now() + ros::WallDuration(s.ack_timeout),
-          [&](const Odom& o) { return o.stamp >= stop_sent && o.v == 0.0 && o.w == 0.0; }, stopped))
-    return ros::ok() ? "odom does not show the stop after " + std::to_string(s.ack_timeout) + " s" : "shut down";
+          [&](const Odom& o) { return o.seq > stop_seq && o.v == 0.0 && o.w == 0.0; }, stopped))
+    return failure("odom does not show the stop after " + std::to_string(s.ack_timeout) + " s");
   return "";
 }
 
@@ -215,21 +326,28 @@ std::string leg(ros::Publisher& pub, bool linear, double speed, Remaining remain
   }
   if (!err.empty())
     return err;
+  if (const double r = remaining(*done); std::fabs(r) > tolerance)
+  {
+    char buf[160];
+    std::snprintf(buf, sizeof(buf), "residual %+.3f %s still beyond the tolerance %.3f %s after %d corrections",
+                  r * unit_scale, unit, tolerance * unit_scale, unit, s.max_corrections);
+    return buf;
+  }
   // Standing still, so the tracks have stopped before the next leg starts.
   Odom ignored;
   publishUntil(
       pub, 0.0, 0.0, s, ros::WallTime::now() + ros::WallDuration(s.settle), [](const Odom&) { return false; },
       &ignored);
+  if (!running())
+    return failure("");
   std::lock_guard<std::mutex> lock(g_mutex);
   *done = g_odom;
   return "";
 }
 
-}  // namespace
-
-int main(int argc, char** argv)
+/// The drive; every return stops the robot (StopGuard) before main's ros::shutdown().
+int drive()
 {
-  ros::init(argc, argv, "square_drive");
   ros::NodeHandle nh, pnh("~");
   const double side = pnh.param("side", 1.0);
   const double speed = pnh.param("speed", 0.3);
@@ -242,15 +360,31 @@ int main(int argc, char** argv)
   s.yaw_tolerance = pnh.param("yaw_tolerance", s.yaw_tolerance);
   s.max_corrections = pnh.param("max_corrections", s.max_corrections);
   s.ack_timeout = pnh.param("ack_timeout", s.ack_timeout);
-  if (!(side > 0 && speed > 0 && turn_speed > 0 && s.rate > 0 && s.rate <= 100 && wait > 0 && s.settle >= 0 &&
-        s.tolerance > 0 && s.yaw_tolerance > 0 && s.max_corrections >= 0 && s.ack_timeout > 0))
+  if (!(side > 0 && speed > 0 && turn_speed > 0 && wait > 0 && s.settle >= 0 && s.tolerance > 0 &&
+        s.yaw_tolerance > 0 && s.max_corrections >= 0 && s.ack_timeout > 0))
   {
     ROS_FATAL(
         "square_drive: ~side, ~speed, ~turn_speed, ~wait_for_bridge, ~tolerance, ~yaw_tolerance, ~ack_timeout must "
-        "be > 0, ~settle and ~max_corrections >= 0 and ~rate in (0, 100]");
+        "be > 0, ~settle and ~max_corrections >= 0");
+    return 1;
+  }
+  if (!(s.rate >= 5.0 && s.rate <= 100.0))
+  {
+    ROS_FATAL(
+        "square_drive: ~rate %g Hz must be in [5, 100]: the bridge stops the robot after its cmd_timeout (0.5 s) "
+        "without cmd_vel, so at least 2 messages per cmd_timeout keep a lost one from stopping a leg",
+        s.rate);
+    return 1;
+  }
+  if (ros::Time::isSimTime() || nh.param("/use_sim_time", false))
+  {
+    ROS_FATAL(
+        "square_drive: /use_sim_time is set: refused. square_drive extrapolates odom in wall time while the bridge "
+        "would integrate in sim time, so a leg would not end where it should");
     return 1;
   }
   ros::Publisher pub = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
+  const StopGuard stop_on_exit(pub);
   ros::Subscriber odom_sub = nh.subscribe("odom", 10, onOdom);
   ros::Subscriber tel_sub = nh.subscribe("telemetry", 10, onTelemetry);
   ros::AsyncSpinner spinner(1);
@@ -261,14 +395,17 @@ int main(int argc, char** argv)
   Odom start;
   const bool ready = [&]
   {
-    while (ros::ok() && pub.getNumSubscribers() == 0 && ros::WallTime::now() < give_up)
+    while (running() && pub.getNumSubscribers() == 0 && ros::WallTime::now() < give_up)
       ros::WallDuration(0.05).sleep();
     return pub.getNumSubscribers() > 0 && publishUntil(
                                               pub, 0.0, 0.0, s, give_up, [](const Odom&) { return true; }, &start);
   }();
   if (!ready)
   {
-    ROS_FATAL("square_drive: no cmd_vel subscriber or no odom after %.1f s: is teleop_bridge running?", wait);
+    if (!running())
+      ROS_FATAL("square_drive: interrupted before the drive: stopped");
+    else
+      ROS_FATAL("square_drive: no cmd_vel subscriber or no odom after %.1f s: is teleop_bridge running?", wait);
     return 1;
   }
   std::printf("square_drive: %.2f m sides at %.2f m/s, 90 deg left turns at %.2f rad/s\n", side, speed, turn_speed);
@@ -283,7 +420,7 @@ int main(int argc, char** argv)
   };
   char label[64];
   Odom done = start;
-  for (int k = 0; k < 4 && ros::ok(); ++k)
+  for (int k = 0; k < 4; ++k)
   {
     const double h = start.yaw + 0.5 * M_PI * k;
     double gx = 0, gy = 0;
@@ -293,6 +430,7 @@ int main(int argc, char** argv)
     std::string err = leg(pub, true, speed, along, s.tolerance, s, "m", 1.0, &done);
     if (!err.empty())
     {
+      stopBurst(pub);
       ROS_FATAL("square_drive: side %d: %s", k + 1, err.c_str());
       return 1;
     }
@@ -303,6 +441,7 @@ int main(int argc, char** argv)
     err = leg(pub, false, turn_speed, turn_left, s.yaw_tolerance, s, "deg", 180.0 / M_PI, &done);
     if (!err.empty())
     {
+      stopBurst(pub);
       ROS_FATAL("square_drive: turn %d: %s", k + 1, err.c_str());
       return 1;
     }
@@ -313,6 +452,11 @@ int main(int argc, char** argv)
   Odom ignored;
   publishUntil(
       pub, 0.0, 0.0, s, ros::WallTime::now() + ros::WallDuration(1.5), [](const Odom&) { return false; }, &ignored);
+  if (!running())
+  {
+    ROS_FATAL("square_drive: interrupted after the square: stopped");
+    return 1;
+  }
   Odom end;
   {
     std::lock_guard<std::mutex> lock(g_mutex);
@@ -322,6 +466,26 @@ int main(int argc, char** argv)
   std::printf("square_drive: closing error %.3f m, %.2f deg (dead reckoning of the commanded speeds)\n",
               std::hypot(end.x - start.x, end.y - start.y), wrap(end.yaw - start.yaw) * 180.0 / M_PI);
   std::fflush(stdout);
-  spinner.stop();
-  return ros::ok() ? 0 : 1;
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv)
+{
+  // Our own SIGINT handler: the stop must go out before ros::shutdown().
+  ros::init(argc, argv, "square_drive", ros::init_options::NoSigintHandler);
+  std::signal(SIGINT, squareDriveOnSignal);
+  std::signal(SIGTERM, squareDriveOnSignal);
+  int rc = 1;
+  try
+  {
+    rc = drive();  // caught here, so that the stack unwinds and StopGuard stops the robot
+  }
+  catch (const std::exception& e)
+  {
+    ROS_FATAL("square_drive: %s: stopped", e.what());
+  }
+  ros::shutdown();
+  return rc;
 }

@@ -376,7 +376,7 @@ int drive()
         s.rate);
     return 1;
   }
-  if (ros::Time::isSimTime() || nh.param("/use_sim_time", false))
+  if (ros::Time::isSimTime())  // roscpp reads /use_sim_time at start-up
   {
     ROS_FATAL(
         "square_drive: /use_sim_time is set: refused. square_drive extrapolates odom in wall time while the bridge "

@@ -169,7 +169,13 @@ void StreamClient::connectionChanged()
     old->stop();
     ROS_INFO("%s: no subscriber: disconnected from %s", private_nh_.getNamespace().c_str(),
              params_.receiver.url.c_str());
-    logSummary(old->stats());
+    const stream::ReceiverStats s = old->stats();
+    {
+      std::lock_guard<std::mutex> lock(stats_mutex_);
+      damaged_earlier_ += s.frames_damaged;
+      backwards_earlier_ += s.frames_backwards;
+    }
+    logSummary(s);
   }
 }
 
@@ -288,7 +294,7 @@ void StreamClient::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   // Frames whose stamps are not after the last published, since the last report: the
   // robot's clock stepped back (they are published again once its stamps pass the last
   // one), or the frames came out of order.
-  const std::uint64_t backwards = rs.frames_backwards + backwards_;
+  const std::uint64_t backwards = backwards_earlier_ + rs.frames_backwards + backwards_;
   if (backwards > reported_backwards_)
   {
     status.mergeSummaryf(diagnostic_msgs::DiagnosticStatus::WARN,
@@ -308,7 +314,7 @@ void StreamClient::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   status.addf("latency max (ms)", "%.1f", 1e3 * latency_max_);
   status.add("frames published", published_);
   status.add("frames without a capture stamp", unstamped_);
-  status.add("frames dropped: damaged", rs.frames_damaged);
+  status.add("frames dropped: damaged", damaged_earlier_ + rs.frames_damaged);
   status.add("frames dropped: stamp backwards", backwards);
   status.add("reconnects", rs.reconnects);
   status.add("sequence gaps", rs.sequence_gaps);

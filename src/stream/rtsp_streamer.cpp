@@ -37,8 +37,35 @@ double steadyNow()
 
 /// The largest frame side pushed (pixels): a larger one is refused, never allocated.
 constexpr std::uint32_t kMaxFrameSide = 16384;
-/// s between two "wrong credentials" warnings of a server.
-constexpr double kAuthWarnPeriod = 10.0;
+/// s between two log lines of one kind that a network peer can cause (a wrong
+/// password, a refused client, an idle connection closed): peers must not flood the log.
+constexpr double kPeerLogPeriod = 10.0;
+
+/// At most one log line per kPeerLogPeriod; the lines held back are counted and
+/// said with the next one. The caller holds the mutex that guards it.
+struct PeerLogThrottle
+{
+  double last = -1e9;
+  std::uint64_t held = 0;
+  /// True when a line may go out now; then *held_back is how many were not said since.
+  bool pass(double now, std::uint64_t* held_back)
+  {
+    if (now - last < kPeerLogPeriod)
+    {
+      ++held;
+      return false;
+    }
+    *held_back = held;
+    held = 0;
+    last = now;
+    return true;
+  }
+};
+
+std::string heldBack(std::uint64_t n)
+{
+  return n ? "; " + std::to_string(n) + " more since the last such line" : std::string();
+}
 
 struct EncodingCaps
 {
@@ -168,9 +195,8 @@ public:
   std::map<GstRTSPClient*, guint> idle_timers_;                      // server thread only: the idle check
   std::set<GstRTSPClient*> connected_;                               // server thread only
   ServerStats stats_;
-  // The "wrong credentials" warning, at most one per kAuthWarnPeriod (under mutex_).
-  double last_auth_warn_ = -1e9;
-  std::uint64_t auth_unwarned_ = 0;
+  // The "wrong credentials" and "closed an idle connection" lines (under mutex_).
+  PeerLogThrottle auth_log_, idle_log_;
 
   static void onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpointer self);
   static void onSessionRemoved(GstRTSPSessionPool*, GstRTSPSession* session, gpointer self);
@@ -238,6 +264,7 @@ struct RtspMount::Impl
   /// The sessions playing this mount (max_clients limits them) and their connections.
   std::map<GstRTSPSession*, GstRTSPClient*> sessions;
   MountStats stats;
+  PeerLogThrottle refused_log;  // the 503 warning (under mutex)
   GstClockTime last_pts = GST_CLOCK_TIME_NONE;
   std::uint32_t sequence = 0;
   double next_due = 0.0;  // s, capture time of the next frame max_fps lets through
@@ -593,11 +620,14 @@ GstRTSPStatusCode admit(GstRTSPClient* client, GstRTSPContext* ctx, gpointer sel
     return GST_RTSP_STS_OK;
   if (static_cast<int>(m->sessions.size()) < m->max_clients)
     return GST_RTSP_STS_OK;
-  ++m->stats.refused;
+  ++m->stats.refused;  // exact; the warning is throttled
   const int n = static_cast<int>(m->sessions.size());
+  std::uint64_t held = 0;
+  const bool say = m->refused_log.pass(steadyNow(), &held);
   lock.unlock();
-  m->say(1, "refused a client from " + peerOf(client) + " (503): max_clients " + std::to_string(n) +
-                " sessions already play it");
+  if (say)
+    m->say(1, "refused a client from " + peerOf(client) + " (503): max_clients " + std::to_string(n) +
+                  " sessions already play it" + heldBack(held));
   return GST_RTSP_STS_SERVICE_UNAVAILABLE;
 }
 
@@ -674,16 +704,19 @@ gboolean idleCheckCb(gpointer p)
   RtspServer* srv = check->server;
   GstRTSPClient* client = check->client;
   srv->idle_timers_.erase(client);  // this source ends by returning G_SOURCE_REMOVE
+  std::uint64_t held = 0;
+  bool say = false;
   {
     std::lock_guard<std::mutex> lock(srv->mutex_);
-    ++srv->stats_.idle_closed;
+    ++srv->stats_.idle_closed;  // exact; the line is throttled
+    say = srv->idle_log_.pass(steadyNow(), &held);
   }
-  if (srv->log_)
+  if (say && srv->log_)
   {
     char t[32];
     std::snprintf(t, sizeof t, "%g", srv->config_.session_timeout);
-    srv->log_(
-        0, "closed an RTSP connection from " + peerOf(client) + ": no session (SETUP) for session_timeout " + t + " s");
+    srv->log_(0, "closed an RTSP connection from " + peerOf(client) + ": no session (SETUP) for session_timeout " + t +
+                     " s" + heldBack(held));
   }
   // The check's reference keeps the client while it closes (closing drops the
   // server's; it must not be finalised inside gst_rtsp_client_close).
@@ -754,29 +787,17 @@ void onSendMessage(GstRTSPClient* c, GstRTSPContext* ctx, GstRTSPMessage* messag
     gchar* value = nullptr;
     if (gst_rtsp_message_get_header(ctx->request, GST_RTSP_HDR_AUTHORIZATION, &value, 0) == GST_RTSP_OK)
     {
-      // At most one warning per kAuthWarnPeriod (a password guesser must not flood
+      // At most one warning per kPeerLogPeriod (a password guesser must not flood
       // the log); the count stays exact. The peer and the path only: never the credentials.
-      std::uint64_t unwarned = 0;
+      std::uint64_t held = 0;
       bool warn = false;
       {
         std::lock_guard<std::mutex> lock(srv->mutex_);
         ++srv->stats_.auth_failures;
-        const double now = steadyNow();
-        if (now - srv->last_auth_warn_ >= kAuthWarnPeriod)
-        {
-          warn = true;
-          unwarned = srv->auth_unwarned_;
-          srv->auth_unwarned_ = 0;
-          srv->last_auth_warn_ = now;
-        }
-        else
-        {
-          ++srv->auth_unwarned_;
-        }
+        warn = srv->auth_log_.pass(steadyNow(), &held);
       }
       if (warn && srv->log_)
-        srv->log_(1, "rejected wrong credentials from " + peerOf(c) + " for " + path + " (401)" +
-                         (unwarned ? "; " + std::to_string(unwarned) + " more since the last warning" : std::string()));
+        srv->log_(1, "rejected wrong credentials from " + peerOf(c) + " for " + path + " (401)" + heldBack(held));
     }
   }
   else if (code == GST_RTSP_STS_NOT_FOUND)

@@ -379,6 +379,10 @@ struct StreamReceiver::Impl
       f.width = static_cast<std::uint32_t>(w);
       f.height = static_cast<std::uint32_t>(h);
       f.step = (static_cast<std::uint32_t>(w) * 3 + 3) & ~3u;  // GStreamer's RGB stride
+      // A picture whose buffer does not hold it is refused as damaged, before the gate
+      // records its stamp or the stats count it (sides bounded first: no 32-bit wrap).
+      const bool whole = w <= 16384 && h <= 16384 &&
+                         static_cast<std::uint64_t>(map.size) >= static_cast<std::uint64_t>(f.step) * f.height;
       f.decoded_ns = systemNs();
       const GstClockTime pts = GST_BUFFER_PTS(buf);
       bool pass = false;
@@ -400,7 +404,7 @@ struct StreamReceiver::Impl
           }
         }
         self->last_frame = steadyNow();  // the stream is alive, whether or not this frame is passed on
-        pass = self->gate.frame(known, passed, f.has_stamp, f.stamp_ns) == FrameGate::Verdict::kPass;
+        pass = self->gate.frame(known && whole, passed, f.has_stamp, f.stamp_ns) == FrameGate::Verdict::kPass;
         f.frames_damaged = self->gate.damaged();
         f.frames_backwards = self->gate.backwards();
       }
@@ -419,7 +423,7 @@ struct StreamReceiver::Impl
           self->last_sequence = f.sequence;
         }
       }
-      if (pass && map.size >= static_cast<std::size_t>(f.step) * f.height)
+      if (pass)
       {
         self->setState(ReceiverState::kPlaying, "");
         if (self->on_frame)

@@ -937,7 +937,15 @@ TEST(RtspStream, MaxClientsLimitsSessionsNotConnections)
   FakeCamera cam("mono8", 160, 120, 30);
   EncoderConfig ec;
   ec.retransmission_time = 0.0;  // one m= line, control stream=0
-  RtspMount mount(server, "/rear", ec, 2, cam.activeFn(), {});
+  std::mutex log_mutex;
+  std::vector<std::string> refusals;  // the 503 WARNs
+  RtspMount mount(server, "/rear", ec, 2, cam.activeFn(),
+                  [&](int level, const std::string& m)
+                  {
+                    std::lock_guard<std::mutex> lock(log_mutex);
+                    if (level == 1 && m.find("refused a client") != std::string::npos)
+                      refusals.push_back(m);
+                  });
   cam.start(&mount);
   RtspConnection c(port);
   ASSERT_TRUE(c.connected());
@@ -971,6 +979,9 @@ TEST(RtspStream, MaxClientsLimitsSessionsNotConnections)
   EXPECT_NE(statusLine(c.request("SETUP", "/rear/stream=0", kTcpTransport)).find("503"), std::string::npos);
   EXPECT_EQ(mount.stats().refused, 3u);
   cam.stop();
+  // Three refusals within seconds: each counted, one WARN (a peer must not flood the log).
+  std::lock_guard<std::mutex> lock(log_mutex);
+  EXPECT_EQ(refusals.size(), 1u) << "at most one 503 warning per 10 s";
 }
 
 TEST(RtspStream, AConnectionWithoutSetupIsClosedAfterSessionTimeout)
@@ -980,15 +991,27 @@ TEST(RtspStream, AConnectionWithoutSetupIsClosedAfterSessionTimeout)
   sc.address = "127.0.0.1";
   sc.port = port;
   sc.session_timeout = 1.0;
-  auto server = acquireServer(sc);
+  std::mutex log_mutex;
+  std::vector<std::string> closed;  // the "closed an RTSP connection" lines
+  auto server = acquireServer(sc,
+                              [&](int, const std::string& m)
+                              {
+                                std::lock_guard<std::mutex> lock(log_mutex);
+                                if (m.find("closed an RTSP connection") != std::string::npos)
+                                  closed.push_back(m);
+                              });
   RtspMount mount(server, "/rear", EncoderConfig{}, 4, {}, {});
-  RtspConnection idle(port);
+  RtspConnection idle(port), idle2(port);
   ASSERT_TRUE(idle.connected());
+  ASSERT_TRUE(idle2.connected());
   EXPECT_NE(statusLine(idle.request("OPTIONS", "/rear")).find("200"), std::string::npos);
   EXPECT_TRUE(idle.closedByServer()) << "an idle connection must not be kept";
-  EXPECT_EQ(serverStats(*server).idle_closed, 1u);
+  EXPECT_TRUE(idle2.closedByServer()) << "an idle connection must not be kept";
+  EXPECT_EQ(serverStats(*server).idle_closed, 2u);
   EXPECT_TRUE(waitFor([&] { return serverStats(*server).connections == 0; }, 10.0))
       << serverStats(*server).connections << " connections";
+  std::lock_guard<std::mutex> lock(log_mutex);
+  EXPECT_EQ(closed.size(), 1u) << "at most one line per 10 s for idle connections closed";
 }
 
 // SETUP/TEARDOWN in a loop on one connection: every torn-down session leaves the

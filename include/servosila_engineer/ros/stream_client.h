@@ -69,6 +69,9 @@ private:
   std::uint64_t backwards_ = 0;           // dropped here: a stamp not after last_stamp_
   ros::Time last_stamp_;                  // the last header.stamp published
   std::uint64_t reported_backwards_ = 0;  // frames dropped backwards at the last report
+  // Frames the receivers already stopped (lazy: one per subscription) dropped, so the
+  // diagnostics' drop counts cover the node's life, not only the current connection.
+  std::uint64_t damaged_earlier_ = 0, backwards_earlier_ = 0;
   double latency_sum_ = 0.0, latency_max_ = 0.0;
   std::uint64_t latency_n_ = 0;
   std::uint64_t window_published_ = 0, window_bytes_ = 0;

@@ -162,9 +162,13 @@ foreach(lib servosila_engineer_grasp servosila_engineer_grasp_native)
   target_link_libraries(${lib} servosila_engineer_image ${YAML_CPP_LIBRARIES} ${OSMESA_LIBRARY} ${GLU_LIBRARY}
     Threads::Threads opencv_core opencv_imgproc)
 endforeach()
+# GCC 12 warns inside its own AVX-512 intrinsics as Eigen uses them (maybe-uninitialized,
+# and array-bounds on a Vector4d copied into a VectorXd, on a CPU with AVX-512): known
+# false positives. The same sources are built without -march=native too (the portable
+# libraries), where both warnings stay errors.
+set(SERVOSILA_NATIVE_FLAGS -march=native -Wno-maybe-uninitialized -Wno-array-bounds)
 if(SERVOSILA_NATIVE AND SERVOSILA_HAVE_MARCH_NATIVE)
-  # (GCC 12 warns inside its own AVX-512 intrinsics as Eigen uses them: a known false positive)
-  target_compile_options(servosila_engineer_grasp_native PUBLIC -march=native -Wno-maybe-uninitialized)
+  target_compile_options(servosila_engineer_grasp_native PUBLIC ${SERVOSILA_NATIVE_FLAGS})
 endif()
 
 add_library(servosila_engineer_ros

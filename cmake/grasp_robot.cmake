@@ -20,7 +20,7 @@ target_compile_options(servosila_engineer_kinematics_native PRIVATE ${SERVOSILA_
 target_include_directories(servosila_engineer_kinematics_native SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(servosila_engineer_kinematics_native PUBLIC ${SERVOSILA_KINEMATICS_LINKS})
 if(SERVOSILA_NATIVE AND SERVOSILA_HAVE_MARCH_NATIVE)
-  target_compile_options(servosila_engineer_kinematics_native PUBLIC -march=native -Wno-maybe-uninitialized)
+  target_compile_options(servosila_engineer_kinematics_native PUBLIC ${SERVOSILA_NATIVE_FLAGS})
 endif()
 
 add_library(servosila_engineer_grasp_robot STATIC src/grasp/robot_kinematics.cpp)

@@ -155,52 +155,56 @@ struct Geometric
   Eigen::Vector4d q;
   bool exact;  ///< false: the 2-link problem was out of reach and its cosine clamped
 };
-}  // namespace
 
-// --- ArmChain ----------------------------------------------------------------------------
+// --- ArmChain::fromUrdf's steps ---------------------------------------------------------
 
-std::string ArmChain::fromUrdf(const std::string& urdf_xml, const std::string& base, const std::string& tip,
-                               const std::vector<std::string>& joints, ArmChain* out)
+/// Parses urdf_xml into model and checks that it has both links. "" or the reason.
+std::string parseUrdf(const std::string& urdf_xml, const std::string& base, const std::string& tip, urdf::Model* model)
 {
-  if (out == nullptr)
-  {
-    return "no ArmChain to fill";
-  }
   if (urdf_xml.find_first_not_of(" \t\r\n") == std::string::npos)
   {
     return "the URDF is empty";
   }
-  urdf::Model model;
-  if (!model.initString(urdf_xml))
+  if (!model->initString(urdf_xml))
   {
     return "the URDF does not parse (urdf::Model::initString failed: not well-formed XML or not a valid robot "
            "description)";
   }
   for (const std::string* name : {&base, &tip})
   {
-    if (!model.getLink(*name))
+    if (!model->getLink(*name))
     {
       return "no link '" + *name + "' in the URDF";
     }
   }
+  return "";
+}
 
-  // The URDF's joints from base down to tip (the chain must not go up the tree).
-  std::vector<urdf::JointConstSharedPtr> path;
+/// The URDF's joints from base down to tip (the chain must not go up the tree). "" or
+/// the reason.
+std::string jointsFromBaseToTip(const urdf::Model& model, const std::string& base, const std::string& tip,
+                                std::vector<urdf::JointConstSharedPtr>* path)
+{
   for (urdf::LinkConstSharedPtr link = model.getLink(tip); link->name != base;)
   {
     if (!link->parent_joint)
     {
       return cat({"link '", tip, "' is not below '", base, "' in the URDF"});
     }
-    path.push_back(link->parent_joint);
+    path->push_back(link->parent_joint);
     link = model.getLink(link->parent_joint->parent_link_name);
     if (!link)
     {
-      return "joint '" + path.back()->name + "' has no parent link in the URDF";
+      return "joint '" + path->back()->name + "' has no parent link in the URDF";
     }
   }
-  std::reverse(path.begin(), path.end());
+  std::reverse(path->begin(), path->end());
+  return "";
+}
 
+/// The names of the path's movable (not fixed) joints, in order.
+std::vector<std::string> movableJointNames(const std::vector<urdf::JointConstSharedPtr>& path)
+{
   std::vector<std::string> movable;
   for (const auto& j : path)
   {
@@ -209,41 +213,50 @@ std::string ArmChain::fromUrdf(const std::string& urdf_xml, const std::string& b
       movable.push_back(j->name);
     }
   }
-  if (movable != joints)
-  {
-    std::string detail;
-    std::vector<std::string> missing, extra;
-    for (const auto& n : joints)
-    {
-      if (std::find(movable.begin(), movable.end(), n) == movable.end())
-      {
-        missing.push_back(n);
-      }
-    }
-    for (const auto& n : movable)
-    {
-      if (std::find(joints.begin(), joints.end(), n) == joints.end())
-      {
-        extra.push_back(n);
-      }
-    }
-    if (!missing.empty())
-    {
-      detail += "missing " + joinNames(missing);
-    }
-    if (!extra.empty())
-    {
-      detail += std::string(detail.empty() ? "" : "; ") + "not expected " + joinNames(extra);
-    }
-    if (detail.empty())
-    {
-      detail = "in another order";
-    }
-    return "the chain " + base + " -> " + tip + " has joints " + joinNames(movable) + "; expected " +
-           joinNames(joints) + " (" + detail + ")";
-  }
+  return movable;
+}
 
-  std::vector<JointLimits> limits;
+/// Why the chain's movable joints are not the expected ones: which are missing, which
+/// not expected, or else their order.
+std::string jointMismatch(const std::string& base, const std::string& tip, const std::vector<std::string>& movable,
+                          const std::vector<std::string>& joints)
+{
+  std::string detail;
+  std::vector<std::string> missing, extra;
+  for (const auto& n : joints)
+  {
+    if (std::find(movable.begin(), movable.end(), n) == movable.end())
+    {
+      missing.push_back(n);
+    }
+  }
+  for (const auto& n : movable)
+  {
+    if (std::find(joints.begin(), joints.end(), n) == joints.end())
+    {
+      extra.push_back(n);
+    }
+  }
+  if (!missing.empty())
+  {
+    detail += "missing " + joinNames(missing);
+  }
+  if (!extra.empty())
+  {
+    detail += std::string(detail.empty() ? "" : "; ") + "not expected " + joinNames(extra);
+  }
+  if (detail.empty())
+  {
+    detail = "in another order";
+  }
+  return "the chain " + base + " -> " + tip + " has joints " + joinNames(movable) + "; expected " + joinNames(joints) +
+         " (" + detail + ")";
+}
+
+/// Every movable joint's limits (rad), in order. "" or why a joint has none to use: it
+/// is not revolute, or has no limits or an empty or invalid range.
+std::string revoluteLimits(const std::vector<urdf::JointConstSharedPtr>& path, std::vector<JointLimits>* limits)
+{
   for (const auto& j : path)
   {
     if (j->type == urdf::Joint::FIXED)
@@ -271,25 +284,23 @@ std::string ArmChain::fromUrdf(const std::string& urdf_xml, const std::string& b
       std::snprintf(buf, sizeof(buf), "%g .. %g", l.lower, l.upper);
       return "joint '" + j->name + "' has an empty or invalid range " + buf;
     }
-    limits.push_back(l);
+    limits->push_back(l);
   }
+  return "";
+}
 
-  KDL::Tree tree;
-  if (!kdl_parser::treeFromUrdfModel(model, tree))
-  {
-    return "kdl_parser could not make a KDL tree of the URDF";
-  }
-  ArmChain c;
-  if (!tree.getChain(base, tip, c.chain_))
-  {
-    return "KDL has no chain " + base + " -> " + tip;
-  }
+/// KDL's chain folded into our forward kinematics (ArmChain's fixed_ and axes_), its
+/// movable joints checked against the URDF's. "" or the reason.
+std::string foldChain(const KDL::Chain& chain, const std::string& base, const std::string& tip,
+                      const std::vector<std::string>& joints, std::vector<Eigen::Isometry3d>* fixed,
+                      std::vector<Eigen::Vector3d>* axes)
+{
   // Our forward kinematics: for a segment whose joint turns about axis a through point
   // o (both in the segment's start frame), pose(q) = Trans(o) Rot(a, q) Trans(-o) *
   // FrameToTip, as KDL's Segment::pose.
   Eigen::Isometry3d acc = Eigen::Isometry3d::Identity();
   std::size_t index = 0;
-  for (const KDL::Segment& seg : c.chain_.segments)
+  for (const KDL::Segment& seg : chain.segments)
   {
     const KDL::Joint& j = seg.getJoint();
     const Eigen::Isometry3d to_tip = toEigen(seg.getFrameToTip());
@@ -314,16 +325,253 @@ std::string ArmChain::fromUrdf(const std::string& urdf_xml, const std::string& b
       return "joint '" + j.getName() + "' has no axis";
     }
     acc = acc * Eigen::Translation3d(origin);
-    c.fixed_.push_back(acc);
-    c.axes_.push_back(axis.normalized());
+    fixed->push_back(acc);
+    axes->push_back(axis.normalized());
     acc = Eigen::Translation3d(-origin) * to_tip;
     ++index;
   }
-  c.fixed_.push_back(acc);
+  fixed->push_back(acc);
   if (index != joints.size())
   {
     return "KDL's chain " + base + " -> " + tip + " has " + std::to_string(index) + " movable joints, the URDF " +
            std::to_string(joints.size());
+  }
+  return "";
+}
+
+// --- ArmIk::create's steps --------------------------------------------------------------
+
+/// Why the chain and margin make no ArmIk, before its geometry: not 4 joints, a margin
+/// that is not finite and >= 0, or a joint the margin leaves no range. "" if none.
+std::string unusableChain(const ArmChain& chain, double limit_margin)
+{
+  if (chain.size() != 4)
+  {
+    return "the arm needs 4 joints (waist, then three about one horizontal axis); the chain " + chain.base() + " -> " +
+           chain.tip() + " has " + std::to_string(chain.size());
+  }
+  if (!std::isfinite(limit_margin) || limit_margin < 0)
+  {
+    return format("the limit margin must be finite and >= 0 rad, not %g", limit_margin);
+  }
+  for (std::size_t i = 0; i < 4; ++i)
+  {
+    const JointLimits& l = chain.limits()[i];
+    if (!(l.upper - l.lower > 2 * limit_margin))
+    {
+      char buf[160];
+      std::snprintf(buf, sizeof(buf), " (%.4f .. %.4f rad) has no range left with a margin of %.4f rad", l.lower,
+                    l.upper, limit_margin);
+      return "joint '" + chain.jointNames()[i] + "'" + buf;
+    }
+  }
+  return "";
+}
+
+/// The 4 joints' axes (unit) and points in the base frame at q = 0, and the tool's pose.
+struct ZeroPose
+{
+  Eigen::Vector3d axes[4], points[4];
+  Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();
+};
+
+ZeroPose zeroPose(const ArmChain& chain)
+{
+  // The joints' axes and points in the base frame at q = 0, from KDL's own segment
+  // frames (on a copy of the chain: KDL's Joint::pose() writes its cache).
+  ZeroPose zp;
+  // NOLINTNEXTLINE(performance-unnecessary-copy-initialization): a copy on purpose, see above.
+  const KDL::Chain kdl = chain.kdlChain();
+  KDL::Frame f = KDL::Frame::Identity();
+  int j = 0;
+  for (const KDL::Segment& seg : kdl.segments)
+  {
+    if (seg.getJoint().getType() != KDL::Joint::Fixed)
+    {
+      zp.axes[j] = toEigen(f.M * seg.getJoint().JointAxis()).normalized();
+      zp.points[j] = toEigen(f * seg.getJoint().JointOrigin());
+      ++j;
+    }
+    f = f * seg.pose(0.0);
+  }
+  zp.tool = toEigen(f);
+  return zp;
+}
+
+/// Why the arm at q = 0 is not a waist about the base's z axis, then three joints about
+/// one axis perpendicular to it, with the tool's approach (x) axis in their plane. ""
+/// if it is.
+std::string armStructureProblem(const ArmChain& chain, const ZeroPose& zp)
+{
+  const std::vector<std::string>& names = chain.jointNames();
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  if (zp.axes[0].cross(z).norm() > kAxisTolerance)
+  {
+    return "the first joint '" + names[0] + "' does not turn about the base's z axis";
+  }
+  const Eigen::Vector3d n = zp.axes[1];
+  if (std::abs(n.dot(z)) > kAxisTolerance)
+  {
+    return "joint '" + names[1] + "' does not turn about an axis perpendicular to '" + names[0] + "''s";
+  }
+  for (int i = 2; i < 4; ++i)
+  {
+    if (zp.axes[i].cross(n).norm() > kAxisTolerance)
+    {
+      return "joint '" + names[i] + "' does not turn about an axis parallel to '" + names[1] + "''s";
+    }
+  }
+  const Eigen::Vector3d x_tool = zp.tool.linear().col(0);
+  if (std::abs(x_tool.dot(n)) > kAxisTolerance)
+  {
+    return "the tool's approach (x) axis of '" + chain.tip() +
+           "' leaves the arm's plane (it is not perpendicular to '" + names[1] + "''s axis)";
+  }
+  return "";
+}
+
+// --- ArmIk::solve's steps ---------------------------------------------------------------
+
+/// Why solve() cannot take the request: no arm, a non-finite target or seed, a seed of
+/// the wrong size, a pitch outside asin's range. "" if it can.
+std::string invalidRequest(std::size_t arm_joints, const ArmTarget& target, const Eigen::VectorXd& seed)
+{
+  if (arm_joints != 4)
+  {
+    return "the solver has no arm (ArmIk::create was not called or failed)";
+  }
+  if (!target.position.allFinite() || !std::isfinite(target.pitch))
+  {
+    return "the target is not finite";
+  }
+  if (seed.size() != 4)
+  {
+    return "the seed has " + std::to_string(seed.size()) + " joint angles; the arm has 4";
+  }
+  if (!seed.allFinite())
+  {
+    return "the seed is not finite";
+  }
+  if (std::abs(target.pitch) > kPi / 2 + 1e-9)
+  {
+    return format("the pitch %.4f rad is outside -pi/2 .. pi/2 (asin's range)", target.pitch);
+  }
+  return "";
+}
+
+/// A geometric solution's joint angles wrapped by 2 pi into the (shrunk) limits.
+struct LimitWraps
+{
+  // Every joint's in-range wraps by 2 pi (at most two when a range exceeds 2 pi).
+  double options[4][2];
+  int n_options[4];
+  Eigen::Vector4d nearest;  // the wraps nearest the ranges, for the reason and a start
+  double violation = 0.0;   // rad, how far outside its range, summed over the joints
+  int worst = -1;           // the joint furthest outside; -1: every joint has a wrap within
+  double worst_by = 0.0;    // rad
+
+  int combinations() const { return n_options[0] * n_options[1] * n_options[2] * n_options[3]; }
+  /// The c-th combination of the joints' in-range wraps.
+  Eigen::Vector4d combination(int c) const
+  {
+    Eigen::Vector4d q;
+    for (int i = 0, rest = c; i < 4; ++i)
+    {
+      q[i] = options[i][rest % n_options[i]];
+      rest /= n_options[i];
+    }
+    return q;
+  }
+};
+
+LimitWraps wrapIntoLimits(const Eigen::Vector4d& q, const double* lower, const double* upper)
+{
+  LimitWraps w;
+  for (int i = 0; i < 4; ++i)
+  {
+    w.n_options[i] = 0;
+    const double v = q[i];
+    const double k_lo = std::ceil((lower[i] - kLimitRounding - v) / kTwoPi);
+    const double k_hi = std::floor((upper[i] + kLimitRounding - v) / kTwoPi);
+    for (double k = k_lo; k <= k_hi && w.n_options[i] < 2; k += 1.0)
+    {
+      w.options[i][w.n_options[i]++] = std::clamp(v + k * kTwoPi, lower[i], upper[i]);
+    }
+    if (w.n_options[i] > 0)
+    {
+      w.nearest[i] = w.options[i][0];
+      continue;
+    }
+    // Outside: the wrap nearest the range (below it at k_hi, above at k_lo).
+    const double below = v + k_hi * kTwoPi, above = v + k_lo * kTwoPi;
+    const bool use_below = lower[i] - below <= above - upper[i];
+    w.nearest[i] = use_below ? below : above;
+    const double by = use_below ? lower[i] - below : above - upper[i];
+    w.violation += by;
+    if (by > w.worst_by)
+    {
+      w.worst_by = by;
+      w.worst = i;
+    }
+  }
+  return w;
+}
+
+/// Whether the tool's pose by forward kinematics misses the target by a tolerance.
+bool missesTarget(const Eigen::Isometry3d& fk, const ArmTarget& t)
+{
+  return (fk.translation() - t.position).norm() >= kPositionTolerance ||
+         std::abs(approachPitch(fk) - t.pitch) >= kPitchTolerance;
+}
+}  // namespace
+
+// --- ArmChain ----------------------------------------------------------------------------
+
+std::string ArmChain::fromUrdf(const std::string& urdf_xml, const std::string& base, const std::string& tip,
+                               const std::vector<std::string>& joints, ArmChain* out)
+{
+  if (out == nullptr)
+  {
+    return "no ArmChain to fill";
+  }
+  urdf::Model model;
+  std::string why = parseUrdf(urdf_xml, base, tip, &model);
+  if (!why.empty())
+  {
+    return why;
+  }
+  std::vector<urdf::JointConstSharedPtr> path;
+  why = jointsFromBaseToTip(model, base, tip, &path);
+  if (!why.empty())
+  {
+    return why;
+  }
+  const std::vector<std::string> movable = movableJointNames(path);
+  if (movable != joints)
+  {
+    return jointMismatch(base, tip, movable, joints);
+  }
+  std::vector<JointLimits> limits;
+  why = revoluteLimits(path, &limits);
+  if (!why.empty())
+  {
+    return why;
+  }
+
+  KDL::Tree tree;
+  if (!kdl_parser::treeFromUrdfModel(model, tree))
+  {
+    return "kdl_parser could not make a KDL tree of the URDF";
+  }
+  ArmChain c;
+  if (!tree.getChain(base, tip, c.chain_))
+  {
+    return "KDL has no chain " + base + " -> " + tip;
+  }
+  why = foldChain(c.chain_, base, tip, joints, &c.fixed_, &c.axes_);
+  if (!why.empty())
+  {
+    return why;
   }
   c.names_ = joints;
   c.limits_ = std::move(limits);
@@ -411,72 +659,24 @@ std::string ArmIk::create(const ArmChain& chain, double limit_margin, ArmIk* out
   {
     return "no ArmIk to fill";
   }
-  if (chain.size() != 4)
+  std::string why = unusableChain(chain, limit_margin);
+  if (!why.empty())
   {
-    return "the arm needs 4 joints (waist, then three about one horizontal axis); the chain " + chain.base() + " -> " +
-           chain.tip() + " has " + std::to_string(chain.size());
+    return why;
   }
-  if (!std::isfinite(limit_margin) || limit_margin < 0)
+  const ZeroPose zp = zeroPose(chain);
+  why = armStructureProblem(chain, zp);
+  if (!why.empty())
   {
-    return format("the limit margin must be finite and >= 0 rad, not %g", limit_margin);
+    return why;
   }
-  for (std::size_t i = 0; i < 4; ++i)
-  {
-    const JointLimits& l = chain.limits()[i];
-    if (!(l.upper - l.lower > 2 * limit_margin))
-    {
-      char buf[160];
-      std::snprintf(buf, sizeof(buf), " (%.4f .. %.4f rad) has no range left with a margin of %.4f rad", l.lower,
-                    l.upper, limit_margin);
-      return "joint '" + chain.jointNames()[i] + "'" + buf;
-    }
-  }
-
-  // The joints' axes and points in the base frame at q = 0, from KDL's own segment
-  // frames (on a copy of the chain: KDL's Joint::pose() writes its cache).
-  Eigen::Vector3d axes[4], points[4];
-  Eigen::Isometry3d tool = Eigen::Isometry3d::Identity();
-  {
-    // NOLINTNEXTLINE(performance-unnecessary-copy-initialization): a copy on purpose, see above.
-    const KDL::Chain kdl = chain.kdlChain();
-    KDL::Frame f = KDL::Frame::Identity();
-    int j = 0;
-    for (const KDL::Segment& seg : kdl.segments)
-    {
-      if (seg.getJoint().getType() != KDL::Joint::Fixed)
-      {
-        axes[j] = toEigen(f.M * seg.getJoint().JointAxis()).normalized();
-        points[j] = toEigen(f * seg.getJoint().JointOrigin());
-        ++j;
-      }
-      f = f * seg.pose(0.0);
-    }
-    tool = toEigen(f);
-  }
+  const auto& axes = zp.axes;
+  const auto& points = zp.points;
+  const Eigen::Isometry3d& tool = zp.tool;
   const std::vector<std::string>& names = chain.jointNames();
   const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
-  if (axes[0].cross(z).norm() > kAxisTolerance)
-  {
-    return "the first joint '" + names[0] + "' does not turn about the base's z axis";
-  }
   const Eigen::Vector3d n = axes[1];
-  if (std::abs(n.dot(z)) > kAxisTolerance)
-  {
-    return "joint '" + names[1] + "' does not turn about an axis perpendicular to '" + names[0] + "''s";
-  }
-  for (int i = 2; i < 4; ++i)
-  {
-    if (axes[i].cross(n).norm() > kAxisTolerance)
-    {
-      return "joint '" + names[i] + "' does not turn about an axis parallel to '" + names[1] + "''s";
-    }
-  }
   const Eigen::Vector3d x_tool = tool.linear().col(0);
-  if (std::abs(x_tool.dot(n)) > kAxisTolerance)
-  {
-    return "the tool's approach (x) axis of '" + chain.tip() +
-           "' leaves the arm's plane (it is not perpendicular to '" + names[1] + "''s axis)";
-  }
 
   ArmIk ik;
   Planar& p = ik.planar_;
@@ -608,51 +808,18 @@ double ArmIk::refine(const ArmTarget& target, Eigen::Vector4d* q, int max_iterat
   return cost;
 }
 
-IkResult ArmIk::solve(const ArmTarget& target, const Eigen::VectorXd& seed) const
+/// solve()'s geometric solutions before the limits (up to 8), and when one is out of
+/// reach, by how much.
+struct ArmIk::Candidates
 {
-  IkResult res;
-  if (chain_.size() != 4)
-  {
-    res.reason = "the solver has no arm (ArmIk::create was not called or failed)";
-    return res;
-  }
-  if (!target.position.allFinite() || !std::isfinite(target.pitch))
-  {
-    res.reason = "the target is not finite";
-    return res;
-  }
-  if (seed.size() != 4)
-  {
-    res.reason = "the seed has " + std::to_string(seed.size()) + " joint angles; the arm has 4";
-    return res;
-  }
-  if (!seed.allFinite())
-  {
-    res.reason = "the seed is not finite";
-    return res;
-  }
-  if (std::abs(target.pitch) > kPi / 2 + 1e-9)
-  {
-    res.reason = format("the pitch %.4f rad is outside -pi/2 .. pi/2 (asin's range)", target.pitch);
-    return res;
-  }
-  ArmTarget t = target;
-  t.pitch = std::clamp(t.pitch, -kPi / 2, kPi / 2);
-  const Planar& p = planar_;
-
-  // --- the geometric solutions ---
   Geometric geo[8];
   int n_geo = 0;
   double reach_miss = std::numeric_limits<double>::infinity();  // m, > 0: out of reach
   bool reach_too_close = false;
   bool skipped_backward = false;  // with t.outward: candidates left out for pointing back
-  const Eigen::Vector2d rel = t.position.head<2>() - p.waist_xy;
-  const double r2 = rel.squaredNorm(), d = p.lateral;
-  const double u_abs = std::sqrt(std::max(0.0, r2 - d * d));
-  // Inside the cylinder that the plane's lateral offset sweeps, no azimuth puts the
-  // plane through the target: it misses by that much sideways at best (at u = 0).
-  const double lateral_miss = r2 < d * d ? std::abs(d) - std::sqrt(r2) : 0.0;
-  auto missed = [&](double by, bool too_close)
+
+  /// A 2-link problem missed by `by` (m) in the plane, and by lateral_miss (m) sideways.
+  void missed(double by, double lateral_miss, bool too_close)
   {
     const double total = std::hypot(by, lateral_miss);
     if (total < reach_miss)
@@ -660,7 +827,66 @@ IkResult ArmIk::solve(const ArmTarget& target, const Eigen::VectorXd& seed) cons
       reach_miss = total;
       reach_too_close = too_close;
     }
-  };
+  }
+};
+
+/// solve()'s choice: the solution within the limits nearest the seed (best_distance
+/// finite), else what stood in the way, and where to start the nearest reachable angles.
+struct ArmIk::Choice
+{
+  Eigen::Vector4d best = Eigen::Vector4d::Zero();
+  double best_distance = std::numeric_limits<double>::infinity();
+  bool any_exact = false;
+  double least_violation = std::numeric_limits<double>::infinity();
+  int violated_joint = -1;
+  double violated_value = 0.0, violated_limit = 0.0;
+  Eigen::Vector4d starts[9];
+  int n_starts = 0;
+};
+
+IkResult ArmIk::solve(const ArmTarget& target, const Eigen::VectorXd& seed) const
+{
+  IkResult res;
+  res.reason = invalidRequest(chain_.size(), target, seed);
+  if (!res.reason.empty())
+  {
+    return res;
+  }
+  ArmTarget t = target;
+  t.pitch = std::clamp(t.pitch, -kPi / 2, kPi / 2);
+
+  // --- the geometric solutions ---
+  Candidates candidates;
+  geometricCandidates(t, seed, &candidates);
+
+  // --- into the limits, checked, the nearest to the seed ---
+  const Eigen::Vector4d seed4 = seed;
+  Choice choice;
+  chooseNearest(t, seed4, candidates, &choice);
+  if (std::isfinite(choice.best_distance))
+  {
+    res.status = IkStatus::kSolved;
+    res.q = choice.best;
+    measureErrors(t, choice.best, &res);
+    return res;
+  }
+
+  explainFailure(candidates, choice, &res);
+  refineNearestReachable(t, seed4, &choice);
+  res.q = choice.best;
+  measureErrors(t, choice.best, &res);
+  return res;
+}
+
+void ArmIk::geometricCandidates(const ArmTarget& t, const Eigen::VectorXd& seed, Candidates* out) const
+{
+  const Planar& p = planar_;
+  const Eigen::Vector2d rel = t.position.head<2>() - p.waist_xy;
+  const double r2 = rel.squaredNorm(), d = p.lateral;
+  const double u_abs = std::sqrt(std::max(0.0, r2 - d * d));
+  // Inside the cylinder that the plane's lateral offset sweeps, no azimuth puts the
+  // plane through the target: it misses by that much sideways at best (at u = 0).
+  const double lateral_miss = r2 < d * d ? std::abs(d) - std::sqrt(r2) : 0.0;
   const double seed_azimuth = p.azimuth0 + p.sign[0] * std::clamp(seed[0], lower_[0], upper_[0]);
   for (int branch = 0; branch < 2; ++branch)
   {
@@ -687,191 +913,161 @@ IkResult ArmIk::solve(const ArmTarget& target, const Eigen::VectorXd& seed) cons
       }
       if (t.outward && std::cos(phi) * u < -1e-9)
       {
-        skipped_backward = true;
+        out->skipped_backward = true;
         continue;  // the approach would point back towards the waist axis
       }
-      const double sum = phi - p.pitch0;  // of the three signed pitch angles
-      const Eigen::Vector2d wrist = tool - rot2(sum, p.neck_to_tool);
-      const Eigen::Vector2d sw = wrist - p.shoulder;
-      const double dist = sw.norm();
-      double c = (dist * dist - p.len1 * p.len1 - p.len2 * p.len2) / (2 * p.len1 * p.len2);
-      bool exact = true;
-      if (c > 1.0)
-      {
-        missed(dist - (p.len1 + p.len2), false);
-        exact = false;
-      }
-      else if (c < -1.0)
-      {
-        missed(std::abs(p.len1 - p.len2) - dist, true);
-        exact = false;
-      }
-      else if (lateral_miss > 0)
-      {
-        missed(0.0, true);
-        exact = false;
-      }
-      c = std::clamp(c, -1.0, 1.0);
-      const double gamma0 = std::acos(c);
-      for (int elbow = 0; elbow < 2; ++elbow)
-      {
-        const double gamma = elbow == 0 ? gamma0 : -gamma0;  // link 2's angle from link 1
-        if (elbow == 1 && gamma0 < 1e-12)
-        {
-          break;
-        }
-        const double a1 =
-            std::atan2(sw.y(), sw.x()) - std::atan2(p.len2 * std::sin(gamma), p.len1 + p.len2 * std::cos(gamma));
-        const double s1 = a1 - p.dir1;
-        const double s2 = gamma - (p.dir2 - p.dir1);
-        const double s3 = sum - s1 - s2;
-        geo[n_geo++] = {Eigen::Vector4d(waist, p.sign[1] * s1, p.sign[2] * s2, p.sign[3] * s3), exact};
-      }
+      addElbowSolutions(waist, tool, phi, lateral_miss, out);
     }
   }
+}
 
-  // --- into the limits, checked, the nearest to the seed ---
-  const Eigen::Vector4d seed4 = seed;
-  Eigen::Vector4d best = Eigen::Vector4d::Zero();
-  double best_distance = std::numeric_limits<double>::infinity();
-  bool any_exact = false;
-  double least_violation = std::numeric_limits<double>::infinity();
-  int violated_joint = -1;
-  double violated_value = 0.0, violated_limit = 0.0;
-  Eigen::Vector4d starts[9];
-  int n_starts = 0;
-  for (int g = 0; g < n_geo; ++g)
+void ArmIk::addElbowSolutions(double waist, const Eigen::Vector2d& tool, double phi, double lateral_miss,
+                              Candidates* out) const
+{
+  const Planar& p = planar_;
+  const double sum = phi - p.pitch0;  // of the three signed pitch angles
+  const Eigen::Vector2d wrist = tool - rot2(sum, p.neck_to_tool);
+  const Eigen::Vector2d sw = wrist - p.shoulder;
+  const double dist = sw.norm();
+  double c = (dist * dist - p.len1 * p.len1 - p.len2 * p.len2) / (2 * p.len1 * p.len2);
+  bool exact = true;
+  if (c > 1.0)
   {
-    any_exact = any_exact || geo[g].exact;
-    // Every joint's in-range wraps by 2 pi (at most two when a range exceeds 2 pi).
-    double options[4][2];
-    int n_options[4];
-    Eigen::Vector4d nearest;  // the wraps nearest the ranges, for the reason and a start
-    double violation = 0.0;
-    int worst = -1;
-    double worst_by = 0.0;
-    for (int i = 0; i < 4; ++i)
+    out->missed(dist - (p.len1 + p.len2), lateral_miss, false);
+    exact = false;
+  }
+  else if (c < -1.0)
+  {
+    out->missed(std::abs(p.len1 - p.len2) - dist, lateral_miss, true);
+    exact = false;
+  }
+  else if (lateral_miss > 0)
+  {
+    out->missed(0.0, lateral_miss, true);
+    exact = false;
+  }
+  c = std::clamp(c, -1.0, 1.0);
+  const double gamma0 = std::acos(c);
+  for (int elbow = 0; elbow < 2; ++elbow)
+  {
+    const double gamma = elbow == 0 ? gamma0 : -gamma0;  // link 2's angle from link 1
+    if (elbow == 1 && gamma0 < 1e-12)
     {
-      n_options[i] = 0;
-      const double v = geo[g].q[i];
-      const double k_lo = std::ceil((lower_[i] - kLimitRounding - v) / kTwoPi);
-      const double k_hi = std::floor((upper_[i] + kLimitRounding - v) / kTwoPi);
-      for (double k = k_lo; k <= k_hi && n_options[i] < 2; k += 1.0)
-      {
-        options[i][n_options[i]++] = std::clamp(v + k * kTwoPi, lower_[i], upper_[i]);
-      }
-      if (n_options[i] > 0)
-      {
-        nearest[i] = options[i][0];
-        continue;
-      }
-      // Outside: the wrap nearest the range (below it at k_hi, above at k_lo).
-      const double below = v + k_hi * kTwoPi, above = v + k_lo * kTwoPi;
-      const bool use_below = lower_[i] - below <= above - upper_[i];
-      nearest[i] = use_below ? below : above;
-      const double by = use_below ? lower_[i] - below : above - upper_[i];
-      violation += by;
-      if (by > worst_by)
-      {
-        worst_by = by;
-        worst = i;
-      }
+      break;
     }
-    if (geo[g].exact && worst >= 0 && violation < least_violation)
+    const double a1 =
+        std::atan2(sw.y(), sw.x()) - std::atan2(p.len2 * std::sin(gamma), p.len1 + p.len2 * std::cos(gamma));
+    const double s1 = a1 - p.dir1;
+    const double s2 = gamma - (p.dir2 - p.dir1);
+    const double s3 = sum - s1 - s2;
+    out->geo[out->n_geo++] = {Eigen::Vector4d(waist, p.sign[1] * s1, p.sign[2] * s2, p.sign[3] * s3), exact};
+  }
+}
+
+void ArmIk::chooseNearest(const ArmTarget& t, const Eigen::Vector4d& seed4, const Candidates& candidates,
+                          Choice* choice) const
+{
+  for (int g = 0; g < candidates.n_geo; ++g)
+  {
+    const Geometric& geo = candidates.geo[g];
+    choice->any_exact = choice->any_exact || geo.exact;
+    const LimitWraps w = wrapIntoLimits(geo.q, lower_, upper_);
+    if (geo.exact && w.worst >= 0 && w.violation < choice->least_violation)
     {
-      least_violation = violation;
-      violated_joint = worst;
-      violated_value = nearest[worst];
-      violated_limit = nearest[worst] < lower_[worst] ? lower_[worst] : upper_[worst];
+      choice->least_violation = w.violation;
+      choice->violated_joint = w.worst;
+      choice->violated_value = w.nearest[w.worst];
+      choice->violated_limit = w.nearest[w.worst] < lower_[w.worst] ? lower_[w.worst] : upper_[w.worst];
     }
-    if (n_starts < 8)
+    if (choice->n_starts < 8)
     {
-      starts[n_starts++] = nearest;
+      choice->starts[choice->n_starts++] = w.nearest;
     }
-    if (!geo[g].exact || worst >= 0)
+    if (!geo.exact || w.worst >= 0)
     {
       continue;
     }
-    for (int c = 0; c < n_options[0] * n_options[1] * n_options[2] * n_options[3]; ++c)
+    for (int c = 0; c < w.combinations(); ++c)
     {
-      Eigen::Vector4d q;
-      for (int i = 0, rest = c; i < 4; ++i)
-      {
-        q[i] = options[i][rest % n_options[i]];
-        rest /= n_options[i];
-      }
+      Eigen::Vector4d q = w.combination(c);
       const double distance = (q - seed4).squaredNorm();
-      if (distance >= best_distance)
+      if (distance >= choice->best_distance)
       {
         continue;
       }
-      const Eigen::Isometry3d fk = chain_.forwardImpl(q.data(), nullptr, nullptr);
-      if ((fk.translation() - t.position).norm() >= kPositionTolerance ||
-          std::abs(approachPitch(fk) - t.pitch) >= kPitchTolerance)
+      if (!meetsTarget(t, &q))
       {
-        // Rounding near a singularity: a few Gauss-Newton steps, then the check again.
-        refine(t, &q, kPolishIterations);
-        const Eigen::Isometry3d fk2 = chain_.forwardImpl(q.data(), nullptr, nullptr);
-        if ((fk2.translation() - t.position).norm() >= kPositionTolerance ||
-            std::abs(approachPitch(fk2) - t.pitch) >= kPitchTolerance)
-        {
-          continue;
-        }
+        continue;
       }
-      best = q;
-      best_distance = distance;
+      choice->best = q;
+      choice->best_distance = distance;
     }
   }
+}
 
-  auto errors = [&](const Eigen::Vector4d& q)
+bool ArmIk::meetsTarget(const ArmTarget& t, Eigen::Vector4d* q) const
+{
+  const Eigen::Isometry3d fk = chain_.forwardImpl(q->data(), nullptr, nullptr);
+  if (missesTarget(fk, t))
   {
-    const Eigen::Isometry3d fk = chain_.forwardImpl(q.data(), nullptr, nullptr);
-    res.position_error = (fk.translation() - t.position).norm();
-    res.pitch_error = std::abs(approachPitch(fk) - t.pitch);
-  };
-  if (std::isfinite(best_distance))
-  {
-    res.status = IkStatus::kSolved;
-    res.q = best;
-    errors(best);
-    return res;
-  }
-
-  if (any_exact)
-  {
-    res.status = IkStatus::kJointLimit;
-    if (violated_joint >= 0)
+    // Rounding near a singularity: a few Gauss-Newton steps, then the check again.
+    refine(t, q, kPolishIterations);
+    const Eigen::Isometry3d fk2 = chain_.forwardImpl(q->data(), nullptr, nullptr);
+    if (missesTarget(fk2, t))
     {
-      res.reason = jointLimitReason(chain_.jointNames()[violated_joint], violated_value, violated_limit, margin_);
+      return false;
+    }
+  }
+  return true;
+}
+
+void ArmIk::explainFailure(const Candidates& candidates, const Choice& choice, IkResult* res) const
+{
+  if (choice.any_exact)
+  {
+    res->status = IkStatus::kJointLimit;
+    if (choice.violated_joint >= 0)
+    {
+      res->reason = jointLimitReason(chain_.jointNames()[choice.violated_joint], choice.violated_value,
+                                     choice.violated_limit, margin_);
     }
     else
     {
-      res.reason = "no solution within the limits passed the forward kinematics check";
+      res->reason = "no solution within the limits passed the forward kinematics check";
     }
   }
   else
   {
-    res.status = IkStatus::kOutOfReach;
-    res.reason = !std::isfinite(reach_miss) && skipped_backward
-                     ? std::string("reachable only with the approach pointing back towards the robot")
-                     : format(reach_too_close ? "too close by %.1f cm" : "out of reach by %.1f cm", 100.0 * reach_miss);
+    res->status = IkStatus::kOutOfReach;
+    res->reason = !std::isfinite(candidates.reach_miss) && candidates.skipped_backward
+                      ? std::string("reachable only with the approach pointing back towards the robot")
+                      : format(candidates.reach_too_close ? "too close by %.1f cm" : "out of reach by %.1f cm",
+                               100.0 * candidates.reach_miss);
   }
+}
+
+void ArmIk::refineNearestReachable(const ArmTarget& t, const Eigen::Vector4d& seed4, Choice* choice) const
+{
   // The nearest reachable angles within the limits, from every candidate and the seed.
-  starts[n_starts++] = seed4;
+  choice->starts[choice->n_starts++] = seed4;
   double best_cost = std::numeric_limits<double>::infinity();
-  for (int s = 0; s < n_starts; ++s)
+  for (int s = 0; s < choice->n_starts; ++s)
   {
-    Eigen::Vector4d q = starts[s];
+    Eigen::Vector4d q = choice->starts[s];
     const double cost = refine(t, &q, kRefineIterations);
     if (cost < best_cost)
     {
       best_cost = cost;
-      best = q;
+      choice->best = q;
     }
   }
-  res.q = best;
-  errors(best);
-  return res;
+}
+
+void ArmIk::measureErrors(const ArmTarget& t, const Eigen::Vector4d& q, IkResult* res) const
+{
+  const Eigen::Isometry3d fk = chain_.forwardImpl(q.data(), nullptr, nullptr);
+  res->position_error = (fk.translation() - t.position).norm();
+  res->pitch_error = std::abs(approachPitch(fk) - t.pitch);
 }
 
 }  // namespace kinematics

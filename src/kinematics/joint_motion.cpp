@@ -185,6 +185,148 @@ double JointMotion::stageTarget(int j) const
   return stage_ == MoveStage::kNeckFirst && j == kNeck ? neck_first_ : goal_[j];
 }
 
+double JointMotion::largestStageError(const Joints& q, int* joint) const
+{
+  double off = 0.0;
+  for (int j = 0; j < 4; ++j)
+    if (activeJoint(j) && std::fabs(stageTarget(j) - q[j]) > off)
+    {
+      off = std::fabs(stageTarget(j) - q[j]);
+      *joint = j;
+    }
+  return off;
+}
+
+Joints JointMotion::straightLineVelocity(const Joints& estimate, double gain) const
+{
+  // One straight line in joint space: every active joint's speed scaled alike.
+  double top = 0.0;
+  Joints v = Joints::Zero();
+  for (int j = 0; j < 4; ++j)
+    if (activeJoint(j))
+    {
+      v[j] = gain * (stageTarget(j) - estimate[j]);
+      top = std::max(top, std::fabs(v[j]));
+    }
+  const double scale = top > config_.max_speed ? config_.max_speed / top : 1.0;
+  for (int j = 0; j < 4; ++j)
+  {
+    v[j] *= scale;
+    if (activeJoint(j) && std::fabs(stageTarget(j) - estimate[j]) > config_.settle_tolerance &&
+        std::fabs(v[j]) < config_.min_speed)
+      v[j] = std::copysign(config_.min_speed, v[j]);
+  }
+  return v;
+}
+
+JointMotion::Tick JointMotion::fail(const std::string& why)
+{
+  error_ = why;
+  stage_ = MoveStage::kFailed;
+  Tick t;
+  t.failed = true;
+  return t;
+}
+
+JointMotion::Tick JointMotion::drive(const Joints& estimate, const Joints& reading, double now, double gain)
+{
+  stopped_at_ = -1.0;
+  // Stalled: the readings come no closer while speeds are commanded.
+  int off_joint = 0;
+  const double off = largestStageError(reading, &off_joint);
+  if (improved_at_ < 0.0 || off < best_error_ - config_.settle_tolerance)
+  {
+    best_error_ = off;
+    improved_at_ = now;
+  }
+  else if (now - improved_at_ > config_.stall_time)
+  {
+    std::ostringstream s;
+    s << moveStageName(stage_) << ": the " << kJointNames[off_joint] << " does not follow (its readings stay " << off
+      << " rad off for " << now - improved_at_ << " s)";
+    return fail(s.str());
+  }
+  Tick t;
+  t.velocity = straightLineVelocity(estimate, gain);
+  return t;
+}
+
+JointMotion::Tick JointMotion::settle(const Joints& reading, double reading_time, double now)
+{
+  Tick t;
+  // Within the tolerance by the prediction: stopped; a reading taken after the stop
+  // confirms it, or the stage resumes from that reading.
+  if (stopped_at_ < 0.0)
+    stopped_at_ = now;
+  if (reading_time < stopped_at_ + config_.settle_delay)
+    return t;
+  int off_joint = 0;
+  const double off = largestStageError(reading, &off_joint);
+  if (off > 2.0 * config_.settle_tolerance)
+  {
+    if (++replans_ > config_.max_replans)
+    {
+      std::ostringstream s;
+      s << moveStageName(stage_) << ": the readings stay " << off << " rad off after " << config_.max_replans
+        << " corrections";
+      return fail(s.str());
+    }
+    stopped_at_ = -1.0;
+    return t;
+  }
+  switch (stage_)
+  {
+    case MoveStage::kNeckFirst:
+      enter(MoveStage::kArm);
+      break;
+    case MoveStage::kArm:
+      enter(MoveStage::kNeck);
+      break;
+    case MoveStage::kNeck:
+      return finishNeck(reading);
+    default:
+      break;
+  }
+  return t;
+}
+
+JointMotion::Tick JointMotion::finishNeck(const Joints& reading)
+{
+  Tick t;
+  // Every joint on the reading, not only the neck's.
+  double all = 0.0;
+  int worst_joint = 0;
+  for (int j = 0; j < 4; ++j)
+    if (std::fabs(goal_[j] - reading[j]) > all)
+    {
+      all = std::fabs(goal_[j] - reading[j]);
+      worst_joint = j;
+    }
+  if (all <= config_.goal_tolerance && all <= 2.0 * config_.settle_tolerance)
+  {
+    stage_ = MoveStage::kDone;
+    t.done = true;
+  }
+  else if (++replans_ > config_.max_replans)
+  {
+    if (all <= config_.goal_tolerance)
+    {
+      stage_ = MoveStage::kDone;  // not as close as settle_tolerance asks, within the goal's
+      t.done = true;
+      return t;
+    }
+    std::ostringstream s;
+    s << kJointNames[worst_joint] << " stays " << all << " rad off its goal after " << config_.max_replans
+      << " corrections";
+    return fail(s.str());
+  }
+  else
+  {
+    enter(MoveStage::kArm);  // something moved the others: again
+  }
+  return t;
+}
+
 JointMotion::Tick JointMotion::step(const Joints& estimate, const Joints& reading, double reading_time, double now,
                                     double gain)
 {
@@ -199,131 +341,10 @@ JointMotion::Tick JointMotion::step(const Joints& estimate, const Joints& readin
     t.failed = stage_ == MoveStage::kFailed;
     return t;
   }
-  double worst = 0.0;
-  for (int j = 0; j < 4; ++j)
-    if (activeJoint(j))
-      worst = std::max(worst, std::fabs(stageTarget(j) - estimate[j]));
-  if (worst > config_.settle_tolerance)
-  {
-    stopped_at_ = -1.0;
-    // Stalled: the readings come no closer while speeds are commanded.
-    double off = 0.0;
-    int off_joint = 0;
-    for (int j = 0; j < 4; ++j)
-      if (activeJoint(j) && std::fabs(stageTarget(j) - reading[j]) > off)
-      {
-        off = std::fabs(stageTarget(j) - reading[j]);
-        off_joint = j;
-      }
-    if (improved_at_ < 0.0 || off < best_error_ - config_.settle_tolerance)
-    {
-      best_error_ = off;
-      improved_at_ = now;
-    }
-    else if (now - improved_at_ > config_.stall_time)
-    {
-      std::ostringstream s;
-      s << moveStageName(stage_) << ": the " << kJointNames[off_joint] << " does not follow (its readings stay " << off
-        << " rad off for " << now - improved_at_ << " s)";
-      error_ = s.str();
-      stage_ = MoveStage::kFailed;
-      t.failed = true;
-      return t;
-    }
-    // One straight line in joint space: every active joint's speed scaled alike.
-    double top = 0.0;
-    Joints v = Joints::Zero();
-    for (int j = 0; j < 4; ++j)
-      if (activeJoint(j))
-      {
-        v[j] = gain * (stageTarget(j) - estimate[j]);
-        top = std::max(top, std::fabs(v[j]));
-      }
-    const double scale = top > config_.max_speed ? config_.max_speed / top : 1.0;
-    for (int j = 0; j < 4; ++j)
-    {
-      v[j] *= scale;
-      if (activeJoint(j) && std::fabs(stageTarget(j) - estimate[j]) > config_.settle_tolerance &&
-          std::fabs(v[j]) < config_.min_speed)
-        v[j] = std::copysign(config_.min_speed, v[j]);
-    }
-    t.velocity = v;
-    return t;
-  }
-  // Within the tolerance by the prediction: stopped; a reading taken after the stop
-  // confirms it, or the stage resumes from that reading.
-  if (stopped_at_ < 0.0)
-    stopped_at_ = now;
-  if (reading_time < stopped_at_ + config_.settle_delay)
-    return t;
-  double off = 0.0;
-  for (int j = 0; j < 4; ++j)
-    if (activeJoint(j))
-      off = std::max(off, std::fabs(stageTarget(j) - reading[j]));
-  if (off > 2.0 * config_.settle_tolerance)
-  {
-    if (++replans_ > config_.max_replans)
-    {
-      std::ostringstream s;
-      s << moveStageName(stage_) << ": the readings stay " << off << " rad off after " << config_.max_replans
-        << " corrections";
-      error_ = s.str();
-      stage_ = MoveStage::kFailed;
-      t.failed = true;
-      return t;
-    }
-    stopped_at_ = -1.0;
-    return t;
-  }
-  switch (stage_)
-  {
-    case MoveStage::kNeckFirst:
-      enter(MoveStage::kArm);
-      break;
-    case MoveStage::kArm:
-      enter(MoveStage::kNeck);
-      break;
-    case MoveStage::kNeck:
-    {
-      // Every joint on the reading, not only the neck's.
-      double all = 0.0;
-      int worst_joint = 0;
-      for (int j = 0; j < 4; ++j)
-        if (std::fabs(goal_[j] - reading[j]) > all)
-        {
-          all = std::fabs(goal_[j] - reading[j]);
-          worst_joint = j;
-        }
-      if (all <= config_.goal_tolerance && all <= 2.0 * config_.settle_tolerance)
-      {
-        stage_ = MoveStage::kDone;
-        t.done = true;
-      }
-      else if (++replans_ > config_.max_replans)
-      {
-        if (all <= config_.goal_tolerance)
-        {
-          stage_ = MoveStage::kDone;  // not as close as settle_tolerance asks, within the goal's
-          t.done = true;
-          return t;
-        }
-        std::ostringstream s;
-        s << kJointNames[worst_joint] << " stays " << all << " rad off its goal after " << config_.max_replans
-          << " corrections";
-        error_ = s.str();
-        stage_ = MoveStage::kFailed;
-        t.failed = true;
-      }
-      else
-      {
-        enter(MoveStage::kArm);  // something moved the others: again
-      }
-      break;
-    }
-    default:
-      break;
-  }
-  return t;
+  int worst_joint = 0;
+  if (largestStageError(estimate, &worst_joint) > config_.settle_tolerance)
+    return drive(estimate, reading, now, gain);
+  return settle(reading, reading_time, now);
 }
 
 }  // namespace kinematics

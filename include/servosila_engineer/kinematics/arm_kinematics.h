@@ -155,6 +155,29 @@ private:
   /// Cost and residual (position; pitch scaled by the weight) at q.
   double residual(const ArmTarget& target, const Eigen::Vector4d& q, Eigen::Vector4d* e,
                   Eigen::Matrix4d* jacobian) const;
+
+  // solve()'s steps (arm_kinematics.cpp). Candidates: the geometric solutions, and by
+  // how much the target was missed; Choice: the one within the limits nearest the seed,
+  // or what stood in the way, and the starts for the nearest reachable angles.
+  struct Candidates;
+  struct Choice;
+  /// Every geometric solution for the target, before the limits.
+  void geometricCandidates(const ArmTarget& t, const Eigen::VectorXd& seed, Candidates* out) const;
+  /// For one waist angle and tool direction phi (rad, in the arm's plane; tool: the tool
+  /// point in the plane, m): the shoulder/elbow pair's solutions, elbow up and down.
+  void addElbowSolutions(double waist, const Eigen::Vector2d& tool, double phi, double lateral_miss,
+                         Candidates* out) const;
+  /// Each candidate wrapped into the limits and checked; the nearest to the seed.
+  void chooseNearest(const ArmTarget& t, const Eigen::Vector4d& seed4, const Candidates& candidates,
+                     Choice* choice) const;
+  /// Whether q meets the target by forward kinematics, after polishing q if need be.
+  bool meetsTarget(const ArmTarget& t, Eigen::Vector4d* q) const;
+  /// res's status and reason when no candidate is a solution.
+  void explainFailure(const Candidates& candidates, const Choice& choice, IkResult* res) const;
+  /// choice->best: the nearest reachable angles within the limits.
+  void refineNearestReachable(const ArmTarget& t, const Eigen::Vector4d& seed4, Choice* choice) const;
+  /// res's position and pitch errors at q.
+  void measureErrors(const ArmTarget& t, const Eigen::Vector4d& q, IkResult* res) const;
 };
 
 }  // namespace kinematics

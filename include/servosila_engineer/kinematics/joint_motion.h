@@ -109,6 +109,18 @@ private:
   bool activeJoint(int j) const;
   double stageTarget(int j) const;
   void enter(MoveStage s);
+  /// The largest |stageTarget(j) - q[j]| over the active joints (rad); *joint: which
+  /// (left as it is while none is off).
+  double largestStageError(const Joints& q, int* joint) const;
+  /// The active joints' speeds (rad/s) towards their stage targets from estimate.
+  Joints straightLineVelocity(const Joints& estimate, double gain) const;
+  // step()'s parts: the stage fails with why; the prediction is off its target, so it
+  // moves (unless stalled); it is within, so a reading confirms it and the next stage
+  // begins, or it resumes; the neck stage confirmed, the move is done (or again).
+  Tick fail(const std::string& why);
+  Tick drive(const Joints& estimate, const Joints& reading, double now, double gain);
+  Tick settle(const Joints& reading, double reading_time, double now);
+  Tick finishNeck(const Joints& reading);
 
   MotionConfig config_;
   std::vector<JointLimits> limits_;

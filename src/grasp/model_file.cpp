@@ -106,7 +106,113 @@ struct Reader
     }
     return true;
   }
+  // A normalisation's min and max (size values each) from root's key.
+  void minMax(const YAML::Node& root, const std::string& key, Eigen::Index size, MinMax* out)
+  {
+    const YAML::Node n = need(root, key, key);
+    vector(need(n, "min", key + ".min"), key + ".min", size, &out->min);
+    vector(need(n, "max", key + ".max"), key + ".max", size, &out->max);
+  }
 };
+
+std::string checkFormat(Reader& rd, const YAML::Node& root)
+{
+  const YAML::Node format = rd.need(root, "format", "format");
+  if (!rd.error.empty())
+    return rd.error;
+  if (!format.IsScalar() || format.as<std::string>() != kFormat)
+    return rd.path + ": 'format' is not " + kFormat;
+  return std::string();
+}
+
+std::string readLayerSizes(Reader& rd, const YAML::Node& root, std::vector<int>* sizes)
+{
+  const YAML::Node layers = rd.need(root, "layers", "layers");
+  if (!rd.error.empty())
+    return rd.error;
+  const std::string& path = rd.path;
+  if (!layers.IsSequence() || layers.size() < 2)
+    return path + ": 'layers' must list at least 2 layer sizes";
+  for (std::size_t i = 0; i < layers.size(); ++i)
+  {
+    int v = 0;
+    try
+    {
+      v = layers[i].as<int>();
+    }
+    catch (const YAML::Exception&)
+    {
+      return path + ": 'layers[" + std::to_string(i) + "]' is not an integer";
+    }
+    if (v < 1 || v > 10000)
+      return path + ": 'layers[" + std::to_string(i) + "]' = " + std::to_string(v) + " is out of range 1..10000";
+    sizes->push_back(v);
+  }
+  return std::string();
+}
+
+// The layers' weights and biases into *net; first, the error of an earlier read.
+std::string readWeights(Reader& rd, const YAML::Node& root, const std::vector<int>& sizes, Mlp* net)
+{
+  const YAML::Node weights = rd.need(root, "weights", "weights");
+  if (!rd.error.empty())
+    return rd.error;
+  if (!weights.IsSequence() || weights.size() + 1 != sizes.size())
+    return rd.path + ": 'weights' must hold " + std::to_string(sizes.size() - 1) + " layers";
+  for (std::size_t l = 0; l + 1 < sizes.size(); ++l)
+  {
+    const std::string name = "weights[" + std::to_string(l) + "]";
+    Eigen::MatrixXd w;
+    Eigen::VectorXd b;
+    rd.matrix(rd.need(weights[l], "w", name + ".w"), name + ".w", sizes[l + 1], sizes[l], &w);
+    rd.vector(rd.need(weights[l], "b", name + ".b"), name + ".b", sizes[l + 1], &b);
+    if (!rd.error.empty())
+      return rd.error;
+    net->setLayer(static_cast<int>(l), w, b);
+  }
+  return std::string();
+}
+
+// The frame and the names of the output_count outputs, where root gives them.
+std::string readFrameAndOutputs(YAML::Node& root, const std::string& path, int output_count, Model* m)
+{
+  try
+  {
+    if (root["frame"])
+      m->frame = root["frame"].as<std::string>();
+    if (root["outputs"])
+    {
+      const YAML::Node o = root["outputs"];
+      if (!o.IsSequence() || static_cast<int>(o.size()) != output_count)
+        return path + ": 'outputs' must name " + std::to_string(output_count) + " outputs";
+      m->outputs.clear();
+      for (std::size_t i = 0; i < o.size(); ++i)
+        m->outputs.push_back(o[i].as<std::string>());
+    }
+    else if (output_count != 4)
+    {
+      m->outputs.clear();
+      for (int i = 0; i < output_count; ++i)
+        m->outputs.push_back("output" + std::to_string(i));
+    }
+  }
+  catch (const YAML::Exception&)
+  {
+    return path + ": 'frame' and 'outputs' must be names";
+  }
+  if (m->frame.empty())
+    return path + ": 'frame' is empty";
+  return std::string();
+}
+
+// "" unless the normalisation called name has a min above its max.
+std::string checkMinNotAboveMax(const std::string& path, const std::string& name, const MinMax& n)
+{
+  for (Eigen::Index i = 0; i < n.min.size(); ++i)
+    if (n.min(i) > n.max(i))
+      return path + ": " + name + ".min[" + std::to_string(i) + "] is above max";
+  return std::string();
+}
 
 }  // namespace
 
@@ -153,123 +259,49 @@ std::string saveModel(const Model& model, const std::string& path, const std::st
       s << "      - " << list(w.row(r).transpose()) << "\n";
     s << "    b: " << list(model.net.bias(static_cast<int>(l))) << "\n";
   }
-  std::ofstream f(path);
-  if (!f)
-    return path + ": cannot write";
-  f << s.str();
-  f.close();
-  return f ? std::string() : path + ": write failed";
+  return writeTextFile(path, s.str());
 }
 
 std::string loadModel(const std::string& path, Model* model)
 {
   YAML::Node root;
-  try
-  {
-    root = YAML::LoadFile(path);
-  }
-  catch (const YAML::BadFile&)
-  {
-    return path + ": cannot read the model file";
-  }
-  catch (const YAML::Exception& e)
-  {
-    return path + ": not valid YAML: " + e.what();
-  }
+  std::string e = loadYamlFile(path, "cannot read the model file", &root);
+  if (!e.empty())
+    return e;
   Reader rd{path, ""};
-  const YAML::Node format = rd.need(root, "format", "format");
-  if (!rd.error.empty())
-    return rd.error;
-  if (!format.IsScalar() || format.as<std::string>() != kFormat)
-    return path + ": 'format' is not " + kFormat;
-  const YAML::Node layers = rd.need(root, "layers", "layers");
-  if (!rd.error.empty())
-    return rd.error;
+  e = checkFormat(rd, root);
+  if (!e.empty())
+    return e;
   std::vector<int> sizes;
-  if (!layers.IsSequence() || layers.size() < 2)
-    return path + ": 'layers' must list at least 2 layer sizes";
-  for (std::size_t i = 0; i < layers.size(); ++i)
-  {
-    int v = 0;
-    try
-    {
-      v = layers[i].as<int>();
-    }
-    catch (const YAML::Exception&)
-    {
-      return path + ": 'layers[" + std::to_string(i) + "]' is not an integer";
-    }
-    if (v < 1 || v > 10000)
-      return path + ": 'layers[" + std::to_string(i) + "]' = " + std::to_string(v) + " is out of range 1..10000";
-    sizes.push_back(v);
-  }
+  e = readLayerSizes(rd, root, &sizes);
+  if (!e.empty())
+    return e;
   Model m;
   m.net = Mlp(sizes);
-  const YAML::Node in = rd.need(root, "input_normalization", "input_normalization");
-  rd.vector(rd.need(in, "min", "input_normalization.min"), "input_normalization.min", sizes.front(), &m.input.min);
-  rd.vector(rd.need(in, "max", "input_normalization.max"), "input_normalization.max", sizes.front(), &m.input.max);
-  const YAML::Node out = rd.need(root, "output_normalization", "output_normalization");
-  rd.vector(rd.need(out, "min", "output_normalization.min"), "output_normalization.min", sizes.back(), &m.output.min);
-  rd.vector(rd.need(out, "max", "output_normalization.max"), "output_normalization.max", sizes.back(), &m.output.max);
-  const YAML::Node weights = rd.need(root, "weights", "weights");
-  if (!rd.error.empty())
-    return rd.error;
-  if (!weights.IsSequence() || weights.size() + 1 != sizes.size())
-    return path + ": 'weights' must hold " + std::to_string(sizes.size() - 1) + " layers";
-  for (std::size_t l = 0; l + 1 < sizes.size(); ++l)
-  {
-    const std::string name = "weights[" + std::to_string(l) + "]";
-    Eigen::MatrixXd w;
-    Eigen::VectorXd b;
-    rd.matrix(rd.need(weights[l], "w", name + ".w"), name + ".w", sizes[l + 1], sizes[l], &w);
-    rd.vector(rd.need(weights[l], "b", name + ".b"), name + ".b", sizes[l + 1], &b);
-    if (!rd.error.empty())
-      return rd.error;
-    m.net.setLayer(static_cast<int>(l), w, b);
-  }
+  rd.minMax(root, "input_normalization", sizes.front(), &m.input);
+  rd.minMax(root, "output_normalization", sizes.back(), &m.output);
+  e = readWeights(rd, root, sizes, &m.net);
+  if (!e.empty())
+    return e;
   if (!rd.error.empty())
     return rd.error;
   // Optional (absent in the thesis's files): the frame, the outputs' names, the robot view.
-  try
-  {
-    if (root["frame"])
-      m.frame = root["frame"].as<std::string>();
-    if (root["outputs"])
-    {
-      const YAML::Node o = root["outputs"];
-      if (!o.IsSequence() || static_cast<int>(o.size()) != sizes.back())
-        return path + ": 'outputs' must name " + std::to_string(sizes.back()) + " outputs";
-      m.outputs.clear();
-      for (std::size_t i = 0; i < o.size(); ++i)
-        m.outputs.push_back(o[i].as<std::string>());
-    }
-    else if (sizes.back() != 4)
-    {
-      m.outputs.clear();
-      for (int i = 0; i < sizes.back(); ++i)
-        m.outputs.push_back("output" + std::to_string(i));
-    }
-  }
-  catch (const YAML::Exception&)
-  {
-    return path + ": 'frame' and 'outputs' must be names";
-  }
-  if (m.frame.empty())
-    return path + ": 'frame' is empty";
+  e = readFrameAndOutputs(root, path, sizes.back(), &m);
+  if (!e.empty())
+    return e;
   if (root["robot_view"])
   {
-    const std::string e = robotViewFromYaml(root["robot_view"], "robot_view.", &m.robot_view);
+    e = robotViewFromYaml(root["robot_view"], "robot_view.", &m.robot_view);
     if (!e.empty())
       return path + ": " + e;
     m.robot_view.frame = m.frame;
     m.has_robot_view = true;
   }
-  for (Eigen::Index i = 0; i < m.input.min.size(); ++i)
-    if (m.input.min(i) > m.input.max(i))
-      return path + ": input_normalization.min[" + std::to_string(i) + "] is above max";
-  for (Eigen::Index i = 0; i < m.output.min.size(); ++i)
-    if (m.output.min(i) > m.output.max(i))
-      return path + ": output_normalization.min[" + std::to_string(i) + "] is above max";
+  e = checkMinNotAboveMax(path, "input_normalization", m.input);
+  if (e.empty())
+    e = checkMinNotAboveMax(path, "output_normalization", m.output);
+  if (!e.empty())
+    return e;
   *model = std::move(m);
   return std::string();
 }

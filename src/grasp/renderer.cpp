@@ -71,10 +71,72 @@ void solidCube()
   glEnd();
 }
 
+void standingQuadric(bool cylinder)
+{
+  glDisable(GL_CULL_FACE);
+  GLUquadric* q = gluNewQuadric();
+  if (cylinder)
+  {
+    gluCylinder(q, 1.0, 1.0, 1.0, 30, 30);
+    gluDisk(q, 0.0, 1.0, 30, 30);
+  }
+  else
+  {
+    gluCylinder(q, 0.7, 0.5, 1.0, 30, 30);
+    glTranslated(0, 0, 0.98);
+    gluDisk(q, 0.0, 0.7, 30, 30);
+  }
+  gluDeleteQuadric(q);
+  glEnable(GL_CULL_FACE);
+}
+
+void setUpSceneState(int width, int height)
+{
+  glEnable(GL_LIGHTING);
+  glEnable(GL_LIGHT0);
+  const GLfloat intensity[] = {0.7f, 0.7f, 0.7f, 0.1f};
+  glLightfv(GL_LIGHT0, GL_DIFFUSE, intensity);
+  glShadeModel(GL_SMOOTH);
+  glDepthFunc(GL_LESS);
+  glEnable(GL_DEPTH_TEST);
+  glEnable(GL_NORMALIZE);
+  // The scene's cubes are closed and seen from outside, so their back faces are
+  // hidden, and culling them saves llvmpipe much of its work. (The thesis did not cull. Of the 1225
+  // training images, 19 differ, each by a silhouette pixel where a back face's
+  // fragment showed; no descriptor moves by more than 0.025.) The quadrics are open
+  // tubes whose inside shows, so they are drawn with culling off.
+  glEnable(GL_CULL_FACE);
+  glClearColor(0.1f, 0.1f, 0.1f, 0.0f);
+  glViewport(0, 0, width, height);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+}
+
+bool frameInColourBuffer(const GlContext& context, int width, int height, RgbaFrame* frame)
+{
+  frame->width = width;
+  frame->height = height;
+  frame->stride = static_cast<std::size_t>(width) * 4;
+  frame->data = context.colourBuffer();
+  return frame->data != nullptr;
+}
+
+void flipRows(std::size_t row_bytes, int height, std::vector<std::uint8_t>* rows)
+{
+  for (int r = 0; r < height / 2; ++r)
+    std::swap_ranges(rows->begin() + static_cast<long>(row_bytes * r),
+                     rows->begin() + static_cast<long>(row_bytes * (r + 1)),
+                     rows->begin() + static_cast<long>(row_bytes * (height - 1 - r)));
+}
+
 }  // namespace detail
 
 namespace
 {
+using detail::kEnvAmbient;
+using detail::kEnvDiffuse;
+using detail::kObject;
+using detail::kShininess;
+using detail::kSpecular;
 using detail::solidCube;
 
 void gripperHand(double thick, double len)
@@ -150,12 +212,6 @@ void table(double top_width, double top_thick, double leg_thick, double leg_len)
   glPopMatrix();
 }
 
-const GLfloat kEnvAmbient[] = {0.7f, 0.7f, 0.7f, 0.1f};
-const GLfloat kEnvDiffuse[] = {1.0f, 1.0f, 1.0f, 0.1f};
-const GLfloat kSpecular[] = {1.0f, 1.0f, 1.0f, 1.0f};
-const GLfloat kShininess[] = {50.0f};
-const GLfloat kObject[] = {1.0f, 0.93f, 0.0f, 0.1f};
-
 // The projection, the light and the view, for a w x h image.
 void placeCamera(int w, int h)
 {
@@ -196,21 +252,7 @@ void drawObject(const SceneObject& object)
     glTranslated(object.x, kTableTop + height, object.z);
     glRotated(90, 1.0, 0.0, 0.0);
     glScaled(scale, scale, height);
-    glDisable(GL_CULL_FACE);
-    GLUquadric* q = gluNewQuadric();
-    if (cylinder)
-    {
-      gluCylinder(q, 1.0, 1.0, 1.0, 30, 30);
-      gluDisk(q, 0.0, 1.0, 30, 30);
-    }
-    else
-    {
-      gluCylinder(q, 0.7, 0.5, 1.0, 30, 30);
-      glTranslated(0, 0, 0.98);
-      gluDisk(q, 0.0, 0.7, 30, 30);
-    }
-    gluDeleteQuadric(q);
-    glEnable(GL_CULL_FACE);
+    detail::standingQuadric(cylinder);
   }
   glPopMatrix();
 }
@@ -305,23 +347,7 @@ std::string SceneRenderer::setUp()
   std::string e = context_->makeCurrent();
   if (!e.empty())
     return e;
-  glEnable(GL_LIGHTING);
-  glEnable(GL_LIGHT0);
-  const GLfloat intensity[] = {0.7f, 0.7f, 0.7f, 0.1f};
-  glLightfv(GL_LIGHT0, GL_DIFFUSE, intensity);
-  glShadeModel(GL_SMOOTH);
-  glDepthFunc(GL_LESS);
-  glEnable(GL_DEPTH_TEST);
-  glEnable(GL_NORMALIZE);
-  // The scene's cubes are closed and seen from outside, so their back faces are
-  // hidden, and culling them saves llvmpipe much of its work. (The thesis did not cull. Of the 1225
-  // training images, 19 differ, each by a silhouette pixel where a back face's
-  // fragment showed; no descriptor moves by more than 0.025.) The quadrics are open
-  // tubes whose inside shows, so they are drawn with culling off.
-  glEnable(GL_CULL_FACE);
-  glClearColor(0.1f, 0.1f, 0.1f, 0.0f);
-  glViewport(0, 0, context_->width(), context_->height());
-  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  detail::setUpSceneState(context_->width(), context_->height());
   const GLenum err = glGetError();
   return err == GL_NO_ERROR ? std::string() : "GL error " + std::to_string(err) + " while setting up the scene";
 }
@@ -357,22 +383,16 @@ std::string SceneRenderer::renderRgba(const SceneObject& object, const GripperPo
   if (!e.empty())
     return e;
   const int w = context_->width(), h = context_->height();
-  const std::size_t row = static_cast<std::size_t>(w) * 4;
-  frame->width = w;
-  frame->height = h;
-  frame->stride = row;
-  frame->data = context_->colourBuffer();
-  if (frame->data)
+  if (detail::frameInColourBuffer(*context_, w, h, frame))
     return std::string();
   // Read back and flip: GL's first row is the bottom one.
+  const std::size_t row = frame->stride;
   rows_.resize(row * h);
   glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rows_.data());
   const GLenum err = glGetError();
   if (err != GL_NO_ERROR)
     return "GL error " + std::to_string(err) + " while reading the frame back";
-  for (int r = 0; r < h / 2; ++r)
-    std::swap_ranges(rows_.begin() + static_cast<long>(row * r), rows_.begin() + static_cast<long>(row * (r + 1)),
-                     rows_.begin() + static_cast<long>(row * (h - 1 - r)));
+  detail::flipRows(row, h, &rows_);
   frame->data = rows_.data();
   return std::string();
 }

@@ -53,11 +53,11 @@ std::string list(const T& v)
   return s + "]";
 }
 
-const GLfloat kEnvAmbient[] = {0.7f, 0.7f, 0.7f, 0.1f};
-const GLfloat kEnvDiffuse[] = {1.0f, 1.0f, 1.0f, 0.1f};
-const GLfloat kSpecular[] = {1.0f, 1.0f, 1.0f, 1.0f};
-const GLfloat kShininess[] = {50.0f};
-const GLfloat kObject[] = {1.0f, 0.93f, 0.0f, 0.1f};
+using detail::kEnvAmbient;
+using detail::kEnvDiffuse;
+using detail::kObject;
+using detail::kShininess;
+using detail::kSpecular;
 
 // A box from its centre and size (base_link), turned by yaw (rad) about z.
 void box(double cx, double cy, double cz, double sx, double sy, double sz, double yaw)
@@ -311,30 +311,17 @@ std::string robotViewFromYaml(const YAML::Node& n, const std::string& where, Rob
 
 std::string saveRobotView(const RobotView& v, const std::string& path)
 {
-  std::ofstream f(path);
-  if (!f)
-    return path + ": cannot write";
-  f << "# The grasp scene as the robot's front camera sees it (docs/grasp.md, \"the robot's view\").\n";
-  f << "frame: " << v.frame << "\n" << robotViewYaml(v, 0) << "\n";
-  f.close();
-  return f ? std::string() : path + ": write failed";
+  std::string text = "# The grasp scene as the robot's front camera sees it (docs/grasp.md, \"the robot's view\").\n";
+  text += "frame: " + v.frame + "\n" + robotViewYaml(v, 0) + "\n";
+  return writeTextFile(path, text);
 }
 
 std::string loadRobotView(const std::string& path, RobotView* v)
 {
   YAML::Node root;
-  try
-  {
-    root = YAML::LoadFile(path);
-  }
-  catch (const YAML::BadFile&)
-  {
-    return path + ": cannot read";
-  }
-  catch (const YAML::Exception& e)
-  {
-    return path + ": not valid YAML: " + e.what();
-  }
+  const std::string bad = loadYamlFile(path, "cannot read", &root);
+  if (!bad.empty())
+    return bad;
   const std::string e = robotViewFromYaml(root, "", v);
   return e.empty() ? e : path + ": " + e;
 }
@@ -461,6 +448,90 @@ bool robotDatasetObjects(const std::string& set, std::uint64_t seed, int per_obj
   return true;
 }
 
+namespace
+{
+// The pinhole camera: the image spans [-0.5, w - 0.5] x [-0.5, h - 0.5] pixels; GL's
+// eye looks along -z with y up (the optical frame's y is down).
+void placePinholeCamera(const CameraIntrinsics& k)
+{
+  const int w = k.width, h = k.height;
+  const double n = 0.02, f = 20.0;
+  glMatrixMode(GL_PROJECTION);
+  glLoadIdentity();
+  glFrustum(n * (-0.5 - k.cx) / k.fx, n * (w - 0.5 - k.cx) / k.fx, -n * (h - 0.5 - k.cy) / k.fy,
+            n * (k.cy + 0.5) / k.fy, n, f);
+  glMatrixMode(GL_MODELVIEW);
+  glLoadIdentity();
+}
+
+// Multiplies the model-view matrix by eye <- base, the camera at pose (base <- camera).
+void viewFromCameraPose(const RigidPose& pose)
+{
+  // eye <- base = diag(1, -1, -1) * R' * (p - t)
+  const auto r = rotation(pose.q);
+  const auto& t = pose.t;
+  GLdouble m[16] = {0};
+  const double flip[3] = {1, -1, -1};
+  for (int row = 0; row < 3; ++row)
+  {
+    double tt = 0;
+    for (int col = 0; col < 3; ++col)
+    {
+      m[col * 4 + row] = flip[row] * r[col][row];
+      tt -= r[col][row] * t[col];
+    }
+    m[12 + row] = flip[row] * tt;
+  }
+  m[15] = 1.0;
+  glMultMatrixd(m);
+}
+
+// The object.
+void drawObjectOnTable(const SceneObject& object, const TablePose& table)
+{
+  glMaterialfv(GL_FRONT, GL_DIFFUSE, kObject);
+  glMaterialfv(GL_FRONT, GL_AMBIENT, kObject);
+  const auto c = objectCentreBase(object, table);
+  const double yaw = table.yaw + (object.type == ObjectType::kBox ? object.yaw / kDeg : 0.0);
+  if (object.type == ObjectType::kBox)
+  {
+    // The length along the table's x (towards and away from the robot), the width along y.
+    box(c[0], c[1], c[2], object.length, SceneObject::kBoxWidth, object.height, yaw);
+  }
+  else
+  {
+    // Standing quadrics drawn down from their top, as the thesis's scene draws them.
+    const bool cylinder = object.type == ObjectType::kCylinder;
+    const double height = objectHeight(object), scale = cylinder ? 0.015 : 0.025;
+    glPushMatrix();
+    glTranslated(c[0], c[1], table.top_z + height);
+    glRotated(180, 1.0, 0.0, 0.0);
+    glScaled(scale, scale, height);
+    detail::standingQuadric(cylinder);
+    glPopMatrix();
+  }
+}
+
+// The ground, the chassis and the table (grey, as the thesis's environment).
+void drawGroundChassisAndTable(const TablePose& tb)
+{
+  glMaterialfv(GL_FRONT, GL_DIFFUSE, kEnvDiffuse);
+  glMaterialfv(GL_FRONT, GL_AMBIENT, kEnvAmbient);
+  box(1.0, 0.0, kGround - 0.01, 6.0, 6.0, 0.02, 0.0);
+  box(0.0, 0.0, (kGround + 0.095) / 2.0, 0.46, 0.30, 0.095 - kGround, 0.0);
+  const double top = 0.02, leg = 0.04;
+  box(tb.x, tb.y, tb.top_z - top / 2.0, tb.depth, tb.width, top, tb.yaw);
+  const double cy = std::cos(tb.yaw), sy = std::sin(tb.yaw);
+  const double leg_len = tb.top_z - top - kGround;
+  for (int i = 0; i < 4 && leg_len > 0; ++i)
+  {
+    const double lx = (i & 1 ? 1 : -1) * (tb.depth / 2.0 - leg), ly = (i & 2 ? 1 : -1) * (tb.width / 2.0 - leg);
+    box(tb.x + cy * lx - sy * ly, tb.y + sy * lx + cy * ly, kGround + leg_len / 2.0, leg, leg, leg_len, tb.yaw);
+  }
+}
+
+}  // namespace
+
 RobotSceneRenderer::RobotSceneRenderer(const RobotView& view) : view_(view)
 {
   error_ = checkRobotView(view);
@@ -472,18 +543,7 @@ RobotSceneRenderer::RobotSceneRenderer(const RobotView& view) : view_(view)
   error_ = context_->makeCurrent();
   if (!error_.empty())
     return;
-  glEnable(GL_LIGHTING);
-  glEnable(GL_LIGHT0);
-  const GLfloat intensity[] = {0.7f, 0.7f, 0.7f, 0.1f};
-  glLightfv(GL_LIGHT0, GL_DIFFUSE, intensity);
-  glShadeModel(GL_SMOOTH);
-  glDepthFunc(GL_LESS);
-  glEnable(GL_DEPTH_TEST);
-  glEnable(GL_NORMALIZE);
-  glEnable(GL_CULL_FACE);
-  glClearColor(0.1f, 0.1f, 0.1f, 0.0f);
-  glViewport(0, 0, view.intrinsics.width, view.intrinsics.height);
-  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  detail::setUpSceneState(view.intrinsics.width, view.intrinsics.height);
   const GLenum err = glGetError();
   if (err != GL_NO_ERROR)
     error_ = "GL error " + std::to_string(err) + " while setting up the robot's view";
@@ -499,106 +559,26 @@ std::string RobotSceneRenderer::render(const SceneObject& object, RgbaFrame* fra
   const CameraIntrinsics& k = view_.intrinsics;
   const int w = k.width, h = k.height;
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  // The pinhole camera: the image spans [-0.5, w - 0.5] x [-0.5, h - 0.5] pixels; GL's
-  // eye looks along -z with y up (the optical frame's y is down).
-  const double n = 0.02, f = 20.0;
-  glMatrixMode(GL_PROJECTION);
-  glLoadIdentity();
-  glFrustum(n * (-0.5 - k.cx) / k.fx, n * (w - 0.5 - k.cx) / k.fx, -n * (h - 0.5 - k.cy) / k.fy,
-            n * (k.cy + 0.5) / k.fy, n, f);
-  glMatrixMode(GL_MODELVIEW);
-  glLoadIdentity();
+  placePinholeCamera(k);
   // As the thesis's scene: the light (2, 6, 3) is a direction in eye coordinates.
   const GLfloat light_position[] = {2.0f, 6.0f, 3.0f, 0.0f};
   glLightfv(GL_LIGHT0, GL_POSITION, light_position);
-  // eye <- base = diag(1, -1, -1) * R' * (p - t)
-  const auto r = rotation(view_.camera_pose.q);
-  const auto& t = view_.camera_pose.t;
-  GLdouble m[16] = {0};
-  const double flip[3] = {1, -1, -1};
-  for (int row = 0; row < 3; ++row)
-  {
-    double tt = 0;
-    for (int col = 0; col < 3; ++col)
-    {
-      m[col * 4 + row] = flip[row] * r[col][row];
-      tt -= r[col][row] * t[col];
-    }
-    m[12 + row] = flip[row] * tt;
-  }
-  m[15] = 1.0;
-  glMultMatrixd(m);
+  viewFromCameraPose(view_.camera_pose);
   glMaterialfv(GL_FRONT, GL_SPECULAR, kSpecular);
   glMaterialfv(GL_FRONT, GL_SHININESS, kShininess);
 
-  // The object.
-  glMaterialfv(GL_FRONT, GL_DIFFUSE, kObject);
-  glMaterialfv(GL_FRONT, GL_AMBIENT, kObject);
-  const auto c = objectCentreBase(object, view_.table);
-  const double yaw = view_.table.yaw + (object.type == ObjectType::kBox ? object.yaw / kDeg : 0.0);
-  if (object.type == ObjectType::kBox)
-  {
-    // The length along the table's x (towards and away from the robot), the width along y.
-    box(c[0], c[1], c[2], object.length, SceneObject::kBoxWidth, object.height, yaw);
-  }
-  else
-  {
-    // Standing quadrics drawn down from their top, as the thesis's scene draws them.
-    const bool cylinder = object.type == ObjectType::kCylinder;
-    const double height = objectHeight(object), scale = cylinder ? 0.015 : 0.025;
-    glPushMatrix();
-    glTranslated(c[0], c[1], view_.table.top_z + height);
-    glRotated(180, 1.0, 0.0, 0.0);
-    glScaled(scale, scale, height);
-    glDisable(GL_CULL_FACE);
-    GLUquadric* q = gluNewQuadric();
-    if (cylinder)
-    {
-      gluCylinder(q, 1.0, 1.0, 1.0, 30, 30);
-      gluDisk(q, 0.0, 1.0, 30, 30);
-    }
-    else
-    {
-      gluCylinder(q, 0.7, 0.5, 1.0, 30, 30);
-      glTranslated(0, 0, 0.98);
-      gluDisk(q, 0.0, 0.7, 30, 30);
-    }
-    gluDeleteQuadric(q);
-    glEnable(GL_CULL_FACE);
-    glPopMatrix();
-  }
-
-  // The ground, the chassis and the table (grey, as the thesis's environment).
-  glMaterialfv(GL_FRONT, GL_DIFFUSE, kEnvDiffuse);
-  glMaterialfv(GL_FRONT, GL_AMBIENT, kEnvAmbient);
-  box(1.0, 0.0, kGround - 0.01, 6.0, 6.0, 0.02, 0.0);
-  box(0.0, 0.0, (kGround + 0.095) / 2.0, 0.46, 0.30, 0.095 - kGround, 0.0);
-  const TablePose& tb = view_.table;
-  const double top = 0.02, leg = 0.04;
-  box(tb.x, tb.y, tb.top_z - top / 2.0, tb.depth, tb.width, top, tb.yaw);
-  const double cy = std::cos(tb.yaw), sy = std::sin(tb.yaw);
-  const double leg_len = tb.top_z - top - kGround;
-  for (int i = 0; i < 4 && leg_len > 0; ++i)
-  {
-    const double lx = (i & 1 ? 1 : -1) * (tb.depth / 2.0 - leg), ly = (i & 2 ? 1 : -1) * (tb.width / 2.0 - leg);
-    box(tb.x + cy * lx - sy * ly, tb.y + sy * lx + cy * ly, kGround + leg_len / 2.0, leg, leg, leg_len, tb.yaw);
-  }
+  drawObjectOnTable(object, view_.table);
+  drawGroundChassisAndTable(view_.table);
   glFinish();
   const GLenum err = glGetError();
   if (err != GL_NO_ERROR)
     return "GL error " + std::to_string(err) + " while rendering the robot's view";
-  frame->width = w;
-  frame->height = h;
-  frame->stride = static_cast<std::size_t>(w) * 4;
-  frame->data = context_->colourBuffer();
-  if (frame->data)
+  if (detail::frameInColourBuffer(*context_, w, h, frame))
     return std::string();
   const std::size_t row = frame->stride;
   rows_.resize(row * h);
   glReadPixels(0, 0, w, h, GL_RGBA, GL_UNSIGNED_BYTE, rows_.data());
-  for (int i = 0; i < h / 2; ++i)
-    std::swap_ranges(rows_.begin() + static_cast<long>(row * i), rows_.begin() + static_cast<long>(row * (i + 1)),
-                     rows_.begin() + static_cast<long>(row * (h - 1 - i)));
+  detail::flipRows(row, h, &rows_);
   frame->data = rows_.data();
   return std::string();
 }

@@ -27,6 +27,7 @@
 #include <cstdlib>
 #include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -45,10 +46,22 @@ using namespace servosila_engineer::grasp;
 
 namespace
 {
+void printError(const std::string& e)
+{
+  std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+}
+
+// Prints the error; the exit status of a command that fails.
+int fail(const std::string& e)
+{
+  printError(e);
+  return 1;
+}
+
 int usage(const char* why)
 {
   if (why)
-    std::fprintf(stderr, "grasp_sim: %s\n", why);
+    printError(why);
   std::fprintf(
       stderr,
       "usage:\n"
@@ -154,13 +167,96 @@ bool savePng(const std::string& path, const std::vector<std::uint8_t>& rgb, int 
   return cv::imwrite(path, bgr);
 }
 
+// --seed and --per-object, as the dataset commands take them; false (a.error) unless
+// both are numbers.
+bool readSetOptions(Args& a, std::uint64_t* seed, int* per_object)
+{
+  *seed = static_cast<std::uint64_t>(a.number("seed", 1));
+  *per_object = static_cast<int>(a.number("per-object", 5));
+  return a.error.empty();
+}
+
+double secondsSince(std::chrono::steady_clock::time_point t0)
+{
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+void saveSnapshot(const std::string& dir, std::size_t i, const RgbaFrame& frame)
+{
+  char name[64];
+  std::snprintf(name, sizeof name, "/%05zu.png", i);
+  savePng(dir + name, frame);
+}
+
+// Sample i has no region: where it is, the thesis's scene's object x z or, in the
+// robot's view, the grasp's x y.
+void reportNoRegion(std::size_t i, const SceneObject& o, const GripperPose& truth, bool robot_view,
+                    const std::string& why)
+{
+  const double x = robot_view ? truth.x : o.x, other = robot_view ? truth.y : o.z;
+  std::fprintf(stderr, "\ngrasp_sim: sample %zu (%s h %.3f l %.3f at x %.3f %s %.3f): %s\n", i, objectName(o.type),
+               o.height, o.length, x, robot_view ? "y" : "z", other, why.c_str());
+}
+
+// What a dataset command's loop over its objects gathers.
+struct RenderedSet
+{
+  std::vector<DataRow> rows;        // a row for each object with a region
+  std::vector<GripperPose> truths;  // every object's ground-truth grasp
+  std::size_t missing = 0;          // the objects without a region
+  double seconds = 0;               // the loop's time
+};
+
+// Renders every object (render(o, truth_of(o), &frame): "" or the error), keeps its
+// region's descriptors with its grasp (a line on stderr for one without a region),
+// saves the frame into snapshots (unless empty) and shows the progress. false (the
+// error printed) if a render fails.
+template <typename TruthOf, typename Render>
+bool renderSet(const std::vector<SceneObject>& objects, TruthOf truth_of, Render render, bool robot_view,
+               const SegmentParams& seg, const std::string& snapshots, RenderedSet* out)
+{
+  RegionFinder finder(seg);
+  const auto t0 = std::chrono::steady_clock::now();
+  for (std::size_t i = 0; i < objects.size(); ++i)
+  {
+    const SceneObject& o = objects[i];
+    const GripperPose truth = truth_of(o);
+    out->truths.push_back(truth);
+    RgbaFrame frame;
+    const std::string e = render(o, truth, &frame);
+    if (!e.empty())
+    {
+      std::fprintf(stderr, "\ngrasp_sim: %s\n", e.c_str());
+      return false;
+    }
+    Descriptors d;
+    std::string why;
+    if (!finder.describe(frame.data, frame.width, frame.height, frame.stride, &d, &why, 4))
+    {
+      ++out->missing;
+      reportNoRegion(i, o, truth, robot_view, why);
+    }
+    else
+    {
+      out->rows.push_back(DataRow{d.features(), truth});
+    }
+    if (!snapshots.empty())
+      saveSnapshot(snapshots, i, frame);
+    const double s = secondsSince(t0);
+    if (i + 1 == objects.size() || i % 25 == 0)
+      progress(i + 1, objects.size(), s);
+  }
+  out->seconds = secondsSince(t0);
+  return true;
+}
+
 int dataset(Args& a)
 {
   if (!a.has("set") || !a.has("out"))
     return usage("dataset needs --set and --out");
-  const auto seed = static_cast<std::uint64_t>(a.number("seed", 1));
-  const int per_object = static_cast<int>(a.number("per-object", 5));
-  if (!a.error.empty())
+  std::uint64_t seed = 0;
+  int per_object = 0;
+  if (!readSetOptions(a, &seed, &per_object))
     return usage(a.error.c_str());
   std::vector<SceneObject> objects;
   std::string e;
@@ -168,62 +264,109 @@ int dataset(Args& a)
     return usage(e.c_str());
   SceneRenderer r;
   if (!r.ok())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", r.error().c_str());
-    return 1;
-  }
+    return fail(r.error());
   const bool with_gripper = a.flags["gripper"];
-  const std::string snapshots = a.get("snapshots");
-  std::vector<DataRow> rows;
-  std::vector<std::uint8_t> rgb;
-  RegionFinder finder;
-  std::size_t missing = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (std::size_t i = 0; i < objects.size(); ++i)
-  {
-    const SceneObject& o = objects[i];
-    const GripperPose truth = groundTruthGrasp(o);
-    RgbaFrame frame;
-    e = r.renderRgba(o, with_gripper ? &truth : nullptr, &frame);
-    if (!e.empty())
-    {
-      std::fprintf(stderr, "\ngrasp_sim: %s\n", e.c_str());
-      return 1;
-    }
-    Descriptors d;
-    std::string why;
-    if (!finder.describe(frame.data, frame.width, frame.height, frame.stride, &d, &why, 4))
-    {
-      ++missing;
-      std::fprintf(stderr, "\ngrasp_sim: sample %zu (%s h %.3f l %.3f at x %.3f z %.3f): %s\n", i, objectName(o.type),
-                   o.height, o.length, o.x, o.z, why.c_str());
-    }
-    else
-    {
-      rows.push_back(DataRow{d.features(), truth});
-    }
-    if (!snapshots.empty())
-    {
-      char name[64];
-      std::snprintf(name, sizeof name, "/%05zu.png", i);
-      savePng(snapshots + name, frame);
-    }
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (i + 1 == objects.size() || i % 25 == 0)
-      progress(i + 1, objects.size(), s);
-  }
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  e = writeDataFile(a.get("out"), rows,
+  const auto render = [&](const SceneObject& o, const GripperPose& truth, RgbaFrame* frame)
+  { return r.renderRgba(o, with_gripper ? &truth : nullptr, frame); };
+  RenderedSet set;
+  if (!renderSet(objects, groundTruthGrasp, render, false, SegmentParams(), a.get("snapshots"), &set))
+    return 1;
+  e = writeDataFile(a.get("out"), set.rows,
                     "grasp_sim dataset --set " + a.get("set") + " --seed " + std::to_string(seed) + " --per-object " +
                         std::to_string(per_object) + (with_gripper ? " --gripper" : ""));
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
+    return fail(e);
   std::printf("%s: %zu samples of %zu objects (%zu without a region) in %.2f s, %.0f samples/s\n", a.get("out").c_str(),
-              rows.size(), objects.size(), missing, s, static_cast<double>(objects.size()) / s);
+              set.rows.size(), objects.size(), set.missing, set.seconds,
+              static_cast<double>(objects.size()) / set.seconds);
   return 0;
+}
+
+bool readTrainOptions(Args& a, TrainOptions* o)
+{
+  o->seed = static_cast<std::uint64_t>(a.number("seed", 1));
+  o->epochs = static_cast<int>(a.number("epochs", 1000));
+  o->goal = a.number("goal", 5e-7);
+  o->max_fail = static_cast<int>(a.number("max-fail", 6));
+  o->bayesian = a.flags["bayesian"];
+  return a.error.empty();
+}
+
+// The model is for the robot's view in the file at path: targets x y z pitch in its frame.
+std::string trainForRobotView(const std::string& path, Model* model)
+{
+  const std::string e = loadRobotView(path, &model->robot_view);
+  if (!e.empty())
+    return e;
+  model->has_robot_view = true;
+  model->frame = model->robot_view.frame;
+  model->outputs = {"x", "y", "z", "pitch"};
+  return std::string();
+}
+
+void printTrainingHeader(std::size_t samples, const Model& model, const TrainOptions& o)
+{
+  std::printf("training 7-15-10-4 on %zu samples, targets %s %s %s %s in %s (%s, seed %llu)\n", samples,
+              model.outputs[0].c_str(), model.outputs[1].c_str(), model.outputs[2].c_str(), model.outputs[3].c_str(),
+              model.frame.c_str(),
+              o.bayesian ? "trainbr: Bayesian regularisation, every sample trains" : "trainlm, split 70/15/15",
+              static_cast<unsigned long long>(o.seed));
+  std::printf("%6s %12s %12s %10s %10s %8s\n", "epoch", "train MSE", "val MSE", "mu", "gradient", "ms");
+}
+
+// An epoch into the log (if any), and every tenth on stdout.
+void recordEpoch(FILE* log, const EpochRecord& h, bool bayesian)
+{
+  if (log)
+    std::fprintf(log, "%d,%.9g,%.9g,%.9g,%.3g,%.6g,%.6f\n", h.epoch, h.train_mse, h.val_mse, h.test_mse, h.mu,
+                 h.gradient, h.seconds);
+  if (h.epoch % 10 == 0)
+    std::printf("%6d %12.4e %12.4e %10.1e %10.3e %8.2f%s\n", h.epoch, h.train_mse, h.val_mse, h.mu, h.gradient,
+                1e3 * h.seconds, bayesian ? ("  gamma " + std::to_string(h.effective_params)).c_str() : "");
+}
+
+// The figure the returned network is known by.
+struct ReturnedFigure
+{
+  const char* which;
+  double value;
+};
+
+ReturnedFigure returnedFigure(const TrainResult& r)
+{
+  // Without a validation set (too few samples) the returned network's figure is its
+  // training MSE.
+  const bool have_val = !std::isnan(r.returned_val_mse);
+  const char* which = have_val ? "best validation MSE" : "training MSE (no validation set)";
+  const double returned = have_val ? r.returned_val_mse : r.returned_train_mse;
+  return {which, returned};
+}
+
+void printTrainingStop(const TrainResult& r, bool bayesian)
+{
+  double total = 0;
+  for (const auto& h : r.history)
+    total += h.seconds;
+  if (bayesian)
+    std::printf("stopped after %zu epochs: %s; training MSE %.4e, %.1f effective parameters; %.2f ms per epoch\n",
+                r.history.size() - 1, r.stop_reason.c_str(), r.history.back().train_mse,
+                r.history.back().effective_params, 1e3 * total / static_cast<double>(r.history.size()));
+  const ReturnedFigure f = returnedFigure(r);
+  if (!bayesian)
+    std::printf("stopped after %zu epochs: %s; %s %.4e at epoch %d; %.2f ms per epoch\n", r.history.size() - 1,
+                r.stop_reason.c_str(), f.which, f.value, r.best_epoch,
+                1e3 * total / static_cast<double>(r.history.size()));
+}
+
+// What the model file says of its training.
+std::string trainingProvenance(const Args& a, const TrainOptions& o, const TrainResult& r)
+{
+  const ReturnedFigure f = returnedFigure(r);
+  return "grasp_sim train --data " + a.get("data") + " --seed " + std::to_string(o.seed) +
+         (a.has("view") ? " --view " + a.get("view") : std::string()) +
+         (o.bayesian ? " --bayesian: " + std::to_string(r.history.size() - 1) + " epochs, " + r.stop_reason
+                     : ": " + std::string(f.which) + " " + std::to_string(f.value) + " at epoch " +
+                           std::to_string(r.best_epoch));
 }
 
 int train(Args& a)
@@ -231,32 +374,18 @@ int train(Args& a)
   if (!a.has("data") || !a.has("model"))
     return usage("train needs --data and --model");
   TrainOptions o;
-  o.seed = static_cast<std::uint64_t>(a.number("seed", 1));
-  o.epochs = static_cast<int>(a.number("epochs", 1000));
-  o.goal = a.number("goal", 5e-7);
-  o.max_fail = static_cast<int>(a.number("max-fail", 6));
-  o.bayesian = a.flags["bayesian"];
-  if (!a.error.empty())
+  if (!readTrainOptions(a, &o))
     return usage(a.error.c_str());
   std::vector<DataRow> rows;
   std::string e = readDataFile(a.get("data"), &rows);
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
+    return fail(e);
   Model model;
   if (a.has("view"))
   {
-    e = loadRobotView(a.get("view"), &model.robot_view);
+    e = trainForRobotView(a.get("view"), &model);
     if (!e.empty())
-    {
-      std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-      return 1;
-    }
-    model.has_robot_view = true;
-    model.frame = model.robot_view.frame;
-    model.outputs = {"x", "y", "z", "pitch"};
+      return fail(e);
   }
   Eigen::MatrixXd x, t;
   e = toMatrices(rows, model.outputs, &x, &t);
@@ -264,58 +393,18 @@ int train(Args& a)
     return usage(e.c_str());
   FILE* log = a.has("log") ? std::fopen(a.get("log").c_str(), "w") : nullptr;
   if (a.has("log") && !log)
-  {
-    std::fprintf(stderr, "grasp_sim: %s: cannot write\n", a.get("log").c_str());
-    return 1;
-  }
+    return fail(a.get("log") + ": cannot write");
   if (log)
     std::fprintf(log, "epoch,train_mse,val_mse,test_mse,mu,gradient,seconds\n");
-  std::printf("training 7-15-10-4 on %zu samples, targets %s %s %s %s in %s (%s, seed %llu)\n", rows.size(),
-              model.outputs[0].c_str(), model.outputs[1].c_str(), model.outputs[2].c_str(), model.outputs[3].c_str(),
-              model.frame.c_str(),
-              o.bayesian ? "trainbr: Bayesian regularisation, every sample trains" : "trainlm, split 70/15/15",
-              static_cast<unsigned long long>(o.seed));
-  std::printf("%6s %12s %12s %10s %10s %8s\n", "epoch", "train MSE", "val MSE", "mu", "gradient", "ms");
-  const TrainResult r = trainLevenbergMarquardt(
-      x, t, o, &model,
-      [&](const EpochRecord& h)
-      {
-        if (log)
-          std::fprintf(log, "%d,%.9g,%.9g,%.9g,%.3g,%.6g,%.6f\n", h.epoch, h.train_mse, h.val_mse, h.test_mse, h.mu,
-                       h.gradient, h.seconds);
-        if (h.epoch % 10 == 0)
-          std::printf("%6d %12.4e %12.4e %10.1e %10.3e %8.2f%s\n", h.epoch, h.train_mse, h.val_mse, h.mu, h.gradient,
-                      1e3 * h.seconds, o.bayesian ? ("  gamma " + std::to_string(h.effective_params)).c_str() : "");
-      });
+  printTrainingHeader(rows.size(), model, o);
+  const TrainResult r =
+      trainLevenbergMarquardt(x, t, o, &model, [&](const EpochRecord& h) { recordEpoch(log, h, o.bayesian); });
   if (log)
     std::fclose(log);
-  double total = 0;
-  for (const auto& h : r.history)
-    total += h.seconds;
-  if (o.bayesian)
-    std::printf("stopped after %zu epochs: %s; training MSE %.4e, %.1f effective parameters; %.2f ms per epoch\n",
-                r.history.size() - 1, r.stop_reason.c_str(), r.history.back().train_mse,
-                r.history.back().effective_params, 1e3 * total / static_cast<double>(r.history.size()));
-  // Without a validation set (too few samples) the returned network's figure is its
-  // training MSE.
-  const bool have_val = !std::isnan(r.returned_val_mse);
-  const char* which = have_val ? "best validation MSE" : "training MSE (no validation set)";
-  const double returned = have_val ? r.returned_val_mse : r.returned_train_mse;
-  if (!o.bayesian)
-    std::printf("stopped after %zu epochs: %s; %s %.4e at epoch %d; %.2f ms per epoch\n", r.history.size() - 1,
-                r.stop_reason.c_str(), which, returned, r.best_epoch,
-                1e3 * total / static_cast<double>(r.history.size()));
-  e = saveModel(model, a.get("model"),
-                "grasp_sim train --data " + a.get("data") + " --seed " + std::to_string(o.seed) +
-                    (a.has("view") ? " --view " + a.get("view") : std::string()) +
-                    (o.bayesian ? " --bayesian: " + std::to_string(r.history.size() - 1) + " epochs, " + r.stop_reason
-                                : ": " + std::string(which) + " " + std::to_string(returned) + " at epoch " +
-                                      std::to_string(r.best_epoch)));
+  printTrainingStop(r, o.bayesian);
+  e = saveModel(model, a.get("model"), trainingProvenance(a, o, r));
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
+    return fail(e);
   std::printf("model: %s\n", a.get("model").c_str());
   return 0;
 }
@@ -330,14 +419,14 @@ bool predictData(Args& a, Eigen::MatrixXd* t, Eigen::MatrixXd* y, std::vector<st
     e = readDataFile(a.get("data"), &rows);
   if (!e.empty())
   {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
+    printError(e);
     return false;
   }
   Eigen::MatrixXd x;
   e = toMatrices(rows, model.outputs, &x, t);
   if (!e.empty())
   {
-    std::fprintf(stderr, "grasp_sim: %s: %s\n", a.get("model").c_str(), e.c_str());
+    printError(a.get("model") + ": " + e);
     return false;
   }
   *y = model.predict(x);
@@ -427,10 +516,7 @@ int render(Args& a)
   const GripperPose g = groundTruthGrasp(o);
   const std::string e = r.ok() ? r.render(o, a.flags["gripper"] ? &g : nullptr, &rgb) : r.error();
   if (!e.empty() || !savePng(a.get("out"), rgb, r.width(), r.height()))
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.empty() ? ("cannot write " + a.get("out")).c_str() : e.c_str());
-    return 1;
-  }
+    return fail(e.empty() ? "cannot write " + a.get("out") : e);
   std::printf("%s: %s h %.3f l %.3f at x %.3f z %.3f yaw %.1f; grasp x %.4f y %.4f z %.4f roll %.1f\n",
               a.get("out").c_str(), objectName(o.type), o.height, o.length, o.x, o.z, o.yaw, g.x, g.y, g.z, g.roll);
   return 0;
@@ -443,16 +529,10 @@ int predict(Args& a)
   Model model;
   std::string e = loadModel(a.get("model"), &model);
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
+    return fail(e);
   cv::Mat bgr = cv::imread(a.get("image"), cv::IMREAD_COLOR);
   if (bgr.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s: cannot read the image\n", a.get("image").c_str());
-    return 1;
-  }
+    return fail(a.get("image") + ": cannot read the image");
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   Descriptors d;
@@ -481,10 +561,7 @@ int plotMse(Args& a)
     return usage("plot-mse needs --log and --out");
   FILE* f = std::fopen(a.get("log").c_str(), "r");
   if (!f)
-  {
-    std::fprintf(stderr, "grasp_sim: %s: cannot read\n", a.get("log").c_str());
-    return 1;
-  }
+    return fail(a.get("log") + ": cannot read");
   Series train{"train", {}, {}, 200, 80, 0}, val{"validation", {}, {}, 0, 150, 0}, test{"test", {}, {}, 0, 0, 200};
   char line[512];
   if (!std::fgets(line, sizeof line, f))
@@ -504,10 +581,7 @@ int plotMse(Args& a)
   const std::string e = plotLogLines(a.get("out"), a.get("title", "Mean squared error per epoch (normalised targets)"),
                                      "epoch", "MSE", {train, val, test}, 5e-7, "goal 5e-7");
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
+    return fail(e);
   std::printf("%s: %zu epochs\n", a.get("out").c_str(), train.x.size());
   return 0;
 }
@@ -533,10 +607,7 @@ int plotFit(Args& a)
   const std::string e =
       plotScatterPanels(a.get("out"), a.get("title", "Network output against target: " + a.get("data")), panels);
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
+    return fail(e);
   std::printf("%s: %lld samples\n", a.get("out").c_str(), static_cast<long long>(t.cols()));
   return 0;
 }
@@ -571,6 +642,49 @@ bool numberList(const std::string& text, std::size_t n, std::vector<double>* out
   return out->size() == n;
 }
 
+void printRobotView(const RobotView& v)
+{
+  const auto axis = v.camera_pose.axis(2);
+  std::printf("posture (rad):");
+  for (std::size_t i = 0; i < v.posture.joints.size(); ++i)
+    std::printf(" %s %.4f", v.posture.joints[i].c_str(), v.posture.positions[i]);
+  std::printf("\ncamera %s in %s: at (%.4f, %.4f, %.4f) m, optical axis (%.4f, %.4f, %.4f), pitch %.2f deg\n",
+              v.camera_frame.c_str(), v.frame.c_str(), v.camera_pose.t[0], v.camera_pose.t[1], v.camera_pose.t[2],
+              axis[0], axis[1], axis[2], std::asin(axis[2]) * 180.0 / M_PI);
+  std::printf("intrinsics (%s): %dx%d fx %.3f fy %.3f cx %.3f cy %.3f; min_area %zu px\n", v.intrinsics_source.c_str(),
+              v.intrinsics.width, v.intrinsics.height, v.intrinsics.fx, v.intrinsics.fy, v.intrinsics.cx,
+              v.intrinsics.cy, v.min_area);
+  std::printf("table: top z %.3f, centre (%.3f, %.3f), yaw %.3f rad, %.2f x %.2f m; object area %.2f x %.2f m\n",
+              v.table.top_z, v.table.x, v.table.y, v.table.yaw, v.table.depth, v.table.width, v.table.area_depth,
+              v.table.area_width);
+}
+
+// Whether the largest objects stay inside the w x h image, and where they land (printed).
+bool largestObjectsInside(const RobotView& v, int w, int h)
+{
+  // Where the largest objects' corners land: the longest box (0.2 m) and the tallest
+  // (0.2 m) at the area's corners.
+  double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9;
+  const double c = std::cos(v.table.yaw), s = std::sin(v.table.yaw);
+  for (int i = 0; i < 16; ++i)
+  {
+    const double tx = (i & 1 ? 1 : -1) * (v.table.area_depth / 2 + 0.1);
+    const double ty = (i & 2 ? 1 : -1) * (v.table.area_width / 2 + SceneObject::kBoxWidth);
+    const double z = v.table.top_z + (i & 4 ? 0.2 : 0.0);
+    double pu = 0, pv = 0;
+    if (!projectToImage(v, {v.table.x + c * tx - s * ty, v.table.y + s * tx + c * ty, z}, &pu, &pv))
+      pu = pv = -1e9;
+    u0 = std::min(u0, pu);
+    u1 = std::max(u1, pu);
+    v0 = std::min(v0, pv);
+    v1 = std::max(v1, pv);
+  }
+  const bool inside = u0 >= 0 && v0 >= 0 && u1 <= w - 1 && v1 <= h - 1;
+  std::printf("the largest objects span u %.1f .. %.1f, v %.1f .. %.1f px of %dx%d: %s\n", u0, u1, v0, v1, w, h,
+              inside ? "inside the image" : "NOT inside the image");
+  return inside;
+}
+
 int robotViewCommand(Args& a)
 {
   if (!a.has("out"))
@@ -598,10 +712,7 @@ int robotViewCommand(Args& a)
   {
     e = loadCalibrationIntrinsics(a.get("calibration"), &native);
     if (!e.empty())
-    {
-      std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-      return 1;
-    }
+      return fail(e);
     v.intrinsics_source = a.get("calibration");
   }
   int w = 640, h = 360;
@@ -617,60 +728,53 @@ int robotViewCommand(Args& a)
   if (e.empty())
     e = checkRobotView(v);
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
-  const auto axis = v.camera_pose.axis(2);
-  std::printf("posture (rad):");
-  for (std::size_t i = 0; i < v.posture.joints.size(); ++i)
-    std::printf(" %s %.4f", v.posture.joints[i].c_str(), v.posture.positions[i]);
-  std::printf("\ncamera %s in %s: at (%.4f, %.4f, %.4f) m, optical axis (%.4f, %.4f, %.4f), pitch %.2f deg\n",
-              v.camera_frame.c_str(), v.frame.c_str(), v.camera_pose.t[0], v.camera_pose.t[1], v.camera_pose.t[2],
-              axis[0], axis[1], axis[2], std::asin(axis[2]) * 180.0 / M_PI);
-  std::printf("intrinsics (%s): %dx%d fx %.3f fy %.3f cx %.3f cy %.3f; min_area %zu px\n", v.intrinsics_source.c_str(),
-              v.intrinsics.width, v.intrinsics.height, v.intrinsics.fx, v.intrinsics.fy, v.intrinsics.cx,
-              v.intrinsics.cy, v.min_area);
-  std::printf("table: top z %.3f, centre (%.3f, %.3f), yaw %.3f rad, %.2f x %.2f m; object area %.2f x %.2f m\n",
-              v.table.top_z, v.table.x, v.table.y, v.table.yaw, v.table.depth, v.table.width, v.table.area_depth,
-              v.table.area_width);
-  // Where the largest objects' corners land: the longest box (0.2 m) and the tallest
-  // (0.2 m) at the area's corners.
-  double u0 = 1e9, u1 = -1e9, v0 = 1e9, v1 = -1e9;
-  const double c = std::cos(v.table.yaw), s = std::sin(v.table.yaw);
-  for (int i = 0; i < 16; ++i)
-  {
-    const double tx = (i & 1 ? 1 : -1) * (v.table.area_depth / 2 + 0.1);
-    const double ty = (i & 2 ? 1 : -1) * (v.table.area_width / 2 + SceneObject::kBoxWidth);
-    const double z = v.table.top_z + (i & 4 ? 0.2 : 0.0);
-    double pu = 0, pv = 0;
-    if (!projectToImage(v, {v.table.x + c * tx - s * ty, v.table.y + s * tx + c * ty, z}, &pu, &pv))
-      pu = pv = -1e9;
-    u0 = std::min(u0, pu);
-    u1 = std::max(u1, pu);
-    v0 = std::min(v0, pv);
-    v1 = std::max(v1, pv);
-  }
-  const bool inside = u0 >= 0 && v0 >= 0 && u1 <= w - 1 && v1 <= h - 1;
-  std::printf("the largest objects span u %.1f .. %.1f, v %.1f .. %.1f px of %dx%d: %s\n", u0, u1, v0, v1, w, h,
-              inside ? "inside the image" : "NOT inside the image");
+    return fail(e);
+  printRobotView(v);
+  const bool inside = largestObjectsInside(v, w, h);
   e = saveRobotView(v, a.get("out"));
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
+    return fail(e);
   std::printf("view: %s\n", a.get("out").c_str());
   return inside ? 0 : 1;
+}
+
+// Checks that every grasp is reachable with margin (rad) on every joint and prints how
+// it went. false (the error printed) if the inverse kinematics fails.
+bool checkAndPrintReach(const std::string& urdf, const std::vector<GripperPose>& truths, double margin,
+                        ReachReport* reach)
+{
+  const std::string e = checkReachable(urdf, truths, margin, reach);
+  if (!e.empty())
+  {
+    printError("inverse kinematics: " + e);
+    return false;
+  }
+  std::printf("reachable: %zu of %zu grasps with every joint %.4f rad (%.1f deg) inside its limits", reach->reachable,
+              reach->checked, margin, margin * 180.0 / M_PI);
+  if (reach->reachable > 0)
+    std::printf("; closest to a limit: %s at %.4f rad (%.1f deg) from it (sample %zu)", reach->min_joint.c_str(),
+                reach->min_limit_distance, reach->min_limit_distance * 180.0 / M_PI, reach->min_index);
+  std::printf("\n");
+  for (const auto& f : reach->failures)
+    std::printf("  not reachable: %s\n", f.c_str());
+  return true;
+}
+
+std::size_t countTopGrasps(const std::vector<DataRow>& rows)
+{
+  std::size_t top = 0;
+  for (const DataRow& row : rows)
+    top += isTopGrasp(row.pose);
+  return top;
 }
 
 int robotDataset(Args& a)
 {
   if (!a.has("view") || !a.has("set") || !a.has("out"))
     return usage("robot-dataset needs --view, --set and --out");
-  const auto seed = static_cast<std::uint64_t>(a.number("seed", 1));
-  const int per_object = static_cast<int>(a.number("per-object", 5));
-  if (!a.error.empty())
+  std::uint64_t seed = 0;
+  int per_object = 0;
+  if (!readSetOptions(a, &seed, &per_object))
     return usage(a.error.c_str());
   RobotView view;
   std::string e = loadRobotView(a.get("view"), &view);
@@ -678,94 +782,37 @@ int robotDataset(Args& a)
   if (e.empty())
     e = readTextFile(urdfPath(a), &urdf);
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
+    return fail(e);
   std::vector<SceneObject> objects;
   if (!robotDatasetObjects(a.get("set"), seed, per_object, &objects, &e))
     return usage(e.c_str());
   RobotSceneRenderer r(view);
   if (!r.ok())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", r.error().c_str());
-    return 1;
-  }
+    return fail(r.error());
   SegmentParams seg;
   seg.min_area = view.min_area;
-  RegionFinder finder(seg);
-  const std::string snapshots = a.get("snapshots");
-  std::vector<DataRow> rows;
-  std::vector<GripperPose> truths;
-  std::size_t missing = 0, top = 0;
-  const auto t0 = std::chrono::steady_clock::now();
-  for (std::size_t i = 0; i < objects.size(); ++i)
-  {
-    const SceneObject& o = objects[i];
-    const GripperPose truth = robotGroundTruth(o, view.table);
-    truths.push_back(truth);
-    RgbaFrame frame;
-    e = r.render(o, &frame);
-    if (!e.empty())
-    {
-      std::fprintf(stderr, "\ngrasp_sim: %s\n", e.c_str());
-      return 1;
-    }
-    Descriptors d;
-    std::string why;
-    if (!finder.describe(frame.data, frame.width, frame.height, frame.stride, &d, &why, 4))
-    {
-      ++missing;
-      std::fprintf(stderr, "\ngrasp_sim: sample %zu (%s h %.3f l %.3f at x %.3f y %.3f): %s\n", i, objectName(o.type),
-                   o.height, o.length, truth.x, truth.y, why.c_str());
-    }
-    else
-    {
-      rows.push_back(DataRow{d.features(), truth});
-      top += isTopGrasp(truth);
-    }
-    if (!snapshots.empty())
-    {
-      char name[64];
-      std::snprintf(name, sizeof name, "/%05zu.png", i);
-      savePng(snapshots + name, frame);
-    }
-    const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (i + 1 == objects.size() || i % 25 == 0)
-      progress(i + 1, objects.size(), sec);
-  }
-  const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto truth_of = [&](const SceneObject& o) { return robotGroundTruth(o, view.table); };
+  const auto render = [&](const SceneObject& o, const GripperPose&, RgbaFrame* frame) { return r.render(o, frame); };
+  RenderedSet set;
+  if (!renderSet(objects, truth_of, render, true, seg, a.get("snapshots"), &set))
+    return 1;
   // Every ground-truth grasp must be reachable with a 5 degree margin on every joint.
   const double margin = a.number("margin", 0.0873);
   ReachReport reach;
-  e = checkReachable(urdf, truths, margin, &reach);
-  if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: inverse kinematics: %s\n", e.c_str());
+  if (!checkAndPrintReach(urdf, set.truths, margin, &reach))
     return 1;
-  }
-  std::printf("reachable: %zu of %zu grasps with every joint %.4f rad (%.1f deg) inside its limits", reach.reachable,
-              reach.checked, margin, margin * 180.0 / M_PI);
-  if (reach.reachable > 0)
-    std::printf("; closest to a limit: %s at %.4f rad (%.1f deg) from it (sample %zu)", reach.min_joint.c_str(),
-                reach.min_limit_distance, reach.min_limit_distance * 180.0 / M_PI, reach.min_index);
-  std::printf("\n");
-  for (const auto& f : reach.failures)
-    std::printf("  not reachable: %s\n", f.c_str());
-  e = writeDataFile(a.get("out"), rows,
+  e = writeDataFile(a.get("out"), set.rows,
                     "grasp_sim robot-dataset --view " + a.get("view") + " --set " + a.get("set") + " --seed " +
                         std::to_string(seed) + " --per-object " + std::to_string(per_object) + " (frame " + view.frame +
                         ", roll 0, yaw and pitch in degrees)");
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
+    return fail(e);
+  const std::size_t top = countTopGrasps(set.rows);
   std::printf(
       "%s: %zu samples of %zu objects (%zu without a region; %zu top, %zu side grasps) in %.2f s, %.0f samples/s\n",
-      a.get("out").c_str(), rows.size(), objects.size(), missing, top, rows.size() - top, sec,
-      static_cast<double>(objects.size()) / sec);
-  return reach.reachable == reach.checked && missing == 0 ? 0 : 1;
+      a.get("out").c_str(), set.rows.size(), objects.size(), set.missing, top, set.rows.size() - top, set.seconds,
+      static_cast<double>(objects.size()) / set.seconds);
+  return reach.reachable == reach.checked && set.missing == 0 ? 0 : 1;
 }
 
 int robotRender(Args& a)
@@ -776,18 +823,12 @@ int robotRender(Args& a)
   RobotView view;
   std::string e = loadRobotView(a.get("view"), &view);
   if (!e.empty())
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.c_str());
-    return 1;
-  }
+    return fail(e);
   RobotSceneRenderer r(view);
   RgbaFrame f;
   e = r.ok() ? r.render(o, &f) : r.error();
   if (!e.empty() || !savePng(a.get("out"), f))
-  {
-    std::fprintf(stderr, "grasp_sim: %s\n", e.empty() ? ("cannot write " + a.get("out")).c_str() : e.c_str());
-    return 1;
-  }
+    return fail(e.empty() ? "cannot write " + a.get("out") : e);
   const GripperPose g = robotGroundTruth(o, view.table);
   Descriptors d;
   SegmentParams seg;
@@ -810,25 +851,18 @@ int main(int argc, char** argv)
   Args a = parse(argc, argv, {"gripper", "bayesian"});
   if (!a.error.empty())
     return usage(a.error.c_str());
-  if (cmd == "dataset")
-    return dataset(a);
-  if (cmd == "train")
-    return train(a);
-  if (cmd == "evaluate")
-    return evaluate(a);
-  if (cmd == "render")
-    return render(a);
-  if (cmd == "predict")
-    return predict(a);
-  if (cmd == "plot-mse")
-    return plotMse(a);
-  if (cmd == "plot-fit")
-    return plotFit(a);
-  if (cmd == "robot-view")
-    return robotViewCommand(a);
-  if (cmd == "robot-dataset")
-    return robotDataset(a);
-  if (cmd == "robot-render")
-    return robotRender(a);
+  const std::pair<const char*, int (*)(Args&)> commands[] = {{"dataset", dataset},
+                                                             {"train", train},
+                                                             {"evaluate", evaluate},
+                                                             {"render", render},
+                                                             {"predict", predict},
+                                                             {"plot-mse", plotMse},
+                                                             {"plot-fit", plotFit},
+                                                             {"robot-view", robotViewCommand},
+                                                             {"robot-dataset", robotDataset},
+                                                             {"robot-render", robotRender}};
+  for (const auto& c : commands)
+    if (cmd == c.first)
+      return c.second(a);
   return usage(("unknown command '" + cmd + "'").c_str());
 }

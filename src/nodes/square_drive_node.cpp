@@ -224,6 +224,23 @@ std::string failure(const std::string& what)
   return running() ? what : "interrupted (SIGINT/SIGTERM or ROS shutdown)";
 }
 
+/// The end of a move: commands the stop and waits, at most ~ack_timeout, for an odom
+/// received after the stop went out that shows it; *stopped is that odom. An empty
+/// string on success, else what went wrong.
+std::string stopAndConfirm(ros::Publisher& pub, const Settings& s, Odom* stopped)
+{
+  std::uint64_t stop_seq = 0;
+  {
+    std::lock_guard<std::mutex> lock(g_mutex);
+    stop_seq = g_odom.seq;
+  }
+  if (!publishUntil(
+          pub, 0.0, 0.0, s, ros::WallTime::now() + ros::WallDuration(s.ack_timeout),
+          [&](const Odom& o) { return o.seq > stop_seq && o.v == 0.0 && o.w == 0.0; }, stopped))
+    return failure("odom does not show the stop after " + std::to_string(s.ack_timeout) + " s");
+  return "";
+}
+
 /// One motion at (v, w), v or w zero, closed on odom: remaining(odom) is what is left
 /// in the direction of motion (m or rad, > 0 before the goal). Waits for odom to show
 /// the speed (the bridge has the command), stops when odom, extrapolated at that
@@ -297,16 +314,7 @@ std::string move(ros::Publisher& pub, double v, double w, Remaining remaining, c
     else if (!running())
       return failure("");
   }
-  std::uint64_t stop_seq = 0;
-  {
-    std::lock_guard<std::mutex> lock(g_mutex);
-    stop_seq = g_odom.seq;
-  }
-  if (!publishUntil(
-          pub, 0.0, 0.0, s, ros::WallTime::now() + ros::WallDuration(s.ack_timeout),
-          [&](const Odom& o) { return o.seq > stop_seq && o.v == 0.0 && o.w == 0.0; }, stopped))
-    return failure("odom does not show the stop after " + std::to_string(s.ack_timeout) + " s");
-  return "";
+  return stopAndConfirm(pub, s, stopped);
 }
 
 /// A leg: a move, then corrections while the residual is beyond tolerance.
@@ -345,28 +353,46 @@ std::string leg(ros::Publisher& pub, bool linear, double speed, Remaining remain
   return "";
 }
 
-/// The drive; every return stops the robot (StopGuard) before main's ros::shutdown().
-int drive()
+/// The drive's parameters: the square, the speeds, and the Settings of every move.
+struct DriveParams
 {
-  ros::NodeHandle nh, pnh("~");
-  const double side = pnh.param("side", 1.0);
-  const double speed = pnh.param("speed", 0.3);
-  const double turn_speed = pnh.param("turn_speed", 0.6);
-  const double wait = pnh.param("wait_for_bridge", 10.0);
+  double side = 0.0;        ///< m
+  double speed = 0.0;       ///< m/s along a side
+  double turn_speed = 0.0;  ///< rad/s in a turn
+  double wait = 0.0;        ///< s for the bridge (~wait_for_bridge)
   Settings s;
+};
+
+/// The private parameters, in the order square_drive has always read them.
+DriveParams readParams(ros::NodeHandle& pnh)
+{
+  DriveParams p;
+  p.side = pnh.param("side", 1.0);
+  p.speed = pnh.param("speed", 0.3);
+  p.turn_speed = pnh.param("turn_speed", 0.6);
+  p.wait = pnh.param("wait_for_bridge", 10.0);
+  Settings& s = p.s;
   s.rate = pnh.param("rate", s.rate);
   s.settle = pnh.param("settle", s.settle);
   s.tolerance = pnh.param("tolerance", s.tolerance);
   s.yaw_tolerance = pnh.param("yaw_tolerance", s.yaw_tolerance);
   s.max_corrections = pnh.param("max_corrections", s.max_corrections);
   s.ack_timeout = pnh.param("ack_timeout", s.ack_timeout);
-  if (!(side > 0 && speed > 0 && turn_speed > 0 && wait > 0 && s.settle >= 0 && s.tolerance > 0 &&
+  return p;
+}
+
+/// Refuses the parameters out of range and simulated time: ROS_FATAL of the first
+/// thing wrong and false; true if the drive may start.
+bool setupAcceptable(const DriveParams& p)
+{
+  const Settings& s = p.s;
+  if (!(p.side > 0 && p.speed > 0 && p.turn_speed > 0 && p.wait > 0 && s.settle >= 0 && s.tolerance > 0 &&
         s.yaw_tolerance > 0 && s.max_corrections >= 0 && s.ack_timeout > 0))
   {
     ROS_FATAL(
         "square_drive: ~side, ~speed, ~turn_speed, ~wait_for_bridge, ~tolerance, ~yaw_tolerance, ~ack_timeout must "
         "be > 0, ~settle and ~max_corrections >= 0");
-    return 1;
+    return false;
   }
   if (!(s.rate >= 5.0 && s.rate <= 100.0))
   {
@@ -374,31 +400,30 @@ int drive()
         "square_drive: ~rate %g Hz must be in [5, 100]: the bridge stops the robot after its cmd_timeout (0.5 s) "
         "without cmd_vel, so at least 2 messages per cmd_timeout keep a lost one from stopping a leg",
         s.rate);
-    return 1;
+    return false;
   }
   if (ros::Time::isSimTime())  // roscpp reads /use_sim_time at start-up
   {
     ROS_FATAL(
         "square_drive: /use_sim_time is set: refused. square_drive extrapolates odom in wall time while the bridge "
         "would integrate in sim time, so a leg would not end where it should");
-    return 1;
+    return false;
   }
-  ros::Publisher pub = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
-  const StopGuard stop_on_exit(pub);
-  ros::Subscriber odom_sub = nh.subscribe("odom", 10, onOdom);
-  ros::Subscriber tel_sub = nh.subscribe("telemetry", 10, onTelemetry);
-  ros::AsyncSpinner spinner(1);
-  spinner.start();
+  return true;
+}
 
+/// Waits at most `wait` s for the bridge: a cmd_vel subscriber, then an odom (while
+/// publishing the stop); true with *start that odom, else ROS_FATAL and false.
+bool waitForBridge(ros::Publisher& pub, double wait, const Settings& s, Odom* start)
+{
   // The bridge is there when it takes cmd_vel and its odom (5 Hz) comes in.
   const ros::WallTime give_up = ros::WallTime::now() + ros::WallDuration(wait);
-  Odom start;
   const bool ready = [&]
   {
     while (running() && pub.getNumSubscribers() == 0 && ros::WallTime::now() < give_up)
       ros::WallDuration(0.05).sleep();
     return pub.getNumSubscribers() > 0 && publishUntil(
-                                              pub, 0.0, 0.0, s, give_up, [](const Odom&) { return true; }, &start);
+                                              pub, 0.0, 0.0, s, give_up, [](const Odom&) { return true; }, start);
   }();
   if (!ready)
   {
@@ -406,48 +431,81 @@ int drive()
       ROS_FATAL("square_drive: interrupted before the drive: stopped");
     else
       ROS_FATAL("square_drive: no cmd_vel subscriber or no odom after %.1f s: is teleop_bridge running?", wait);
-    return 1;
+    return false;
   }
-  std::printf("square_drive: %.2f m sides at %.2f m/s, 90 deg left turns at %.2f rad/s\n", side, speed, turn_speed);
-  printPose("start", start);
-  // The square's corners and headings in odom, from the start pose.
-  const auto corner = [&](int k, double* x, double* y)
+  return true;
+}
+
+/// Corner k (taken modulo 4) of the square with sides `side`, in odom, from the start pose.
+void corner(const Odom& start, double side, int k, double* x, double* y)
+{
+  const double c[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
+  const double ux = c[k % 4][0] * side, uy = c[k % 4][1] * side;
+  *x = start.x + ux * std::cos(start.yaw) - uy * std::sin(start.yaw);
+  *y = start.y + ux * std::sin(start.yaw) + uy * std::cos(start.yaw);
+}
+
+/// Side k + 1 of the square, along heading h to corner k + 1, and its pose printed;
+/// on failure stops the robot, ROS_FATAL and false.
+bool driveSide(ros::Publisher& pub, const DriveParams& p, const Odom& start, int k, double h, Odom* done)
+{
+  double gx = 0, gy = 0;
+  corner(start, p.side, k + 1, &gx, &gy);
+  // What is left of the side along its heading, to the next corner.
+  const auto along = [&](const Odom& o) { return (gx - o.x) * std::cos(h) + (gy - o.y) * std::sin(h); };
+  const std::string err = leg(pub, true, p.speed, along, p.s.tolerance, p.s, "m", 1.0, done);
+  if (!err.empty())
   {
-    const double c[4][2] = {{0, 0}, {1, 0}, {1, 1}, {0, 1}};
-    const double ux = c[k % 4][0] * side, uy = c[k % 4][1] * side;
-    *x = start.x + ux * std::cos(start.yaw) - uy * std::sin(start.yaw);
-    *y = start.y + ux * std::sin(start.yaw) + uy * std::cos(start.yaw);
-  };
+    stopBurst(pub);
+    ROS_FATAL("square_drive: side %d: %s", k + 1, err.c_str());
+    return false;
+  }
   char label[64];
+  std::snprintf(label, sizeof(label), "side %d done", k + 1);
+  printPose(label, *done);
+  return true;
+}
+
+/// Turn k + 1 of the square, 90 degrees left of heading h, and its pose printed; on
+/// failure stops the robot, ROS_FATAL and false.
+bool turnLeft(ros::Publisher& pub, const DriveParams& p, int k, double h, Odom* done)
+{
+  const double heading = wrap(h + 0.5 * M_PI);
+  const auto turn_left = [&](const Odom& o) { return wrap(heading - o.yaw); };
+  const std::string err = leg(pub, false, p.turn_speed, turn_left, p.s.yaw_tolerance, p.s, "deg", 180.0 / M_PI, done);
+  if (!err.empty())
+  {
+    stopBurst(pub);
+    ROS_FATAL("square_drive: turn %d: %s", k + 1, err.c_str());
+    return false;
+  }
+  char label[64];
+  std::snprintf(label, sizeof(label), "turn %d done", k + 1);
+  printPose(label, *done);
+  return true;
+}
+
+/// The four sides and turns from the start pose; false (after ROS_FATAL) at the first
+/// that fails.
+bool driveSquare(ros::Publisher& pub, const DriveParams& p, const Odom& start)
+{
+  // The square's corners and headings in odom, from the start pose.
   Odom done = start;
   for (int k = 0; k < 4; ++k)
   {
     const double h = start.yaw + 0.5 * M_PI * k;
-    double gx = 0, gy = 0;
-    corner(k + 1, &gx, &gy);
-    // What is left of the side along its heading, to the next corner.
-    const auto along = [&](const Odom& o) { return (gx - o.x) * std::cos(h) + (gy - o.y) * std::sin(h); };
-    std::string err = leg(pub, true, speed, along, s.tolerance, s, "m", 1.0, &done);
-    if (!err.empty())
-    {
-      stopBurst(pub);
-      ROS_FATAL("square_drive: side %d: %s", k + 1, err.c_str());
-      return 1;
-    }
-    std::snprintf(label, sizeof(label), "side %d done", k + 1);
-    printPose(label, done);
-    const double heading = wrap(h + 0.5 * M_PI);
-    const auto turn_left = [&](const Odom& o) { return wrap(heading - o.yaw); };
-    err = leg(pub, false, turn_speed, turn_left, s.yaw_tolerance, s, "deg", 180.0 / M_PI, &done);
-    if (!err.empty())
-    {
-      stopBurst(pub);
-      ROS_FATAL("square_drive: turn %d: %s", k + 1, err.c_str());
-      return 1;
-    }
-    std::snprintf(label, sizeof(label), "turn %d done", k + 1);
-    printPose(label, done);
+    if (!driveSide(pub, p, start, k, h, &done))
+      return false;
+    if (!turnLeft(pub, p, k, h, &done))
+      return false;
   }
+  return true;
+}
+
+/// After the square: a stop for 1.5 s, then the final pose and the closing error; 0,
+/// or 1 (ROS_FATAL) if interrupted.
+int finishSquare(ros::Publisher& pub, const Settings& s, const Odom& start)
+{
   // A stop, and time for the last telemetry.
   Odom ignored;
   publishUntil(
@@ -467,6 +525,31 @@ int drive()
               std::hypot(end.x - start.x, end.y - start.y), wrap(end.yaw - start.yaw) * 180.0 / M_PI);
   std::fflush(stdout);
   return 0;
+}
+
+/// The drive; every return stops the robot (StopGuard) before main's ros::shutdown().
+int drive()
+{
+  ros::NodeHandle nh, pnh("~");
+  const DriveParams p = readParams(pnh);
+  if (!setupAcceptable(p))
+    return 1;
+  ros::Publisher pub = nh.advertise<geometry_msgs::Twist>("cmd_vel", 10);
+  const StopGuard stop_on_exit(pub);
+  ros::Subscriber odom_sub = nh.subscribe("odom", 10, onOdom);
+  ros::Subscriber tel_sub = nh.subscribe("telemetry", 10, onTelemetry);
+  ros::AsyncSpinner spinner(1);
+  spinner.start();
+
+  Odom start;
+  if (!waitForBridge(pub, p.wait, p.s, &start))
+    return 1;
+  std::printf("square_drive: %.2f m sides at %.2f m/s, 90 deg left turns at %.2f rad/s\n", p.side, p.speed,
+              p.turn_speed);
+  printPose("start", start);
+  if (!driveSquare(pub, p, start))
+    return 1;
+  return finishSquare(pub, p.s, start);
 }
 
 }  // namespace

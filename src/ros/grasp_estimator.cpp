@@ -127,6 +127,44 @@ void GraspEstimator::start()
            robot_ ? "the robot's" : "the thesis's", params_.world_frame.c_str(), sub_.getTopic().c_str());
 }
 
+namespace
+{
+/// The orientation of a predicted grasp y (x y z and the network's fourth output).
+geometry_msgs::Quaternion graspOrientation(const Eigen::VectorXd& y, bool robot_view)
+{
+  if (robot_view)
+  {
+    // x y z and the approach pitch (degrees) in the model's frame; the azimuth
+    // towards the object (a 4-joint arm has no roll).
+    // (A pitch past straight down or up would turn the approach back: clamped.)
+    const double pitch = std::max(-90.0, std::min(90.0, y(3)));
+    return approachOrientation(std::atan2(y(1), y(0)), pitch * M_PI / 180.0);
+  }
+  else
+  {
+    // The network predicts x, y, z and roll; every object of the thesis's sets had
+    // yaw 0, and so has the gripper here.
+    return gripperOrientation(y(3), 0.0, 0.0);
+  }
+}
+
+/// The descriptors of an image as a message, with the image's header.
+GraspDescriptors descriptorsMessage(const std_msgs::Header& header, const grasp::Descriptors& d)
+{
+  GraspDescriptors dm;
+  dm.header = header;
+  dm.centroid_x = d.centroid_x;
+  dm.centroid_y = d.centroid_y;
+  dm.orientation = d.orientation;
+  dm.major_axis = d.major_axis;
+  dm.minor_axis = d.minor_axis;
+  dm.axis_ratio = d.axis_ratio;
+  dm.eccentricity = d.eccentricity;
+  dm.area = static_cast<std::uint32_t>(d.area);
+  return dm;
+}
+}  // namespace
+
 std::string GraspImageInput::take(const sensor_msgs::Image& msg, Pixels* out)
 {
   *out = Pixels();
@@ -167,101 +205,97 @@ void GraspEstimator::onImage(const sensor_msgs::ImageConstPtr& msg)
                       static_cast<unsigned long long>(input_.refused()));
     return;
   }
-  const int w = px.width, h = px.height;
-  const std::uint8_t* pixels = px.data;
-  std::size_t stride = px.stride;
   last_bad_ = false;
-  int dw = w, dh = h;
+  // What the segmentation sees: the image, or the robot view's scaled copy of it.
+  GraspImageInput::Pixels view = px;
   if (robot_)
   {
-    const std::string off = checkCameraPose(*msg);
-    if (!off.empty())
-    {
-      ++other_posture_;
-      last_found_ = false;
-      last_problem_ = off;
-      ROS_WARN_THROTTLE(5.0, "grasp_estimator: %s: no grasp_pose", off.c_str());
+    if (!fromTrainedCameraPoseLocked(*msg))
       return;
-    }
-    // The network saw images of the view's size: scale to it (the same aspect only).
-    const grasp::CameraIntrinsics& k = model_.robot_view.intrinsics;
-    if (w != k.width || h != k.height)
-    {
-      if (std::fabs(static_cast<double>(w) * k.height - static_cast<double>(h) * k.width) >
-          0.01 * static_cast<double>(w) * k.height)
-      {
-        ++bad_;
-        last_bad_ = true;
-        last_problem_ = sub_.getTopic() + ": " + std::to_string(w) + "x" + std::to_string(h) +
-                        " does not have the aspect of the model's " + std::to_string(k.width) + "x" +
-                        std::to_string(k.height);
-        ROS_ERROR_THROTTLE(5.0, "grasp_estimator: %s", last_problem_.c_str());
-        return;
-      }
-      const cv::Mat in(h, w, CV_8UC3, const_cast<std::uint8_t*>(pixels), stride);
-      scaled_.resize(static_cast<std::size_t>(k.width) * k.height * 3);
-      cv::Mat out(k.height, k.width, CV_8UC3, scaled_.data());
-      cv::resize(in, out, out.size(), 0, 0, cv::INTER_AREA);
-      pixels = scaled_.data();
-      stride = static_cast<std::size_t>(k.width) * 3;
-      dw = k.width;
-      dh = k.height;
-    }
+    if (!scaleToModelViewLocked(&view))
+      return;
   }
   grasp::Descriptors d;
   std::string why;
-  const bool found = finder_.describe(pixels, dw, dh, stride, &d, &why);
+  const bool found = finder_.describe(view.data, view.width, view.height, view.stride, &d, &why);
   last_found_ = found;
   if (found)
   {
     ++found_;
-    const auto f = d.features();
-    const Eigen::VectorXd y = model_.predict(Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(f.data(), 7)));
-    geometry_msgs::PoseStamped pose;
-    pose.header.stamp = msg->header.stamp;
-    pose.header.frame_id = params_.world_frame;
-    pose.pose.position.x = y(0);
-    pose.pose.position.y = y(1);
-    pose.pose.position.z = y(2);
-    if (robot_)
-    {
-      // x y z and the approach pitch (degrees) in the model's frame; the azimuth
-      // towards the object (a 4-joint arm has no roll).
-      // (A pitch past straight down or up would turn the approach back: clamped.)
-      const double pitch = std::max(-90.0, std::min(90.0, y(3)));
-      pose.pose.orientation = approachOrientation(std::atan2(y(1), y(0)), pitch * M_PI / 180.0);
-    }
-    else
-    {
-      // The network predicts x, y, z and roll; every object of the thesis's sets had
-      // yaw 0, and so has the gripper here.
-      pose.pose.orientation = gripperOrientation(y(3), 0.0, 0.0);
-    }
-    GraspDescriptors dm;
-    dm.header = msg->header;
-    dm.centroid_x = d.centroid_x;
-    dm.centroid_y = d.centroid_y;
-    dm.orientation = d.orientation;
-    dm.major_axis = d.major_axis;
-    dm.minor_axis = d.minor_axis;
-    dm.axis_ratio = d.axis_ratio;
-    dm.eccentricity = d.eccentricity;
-    dm.area = static_cast<std::uint32_t>(d.area);
-    if (y.allFinite())
-      pose_pub_.publish(pose);
-    descriptors_pub_.publish(dm);
+    publishGraspLocked(*msg, d);
   }
   else
   {
     ++not_found_;
     last_problem_ = "no object found: " + why;
   }
-  if (debug_pub_.getNumSubscribers() > 0 && dw == w && dh == h)
+  if (debug_pub_.getNumSubscribers() > 0 && view.width == px.width && view.height == px.height)
     publishDebug(*msg, px, found, d);
   const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   ms_last_ = ms;
   ms_max_ = std::max(ms_max_, ms);
   ms_sum_ += ms;
+}
+
+bool GraspEstimator::fromTrainedCameraPoseLocked(const sensor_msgs::Image& msg)
+{
+  const std::string off = checkCameraPose(msg);
+  if (!off.empty())
+  {
+    ++other_posture_;
+    last_found_ = false;
+    last_problem_ = off;
+    ROS_WARN_THROTTLE(5.0, "grasp_estimator: %s: no grasp_pose", off.c_str());
+    return false;
+  }
+  return true;
+}
+
+bool GraspEstimator::scaleToModelViewLocked(GraspImageInput::Pixels* view)
+{
+  const int w = view->width, h = view->height;
+  // The network saw images of the view's size: scale to it (the same aspect only).
+  const grasp::CameraIntrinsics& k = model_.robot_view.intrinsics;
+  if (w != k.width || h != k.height)
+  {
+    if (std::fabs(static_cast<double>(w) * k.height - static_cast<double>(h) * k.width) >
+        0.01 * static_cast<double>(w) * k.height)
+    {
+      ++bad_;
+      last_bad_ = true;
+      last_problem_ = sub_.getTopic() + ": " + std::to_string(w) + "x" + std::to_string(h) +
+                      " does not have the aspect of the model's " + std::to_string(k.width) + "x" +
+                      std::to_string(k.height);
+      ROS_ERROR_THROTTLE(5.0, "grasp_estimator: %s", last_problem_.c_str());
+      return false;
+    }
+    const cv::Mat in(h, w, CV_8UC3, const_cast<std::uint8_t*>(view->data), view->stride);
+    scaled_.resize(static_cast<std::size_t>(k.width) * k.height * 3);
+    cv::Mat out(k.height, k.width, CV_8UC3, scaled_.data());
+    cv::resize(in, out, out.size(), 0, 0, cv::INTER_AREA);
+    view->data = scaled_.data();
+    view->stride = static_cast<std::size_t>(k.width) * 3;
+    view->width = k.width;
+    view->height = k.height;
+  }
+  return true;
+}
+
+void GraspEstimator::publishGraspLocked(const sensor_msgs::Image& msg, const grasp::Descriptors& d)
+{
+  const auto f = d.features();
+  const Eigen::VectorXd y = model_.predict(Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(f.data(), 7)));
+  geometry_msgs::PoseStamped pose;
+  pose.header.stamp = msg.header.stamp;
+  pose.header.frame_id = params_.world_frame;
+  pose.pose.position.x = y(0);
+  pose.pose.position.y = y(1);
+  pose.pose.position.z = y(2);
+  pose.pose.orientation = graspOrientation(y, robot_);
+  const GraspDescriptors dm = descriptorsMessage(msg.header, d);
+  if (y.allFinite())
+    pose_pub_.publish(pose);
+  descriptors_pub_.publish(dm);
 }
 
 std::string GraspEstimator::checkCameraPose(const sensor_msgs::Image& msg)

@@ -34,6 +34,21 @@ void positive(const char* name, T v)
   if (!(std::isfinite(static_cast<double>(v)) && v > 0))
     throw std::runtime_error(std::string("grasp_executor: ~") + name + " = " + std::to_string(v) + ": must be > 0");
 }
+
+/// "" if a grasp target's numbers are all finite and its orientation a unit quaternion,
+/// else why it is refused.
+std::string targetRefusal(const geometry_msgs::Pose& tp)
+{
+  const double nums[7] = {tp.position.x,    tp.position.y,    tp.position.z,   tp.orientation.x,
+                          tp.orientation.y, tp.orientation.z, tp.orientation.w};
+  if (!std::all_of(std::begin(nums), std::end(nums), [](double v) { return std::isfinite(v); }))
+    return "refused: the target has a non-finite number";
+  const double qn = std::sqrt(tp.orientation.x * tp.orientation.x + tp.orientation.y * tp.orientation.y +
+                              tp.orientation.z * tp.orientation.z + tp.orientation.w * tp.orientation.w);
+  if (std::fabs(qn - 1.0) > 1e-3)
+    return "refused: the target's orientation is not a unit quaternion (length " + fixed(qn, 4) + ")";
+  return std::string();
+}
 }  // namespace
 
 GraspExecutor::GraspExecutor(const ros::NodeHandle& nh, const ros::NodeHandle& private_nh)
@@ -438,6 +453,54 @@ void GraspExecutor::publishMarkers(const k::GraspPlan& plan, const k::Joints& q_
   marker_pub_.publish(a);
 }
 
+std::string GraspExecutor::targetInBase(const geometry_msgs::PoseStamped& target_msg,
+                                        geometry_msgs::PoseStamped* in_base)
+{
+  const std::string frame = target_msg.header.frame_id.empty() ? params_.base_frame : target_msg.header.frame_id;
+  if (frame == params_.base_frame)
+  {
+    *in_base = target_msg;
+  }
+  else
+  {
+    try
+    {
+      // At the target's stamp (0: the latest): a pose seen in a camera frame moves with the head.
+      const geometry_msgs::TransformStamped tf = tf_buffer_->lookupTransform(
+          params_.base_frame, frame, target_msg.header.stamp, ros::Duration(params_.transform_timeout));
+      tf2::doTransform(target_msg, *in_base, tf);
+    }
+    catch (const tf2::TransformException& e)
+    {
+      return "refused: cannot transform the target from '" + frame + "' to '" + params_.base_frame + "': " + e.what();
+    }
+  }
+  return std::string();
+}
+
+std::string GraspExecutor::executePlan(const k::GraspPlan& plan, Result* r)
+{
+  double t = 0.0;
+  // Open while nothing moves (the bridge sends the gripper with the joints, but a
+  // gripper opening into the scene is what a person would stop first), then go.
+  std::string why = hold(params_.gripper_open_time, +1, "opening the gripper");
+  if (why.empty())
+    why = move(plan.q_pregrasp, "pre-grasp");
+  if (why.empty())
+    why = move(plan.q_grasp, "approach");
+  if (why.empty())
+  {
+    // The errors at the grasp, from a reading taken there.
+    k::Joints q;
+    latestReading(&q, &t);
+    k::graspError(chain_, q, plan.grasp, &r->position_error, &r->angle_error);
+    why = hold(params_.gripper_close_time, -1, "closing the gripper");
+  }
+  if (why.empty())
+    why = move(plan.q_lift, "lift");
+  return why;
+}
+
 GraspExecutor::Result GraspExecutor::grasp(const geometry_msgs::PoseStamped& target_msg)
 {
   Result r;
@@ -448,42 +511,18 @@ GraspExecutor::Result GraspExecutor::grasp(const geometry_msgs::PoseStamped& tar
     return res;
   };
   setPhase("planning");
-  const geometry_msgs::Pose& tp = target_msg.pose;
-  const double nums[7] = {tp.position.x,    tp.position.y,    tp.position.z,   tp.orientation.x,
-                          tp.orientation.y, tp.orientation.z, tp.orientation.w};
-  if (!std::all_of(std::begin(nums), std::end(nums), [](double v) { return std::isfinite(v); }))
+  const std::string invalid = targetRefusal(target_msg.pose);
+  if (!invalid.empty())
   {
-    r.message = "refused: the target has a non-finite number";
-    return done(r);
-  }
-  const double qn = std::sqrt(tp.orientation.x * tp.orientation.x + tp.orientation.y * tp.orientation.y +
-                              tp.orientation.z * tp.orientation.z + tp.orientation.w * tp.orientation.w);
-  if (std::fabs(qn - 1.0) > 1e-3)
-  {
-    r.message = "refused: the target's orientation is not a unit quaternion (length " + fixed(qn, 4) + ")";
+    r.message = invalid;
     return done(r);
   }
   geometry_msgs::PoseStamped in_base;
-  const std::string frame = target_msg.header.frame_id.empty() ? params_.base_frame : target_msg.header.frame_id;
-  if (frame == params_.base_frame)
+  const std::string untransformed = targetInBase(target_msg, &in_base);
+  if (!untransformed.empty())
   {
-    in_base = target_msg;
-  }
-  else
-  {
-    try
-    {
-      // At the target's stamp (0: the latest): a pose seen in a camera frame moves with the head.
-      const geometry_msgs::TransformStamped tf = tf_buffer_->lookupTransform(
-          params_.base_frame, frame, target_msg.header.stamp, ros::Duration(params_.transform_timeout));
-      tf2::doTransform(target_msg, in_base, tf);
-    }
-    catch (const tf2::TransformException& e)
-    {
-      r.message =
-          "refused: cannot transform the target from '" + frame + "' to '" + params_.base_frame + "': " + e.what();
-      return done(r);
-    }
+    r.message = untransformed;
+    return done(r);
   }
   Eigen::Isometry3d target;
   tf2::fromMsg(in_base.pose, target);
@@ -503,23 +542,7 @@ GraspExecutor::Result GraspExecutor::grasp(const geometry_msgs::PoseStamped& tar
   publishMarkers(plan, q_now);
   ROS_INFO("grasp_executor: grasping at (%.3f, %.3f, %.3f) m, approach pitch %.1f deg", plan.grasp.position.x(),
            plan.grasp.position.y(), plan.grasp.position.z(), plan.grasp.pitch * 180.0 / M_PI);
-  // Open while nothing moves (the bridge sends the gripper with the joints, but a
-  // gripper opening into the scene is what a person would stop first), then go.
-  std::string why = hold(params_.gripper_open_time, +1, "opening the gripper");
-  if (why.empty())
-    why = move(plan.q_pregrasp, "pre-grasp");
-  if (why.empty())
-    why = move(plan.q_grasp, "approach");
-  if (why.empty())
-  {
-    // The errors at the grasp, from a reading taken there.
-    k::Joints q;
-    latestReading(&q, &t);
-    k::graspError(chain_, q, plan.grasp, &r.position_error, &r.angle_error);
-    why = hold(params_.gripper_close_time, -1, "closing the gripper");
-  }
-  if (why.empty())
-    why = move(plan.q_lift, "lift");
+  const std::string why = executePlan(plan, &r);
   command(k::Joints::Zero(), steadyNow());
   if (!why.empty())
   {

@@ -88,6 +88,16 @@ public:
 private:
   GraspEstimatorParams readParams() const;
   void onImage(const sensor_msgs::ImageConstPtr& msg);
+  // onImage's steps, all with mutex_ held (hence ...Locked):
+  /// Robot view: true if the image was taken from the camera pose the model was
+  /// trained for, else counts it, says why (last_problem_, a throttled WARN) and false.
+  bool fromTrainedCameraPoseLocked(const sensor_msgs::Image& msg);
+  /// Robot view: scales *view to the model's image size (into scaled_) if it is not
+  /// that size; false (counted, last_problem_, a throttled ERROR) if its aspect differs.
+  bool scaleToModelViewLocked(GraspImageInput::Pixels* view);
+  /// Predicts the grasp from the descriptors and publishes grasp_pose (if finite),
+  /// then grasp_descriptors.
+  void publishGraspLocked(const sensor_msgs::Image& msg, const grasp::Descriptors& d);
   /// Robot view: "" if the image was taken from the camera pose the model was trained
   /// for (tf at the image's stamp), else why not.
   std::string checkCameraPose(const sensor_msgs::Image& msg);

@@ -85,6 +85,12 @@ private:
 
   /// The whole grasp of a target pose, on the calling thread.
   Result grasp(const geometry_msgs::PoseStamped& target);
+  /// grasp()'s target in base_frame (through tf at its stamp when it is in another
+  /// frame): "" and *in_base, or why it is refused.
+  std::string targetInBase(const geometry_msgs::PoseStamped& target, geometry_msgs::PoseStamped* in_base);
+  /// grasp()'s motions: open the gripper, pre-grasp, approach, the errors at the grasp
+  /// into *r, close the gripper, lift; "" or why it stopped (the first step that did).
+  std::string executePlan(const kinematics::GraspPlan& plan, Result* r);
   Result home();
   /// Under one lock: refuses (the reason) when a job runs or the robot cannot be
   /// commanded, else marks a job as running from now; "".

@@ -26,6 +26,10 @@ std::uint64_t systemNs()
 {
   return static_cast<std::uint64_t>(realtimeNs());
 }
+// While a key frame is wanted after a loss, the requests' spacing, s: a round trip on
+// the robot's link and the server's encoding of the next frame fit in it.
+constexpr double kKeyframeRequestInterval = 0.2;
+
 double steadyNow()
 {
   return monotonicSeconds();
@@ -129,8 +133,12 @@ struct StreamReceiver::Impl
   bool have_rtp_seq = false;
   std::uint16_t last_rtp_seq = 0;
   bool loss_pending = false;
-  bool first_au = true;           // of this session (its DISCONT flag says nothing)
-  std::uint64_t rtp_packets = 0;  // into the depayloader (test_drop_every counts them)
+  // A key frame asked for (config.request_keyframe): from the first loss until a whole
+  // key frame has passed, again every kKeyframeRequestInterval while none has.
+  bool keyframe_wanted = false;
+  double last_keyframe_request = -1e9;  // steady s
+  bool first_au = true;                 // of this session (its DISCONT flag says nothing)
+  std::uint64_t rtp_packets = 0;        // into the depayloader (test_drop_every counts them)
 
   struct Entry
   {
@@ -180,9 +188,33 @@ struct StreamReceiver::Impl
     {
       const char* proto = gst_sdp_media_get_proto(gst_sdp_message_get_media(sdp, i));
       avpf.push_back(proto && std::strstr(proto, "AVPF") != nullptr);
+      if (self->config.request_keyframe)
+        offerPli(const_cast<GstSDPMedia*>(gst_sdp_message_get_media(sdp, i)));
     }
     std::lock_guard<std::mutex> lock(self->mutex);
     self->media_avpf = avpf;
+  }
+
+  // gst-rtsp-server's SDP has no "a=rtcp-fb:PT nack pli", and without it rtpbin's
+  // session never turns a GstForceKeyUnit into a PLI (it looks for rtcp-fb-nack-pli in
+  // the caps it makes of the SDP). The server's session acts on a PLI all the same:
+  // it asks its encoder for a key frame. So the receiver adds the line to each format
+  // of the offer, before rtspsrc reads it (on-sdp lets the SDP be changed).
+  static void offerPli(GstSDPMedia* media)
+  {
+    for (guint f = 0; f < gst_sdp_media_formats_len(media); ++f)
+    {
+      const std::string line = std::string(gst_sdp_media_get_format(media, f)) + " nack pli";
+      bool present = false;
+      for (guint a = 0; a < gst_sdp_media_attributes_len(media); ++a)
+      {
+        const GstSDPAttribute* attr = gst_sdp_media_get_attribute(media, a);
+        present =
+            present || (attr->key && attr->value && std::strcmp(attr->key, "rtcp-fb") == 0 && line == attr->value);
+      }
+      if (!present)
+        gst_sdp_media_add_attribute(media, "rtcp-fb", line.c_str());
+    }
   }
 
   // rtspsrc: set up media num? The server offers each stream as RTP/AVP and, with
@@ -268,7 +300,7 @@ struct StreamReceiver::Impl
   // RTP packets into the depayloader (after the jitter buffer): a gap in their sequence
   // numbers, or the jitter buffer's packet-lost event, means the next AU out is
   // damaged or follows a damaged one.
-  static GstPadProbeReturn rtpCb(GstPad*, GstPadProbeInfo* info, gpointer p)
+  static GstPadProbeReturn rtpCb(GstPad* pad, GstPadProbeInfo* info, gpointer p)
   {
     auto* self = static_cast<Impl*>(p);
     if (info->type & GST_PAD_PROBE_TYPE_EVENT_DOWNSTREAM)
@@ -278,8 +310,11 @@ struct StreamReceiver::Impl
       if (ev && GST_EVENT_TYPE(ev) == GST_EVENT_CUSTOM_DOWNSTREAM && st &&
           gst_structure_has_name(st, "GstRTPPacketLost"))
       {
-        std::lock_guard<std::mutex> lock(self->mutex);
-        self->loss_pending = true;
+        {
+          std::lock_guard<std::mutex> lock(self->mutex);
+          self->lossSeenLocked();
+        }
+        self->requestKeyframeIfWanted(pad);
       }
       return GST_PAD_PROBE_OK;
     }
@@ -287,16 +322,53 @@ struct StreamReceiver::Impl
     {
       GstBufferList* list = GST_PAD_PROBE_INFO_BUFFER_LIST(info);
       const guint n = list ? gst_buffer_list_length(list) : 0;
-      std::lock_guard<std::mutex> lock(self->mutex);
-      for (guint i = 0; i < n; ++i)
-        self->seePacket(gst_buffer_list_get(list, i), false);  // (test drops: single buffers only)
+      {
+        std::lock_guard<std::mutex> lock(self->mutex);
+        for (guint i = 0; i < n; ++i)
+          self->seePacket(gst_buffer_list_get(list, i), false);  // (test drops: single buffers only)
+      }
+      self->requestKeyframeIfWanted(pad);
       return GST_PAD_PROBE_OK;
     }
     GstBuffer* buf = GST_PAD_PROBE_INFO_BUFFER(info);
     if (!buf)
       return GST_PAD_PROBE_OK;
-    std::lock_guard<std::mutex> lock(self->mutex);
-    return self->seePacket(buf, true) ? GST_PAD_PROBE_OK : GST_PAD_PROBE_DROP;
+    bool keep;
+    {
+      std::lock_guard<std::mutex> lock(self->mutex);
+      keep = self->seePacket(buf, true);
+    }
+    self->requestKeyframeIfWanted(pad);
+    return keep ? GST_PAD_PROBE_OK : GST_PAD_PROBE_DROP;
+  }
+
+  // Packets went missing (mutex held): the AU being assembled is damaged, and, when
+  // configured, a key frame is wanted from the server.
+  void lossSeenLocked()
+  {
+    loss_pending = true;
+    if (config.request_keyframe)
+      keyframe_wanted = true;
+  }
+
+  // With the mutex released, on the depayloader's sink pad: while a key frame is wanted,
+  // an upstream GstForceKeyUnit (what gst_video_event_new_upstream_force_key_unit
+  // makes), at most one per kKeyframeRequestInterval. rtpbin's session turns it into an
+  // RTCP PLI to the server, whose session passes it up to the encoder.
+  void requestKeyframeIfWanted(GstPad* depay_sink)
+  {
+    {
+      std::lock_guard<std::mutex> lock(mutex);
+      const double now = steadyNow();
+      if (!keyframe_wanted || now - last_keyframe_request < kKeyframeRequestInterval)
+        return;
+      last_keyframe_request = now;
+      ++stats.keyframe_requests;
+    }
+    GstStructure* s =
+        gst_structure_new("GstForceKeyUnit", "running-time", G_TYPE_UINT64, static_cast<guint64>(GST_CLOCK_TIME_NONE),
+                          "all-headers", G_TYPE_BOOLEAN, TRUE, "count", G_TYPE_UINT, 0u, nullptr);
+    gst_pad_push_event(depay_sink, gst_event_new_custom(GST_EVENT_CUSTOM_UPSTREAM, s));
   }
 
   // One RTP packet into the depayloader (mutex held): false to drop it (tests only).
@@ -310,9 +382,9 @@ struct StreamReceiver::Impl
     if (may_drop && config.test_drop_every > 0 && rtp_packets % config.test_drop_every == 0)
       return false;  // the next packet shows the gap
     if (have_rtp_seq && seq != last_rtp_seq && seq != static_cast<std::uint16_t>(last_rtp_seq + 1))
-      loss_pending = true;
+      lossSeenLocked();
     if (GST_BUFFER_FLAG_IS_SET(buf, GST_BUFFER_FLAG_CORRUPTED))
-      loss_pending = true;
+      lossSeenLocked();
     have_rtp_seq = true;
     last_rtp_seq = seq;
     return true;
@@ -351,6 +423,8 @@ struct StreamReceiver::Impl
       return GST_PAD_PROBE_OK;
     }
     e.passed = self->gate.accessUnit(missing, keyframe, e.has_stamp);
+    if (e.passed && keyframe)
+      self->keyframe_wanted = false;  // a whole key frame: the chain is mended
     self->stamps[self->stamps_next] = e;
     self->stamps_next = (self->stamps_next + 1) % self->stamps.size();
     return GST_PAD_PROBE_OK;
@@ -539,6 +613,7 @@ std::string StreamReceiver::Impl::playOnce()
     gate.restart();
     have_rtp_seq = false;
     loss_pending = false;
+    keyframe_wanted = false;
     first_au = true;
     last_frame = steadyNow();
     media_avpf.clear();
@@ -578,6 +653,9 @@ GstElement* StreamReceiver::Impl::buildPipeline(std::string* why)
 
 void StreamReceiver::Impl::configureSource(GstElement* pipeline)
 {
+  GstElement* depay = gst_bin_get_by_name(GST_BIN(pipeline), "depay");
+  g_object_set(depay, "request-keyframe", config.request_keyframe ? TRUE : FALSE, nullptr);
+  gst_object_unref(depay);
   GstElement* src = gst_bin_get_by_name(GST_BIN(pipeline), "src");
   g_object_set(src, "location", config.url.c_str(), "latency", static_cast<guint>(std::max(0, config.latency_ms)),
                "tcp-timeout", static_cast<guint64>(std::max(1.0, config.timeout) * 1e6), "protocols",

@@ -39,7 +39,7 @@ struct Session
   st::ReceiverStats stats;
 };
 
-Session stream(unsigned drop_every, double seconds)
+Session stream(unsigned drop_every, double seconds, bool request_keyframe = true)
 {
   Session run;
   st::ServerConfig sc;
@@ -55,6 +55,7 @@ Session stream(unsigned drop_every, double seconds)
   st::ReceiverConfig rc;
   rc.url = "rtsp://127.0.0.1:" + std::to_string(sc.port) + "/front_zoom";
   rc.test_drop_every = drop_every;
+  rc.request_keyframe = request_keyframe;
   st::StreamReceiver receiver(rc,
                               [&](const st::DecodedFrame& f)
                               {
@@ -140,4 +141,23 @@ TEST(FrameGateStream, LostPacketsDropTheDamagedFramesUntilTheNextKeyFrame)
   std::printf("a packet in 25 lost: %zu frames passed, %llu damaged dropped, %llu backwards dropped\n", run.seen.size(),
               static_cast<unsigned long long>(run.stats.frames_damaged),
               static_cast<unsigned long long>(run.stats.frames_backwards));
+}
+
+// A lost packet asks for a key frame (RTCP PLI): the frames it costs end within a round
+// trip, not at the next periodic key frame (every 0.5 s here, 15 frames). Both runs side
+// by side, a packet in 60 lost (about one a second at this picture's size).
+TEST(FrameGateStream, ALossAsksForAKeyFrameAndCostsFewerFrames)
+{
+  const Session waiting = stream(60, 6.0, false);
+  const Session asking = stream(60, 6.0, true);
+  expectWholeAndInOrder(waiting);
+  expectWholeAndInOrder(asking);
+  std::printf(
+      "a packet in 60 lost, 6 s: key frame on request: %zu passed, %llu damaged dropped; periodic key frames "
+      "only: %zu passed, %llu damaged dropped\n",
+      asking.seen.size(), static_cast<unsigned long long>(asking.stats.frames_damaged), waiting.seen.size(),
+      static_cast<unsigned long long>(waiting.stats.frames_damaged));
+  EXPECT_GT(waiting.stats.frames_damaged, 0u) << "the loss damaged nothing: the test proves nothing";
+  EXPECT_LT(2 * asking.stats.frames_damaged, waiting.stats.frames_damaged);
+  EXPECT_GT(asking.seen.size(), waiting.seen.size());
 }

@@ -30,6 +30,10 @@ struct ReceiverConfig
   /// it); false, or a server without the offer: RTP/AVP, a lost packet stays lost.
   bool retransmission = true;
   std::string user, password;  ///< for RTSP authentication; never logged
+  /// Ask the server for a key frame when packets are lost (rtph264depay's
+  /// request-keyframe: an RTCP PLI, early on RTP/AVPF), so a loss costs the frames up
+  /// to a round trip, not up to the next periodic key frame. false: wait for that one.
+  bool request_keyframe = true;
   /// Tests only: drop every Nth RTP packet after the jitter buffer (a loss nothing can
   /// repair: the next frames are damaged until a key frame); 0 = none.
   unsigned test_drop_every = 0;
@@ -70,6 +74,8 @@ struct ReceiverStats
   /// (neither arrived nor resent in time), retransmissions asked for, and those that
   /// came back in time.
   std::uint64_t packets_lost = 0, rtx_requests = 0, rtx_recovered = 0;
+  /// Key frames asked of the server after a loss (ReceiverConfig::request_keyframe).
+  std::uint64_t keyframe_requests = 0;
   bool retransmission = false;  ///< the session in use negotiated RTP/AVPF with retransmission
   std::string last_error;
 };

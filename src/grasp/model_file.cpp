@@ -210,7 +210,11 @@ std::string checkMinNotAboveMax(const std::string& path, const std::string& name
 {
   for (Eigen::Index i = 0; i < n.min.size(); ++i)
     if (n.min(i) > n.max(i))
-      return path + ": " + name + ".min[" + std::to_string(i) + "] is above max";
+    {
+      std::string e = path;
+      e += ": " + name + ".min[" + std::to_string(i) + "] is above max";
+      return e;
+    }
   return std::string();
 }
 

@@ -319,7 +319,7 @@ std::string saveRobotView(const RobotView& v, const std::string& path)
 std::string loadRobotView(const std::string& path, RobotView* v)
 {
   YAML::Node root;
-  const std::string bad = loadYamlFile(path, "cannot read", &root);
+  std::string bad = loadYamlFile(path, "cannot read", &root);
   if (!bad.empty())
     return bad;
   const std::string e = robotViewFromYaml(root, "", v);

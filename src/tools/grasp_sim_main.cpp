@@ -295,7 +295,7 @@ bool readTrainOptions(Args& a, TrainOptions* o)
 // The model is for the robot's view in the file at path: targets x y z pitch in its frame.
 std::string trainForRobotView(const std::string& path, Model* model)
 {
-  const std::string e = loadRobotView(path, &model->robot_view);
+  std::string e = loadRobotView(path, &model->robot_view);
   if (!e.empty())
     return e;
   model->has_robot_view = true;

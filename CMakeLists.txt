@@ -199,12 +199,8 @@ add_dependencies(servosila_engineer_grasp_ros ${PROJECT_NAME}_generate_messages_
 target_link_libraries(servosila_engineer_grasp_ros servosila_engineer_grasp servosila_engineer_camera ${catkin_LIBRARIES})
 
 add_library(servosila_engineer_nodelets
-  src/ros/camera_nodelet.cpp
-  src/ros/gamepad_teleop_nodelet.cpp
-  src/ros/grasp_nodelets.cpp
+  src/ros/adapter_nodelets.cpp
   src/ros/image_stats_nodelet.cpp
-  src/ros/stream_nodelets.cpp
-  src/ros/teleop_bridge_nodelet.cpp
 )
 target_compile_options(servosila_engineer_nodelets PRIVATE ${SERVOSILA_WARNINGS})
 target_link_libraries(servosila_engineer_nodelets servosila_engineer_ros servosila_engineer_grasp_ros ${catkin_LIBRARIES})

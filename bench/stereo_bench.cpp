@@ -49,6 +49,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "servosila_engineer/image/convert.h"
+#include "servosila_engineer/ros/point_cloud_fill.h"
 
 namespace
 {
@@ -212,52 +213,14 @@ void configure(stereo_image_proc::StereoProcessor* p, bool sgbm, int range, int 
   p->setDisp12MaxDiff(0);
 }
 
-// A copy of src/ros/stereo_nodelets.cpp's fillPoints and fillColours (in an anonymous
-// namespace there, in the nodelets' library): what servosila_engineer/PointCloud2 does per
-// frame, with the new message it publishes. Keep in step with that file.
+// What servosila_engineer/PointCloud2 does per frame (the same loops,
+// ros/point_cloud_fill.h), with the new message it publishes.
 void ourCloud(const stereo_msgs::DisparityImage& d, const sensor_msgs::Image& color,
               const image_geometry::PinholeCameraModel& left, sensor_msgs::PointCloud2* cloud)
 {
-  cloud->header = color.header;
-  cloud->height = color.height;
-  cloud->width = color.width;
-  cloud->is_bigendian = false;
-  cloud->is_dense = false;
-  sensor_msgs::PointCloud2Modifier modifier(*cloud);
-  modifier.setPointCloud2FieldsByString(2, "xyz", "rgb");
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  const double fT = static_cast<double>(d.f) * static_cast<double>(d.T);
-  const double cx = left.cx(), cy = left.cy(), fx = left.fx(), fy = left.fy();
-  sensor_msgs::PointCloud2Iterator<float> x(*cloud, "x"), y(*cloud, "y"), z(*cloud, "z");
-  for (std::uint32_t v = 0; v < d.image.height; ++v)
-  {
-    const auto* row = reinterpret_cast<const float*>(&d.image.data[static_cast<std::size_t>(v) * d.image.step]);
-    for (std::uint32_t u = 0; u < d.image.width; ++u, ++x, ++y, ++z)
-    {
-      const float disparity = row[u];
-      if (!(disparity >= d.min_disparity && disparity <= d.max_disparity && disparity > 0.0f))
-      {
-        *x = *y = *z = nan;
-        continue;
-      }
-      const double depth = fT / disparity;
-      *x = static_cast<float>((u - cx) * depth / fx);
-      *y = static_cast<float>((v - cy) * depth / fy);
-      *z = static_cast<float>(depth);
-    }
-  }
-  sensor_msgs::PointCloud2Iterator<std::uint8_t> ir(*cloud, "r"), ig(*cloud, "g"), ib(*cloud, "b");
-  for (std::uint32_t v = 0; v < color.height; ++v)
-  {
-    const std::uint8_t* row = &color.data[static_cast<std::size_t>(v) * color.step];
-    for (std::uint32_t u = 0; u < color.width; ++u, ++ir, ++ig, ++ib)
-    {
-      const std::uint8_t* px = row + static_cast<std::size_t>(u) * 3;  // rgb8
-      *ir = px[0];
-      *ig = px[1];
-      *ib = px[2];
-    }
-  }
+  servosila_engineer::stereo::initCloud(color.header, color.width, color.height, cloud);
+  servosila_engineer::stereo::fillPoints(d, left, cloud);
+  servosila_engineer::stereo::fillColours(color, 3, 0, 1, 2, cloud);  // rgb8
 }
 
 // The rectified calibration at half resolution (cv::resize INTER_AREA by 2: pixel centres
@@ -622,10 +585,10 @@ void addWholeCase(WholeSip& w, Camera& l, Camera& r, StereoInputs& in, std::vect
 {
   configure(&w.processor, false, 160, 0);
   using S = stereo_image_proc::StereoProcessor;
-  const int flags = S::LEFT_RECT | S::LEFT_RECT_COLOR | S::RIGHT_RECT | S::DISPARITY | S::POINT_CLOUD2;
+  constexpr int flags = S::LEFT_RECT | S::LEFT_RECT_COLOR | S::RIGHT_RECT | S::DISPARITY | S::POINT_CLOUD2;
   cases->push_back(Case{"stereo", "pair", "sip_process_bm160",
                         "StereoProcessor::process: raw pair -> rects, BM 160 disparity, points2",
-                        [wp = &w, lp = &l, rp = &r, ip = &in, flags](int k)
+                        [wp = &w, lp = &l, rp = &r, ip = &in](int k)
                         {
                           if (!wp->processor.process(lp->raw[k], rp->raw[k], ip->model, wp->set, flags))
                             throw std::runtime_error("StereoProcessor::process failed");

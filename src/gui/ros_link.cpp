@@ -13,6 +13,7 @@
 
 #include "servosila_engineer/protocol/packets.h"
 #include "servosila_engineer/protocol/si_conversion.h"
+#include "servosila_engineer/ros/camera_info_copy.h"
 #include "servosila_engineer/teleop/arm_controller.h"
 
 namespace servosila_engineer
@@ -22,13 +23,7 @@ namespace gui
 CameraCalibration calibrationFromCameraInfo(const sensor_msgs::CameraInfo& info)
 {
   CameraCalibration c;
-  c.width = static_cast<int>(info.width);
-  c.height = static_cast<int>(info.height);
-  c.distortion_model = info.distortion_model;
-  c.D = info.D;
-  std::copy(info.K.begin(), info.K.end(), c.K.begin());
-  std::copy(info.R.begin(), info.R.end(), c.R.begin());
-  std::copy(info.P.begin(), info.P.end(), c.P.begin());
+  copyCameraInfo(info, &c);
   return c;
 }
 

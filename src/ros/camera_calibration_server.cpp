@@ -6,6 +6,8 @@
 #include <cstdlib>
 #include <stdexcept>
 
+#include "servosila_engineer/ros/camera_info_copy.h"
+
 namespace servosila_engineer
 {
 sensor_msgs::CameraInfo toCameraInfo(const camera::Calibration& c)
@@ -25,13 +27,7 @@ camera::Calibration fromCameraInfo(const sensor_msgs::CameraInfo& info, const st
 {
   camera::Calibration c;
   c.camera_name = camera_name;
-  c.width = static_cast<int>(info.width);
-  c.height = static_cast<int>(info.height);
-  c.distortion_model = info.distortion_model;
-  c.D = info.D;
-  std::copy(info.K.begin(), info.K.end(), c.K.begin());
-  std::copy(info.R.begin(), info.R.end(), c.R.begin());
-  std::copy(info.P.begin(), info.P.end(), c.P.begin());
+  copyCameraInfo(info, &c);
   return c;
 }
 

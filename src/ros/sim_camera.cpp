@@ -210,18 +210,7 @@ void SimCamera::renderLoop(std::promise<std::string>* ready_promise)
       publishImage(f, stamp);
     if (e.empty() && (truth || output.isOpen()))
       publishTruth(pose, stamp);
-    std::lock_guard<std::mutex> l(mutex_);
-    if (!e.empty())
-    {
-      if (e != last_error_)
-        ROS_ERROR("sim_camera: %s", e.c_str());
-      last_error_ = e;
-      continue;
-    }
-    last_error_.clear();
-    ++frames_;
-    output_frames_ += output.isOpen() ? 1 : 0;
-    render_ms_ = ms;
+    recordFrame(e, ms, output.isOpen());
   }
 }
 
@@ -311,18 +300,24 @@ void SimCamera::robotRenderLoop(std::promise<std::string>* ready_promise)
         publishImage(f, stamp);
       publishRobotTruth(grasp::robotGroundTruth(object, params_.view.table), stamp);
     }
-    std::lock_guard<std::mutex> l(mutex_);
-    if (!e.empty())
-    {
-      if (e != last_error_)
-        ROS_ERROR("sim_camera: %s", e.c_str());
-      last_error_ = e;
-      continue;
-    }
-    last_error_.clear();
-    ++frames_;
-    render_ms_ = ms;
+    recordFrame(e, ms, false);
   }
+}
+
+void SimCamera::recordFrame(const std::string& error, double render_ms, bool to_output)
+{
+  std::lock_guard<std::mutex> l(mutex_);
+  if (!error.empty())
+  {
+    if (error != last_error_)
+      ROS_ERROR("sim_camera: %s", error.c_str());
+    last_error_ = error;
+    return;
+  }
+  last_error_.clear();
+  ++frames_;
+  output_frames_ += to_output ? 1 : 0;
+  render_ms_ = render_ms;
 }
 
 void SimCamera::publishRobotTruth(const grasp::GripperPose& pose, const ros::Time& stamp)

@@ -69,6 +69,7 @@
 #include <stereo_msgs/DisparityImage.h>
 
 #include "servosila_engineer/ros/params.h"
+#include "servosila_engineer/ros/point_cloud_fill.h"
 #include "servosila_engineer/stereo/stereo_pairing.h"
 
 namespace servosila_engineer
@@ -548,52 +549,6 @@ bool colourReader(const std::string& encoding, int* channels, int* r, int* g, in
   return true;
 }
 
-// Fills the organised cloud: x, y, z from the disparity (Z = f T / d, d pre-adjusted for
-// the principal points, as stereo_msgs/DisparityImage defines it) and the left
-// camera's centre and focal lengths; NaN where the disparity is outside the search range.
-void fillPoints(const stereo_msgs::DisparityImage& d, const image_geometry::PinholeCameraModel& left,
-                sensor_msgs::PointCloud2* cloud)
-{
-  const float nan = std::numeric_limits<float>::quiet_NaN();
-  const double fT = static_cast<double>(d.f) * static_cast<double>(d.T);
-  const double cx = left.cx(), cy = left.cy(), fx = left.fx(), fy = left.fy();
-  sensor_msgs::PointCloud2Iterator<float> x(*cloud, "x"), y(*cloud, "y"), z(*cloud, "z");
-  for (std::uint32_t v = 0; v < d.image.height; ++v)
-  {
-    const auto* row = reinterpret_cast<const float*>(&d.image.data[static_cast<std::size_t>(v) * d.image.step]);
-    for (std::uint32_t u = 0; u < d.image.width; ++u, ++x, ++y, ++z)
-    {
-      const float disparity = row[u];
-      // (invalid disparities are below min_disparity; 0 or less has no finite depth)
-      if (!(disparity >= d.min_disparity && disparity <= d.max_disparity && disparity > 0.0f))
-      {
-        *x = *y = *z = nan;
-        continue;
-      }
-      const double depth = fT / disparity;
-      *x = static_cast<float>((u - cx) * depth / fx);
-      *y = static_cast<float>((v - cy) * depth / fy);
-      *z = static_cast<float>(depth);
-    }
-  }
-}
-
-void fillColours(const sensor_msgs::Image& color, int channels, int r, int g, int b, sensor_msgs::PointCloud2* cloud)
-{
-  sensor_msgs::PointCloud2Iterator<std::uint8_t> ir(*cloud, "r"), ig(*cloud, "g"), ib(*cloud, "b");
-  for (std::uint32_t v = 0; v < color.height; ++v)
-  {
-    const std::uint8_t* row = &color.data[static_cast<std::size_t>(v) * color.step];
-    for (std::uint32_t u = 0; u < color.width; ++u, ++ir, ++ig, ++ib)
-    {
-      const std::uint8_t* px = row + static_cast<std::size_t>(u) * static_cast<std::size_t>(channels);
-      *ir = px[r];
-      *ig = px[g];
-      *ib = px[b];
-    }
-  }
-}
-
 }  // namespace
 
 class PointCloud2Nodelet : public nodelet::Nodelet
@@ -734,15 +689,9 @@ private:
     image_geometry::PinholeCameraModel left;
     left.fromCameraInfo(p.left.info);
     auto cloud = boost::make_shared<sensor_msgs::PointCloud2>();
-    cloud->header = color.header;  // the left optical frame, the left capture stamp
-    cloud->height = color.height;
-    cloud->width = color.width;
-    cloud->is_bigendian = false;
-    cloud->is_dense = false;  // NaN points where the disparity is invalid
-    sensor_msgs::PointCloud2Modifier modifier(*cloud);
-    modifier.setPointCloud2FieldsByString(2, "xyz", "rgb");
-    fillPoints(*p.right, left, cloud.get());
-    fillColours(color, channels, r, g, b, cloud.get());
+    stereo::initCloud(color.header, color.width, color.height, cloud.get());
+    stereo::fillPoints(*p.right, left, cloud.get());
+    stereo::fillColours(color, channels, r, g, b, cloud.get());
     pub_.publish(cloud);
     std::lock_guard<std::mutex> l(mutex_);
     ++published_;

@@ -75,6 +75,8 @@ private:
   /// once it has them, or why not (then it returns).
   void renderLoop(std::promise<std::string>* ready);
   void robotRenderLoop(std::promise<std::string>* ready);
+  /// A render loop's frame: counted and timed, or its error logged once (until another).
+  void recordFrame(const std::string& error, double render_ms, bool to_output);
   /// The camera's pose now (frame <- camera_frame) and its stamp; false and *why if tf
   /// does not have it.
   bool cameraPose(grasp::RigidPose* pose, ros::Time* stamp, std::string* why);

@@ -93,6 +93,7 @@ add_library(servosila_engineer_core
   src/protocol/si_conversion.cpp
   src/teleop/arm_controller.cpp
   src/teleop/command_mux.cpp
+  src/teleop/estop_latch_file.cpp
   src/teleop/safety.cpp
   src/teleop/robot_state.cpp
   src/teleop/drive_controller.cpp

@@ -14,6 +14,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "servosila_engineer/common/durable_file.h"
+
 namespace servosila_engineer
 {
 namespace camera
@@ -227,84 +229,11 @@ LoadResult loadCalibrationFile(const std::string& path, Calibration* out, std::s
   return error->empty() ? LoadResult::kLoaded : LoadResult::kError;
 }
 
-namespace
-{
-std::string makeFolders(const std::string& dir)
-{
-  if (dir.empty())
-    return "";
-  struct stat st
-  {
-  };
-  if (::stat(dir.c_str(), &st) == 0)
-    return S_ISDIR(st.st_mode) ? "" : dir + " is not a folder";
-  const std::size_t slash = dir.find_last_of('/');
-  if (slash != std::string::npos && slash > 0)
-  {
-    std::string e = makeFolders(dir.substr(0, slash));
-    if (!e.empty())
-      return e;
-  }
-  if (::mkdir(dir.c_str(), 0755) != 0 && errno != EEXIST)
-    return "cannot create " + dir + ": " + std::strerror(errno);
-  return "";
-}
-}  // namespace
-
-namespace
-{
-// Writes text to path and makes it durable (fsync), so that a power cut right after a
-// commit cannot leave an empty file behind the rename. "" or errno's text.
-std::string writeDurably(const std::string& path, const std::string& text)
-{
-  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0)
-    return std::strerror(errno);
-  std::size_t done = 0;
-  while (done < text.size())
-  {
-    const ssize_t n = ::write(fd, text.data() + done, text.size() - done);
-    if (n < 0 && errno == EINTR)
-      continue;
-    if (n <= 0)
-    {
-      std::string why = std::strerror(n < 0 ? errno : EIO);
-      ::close(fd);
-      return why;
-    }
-    done += static_cast<std::size_t>(n);
-  }
-  const bool synced = ::fsync(fd) == 0;
-  std::string why = synced ? "" : std::strerror(errno);
-  ::close(fd);
-  return why;
-}
-}  // namespace
-
+// Through a temporary file, fsync'ed, renamed, the folder fsync'ed (common/durable_file.h):
+// a power cut right after a commit cannot leave an empty file behind the rename.
 std::string saveCalibrationFile(const std::string& path, const Calibration& c)
 {
-  const std::size_t slash = path.find_last_of('/');
-  const std::string dir = slash == std::string::npos ? std::string(".") : path.substr(0, slash);
-  std::string e = makeFolders(slash == std::string::npos ? std::string() : dir);
-  if (!e.empty())
-    return "cannot write " + path + ": " + e;
-  const std::string tmp = path + ".tmp" + std::to_string(::getpid());
-  e = writeDurably(tmp, calibrationToYaml(c));
-  if (e.empty() && std::rename(tmp.c_str(), path.c_str()) != 0)
-    e = std::strerror(errno);
-  if (!e.empty())
-  {
-    std::remove(tmp.c_str());
-    return "cannot write " + path + ": " + e;
-  }
-  // The rename itself, durable too: the folder's entry.
-  const int dfd = ::open(dir.empty() ? "/" : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0)
-  {
-    ::fsync(dfd);
-    ::close(dfd);
-  }
-  return "";
+  return writeFileDurably(path, calibrationToYaml(c));
 }
 
 namespace

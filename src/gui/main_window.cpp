@@ -651,6 +651,8 @@ void MainWindow::engageEStop()
   // (this GUI's own commands), then the bridge's e-stop for all. It never releases.
   drive_->emergencyStop(now());
   arm_->emergencyStop(now());
+  if (pad_)
+    pad_->requireNewDeadmanPress();
   estop_station_->engage(now());
   estop_hint_.clear();
   updateEstop();
@@ -677,12 +679,17 @@ void MainWindow::syncLatch()
     // that a release finds nothing held.
     drive_->emergencyStop(now());
     arm_->emergencyStop(now());
+    if (pad_)
+      pad_->requireNewDeadmanPress();
   }
   else if (!latched && drive_->emergencyStopped())
   {
-    // Released: nothing is sent, and only a new press moves.
+    // Released: nothing is sent, and only a new press moves: the keys, the arm panel,
+    // and the pad (its dead-man let go and pressed again, its sticks centred).
     drive_->rearm();
     arm_->rearm();
+    if (pad_)
+      pad_->requireNewDeadmanPress();
     forgetPendingReleases();
   }
 }

@@ -333,13 +333,13 @@ void TeleopBridge::stop()
            static_cast<unsigned long long>(packets_sent_.load()));
 }
 
-bool TeleopBridge::admitLocked(std::size_t source, double now, const char* what, bool stop)
+bool TeleopBridge::admitLocked(std::size_t source, teleop::Channel channel, double now, const char* what, bool stop)
 {
   if (!running_)
     return false;
   // The activity counts whatever happens next: after an e-stop or a lost link the
   // owner is the source that was really active, not the first one heard again.
-  const teleop::CommandMux::Verdict v = mux_->offer(source, now, stop);
+  const teleop::CommandMux::Verdict v = mux_->offer(source, channel, now, stop);
   updateOwnerLocked(now);
   if (estop_->engaged())
   {
@@ -356,7 +356,7 @@ bool TeleopBridge::admitLocked(std::size_t source, double now, const char* what,
   }
   if (v == teleop::CommandMux::Verdict::kHeld)
     last_error_ = std::string(what) + " from " + params_.mux.sources[source].name +
-                  " refused: held since the e-stop's release until it sends a stop or goes quiet";
+                  " refused: held since the e-stop's release until this topic sends a stop or goes quiet";
   return v == teleop::CommandMux::Verdict::kAccepted;
 }
 
@@ -385,7 +385,7 @@ void TeleopBridge::twistCallback(std::size_t source, const geometry_msgs::Twist:
     if (!running_)
       return;
     const double now = steadyNow();
-    if (!admitLocked(source, now, "cmd_vel", msg->linear.x == 0.0 && msg->angular.z == 0.0))
+    if (!admitLocked(source, teleop::Channel::kTwist, now, "cmd_vel", msg->linear.x == 0.0 && msg->angular.z == 0.0))
     {
       sendIfChangedLocked(now);  // an owner change may have stopped something
       return;
@@ -423,7 +423,7 @@ void TeleopBridge::jointCommandCallback(std::size_t source, const sensor_msgs::J
       return;
     const double now = steadyNow();
     const bool stop = std::all_of(msg->velocity.begin(), msg->velocity.end(), [](double v) { return v == 0.0; });
-    if (!admitLocked(source, now, "joint_velocity_cmd", stop))
+    if (!admitLocked(source, teleop::Channel::kJoints, now, "joint_velocity_cmd", stop))
     {
       sendIfChangedLocked(now);  // an owner change may have stopped something
       return;
@@ -468,7 +468,7 @@ void TeleopBridge::gripperCallback(std::size_t source, const std_msgs::Int8::Con
     if (!running_)
       return;
     const double now = steadyNow();
-    if (admitLocked(source, now, "gripper_cmd", msg->data == 0))
+    if (admitLocked(source, teleop::Channel::kGripper, now, "gripper_cmd", msg->data == 0))
       arm_->setGripper(msg->data, now);
     sendIfChangedLocked(now);
   }
@@ -509,6 +509,9 @@ bool TeleopBridge::engageLocked(const std::string& why, double now)
   {
     sendLocked(now, true);  // the zeros, at once
     schedule_->sentNow(now);
+    // On disk (fsync'ed) before anyone is told it is engaged; a write that fails still
+    // engages, and diagnostics say so.
+    writeLatchLocked(true, why);
     std_msgs::Bool b;
     b.data = true;
     e_stop_state_pub_.publish(b);
@@ -584,6 +587,9 @@ bool TeleopBridge::releaseService(TriggerEvent& event)
       {
         sendLocked(now, true);
         schedule_->sentNow(now);
+        // Only ~release clears the file. Should the write fail, the file still says
+        // engaged: a restart comes up engaged (the safe side), and diagnostics say so.
+        writeLatchLocked(false, "");
         std_msgs::Bool b;
         b.data = false;
         e_stop_state_pub_.publish(b);
@@ -612,20 +618,47 @@ bool TeleopBridge::releaseService(TriggerEvent& event)
 
 void TeleopBridge::restoreEStop()
 {
-  bool engaged = false;
-  std::string reason;
-  private_nh_.param("e_stop_latched", engaged, false);
-  private_nh_.param<std::string>("e_stop_reason", reason, "");
-  persisted_engaged_ = engaged;
+  // The file first: it survives a SIGKILL, a master restart and a rosparam set. The
+  // parameter server's copy (a nodelet reload in the same master) can only add an
+  // engagement, never take one away.
+  latch_file_.reset(new teleop::EStopLatchFile(params_.e_stop_latch_file));
+  teleop::LatchState on_disk;
+  std::string read_error;
+  if (!latch_file_->read(&on_disk, &read_error))
+    ROS_ERROR("teleop_bridge: %s", read_error.c_str());
+  bool param_engaged = false;
+  std::string param_reason;
+  private_nh_.param("e_stop_latched", param_engaged, false);
+  private_nh_.param<std::string>("e_stop_reason", param_reason, "");
+  persisted_engaged_ = param_engaged;
+  const bool engaged = on_disk.engaged || param_engaged;
+  const std::string reason = on_disk.engaged ? on_disk.reason : param_reason;
+  const std::string where = on_disk.engaged ? params_.e_stop_latch_file : private_nh_.resolveName("e_stop_latched");
+  // Written back at once: a file that cannot be written is a start-up error, not an
+  // e-stop that would be lost.
+  const std::string write_error = latch_file_->write({engaged, reason});
+  if (!write_error.empty())
+    badParam(private_nh_, "e_stop_latch_file", "the e-stop's state cannot be kept: " + write_error);
   if (!engaged)
     return;
   estop_->engage("engaged before this bridge started (" + (reason.empty() ? std::string("unknown") : reason) +
                  "); ~release to release");
   arm_->engage();
   ROS_WARN(
-      "teleop_bridge: E-STOP engaged at start: %s was set: it was engaged before this bridge (re)started (%s); "
+      "teleop_bridge: E-STOP engaged at start: %s says it was engaged before this bridge (re)started (%s); "
       "~release releases it",
-      private_nh_.resolveName("e_stop_latched").c_str(), reason.c_str());
+      where.c_str(), reason.c_str());
+}
+
+void TeleopBridge::writeLatchLocked(bool engaged, const std::string& reason)
+{
+  const std::string e = latch_file_->write({engaged, reason});
+  if (e == latch_file_error_)
+    return;
+  latch_file_error_ = e;
+  if (!e.empty())
+    ROS_ERROR("teleop_bridge: the e-stop is %s, but its state is not on disk: %s", engaged ? "engaged" : "released",
+              e.c_str());
 }
 
 void TeleopBridge::persistEStop()
@@ -907,6 +940,22 @@ void TeleopBridge::handleDatagram(const std::uint8_t* data, std::size_t len, con
                       d.reason.c_str(), static_cast<unsigned long long>(n));
     return;
   }
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const std::uint64_t before = telemetry_order_.last();
+    const teleop::TelemetryOrder::Verdict order = telemetry_order_.offer(d.value.tick);
+    if (order == teleop::TelemetryOrder::Verdict::kRefused)
+    {
+      last_error_ = "telemetry tick " + std::to_string(d.value.tick) + " from " + from.toString() +
+                    " refused: not newer than " + std::to_string(before) + " (reordered or repeated)";
+      ROS_WARN_THROTTLE(5.0, "teleop_bridge: %s (%llu so far)", last_error_.c_str(),
+                        static_cast<unsigned long long>(telemetry_order_.refused()));
+      return;
+    }
+    if (order == teleop::TelemetryOrder::Verdict::kRestart)
+      ROS_WARN("teleop_bridge: telemetry tick went back to %llu from %llu: the robot restarted",
+               static_cast<unsigned long long>(d.value.tick), static_cast<unsigned long long>(before));
+  }
   ++telemetry_received_;
   const ros::Time stamp = ros::Time::now();
 
@@ -1025,6 +1074,12 @@ void TeleopBridge::diagnoseSafety(diagnostic_updater::DiagnosticStatusWrapper& s
   }
   if (estop_->engaged())
     status.add("e-stop reason", estop_->reason());
+  status.add("e-stop latch file", params_.e_stop_latch_file);
+  if (!latch_file_error_.empty())
+  {
+    status.mergeSummary(diagnostic_msgs::DiagnosticStatus::ERROR, "the e-stop's state is not on disk");
+    status.add("e-stop latch file error", latch_file_error_);
+  }
   status.add("releases refused (false on e_stop)", estop_->refusedReleases());
   if (!refused_release_from_.empty())
     status.add("last refused release from", refused_release_from_);
@@ -1038,6 +1093,8 @@ void TeleopBridge::diagnoseSafety(diagnostic_updater::DiagnosticStatusWrapper& s
     status.add("e-stop heartbeat", "off");
   }
   status.add("commands refused: link not up", refused_link_);
+  status.add("telemetry refused: tick not newer", telemetry_order_.refused());
+  status.add("telemetry restarts (tick went back)", telemetry_order_.restarts());
   status.add("link-down stops", link_stops_);
   for (const std::string& e : type_errors_)
   {

@@ -1,7 +1,9 @@
 // teleop_bridge's parameters: read once, checked, and logged with the values used.
 #include "servosila_engineer/ros/teleop_bridge.h"
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <iomanip>
 #include <sstream>
 #include <string>
@@ -155,12 +157,30 @@ void readTrackParams(const ros::NodeHandle& p, TeleopBridgeParams* r)
   requireValid(p, teleop::validate(t));
 }
 
+// ${ROS_HOME}/e_stop/<this bridge's node name, '/' as '_'>.latch: a bridge of another
+// name (the link test runs two side by side) has a file of its own.
+std::string defaultLatchFile(const ros::NodeHandle& p)
+{
+  const char* home = std::getenv("ROS_HOME");
+  const char* user = std::getenv("HOME");
+  const std::string ros_home = home && *home ? std::string(home) : std::string(user ? user : "") + "/.ros";
+  std::string name = p.getNamespace();
+  while (!name.empty() && name[0] == '/')
+    name.erase(0, 1);
+  std::replace(name.begin(), name.end(), '/', '_');
+  return ros_home + "/e_stop/" + (name.empty() ? std::string("teleop_bridge") : name) + ".latch";
+}
+
 // The stop rules: the heartbeat, the link, the joints' position readings, and the
 // command sources.
 void readSafetyParams(const ros::NodeHandle& p, TeleopBridgeParams* r)
 {
   readParam(p, "e_stop_heartbeat_timeout", &r->e_stop_heartbeat_timeout, "a number (s, 0 = off)");
   requireRange(p, "e_stop_heartbeat_timeout", r->e_stop_heartbeat_timeout, 0, 3600, false, "s");
+  r->e_stop_latch_file = defaultLatchFile(p);
+  readParam(p, "e_stop_latch_file", &r->e_stop_latch_file, "a string (path)");
+  if (r->e_stop_latch_file.empty())
+    badParam(p, "e_stop_latch_file", "must name a file");
   readParam(p, "stop_on_link_down", &r->stop_on_link_down, "a boolean");
   r->arm.position_timeout = r->link_timeout;
   readParam(p, "joint_position_timeout", &r->arm.position_timeout, "a number (s)");
@@ -196,9 +216,9 @@ void logTeleopBridgeStartup(const TeleopBridgeParams& p, const transport::Endpoi
   for (const auto& l : p.mux.locks)
     o << " lock " << l.name << " [" << l.topic << "] priority " << l.priority << " timeout " << l.timeout << " s;";
   o << " e_stop_heartbeat_timeout " << p.e_stop_heartbeat_timeout << " s"
-    << (p.e_stop_heartbeat_timeout > 0 ? "" : " (off)") << ", stop_on_link_down "
-    << (p.stop_on_link_down ? "true" : "false") << ", joint_position_timeout " << p.arm.position_timeout
-    << " s, flipper_speed " << p.arm.flipper_speed << " rad/s";
+    << (p.e_stop_heartbeat_timeout > 0 ? "" : " (off)") << ", e_stop_latch_file " << p.e_stop_latch_file
+    << ", stop_on_link_down " << (p.stop_on_link_down ? "true" : "false") << ", joint_position_timeout "
+    << p.arm.position_timeout << " s, flipper_speed " << p.arm.flipper_speed << " rad/s";
   ROS_INFO_STREAM(o.str());
 }
 

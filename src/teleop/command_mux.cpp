@@ -125,19 +125,23 @@ std::string CommandMux::ownerName(double now) const
   return o < 0 ? std::string(kNoSource) : config_.sources[static_cast<std::size_t>(o)].name;
 }
 
-CommandMux::Verdict CommandMux::offer(std::size_t i, double now, bool stop)
+CommandMux::Verdict CommandMux::offer(std::size_t i, Channel channel, double now, bool stop)
 {
   SourceState& s = sources_[i];
+  ChannelState& c = s.channels[static_cast<std::size_t>(channel)];
   const double timeout = config_.sources[i].timeout;
-  // Held since a release: a stop, or a silence as long as its timeout, lets it go.
-  if (s.held && (stop || !s.heard || (timeout > 0.0 && now - s.last > timeout)))
-    s.held = false;
+  // This topic held since a release: a stop on it, or its silence as long as the
+  // source's timeout, lets it go; nothing on another topic does.
+  if (c.held && (stop || !c.heard || (timeout > 0.0 && now - c.last > timeout)))
+    c.held = false;
+  c.heard = true;
+  c.last = now;
+  c.last_was_stop = stop;
   s.heard = true;
   s.last = now;
-  s.last_was_stop = stop;
   if (owner(now) == static_cast<int>(i))
   {
-    if (s.held)
+    if (c.held)
     {
       ++s.held_back;
       return Verdict::kHeld;
@@ -157,17 +161,20 @@ void CommandMux::setLock(std::size_t i, bool locked, double now)
   l.last = now;
 }
 
-void CommandMux::reset()
-{
-  for (SourceState& s : sources_)
-    s.heard = false;
-}
-
 void CommandMux::holdAll()
 {
-  // A source whose last word was a stop has nothing to restart.
+  // A topic whose last word was a stop has nothing to restart.
   for (SourceState& s : sources_)
-    s.held = s.heard && !s.last_was_stop;
+    for (ChannelState& c : s.channels)
+      c.held = c.heard && !c.last_was_stop;
+}
+
+bool CommandMux::held(std::size_t source) const
+{
+  for (const ChannelState& c : sources_[source].channels)
+    if (c.held)
+      return true;
+  return false;
 }
 
 double CommandMux::nextChange(double now) const

@@ -68,9 +68,9 @@ PadOutput PadTeleop::command(const PadState& s) const
   }
   const Joint right = s.buttons[kPadRightStick] ? Joint::kNeck : Joint::kElbow;
   v[static_cast<std::size_t>(right)] = -ry * scale(right);
-  const bool up = !held_back_[kPadRightTrigger] && s.axes[kPadRightTrigger] > 0.5, down = s.buttons[kPadRB];
+  const bool up = !held_back_[kPadRightTrigger] && s.axes[kPadRightTrigger] > 0.5, down = buttonDown(s, kPadRB);
   v[static_cast<std::size_t>(Joint::kFlippers)] = (up == down ? 0.0 : (up ? 1.0 : -1.0)) * scale(Joint::kFlippers);
-  const bool open = s.buttons[kPadA], close = s.buttons[kPadY];
+  const bool open = buttonDown(s, kPadA), close = buttonDown(s, kPadY);
   c.gripper_direction = open == close ? 0 : (open ? 1 : -1);
   for (double& x : v)
     if (x == 0.0)
@@ -93,7 +93,13 @@ std::uint32_t PadTeleop::pressed(const PadState& s, std::size_t b) const
 
 bool PadTeleop::heldBack() const
 {
-  return std::find(held_back_.begin(), held_back_.end(), true) != held_back_.end();
+  return std::find(held_back_.begin(), held_back_.end(), true) != held_back_.end() ||
+         std::find(button_held_back_.begin(), button_held_back_.end(), true) != button_held_back_.end();
+}
+
+bool PadTeleop::buttonDown(const PadState& s, std::size_t b) const
+{
+  return s.buttons[b] && !button_held_back_[b];
 }
 
 bool PadTeleop::centred(const PadState& s, std::size_t a) const
@@ -110,7 +116,14 @@ void PadTeleop::holdBackChangedAxes(const PadState& s, bool deadman_down, bool l
   const bool right_change =
       s.buttons[kPadRightStick] != last_.buttons[kPadRightStick] || pressed(s, kPadRightStick) > 0;
   if (deadman_down)
+  {
     held_back_[kPadLeftX] = held_back_[kPadLeftY] = held_back_[kPadRightY] = held_back_[kPadRightTrigger] = true;
+    for (const std::size_t b : {kPadRB, kPadA, kPadY})
+      button_held_back_[b] = s.buttons[b];
+  }
+  for (const std::size_t b : {kPadRB, kPadA, kPadY})
+    if (button_held_back_[b] && !s.buttons[b] && pressed(s, b) == 0)
+      button_held_back_[b] = false;  // let go since: from now on it works
   if (left_click)
     held_back_[kPadLeftX] = held_back_[kPadLeftY] = true;
   if (right_change)
@@ -128,10 +141,18 @@ PadOutput PadTeleop::update(const PadState& s, double now)
     arm_mode_ = false;
   else if (left_clicks % 2 == 1)
     arm_mode_ = !arm_mode_;  // the mode moves nothing by itself: holdBackChangedAxes
-  const bool deadman = s.connected && s.buttons[config_.deadman_button];
-  const bool light_pressed = pressed(s, kPadB) % 2 == 1;
+  bool deadman = s.connected && s.buttons[config_.deadman_button];
+  if (wait_deadman_release_)
+  {
+    if (!deadman)
+      wait_deadman_release_ = false;  // let go: the next press is a new one
+    deadman = false;
+  }
+  const bool deadman_down = deadman && !active_;
+  // B pressed in the update the dead-man goes down is one held before it: no toggle.
+  const bool light_pressed = !deadman_down && pressed(s, kPadB) % 2 == 1;
   if (s.connected)
-    holdBackChangedAxes(s, deadman && !active_, left_clicks > 0);
+    holdBackChangedAxes(s, deadman_down, left_clicks > 0);
   last_ = s;
   if (deadman)
   {

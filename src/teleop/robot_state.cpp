@@ -75,5 +75,23 @@ void SendSchedule::sentOnSchedule(double now)
     next_ = now + period_;
 }
 
+TelemetryOrder::Verdict TelemetryOrder::offer(std::uint64_t tick)
+{
+  Verdict v = Verdict::kTaken;
+  if (have_ && tick <= last_)
+  {
+    if (last_ - tick <= restart_step_)
+    {
+      ++refused_;
+      return Verdict::kRefused;
+    }
+    ++restarts_;
+    v = Verdict::kRestart;
+  }
+  have_ = true;
+  last_ = tick;
+  return v;
+}
+
 }  // namespace teleop
 }  // namespace servosila_engineer

@@ -20,8 +20,10 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <map>
 #include <mutex>
+#include <random>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -33,9 +35,11 @@
 #include <nodelet/NodeletUnload.h>
 #include <sensor_msgs/JointState.h>
 #include <std_msgs/Bool.h>
+#include <std_msgs/Int8.h>
 #include <std_msgs/String.h>
 #include <std_srvs/Trigger.h>
 
+#include "servosila_test/free_port.h"
 #include "servosila_test/startup_failure.h"
 #include "servosila_test/wait_for.h"
 
@@ -521,6 +525,103 @@ TEST_F(SafetyTest, AReleaseDoesNotRestartASourceThatKeptStreaming)
   EXPECT_GT(motorsNow().forward(), 0) << "autonomy does not drive after its stop";
 }
 
+// Streams each of `publish` every 50 ms on a thread of its own until the object goes.
+class Streaming
+{
+public:
+  explicit Streaming(const std::function<void()>& publish)
+      : thread_(
+            [this, publish]
+            {
+              while (!quit_)
+              {
+                publish();
+                ros::WallDuration(0.05).sleep();
+              }
+            })
+  {
+  }
+  ~Streaming()
+  {
+    quit_ = true;
+    thread_.join();
+  }
+
+private:
+  std::atomic<bool> quit_{false};
+  std::thread thread_;
+};
+
+std_msgs::Int8 gripperCmd(int v)
+{
+  std_msgs::Int8 m;
+  m.data = static_cast<std::int8_t>(v);
+  return m;
+}
+
+// Hazard "a release restarts motion", per topic (issue 30): the pad in drive mode, its
+// dead-man and stick held, publishes 0.3 m/s on joy_vel and a zero on joy_gripper_cmd
+// every cycle (PadTeleop::update). Engaged, then released: the tracks stay still until
+// the stick is let go (a zero on joy_vel) and pushed again.
+TEST_F(SafetyTest, TheReleaseHoldsThePadsStickThoughItsGripperSendsZeros)
+{
+  // (advertised here, not in SetUp: ASourceTopicOfTheWrongTypeIsReported puts a String
+  // on this topic)
+  ros::NodeHandle nh;
+  ros::Publisher joy_gripper = nh.advertise<std_msgs::Int8>("joy_gripper_cmd", 10);
+  ASSERT_TRUE(waitFor([&] { return joy_gripper.getNumSubscribers() > 0; }, 5.0));
+  ASSERT_TRUE(callService("e_stop"));
+  ASSERT_TRUE(waitFor([&] { return estopState() == 1; }, 3.0));
+  double t_release = 0.0;
+  {
+    Streaming pad(
+        [&]
+        {
+          joy_.publish(twist(0.3, 0.0));
+          joy_gripper.publish(gripperCmd(0));
+        });
+    ros::WallDuration(1.0).sleep();
+    t_release = wallNow();
+    ASSERT_TRUE(callService("release"));
+    ros::WallDuration(1.5).sleep();
+    EXPECT_EQ(activeSource(), "gamepad");
+    for (const Motors& m : motorsBetween(t_release, wallNow()))
+      EXPECT_EQ(m.tracks(), 0) << "the tracks moved at " << std::fixed << m.t
+                               << " after the release: the pad's zero gripper released its stick";
+  }
+  joy_.publish(twist(0.0, 0.0));  // the operator lets go of the stick
+  every100ms(0.8, [&] { joy_.publish(twist(0.3, 0.0)); });
+  EXPECT_GT(motorsNow().forward(), 0) << "the pad does not drive after letting go and pushing again";
+}
+
+// The same for autonomy: move_base streams cmd_vel through the e-stop; after the
+// release one zero on gripper_cmd (grasp_executor's ~cancel, even when idle) must not
+// let cmd_vel drive the tracks.
+TEST_F(SafetyTest, AZeroOnGripperCmdDoesNotReleaseAutonomysCmdVel)
+{
+  ros::NodeHandle nh;
+  ros::Publisher gripper = nh.advertise<std_msgs::Int8>("gripper_cmd", 10);
+  ASSERT_TRUE(waitFor([&] { return gripper.getNumSubscribers() > 0; }, 5.0));
+  ASSERT_TRUE(callService("e_stop"));
+  ASSERT_TRUE(waitFor([&] { return estopState() == 1; }, 3.0));
+  {
+    Streaming move_base([&] { autonomy_.publish(twist(0.3, 0.0)); });
+    ros::WallDuration(1.0).sleep();
+    const double t_release = wallNow();
+    ASSERT_TRUE(callService("release"));
+    ros::WallDuration(0.5).sleep();
+    gripper.publish(gripperCmd(0));  // grasp_executor ~cancel
+    ros::WallDuration(1.5).sleep();
+    EXPECT_EQ(activeSource(), "autonomy");
+    for (const Motors& m : motorsBetween(t_release, wallNow()))
+      EXPECT_EQ(m.tracks(), 0) << "the tracks moved at " << std::fixed << m.t
+                               << " after the release: a zero gripper_cmd released cmd_vel";
+  }
+  autonomy_.publish(twist(0.0, 0.0));
+  every100ms(0.8, [&] { autonomy_.publish(twist(0.3, 0.0)); });
+  EXPECT_GT(motorsNow().forward(), 0) << "autonomy does not drive after its own stop";
+}
+
 // Hazard "a respawned bridge comes up released": it crashes (SIGKILL) or is
 // unloaded while engaged, and the new one comes up engaged and says why.
 TEST_F(SafetyTest, ABridgeRestartedWhileEngagedComesUpEngaged)
@@ -547,6 +648,76 @@ TEST_F(SafetyTest, ABridgeRestartedWhileEngagedComesUpEngaged)
   ASSERT_TRUE(restartBridge(SIGINT));
   ASSERT_TRUE(waitFor([&] { return estopState() != -1; }, 10.0));
   EXPECT_EQ(estopState(), 0);
+}
+
+// Hazard "the e-stop's state is lost" (issue 30, ISO 13850: it survives a power loss of
+// the controller that holds it): 20 engages, each confirmed (the ~e_stop service has
+// answered), then the bridge killed (SIGKILL as a node, an unload as a nodelet) after a
+// random 0-100 ms, and ~e_stop_latched set false behind its back. Every restarted
+// bridge comes up engaged, from its latch file.
+TEST_F(SafetyTest, AConfirmedEngageSurvivesAKillAtAnyMomentAndAParameterEdit)
+{
+  std::mt19937 rng(30);
+  std::uniform_real_distribution<double> delay(0.0, 0.1);
+  int engaged = 0;
+  const int tries = 20;
+  for (int i = 0; i < tries; ++i)
+  {
+    ASSERT_TRUE(callService("release"));
+    ASSERT_TRUE(callService("e_stop")) << "try " << i;
+    ros::WallDuration(delay(rng)).sleep();
+    stopBridge(SIGKILL);
+    ros::param::set(bridge_ + "/e_stop_latched", false);  // anyone's rosparam set
+    {
+      std::lock_guard<std::mutex> l(mutex_);
+      estop_state_ = -1;
+      diag_.clear();
+    }
+    ASSERT_TRUE(startBridge() && waitConnected()) << "try " << i;
+    ASSERT_TRUE(waitFor([&] { return estopState() != -1; }, 10.0)) << "no e_stop_state, try " << i;
+    engaged += estopState() == 1 ? 1 : 0;
+    EXPECT_EQ(estopState(), 1) << "try " << i << ": the bridge came up released";
+  }
+  std::printf("a confirmed engage survived %d of %d kills\n", engaged, tries);
+  EXPECT_TRUE(waitFor([&] { return diag("e-stop reason").find("before this bridge") != std::string::npos; }, 5.0))
+      << diag("e-stop reason");
+}
+
+// The same after a master restart: a bridge of the same name under a new master, whose
+// parameter server knows nothing, comes up engaged from the file (as a node: the
+// nodelet's manager is this test's master's).
+TEST_F(SafetyTest, AnEngagedBridgeComesUpEngagedUnderANewMaster)
+{
+  ASSERT_TRUE(callService("e_stop"));
+  ASSERT_TRUE(waitFor([&] { return estopState() == 1; }, 3.0));
+  if (mode_ != "node")
+    return;  // (the nodelet case: AConfirmedEngageSurvives..., the unload and reload)
+  stopBridge(SIGKILL);
+  const int port = servosila_test::freePort();
+  const std::string uri = "ROS_MASTER_URI=http://localhost:" + std::to_string(port);
+  const std::string log = log_file_ + ".new_master";
+  pid_t master = spawn({"/usr/bin/env", uri, "rosmaster", "--core", "-p", std::to_string(port)}, log);
+  ASSERT_GT(master, 0);
+  pid_t bridge = spawn({"/usr/bin/env", uri, SERVOSILA_BRIDGE_EXE, "__name:=" + bridge_.substr(1)}, log);
+  ASSERT_GT(bridge, 0);
+  std::string text;
+  const bool said = waitFor(
+      [&]
+      {
+        std::ifstream in(log);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        text = ss.str();
+        return text.find("E-STOP engaged at start") != std::string::npos;
+      },
+      15.0);
+  reap(&bridge, SIGINT);
+  reap(&master, SIGINT);
+  EXPECT_TRUE(said) << "the bridge under a new master did not come up engaged; its log:\n" << text;
+  EXPECT_NE(text.find(".latch says it was engaged"), std::string::npos) << text;
+  ASSERT_TRUE(startBridge() && waitConnected());
+  ASSERT_TRUE(waitFor([&] { return estopState() != -1; }, 10.0));
+  EXPECT_EQ(estopState(), 1);
 }
 
 // Hazards "stale telemetry" and "link down": the telemetry stops while the tracks

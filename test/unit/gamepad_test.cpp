@@ -452,10 +452,78 @@ TEST(Gamepad, ATriggerHeldAtTheDeadmanPressRaisesNothingUntilLetGo)
   EXPECT_TRUE(plusZero(flippers()));
   s.axes[t::kPadRightTrigger] = 1.0;
   EXPECT_DOUBLE_EQ(flippers(), 0.5);
-  // RB is a button, pressed on purpose: held at the dead-man press it lowers at once.
+  // RB (the flippers down), held at the dead-man press, lowers nothing either (issue
+  // 30: it acted at once) until it has been let go; pressed again, it lowers.
   s = connected();
   s.buttons[t::kPadRB] = true;
   pad.update(s, now += 0.2);
   s.buttons[t::kPadLB] = true;
+  EXPECT_TRUE(plusZero(flippers()));
+  EXPECT_TRUE(plusZero(flippers()));
+  EXPECT_TRUE(pad.heldBack());
+  s.buttons[t::kPadRB] = false;
+  EXPECT_TRUE(plusZero(flippers()));
+  s.buttons[t::kPadRB] = true;
   EXPECT_DOUBLE_EQ(flippers(), -0.5);
+}
+
+TEST(Gamepad, GripperButtonsAndTheHeadlightHeldAtTheDeadmanPressDoNothingUntilPressedAgain)
+{
+  for (const std::size_t button : {t::kPadA, t::kPadY})
+  {
+    t::PadTeleop pad{t::PadTeleopConfig()};
+    double now = 0.0;
+    t::PadState s = connected();
+    s.buttons[button] = true;
+    pad.update(s, now);
+    s.buttons[t::kPadLB] = true;
+    for (int i = 0; i < 3; ++i)
+    {
+      const t::PadOutput o = pad.update(s, now += 0.2);
+      EXPECT_TRUE(o.gripper) << button;
+      EXPECT_EQ(o.gripper_direction, 0) << "button " << button << " held at the dead-man press moved the gripper";
+    }
+    s.buttons[button] = false;
+    EXPECT_EQ(pad.update(s, now += 0.2).gripper_direction, 0);
+    s.buttons[button] = true;
+    EXPECT_EQ(pad.update(s, now += 0.2).gripper_direction, button == t::kPadA ? 1 : -1) << "a fresh press works";
+  }
+  // B pressed in the same poll as the dead-man: no toggle; a press after it toggles.
+  t::PadTeleop pad{t::PadTeleopConfig()};
+  t::PadState s = withDeadman();
+  s.buttons[t::kPadB] = true;
+  s.presses[t::kPadB] = 1;
+  EXPECT_FALSE(pad.update(s, 0.0).toggle_headlight);
+  s.buttons[t::kPadB] = false;
+  pad.update(s, 0.1);
+  s.buttons[t::kPadB] = true;
+  s.presses[t::kPadB] = 2;
+  EXPECT_TRUE(pad.update(s, 0.2).toggle_headlight);
+}
+
+// The GUI's Re-arm (issue 30): a pad whose dead-man and stick were held through the
+// e-stop moves nothing after the release until the dead-man is let go and pressed
+// again, and the stick then only once it has been centred.
+TEST(Gamepad, AfterAnEStopOnlyAFreshDeadmanPressWithTheSticksCentredMoves)
+{
+  t::PadTeleop pad{t::PadTeleopConfig()};
+  double now = 0.0;
+  engaged(&pad, now);
+  t::PadState s = withDeadman();
+  s.axes[t::kPadLeftY] = -1.0;  // full forward
+  EXPECT_GT(pad.update(s, now += 0.1).linear, 0.0);
+  pad.requireNewDeadmanPress();  // latched, then re-armed
+  for (int i = 0; i < 5; ++i)
+    EXPECT_FALSE(pad.update(s, now += 0.1).linear > 0.0) << "the held pad drove after the release";
+  EXPECT_FALSE(pad.active());
+  EXPECT_TRUE(pad.waitingForNewDeadmanPress());
+  s.buttons[t::kPadLB] = false;  // let go
+  EXPECT_TRUE(allZero(pad.update(s, now += 0.1)));
+  EXPECT_FALSE(pad.waitingForNewDeadmanPress());
+  s.buttons[t::kPadLB] = true;  // pressed again, the stick still forward: held back
+  EXPECT_TRUE(plusZero(pad.update(s, now += 0.2).linear));
+  s.axes[t::kPadLeftY] = 0.0;  // centred
+  pad.update(s, now += 0.2);
+  s.axes[t::kPadLeftY] = -1.0;
+  EXPECT_GT(pad.update(s, now += 0.2).linear, 0.0) << "a fresh press with the stick centred drives";
 }

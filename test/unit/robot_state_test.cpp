@@ -118,3 +118,22 @@ TEST(DriveConfig, ValidateNamesTheField)
   c.mapping.axis_angular = c.mapping.axis_linear;
   EXPECT_NE(teleop::validate(c), "");
 }
+
+// Telemetry in the robot's order (issue 30): a reordered or repeated datagram is
+// refused; a tick far back is a restarted robot.
+TEST(TelemetryOrder, RefusesOlderTicksAndTakesARestart)
+{
+  teleop::TelemetryOrder order(3000);
+  using V = teleop::TelemetryOrder::Verdict;
+  EXPECT_EQ(order.offer(5000), V::kTaken) << "the first";
+  EXPECT_EQ(order.offer(5200), V::kTaken);
+  EXPECT_EQ(order.offer(5000), V::kRefused) << "reordered: older positions made fresh again";
+  EXPECT_EQ(order.offer(5200), V::kRefused) << "repeated";
+  EXPECT_EQ(order.last(), 5200u);
+  EXPECT_EQ(order.offer(5400), V::kTaken);
+  EXPECT_EQ(order.offer(2400), V::kRefused) << "3 s back is still a reorder";
+  EXPECT_EQ(order.offer(200), V::kRestart) << "5.2 s back: the robot restarted";
+  EXPECT_EQ(order.offer(400), V::kTaken);
+  EXPECT_EQ(order.refused(), 3u);
+  EXPECT_EQ(order.restarts(), 1u);
+}

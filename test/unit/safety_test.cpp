@@ -4,17 +4,24 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include <unistd.h>
 
 #include "servosila_engineer/mock/mock_robot.h"
 #include "servosila_engineer/protocol/si_conversion.h"
 #include "servosila_engineer/teleop/arm_controller.h"
 #include "servosila_engineer/teleop/command_mux.h"
+#include "servosila_engineer/teleop/estop_latch_file.h"
 #include "servosila_engineer/teleop/safety.h"
 
 using namespace servosila_engineer;
 using teleop::CommandMux;
 using teleop::Joint;
 using Verdict = teleop::CommandMux::Verdict;
+using teleop::Channel;
 
 namespace
 {
@@ -144,13 +151,54 @@ TEST(CommandMux, AReleaseHoldsASourceThatKeptStreamingUntilItStops)
   EXPECT_EQ(mux.offer(1, 4.0, false), Verdict::kAccepted);
 }
 
-TEST(CommandMux, ResetForgetsEveryone)
+// The pad in drive mode, dead-man and stick held, publishes its stick on joy_vel and a
+// zero on joy_gripper_cmd every cycle (PadTeleop::update). The zero gripper must not
+// release the stick after an e-stop's release (issue 30: the tracks drove at once).
+TEST(CommandMux, AZeroOnOneTopicNeverReleasesAnother)
 {
   CommandMux mux(shipped());
-  mux.offer(1, 0.0);
-  mux.reset();
-  EXPECT_EQ(mux.owner(0.1), -1);
-  EXPECT_EQ(mux.offer(2, 0.1), Verdict::kAccepted) << "only a new message owns";
+  double t = 0.0;
+  for (; t < 1.0; t += 0.05)
+  {
+    EXPECT_EQ(mux.offer(0, Channel::kTwist, t, false), Verdict::kAccepted);
+    EXPECT_EQ(mux.offer(0, Channel::kGripper, t, true), Verdict::kAccepted);
+  }
+  mux.holdAll();
+  EXPECT_TRUE(mux.held(0, Channel::kTwist));
+  EXPECT_FALSE(mux.held(0, Channel::kGripper)) << "its last gripper word was a stop";
+  EXPECT_FALSE(mux.held(0, Channel::kJoints)) << "never heard";
+  for (; t < 2.0; t += 0.05)
+  {
+    EXPECT_EQ(mux.offer(0, Channel::kGripper, t, true), Verdict::kAccepted) << t;
+    EXPECT_EQ(mux.offer(0, Channel::kTwist, t, false), Verdict::kHeld) << "the stick kept through the e-stop, t " << t;
+  }
+  EXPECT_TRUE(mux.held(0));
+  // The operator lets go of the stick (a zero on joy_vel), then drives again.
+  EXPECT_EQ(mux.offer(0, Channel::kTwist, t, true), Verdict::kAccepted);
+  EXPECT_EQ(mux.offer(0, Channel::kTwist, t + 0.05, false), Verdict::kAccepted);
+  EXPECT_FALSE(mux.held(0));
+}
+
+// move_base streams cmd_vel through the e-stop; after the release one zero on
+// gripper_cmd (grasp_executor's ~cancel, even idle) must not let cmd_vel through, nor
+// must a zero on the joint topic.
+TEST(CommandMux, AutonomysGripperZeroDoesNotReleaseItsCmdVel)
+{
+  CommandMux mux(shipped());
+  double t = 0.0;
+  for (; t < 1.0; t += 0.1)
+    mux.offer(2, Channel::kTwist, t, false);
+  mux.holdAll();
+  EXPECT_EQ(mux.offer(2, Channel::kTwist, t, false), Verdict::kHeld);
+  EXPECT_EQ(mux.offer(2, Channel::kGripper, t + 0.05, true), Verdict::kAccepted);
+  EXPECT_EQ(mux.offer(2, Channel::kJoints, t + 0.06, true), Verdict::kAccepted);
+  std::uint64_t held = 1;
+  for (t += 0.1; t < 2.0; t += 0.1, ++held)
+    EXPECT_EQ(mux.offer(2, Channel::kTwist, t, false), Verdict::kHeld) << t;
+  EXPECT_EQ(mux.heldBack(2), held) << "every cmd_vel after the release held back";
+  // A topic quiet for the source's timeout (0.5 s) is let go: its next command is new.
+  EXPECT_EQ(mux.offer(2, Channel::kJoints, t, false), Verdict::kAccepted);
+  EXPECT_EQ(mux.offer(2, Channel::kTwist, t + 0.6, false), Verdict::kAccepted) << "cmd_vel silent for 0.7 s";
 }
 
 TEST(CommandMux, BadConfigsNameTheEntry)
@@ -183,6 +231,75 @@ TEST(CommandMux, BadConfigsNameTheEntry)
   c.sources[0].name = "none";
   EXPECT_NE(teleop::validate(c).find("reserved"), std::string::npos);
   EXPECT_EQ(teleop::validate(teleop::MuxConfig{}), "topics: no source");
+}
+
+// The e-stop's state on disk (issue 30: it must survive a SIGKILL, a master restart and
+// a rosparam set).
+std::string tempFolder()
+{
+  char tmpl[] = "/tmp/servosila_latch_XXXXXX";
+  const char* d = ::mkdtemp(tmpl);
+  return d ? std::string(d) : std::string("/tmp");
+}
+
+TEST(EStopLatchFile, NoFileIsReleasedAndWritesReadBack)
+{
+  const std::string dir = tempFolder();
+  teleop::EStopLatchFile f(dir + "/e_stop/bridge.latch");  // the folder does not exist yet
+  teleop::LatchState st;
+  std::string error;
+  st.engaged = true;
+  EXPECT_TRUE(f.read(&st, &error));
+  EXPECT_FALSE(st.engaged) << "no file: never engaged here";
+  EXPECT_EQ(f.write({true, "~e_stop service, called by /gui\nsecond line"}), "");
+  EXPECT_TRUE(f.read(&st, &error));
+  EXPECT_TRUE(st.engaged);
+  EXPECT_EQ(st.reason, "~e_stop service, called by /gui second line") << "one line, whatever the reason holds";
+  EXPECT_EQ(f.write({false, ""}), "");
+  EXPECT_TRUE(f.read(&st, &error));
+  EXPECT_FALSE(st.engaged);
+  std::ifstream in(dir + "/e_stop/bridge.latch");
+  std::string line;
+  std::getline(in, line);
+  EXPECT_EQ(line, "released");
+  EXPECT_FALSE(std::ifstream(dir + "/e_stop/bridge.latch.tmp").good()) << "the temporary file is renamed away";
+}
+
+TEST(EStopLatchFile, AnythingElseOnDiskReadsAsEngaged)
+{
+  const std::string dir = tempFolder();
+  for (const char* text : {"", "garbage\n", "engagedX\n", "RELEASED\n", "releasedd\n"})
+  {
+    const std::string path = dir + "/bad.latch";
+    std::ofstream(path) << text;
+    teleop::EStopLatchFile f(path);
+    teleop::LatchState st;
+    std::string error;
+    EXPECT_FALSE(f.read(&st, &error)) << "'" << text << "'";
+    EXPECT_TRUE(st.engaged) << "'" << text << "' must read as engaged (the safe side)";
+    EXPECT_NE(error.find(path), std::string::npos) << error;
+  }
+  const std::string path = dir + "/plain.latch";
+  std::ofstream(path) << "engaged\n";
+  teleop::LatchState st;
+  std::string error;
+  EXPECT_TRUE(teleop::EStopLatchFile(path).read(&st, &error));
+  EXPECT_TRUE(st.engaged);
+  EXPECT_EQ(st.reason, "unknown");
+}
+
+TEST(EStopLatchFile, AWriteThatCannotHappenSaysWhereAndWhy)
+{
+  const std::string dir = tempFolder();
+  std::ofstream(dir + "/a_file") << "x";
+  teleop::EStopLatchFile f(dir + "/a_file/bridge.latch");  // a folder that is a file
+  const std::string e = f.write({true, "test"});
+  EXPECT_NE(e, "");
+  EXPECT_NE(e.find(dir + "/a_file"), std::string::npos) << e;
+  teleop::LatchState st;
+  std::string error;
+  EXPECT_FALSE(f.read(&st, &error)) << "unreadable (not a folder): not 'no file'";
+  EXPECT_TRUE(st.engaged);
 }
 
 TEST(EStopLatch, OnlyReleaseReleases)

@@ -33,6 +33,9 @@ public:
   /// Polls once (the timer's work; tests call it directly).
   void pollOnce();
   bool active() const { return teleop_.active(); }
+  /// The GUI's e-stop latched or re-armed: the pad moves nothing until its dead-man is
+  /// let go and pressed again (PadTeleop::requireNewDeadmanPress).
+  void requireNewDeadmanPress() { teleop_.requireNewDeadmanPress(); }
   QString status() const { return status_; }
 
 signals:

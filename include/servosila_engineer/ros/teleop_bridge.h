@@ -39,6 +39,7 @@
 #include "servosila_engineer/teleop/arm_controller.h"
 #include "servosila_engineer/teleop/command_mux.h"
 #include "servosila_engineer/teleop/drive_controller.h"
+#include "servosila_engineer/teleop/estop_latch_file.h"
 #include "servosila_engineer/teleop/robot_state.h"
 #include "servosila_engineer/teleop/safety.h"
 #include "servosila_engineer/transport/udp_socket.h"
@@ -63,6 +64,7 @@ struct TeleopBridgeParams
   teleop::MuxConfig mux;                  // ~topics and ~locks (one cmd_vel source without)
   bool mux_configured = false;            // ~topics was given
   double e_stop_heartbeat_timeout = 0.0;  // s, 0 = off
+  std::string e_stop_latch_file;          // the latched state on disk (teleop/estop_latch_file.h)
   bool stop_on_link_down = true;
 };
 
@@ -110,7 +112,7 @@ private:
   /// May a command of this source act now (not e-stopped, the link up, the source
   /// owns the robot and is not held since a release)? stop: the command is all zero.
   /// Counts and notes why not. Caller holds mutex_.
-  bool admitLocked(std::size_t source, double now, const char* what, bool stop);
+  bool admitLocked(std::size_t source, teleop::Channel channel, double now, const char* what, bool stop);
   /// Follows a change of owner (a new one, a timeout, a lock): every pending command
   /// is dropped and active_source published. Caller holds mutex_.
   void updateOwnerLocked(double now);
@@ -122,6 +124,7 @@ private:
   /// which must not wait on the master.
   void persistEStop();
   void restoreEStop();
+  void writeLatchLocked(bool engaged, const std::string& reason);
   /// Warns once per topic whose publishers carry the wrong type (from the master).
   void checkTopicTypes();
   /// Sends at once if the packet to send changed; caller holds mutex_.
@@ -153,7 +156,10 @@ private:
   std::unique_ptr<teleop::CommandMux> mux_;
   std::unique_ptr<teleop::EStopLatch> estop_;
   std::unique_ptr<teleop::LinkMonitor> link_;
-  int owner_ = -1;                              // mux_'s owner as last followed
+  int owner_ = -1;                          // mux_'s owner as last followed
+  teleop::TelemetryOrder telemetry_order_;  // under mutex_
+  std::unique_ptr<teleop::EStopLatchFile> latch_file_;
+  std::string latch_file_error_;                // the last write that failed ("" while they succeed); under mutex_
   std::atomic<bool> persisted_engaged_{false};  // what the parameter server says (timer thread, stop())
   std::string refused_release_from_;            // the last node whose false on e_stop was refused
   std::uint64_t refused_link_ = 0;              // commands refused: link not up

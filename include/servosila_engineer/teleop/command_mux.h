@@ -15,14 +15,19 @@
 //  - the owner is the active, unsilenced source of the highest priority (on a tie the
 //    one listed first). Only the owner's messages pass; the others are dropped and
 //    counted, never mixed in;
-//  - after holdAll() (the e-stop's release) a source whose last message was not a
-//    stop passes again only once it has sent a stop (an all-zero message) or been
-//    silent for its timeout: a
-//    release never restarts a source that kept streaming through the e-stop (ISO
+//  - after holdAll() (the e-stop's release) each topic of each source (its Twist, its
+//    joint commands, its gripper: a Channel) whose last message was not a stop passes
+//    again only once that topic has stopped since: a stop (an all-zero message) on it,
+//    or that topic silent for the source's timeout. A stop on one topic never releases
+//    another (the pad's zero gripper command every cycle does not release its stick;
+//    grasp_executor's zero gripper on ~cancel does not release move_base's cmd_vel), so
+//    a release never restarts a command that kept streaming through the e-stop (ISO
 //    13850: a reset does not restart motion). Activity counts while held, so the
 //    owner after a release is the right one.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -63,6 +68,15 @@ extern const char* const kNoSource;
 /// or non-finite timeout, a priority outside 0..255, no source at all.
 std::string validate(const MuxConfig& config);
 
+/// A source's topics: the hold after a release is kept for each one apart.
+enum class Channel : std::size_t
+{
+  kTwist = 0,    ///< MuxSource::topic
+  kJoints = 1,   ///< MuxSource::joint_topic
+  kGripper = 2,  ///< MuxSource::gripper_topic
+};
+constexpr std::size_t kChannels = 3;
+
 class CommandMux
 {
 public:
@@ -76,9 +90,12 @@ public:
 
   explicit CommandMux(const MuxConfig& config);
 
-  /// A message from source i (index into config().sources) at time now; stop: it
-  /// asks for no motion (all zero). Records its activity whatever the verdict.
-  Verdict offer(std::size_t source, double now, bool stop = false);
+  /// A message from source i (index into config().sources) on one of its topics at
+  /// time now; stop: it asks for no motion (all zero). Records its activity whatever
+  /// the verdict.
+  Verdict offer(std::size_t source, Channel channel, double now, bool stop = false);
+  /// The same on the source's Twist topic.
+  Verdict offer(std::size_t source, double now, bool stop = false) { return offer(source, Channel::kTwist, now, stop); }
   /// A lock's Bool at time now.
   void setLock(std::size_t lock, bool locked, double now);
 
@@ -90,13 +107,15 @@ public:
   int lockPriority(double now) const;
   bool lockEngaged(std::size_t lock, double now) const;
 
-  /// Forgets every source's activity: a source owns the robot again only with a new
-  /// message.
-  void reset();
-  /// Holds every source whose last message was not a stop, until it sends a stop or is
-  /// silent for its timeout (above).
+  /// Holds every topic of every source whose last message on it was not a stop, until
+  /// that topic sends a stop or is silent for the source's timeout (above).
   void holdAll();
-  bool held(std::size_t source) const { return sources_[source].held; }
+  bool held(std::size_t source, Channel channel) const
+  {
+    return sources_[source].channels[static_cast<std::size_t>(channel)].held;
+  }
+  /// Any of the source's topics held.
+  bool held(std::size_t source) const;
 
   /// The next time the owner can change by itself (a source or lock timing out), or
   /// +inf.
@@ -109,12 +128,18 @@ public:
   const MuxConfig& config() const { return config_; }
 
 private:
-  struct SourceState
+  struct ChannelState
   {
     bool heard = false;
     bool held = false;
     bool last_was_stop = false;
     double last = 0.0;
+  };
+  struct SourceState
+  {
+    bool heard = false;  // on any topic: who owns the robot
+    double last = 0.0;
+    std::array<ChannelState, kChannels> channels;
     std::uint64_t accepted = 0, dropped = 0, held_back = 0;
   };
   struct LockState

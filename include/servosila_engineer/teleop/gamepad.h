@@ -120,8 +120,12 @@ struct PadOutput
 /// For RT (the flippers up, on above 0.5), "centred" is "at or below 0.5": a trigger
 /// held at the change does nothing until it is let go. A NaN reading is never
 /// centred. An axis whose meaning a change does not touch keeps working (the left
-/// stick keeps driving across a right-stick click). Buttons (RB, A, Y) are not held
-/// back: a button is pressed on purpose, and pressing one does not move a stick.
+/// stick keeps driving across a right-stick click).
+/// The buttons that move something get the same hold-back when the dead-man goes down
+/// (issue 30: held then, they acted at once): RB (the flippers down), A and Y (the
+/// gripper) give nothing until they have been let go at least once since; a press of B
+/// (the headlight) in the update of the change does not toggle it. A button pressed
+/// after the dead-man works at once, as always.
 class PadTeleop
 {
 public:
@@ -132,10 +136,17 @@ public:
 
   bool active() const { return active_; }
   bool armMode() const { return arm_mode_; }
-  /// Whether an axis is held back now, waiting to be centred after a change (while the
-  /// dead-man is up nothing moves anyway; this is then the state at the last change).
+  /// Whether an axis or a button is held back now, waiting to be centred or let go after
+  /// a change (while the dead-man is up nothing moves anyway; this is then the state at
+  /// the last change).
   bool heldBack() const;
   const PadTeleopConfig& config() const { return config_; }
+  /// After an e-stop (the GUI's latch and its Re-arm): nothing moves until the dead-man
+  /// has been let go and pressed again, and then, as at any dead-man press, each axis
+  /// and button only once it has been centred or let go. A pad kept held through the
+  /// e-stop therefore never drives by itself after the release (issue 30).
+  void requireNewDeadmanPress() { wait_deadman_release_ = true; }
+  bool waitingForNewDeadmanPress() const { return wait_deadman_release_; }
   /// The drive limits (the GUI's sliders); values < 0 or non-finite are ignored.
   void setDriveLimits(double max_linear, double max_angular);
 
@@ -146,6 +157,8 @@ private:
   /// Holds back the axes whose meaning changes in this update (see the class), and
   /// lets go of those that are centred now. Before last_ = s.
   void holdBackChangedAxes(const PadState& s, bool deadman_down, bool left_click);
+  /// Button b of s pressed, and not held back since the dead-man went down.
+  bool buttonDown(const PadState& s, std::size_t b) const;
   /// Whether axis a of s is centred: inside the deadzone (sticks), not pulled (RT).
   bool centred(const PadState& s, std::size_t a) const;
 
@@ -153,8 +166,12 @@ private:
   PadState last_;
   bool active_ = false;
   bool arm_mode_ = false;
+  bool wait_deadman_release_ = false;  // requireNewDeadmanPress(): the dead-man counts as up until let go
   /// By PadAxis: true while the axis is held back (gives 0) after a change.
   std::array<bool, kNumPadAxes> held_back_{};
+  /// By PadButton: true while RB, A or Y is held back (not pressed) after the dead-man
+  /// went down with it held.
+  std::array<bool, kNumPadButtons> button_held_back_{};
   double last_sent_ = -1e9;
   PadOutput last_output_;
 };

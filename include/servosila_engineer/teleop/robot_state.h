@@ -101,6 +101,33 @@ private:
   double next_ = 0.0;
 };
 
+/// Telemetry in the robot's order, not the link's (issue 30): a datagram whose tick
+/// (ms since the robot started) is not newer than the last one taken was reordered or
+/// duplicated on the way, and taking it would make older joint positions fresh again:
+/// it is refused and counted. A tick more than `restart_step` ms back is the robot (or
+/// mock_robot) restarted, its tick from 0 again: taken, and counted as a restart.
+class TelemetryOrder
+{
+public:
+  enum class Verdict
+  {
+    kTaken,    ///< newer than the last, or the first
+    kRestart,  ///< far back: a restarted robot, taken
+    kRefused,  ///< not newer, and not far back: reordered or repeated, dropped
+  };
+  explicit TelemetryOrder(std::uint64_t restart_step_ms = 3000) : restart_step_(restart_step_ms) {}
+  Verdict offer(std::uint64_t tick);
+  std::uint64_t refused() const { return refused_; }
+  std::uint64_t restarts() const { return restarts_; }
+  /// The tick of the last packet taken (valid once one was).
+  std::uint64_t last() const { return last_; }
+
+private:
+  std::uint64_t restart_step_;
+  bool have_ = false;
+  std::uint64_t last_ = 0, refused_ = 0, restarts_ = 0;
+};
+
 /// Whether a packet that went out moves the tracks (a drive-mode packet: dead reckoning
 /// integrates the commanded speeds only then; in arm mode and in an e-stop's all-zero
 /// packets the tracks stand).

@@ -684,14 +684,15 @@ TEST_F(SafetyTest, AConfirmedEngageSurvivesAKillAtAnyMomentAndAParameterEdit)
 }
 
 // The same after a master restart: a bridge of the same name under a new master, whose
-// parameter server knows nothing, comes up engaged from the file (as a node: the
-// nodelet's manager is this test's master's).
+// parameter server knows nothing, comes up engaged from the file. As a node only: a
+// nodelet's manager belongs to this test's master (the nodelet case is the unload and
+// reload of AConfirmedEngageSurvives...), so safety_nodelet.test leaves it out.
 TEST_F(SafetyTest, AnEngagedBridgeComesUpEngagedUnderANewMaster)
 {
   ASSERT_TRUE(callService("e_stop"));
   ASSERT_TRUE(waitFor([&] { return estopState() == 1; }, 3.0));
   if (mode_ != "node")
-    return;  // (the nodelet case: AConfirmedEngageSurvives..., the unload and reload)
+    GTEST_SKIP() << "a bridge process under another master (safety_nodelet.test filters this case out)";
   stopBridge(SIGKILL);
   const int port = servosila_test::freePort();
   const std::string uri = "ROS_MASTER_URI=http://localhost:" + std::to_string(port);

@@ -4,14 +4,17 @@
 # approach pitch) within the joint limits. No ROS runtime: urdf::Model::initString and
 # kdl_parser::treeFromUrdfModel only parse. ik_bench compares the inverse with KDL's
 # ChainIkSolverPos_NR_JL and ChainIkSolverPos_LMA.
-add_library(servosila_engineer_kinematics STATIC src/kinematics/arm_kinematics.cpp)
+# Issue 30: the collision model (URDF <collision> geometry, config/workspace.yaml) and
+# its primitives' distances live here too: the planner and the bridge share them.
+add_library(servosila_engineer_kinematics STATIC src/kinematics/arm_kinematics.cpp src/kinematics/collision.cpp
+  src/kinematics/collision_model.cpp)
 set_target_properties(servosila_engineer_kinematics PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_kinematics PRIVATE ${SERVOSILA_WARNINGS})
 # orocos_kdl_INCLUDE_DIRS is /usr/include and Eigen's, which every target has already: PRIVATE
 # (catkin_lint --strict refuses an external PUBLIC include path).
 target_include_directories(servosila_engineer_kinematics SYSTEM PRIVATE ${orocos_kdl_INCLUDE_DIRS})
 target_link_libraries(servosila_engineer_kinematics PUBLIC ${orocos_kdl_LIBRARIES} ${kdl_parser_LIBRARIES}
-  ${urdf_LIBRARIES})
+  ${urdf_LIBRARIES} ${YAML_CPP_LIBRARIES})
 
 add_executable(ik_bench bench/ik_bench.cpp)
 target_compile_options(ik_bench PRIVATE ${SERVOSILA_WARNINGS})
@@ -26,4 +29,8 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_definitions(arm_kinematics_test PRIVATE
     SERVOSILA_ARM_URDF="${PROJECT_SOURCE_DIR}/urdf/servosila_engineer.urdf")
   target_link_libraries(arm_kinematics_test servosila_engineer_kinematics Threads::Threads ${GTEST_MAIN_LIBRARIES})
+  catkin_add_gtest(collision_test test/unit/collision_test.cpp)
+  target_compile_options(collision_test PRIVATE ${SERVOSILA_WARNINGS})
+  target_compile_definitions(collision_test PRIVATE SERVOSILA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(collision_test servosila_engineer_kinematics Threads::Threads ${GTEST_MAIN_LIBRARIES})
 endif()

@@ -47,7 +47,10 @@
       <geometry><box size="0.46 0.08 0.2"/></geometry>
       <material name="track"/>
     </visual>
-  </link>
+      <collision>
+      <geometry><box size="0.46 0.08 0.2"/></geometry>
+    </collision>
+</link>
   <joint name="left_track_joint" type="fixed">
     <parent link="base_link"/>
     <child link="left_track"/>
@@ -58,7 +61,10 @@
       <geometry><box size="0.46 0.08 0.2"/></geometry>
       <material name="track"/>
     </visual>
-  </link>
+      <collision>
+      <geometry><box size="0.46 0.08 0.2"/></geometry>
+    </collision>
+</link>
   <joint name="right_track_joint" type="fixed">
     <parent link="base_link"/>
     <child link="right_track"/>
@@ -104,7 +110,15 @@
       <geometry><box size="0.30 0.05 0.08"/></geometry>
       <material name="track"/>
     </visual>
-  </link>
+      <collision>
+      <origin xyz="0.15 0.24 0"/>
+      <geometry><box size="0.30 0.05 0.08"/></geometry>
+    </collision>
+    <collision>
+      <origin xyz="0.15 -0.24 0"/>
+      <geometry><box size="0.30 0.05 0.08"/></geometry>
+    </collision>
+</link>
   <joint name="flippers" type="revolute">
     <parent link="base_link"/>
     <child link="flippers_link"/>
@@ -122,7 +136,11 @@
       <geometry><cylinder radius="0.08" length="0.06"/></geometry>
       <material name="arm"/>
     </visual>
-  </link>
+      <collision>
+      <origin xyz="0 0 0.03"/>
+      <geometry><cylinder radius="0.08" length="0.06"/></geometry>
+    </collision>
+</link>
   <joint name="waist" type="revolute">
     <parent link="base_link"/>
     <child link="waist_link"/>
@@ -136,7 +154,11 @@
       <geometry><box size="0.40 0.06 0.06"/></geometry>
       <material name="arm"/>
     </visual>
-  </link>
+      <collision>
+      <origin xyz="0.20 0 0"/>
+      <geometry><box size="0.40 0.06 0.06"/></geometry>
+    </collision>
+</link>
   <joint name="shoulder" type="revolute">
     <parent link="waist_link"/>
     <child link="upper_arm_link"/>
@@ -150,7 +172,11 @@
       <geometry><box size="0.35 0.05 0.05"/></geometry>
       <material name="arm"/>
     </visual>
-  </link>
+      <collision>
+      <origin xyz="0.175 0 0"/>
+      <geometry><box size="0.35 0.05 0.05"/></geometry>
+    </collision>
+</link>
   <joint name="elbow" type="revolute">
     <parent link="upper_arm_link"/>
     <child link="forearm_link"/>
@@ -164,7 +190,11 @@
       <geometry><box size="0.12 0.14 0.08"/></geometry>
       <material name="body"/>
     </visual>
-  </link>
+      <collision>
+      <origin xyz="0.06 0 0"/>
+      <geometry><box size="0.12 0.14 0.08"/></geometry>
+    </collision>
+</link>
   <!-- The neck's range (0 .. 188.8 degrees) lies on one side of its zero: at 0 the
        head points straight down from the forearm (the grasping pose), at 90 degrees
        it continues the forearm, at 188.8 it is folded up and back. -->
@@ -183,7 +213,13 @@
       <geometry><box size="0.10 0.10 0.03"/></geometry>
       <material name="arm"/>
     </visual>
-  </link>
+      <!-- The palm and the closed fingers, up to the fingertips (the tool frame, 0.09 m
+         out): the visual's last centimetre is the drawing's, not the fingers'. -->
+    <collision>
+      <origin xyz="0.045 0 0"/>
+      <geometry><box size="0.09 0.10 0.03"/></geometry>
+    </collision>
+</link>
   <joint name="gripper_joint" type="fixed">
     <parent link="head_link"/>
     <child link="gripper_link"/>
@@ -202,6 +238,7 @@
        rear camera backward. Each has a body link and an optical frame. -->
   <link name="front_zoom_link">
     <visual><geometry><cylinder radius="0.015" length="0.02"/></geometry><material name="lens"/></visual>
+    <collision><geometry><cylinder radius="0.015" length="0.02"/></geometry></collision>
   </link>
   <joint name="front_zoom_joint" type="fixed">
     <parent link="head_link"/>
@@ -216,6 +253,7 @@
   </joint>
   <link name="stereo_left_link">
     <visual><geometry><cylinder radius="0.01" length="0.02"/></geometry><material name="lens"/></visual>
+    <collision><geometry><cylinder radius="0.01" length="0.02"/></geometry></collision>
   </link>
   <joint name="stereo_left_joint" type="fixed">
     <parent link="head_link"/>
@@ -230,6 +268,7 @@
   </joint>
   <link name="stereo_right_link">
     <visual><geometry><cylinder radius="0.01" length="0.02"/></geometry><material name="lens"/></visual>
+    <collision><geometry><cylinder radius="0.01" length="0.02"/></geometry></collision>
   </link>
   <joint name="stereo_right_joint" type="fixed">
     <parent link="head_link"/>
@@ -244,6 +283,7 @@
   </joint>
   <link name="rear_link">
     <visual><geometry><cylinder radius="0.01" length="0.02"/></geometry><material name="lens"/></visual>
+    <collision><geometry><cylinder radius="0.01" length="0.02"/></geometry></collision>
   </link>
   <joint name="rear_joint" type="fixed">
     <parent link="head_link"/>

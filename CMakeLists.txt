@@ -187,7 +187,7 @@ add_library(servosila_engineer_ros
 target_compile_options(servosila_engineer_ros PRIVATE ${SERVOSILA_WARNINGS})
 add_dependencies(servosila_engineer_ros ${PROJECT_NAME}_generate_messages_cpp ${catkin_EXPORTED_TARGETS})
 target_link_libraries(servosila_engineer_ros servosila_engineer_camera servosila_engineer_core servosila_engineer_stream
-  servosila_engineer_image ${catkin_LIBRARIES})
+  servosila_engineer_image servosila_engineer_kinematics ${catkin_LIBRARIES})
 
 # The grasp pipeline's ROS adapters (sim_camera, grasp_estimator).
 add_library(servosila_engineer_grasp_ros

@@ -7,7 +7,7 @@
 # Issue 30: the collision model (URDF <collision> geometry, config/workspace.yaml) and
 # its primitives' distances live here too: the planner and the bridge share them.
 add_library(servosila_engineer_kinematics STATIC src/kinematics/arm_kinematics.cpp src/kinematics/collision.cpp
-  src/kinematics/collision_model.cpp)
+  src/kinematics/collision_model.cpp src/kinematics/collision_guard.cpp)
 set_target_properties(servosila_engineer_kinematics PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_kinematics PRIVATE ${SERVOSILA_WARNINGS})
 # orocos_kdl_INCLUDE_DIRS is /usr/include and Eigen's, which every target has already: PRIVATE
@@ -33,4 +33,9 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_options(collision_test PRIVATE ${SERVOSILA_WARNINGS})
   target_compile_definitions(collision_test PRIVATE SERVOSILA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   target_link_libraries(collision_test servosila_engineer_kinematics Threads::Threads ${GTEST_MAIN_LIBRARIES})
+  catkin_add_gtest(collision_guard_test test/unit/collision_guard_test.cpp)
+  target_compile_options(collision_guard_test PRIVATE ${SERVOSILA_WARNINGS})
+  target_compile_definitions(collision_guard_test PRIVATE SERVOSILA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  target_link_libraries(collision_guard_test servosila_engineer_kinematics servosila_engineer_core Threads::Threads
+    ${GTEST_MAIN_LIBRARIES})
 endif()

@@ -1,10 +1,12 @@
 #include "servosila_engineer/ros/teleop_bridge.h"
+
 #include "servosila_engineer/common/clock.h"
 #include "servosila_engineer/ros/diagnostics_timer.h"
 
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <fstream>
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
@@ -12,6 +14,7 @@
 #include <geometry_msgs/TransformStamped.h>
 #include <nav_msgs/Odometry.h>
 #include <ros/master.h>
+#include <ros/package.h>
 #include <sensor_msgs/JointState.h>
 #include <tf2/LinearMath/Quaternion.h>
 
@@ -154,6 +157,7 @@ void TeleopBridge::start()
   start_time_ = steadyNow();
   controller_.reset(new teleop::DriveController(params_.drive));
   arm_.reset(new teleop::ArmController(params_.arm));
+  startCollisionGuard();
   mux_.reset(new teleop::CommandMux(params_.mux));
   joint_states_.reset(new teleop::JointStateTracker(params_.arm, params_.tracks));
   schedule_.reset(new teleop::SendSchedule(1.0 / params_.rate));
@@ -173,6 +177,53 @@ void TeleopBridge::start()
   receiver_ = std::thread(&TeleopBridge::receiveLoop, this);
   // Subscribe last: a callback may run as soon as this returns.
   subscribe();
+}
+
+void TeleopBridge::startCollisionGuard()
+{
+  if (!params_.collision_checking)
+  {
+    ROS_WARN("teleop_bridge: ~collision_checking is false: joint commands are not checked for collisions");
+    return;
+  }
+  std::string urdf, source = nh_.resolveName("robot_description");
+  if (!nh_.getParam("robot_description", urdf))
+  {
+    // A bridge started alone (teleop.launch) has the package's own model.
+    source = ros::package::getPath("servosila_engineer") + "/urdf/servosila_engineer.urdf";
+    std::ifstream f(source);
+    std::stringstream text;
+    text << f.rdbuf();
+    if (!f)
+      badParam(private_nh_, "collision_checking",
+               "no robot_description parameter, and " + source + " cannot be read: the collision check needs the URDF");
+    urdf = text.str();
+  }
+  kinematics::Workspace ws;
+  std::string e = kinematics::loadWorkspace(params_.workspace_file, &ws);
+  if (!e.empty())
+    badParam(private_nh_, "workspace", e);
+  kinematics::CollisionModel model;
+  e = kinematics::CollisionModel::create(urdf, ws, {"waist"}, &model);
+  if (!e.empty())
+    badParam(private_nh_, "collision_checking", source + ": " + e);
+  std::vector<std::string> joints;
+  for (std::size_t j = 0; j < teleop::kNumJoints; ++j)
+    joints.push_back(teleop::jointName(static_cast<teleop::Joint>(j)));
+  auto guard = std::make_shared<const kinematics::CollisionGuard>(model, params_.collision, joints);
+  collision_guard_ = guard;
+  arm_->setMotionGuard(
+      [guard](const std::array<teleop::GuardSample, teleop::kNumJoints>& samples)
+      {
+        std::vector<kinematics::GuardJoint> j(samples.size());
+        for (std::size_t i = 0; i < samples.size(); ++i)
+          j[i] = {samples[i].position, samples[i].velocity, samples[i].age, samples[i].interval};
+        const kinematics::GuardVerdict v = guard->check(j);
+        return teleop::GuardResult{v.scale, v.reason};
+      });
+  ROS_INFO("teleop_bridge: collision checking %zu bodies in %zu pairs (%s, %s): slowed from %.3f m, stopped at %.3f m",
+           model.bodies().size(), model.pairs().size(), source.c_str(), params_.workspace_file.c_str(),
+           params_.collision.slowdown_distance, params_.collision.stop_distance);
 }
 
 void TeleopBridge::openSocket()
@@ -1026,7 +1077,14 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   {
     status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "no fresh position, not moving: " + unsure);
   }
+  if (arm.guard.scale < 1.0)
+  {
+    status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "collision check: " + arm.guard.reason);
+  }
   diagnoseSafety(status, now);
+  status.add("collision check", !collision_guard_      ? std::string("off (~collision_checking false)")
+                                : arm.guard.reason.empty() ? std::string("clear")
+                                                           : arm.guard.reason);
   status.add("link", teleop::linkStateText(link_state));
   status.add("robot", robot_.toString());
   status.addf("telemetry age (s)", "%.3f", age);

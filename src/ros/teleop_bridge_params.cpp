@@ -8,6 +8,8 @@
 #include <sstream>
 #include <string>
 
+#include <ros/package.h>
+
 #include "servosila_engineer/ros/params.h"
 
 namespace servosila_engineer
@@ -188,6 +190,12 @@ void readSafetyParams(const ros::NodeHandle& p, TeleopBridgeParams* r)
   readParam(p, "flipper_speed", &r->arm.flipper_speed, "a number (rad/s)");
   requireRange(p, "flipper_speed", r->arm.flipper_speed, 0, 100, true, "rad/s");
   r->mux = readMux(p, *r, &r->mux_configured);
+  readParam(p, "collision_checking", &r->collision_checking, "a boolean");
+  r->workspace_file = ros::package::getPath("servosila_engineer") + "/config/workspace.yaml";
+  readParam(p, "workspace", &r->workspace_file, "a string (path to a workspace YAML file)");
+  readParam(p, "collision_slowdown_distance", &r->collision.slowdown_distance, "a number (m)");
+  readParam(p, "collision_stop_distance", &r->collision.stop_distance, "a number (m)");
+  requireValid(p, kinematics::validate(r->collision));
 }
 
 }  // namespace
@@ -218,7 +226,9 @@ void logTeleopBridgeStartup(const TeleopBridgeParams& p, const transport::Endpoi
   o << " e_stop_heartbeat_timeout " << p.e_stop_heartbeat_timeout << " s"
     << (p.e_stop_heartbeat_timeout > 0 ? "" : " (off)") << ", e_stop_latch_file " << p.e_stop_latch_file
     << ", stop_on_link_down " << (p.stop_on_link_down ? "true" : "false") << ", joint_position_timeout "
-    << p.arm.position_timeout << " s, flipper_speed " << p.arm.flipper_speed << " rad/s";
+    << p.arm.position_timeout << " s, flipper_speed " << p.arm.flipper_speed << " rad/s, collision_checking "
+    << (p.collision_checking ? "true" : "false") << " (workspace " << p.workspace_file << ", slowdown "
+    << p.collision.slowdown_distance << " m, stop " << p.collision.stop_distance << " m)";
   ROS_INFO_STREAM(o.str());
 }
 

@@ -269,10 +269,65 @@ bool ArmController::wouldPassMargin(Joint j, double rad_s, double now) const
   // Where it will be by the next reading, at that speed: it may have moved since the
   // last one was taken (age), and the next comes one interval after it.
   const double age = std::max(0.0, now - position_time_[idx(j)]);
-  const double ahead = age + (interval_[idx(j)] > 0.0 ? std::min(2.0, interval_[idx(j)]) : 1.0);
+  const double ahead = age + readingInterval(j);
   const double rad = radOf(jc.range, position_[idx(j)]) + rad_s * ahead;
   const double margin = jc.margin_deg * kDegToRad;
   return (rad_s > 0.0 && rad >= radHi(jc.range) - margin) || (rad_s < 0.0 && rad <= radLo(jc.range) + margin);
+}
+
+double ArmController::readingInterval(Joint j) const
+{
+  return interval_[idx(j)] > 0.0 ? std::min(2.0, interval_[idx(j)]) : 1.0;
+}
+
+double ArmController::neckPerElbow() const
+{
+  const JointRange& e = config_.joints[idx(Joint::kElbow)].range;
+  const JointRange& n = config_.joints[idx(Joint::kNeck)].range;
+  const double e_per_count = (e.deg_at_max - e.deg_at_min) / (e.count_max - e.count_min);
+  const double n_per_count = (n.deg_at_max - n.deg_at_min) / (n.count_max - n.count_min);
+  return n_per_count / e_per_count;
+}
+
+void ArmController::guardMotion(std::array<double, kNumJoints>* v, bool arm_mode_free, double now) const
+{
+  guard_result_ = GuardResult();
+  if (!guard_)
+    return;
+  // What the robot will do with the packet: waist, shoulder and the neck alone only
+  // in arm mode; the elbow drags the neck; the flippers run at their own speed.
+  std::array<double, kNumJoints> moves{};
+  const std::size_t w = idx(Joint::kWaist), s = idx(Joint::kShoulder), e = idx(Joint::kElbow),
+                    n = idx(Joint::kNeck), f = idx(Joint::kFlippers);
+  moves[w] = arm_mode_free ? (*v)[w] : 0.0;
+  moves[s] = arm_mode_free ? (*v)[s] : 0.0;
+  moves[e] = (*v)[e];
+  moves[n] = (*v)[e] != 0.0 ? (*v)[e] * neckPerElbow() : arm_mode_free ? (*v)[n] : 0.0;
+  const JointConfig& fc = config_.joints[f];
+  moves[f] = std::fabs((*v)[f]) >= fc.units_per_rad_s ? std::copysign(config_.flipper_speed, (*v)[f]) : 0.0;
+  if (std::all_of(moves.begin(), moves.end(), [](double x) { return x == 0.0; }))
+    return;
+  std::array<GuardSample, kNumJoints> samples{};
+  for (std::size_t i = 0; i < kNumJoints; ++i)
+  {
+    const Joint j = static_cast<Joint>(i);
+    if (freshness(j, now) != JointStop::kNone)
+    {
+      guard_result_.scale = 0.0;
+      guard_result_.reason = std::string("stopped: no fresh ") + jointName(j) +
+                             " reading, and the collision check needs the whole posture";
+      v->fill(0.0);
+      return;
+    }
+    samples[i].position = radOf(config_.joints[i].range, position_[i]);
+    samples[i].velocity = moves[i];
+    samples[i].age = std::max(0.0, now - position_time_[i]);
+    samples[i].interval = readingInterval(j);
+  }
+  guard_result_ = guard_(samples);
+  const double k = std::clamp(guard_result_.scale, 0.0, 1.0);
+  for (std::size_t i = 0; i < kNumJoints; ++i)
+    (*v)[i] = i == f ? (k > 0.0 ? (*v)[i] : 0.0) : (*v)[i] * k;
 }
 
 double ArmController::effective(Joint j, double now, JointStop* why) const
@@ -297,11 +352,7 @@ double ArmController::effective(Joint j, double now, JointStop* why) const
     // AXIS[4] without BUTTON[10] moves the neck with the elbow, count for count (as
     // mock_robot does): the elbow also stops where that would take the neck past its
     // margin.
-    const JointRange& e = config_.joints[idx(Joint::kElbow)].range;
-    const JointRange& n = config_.joints[idx(Joint::kNeck)].range;
-    const double e_per_count = (e.deg_at_max - e.deg_at_min) / (e.count_max - e.count_min);
-    const double n_per_count = (n.deg_at_max - n.deg_at_min) / (n.count_max - n.count_min);
-    stop = stop || wouldPassMargin(Joint::kNeck, c.value * n_per_count / e_per_count, now);
+    stop = stop || wouldPassMargin(Joint::kNeck, c.value * neckPerElbow(), now);
   }
   if (stop)
   {
@@ -338,12 +389,16 @@ protocol::ControlPacket ArmController::compose(const protocol::ControlPacket& dr
     return static_cast<std::int16_t>(std::lround(std::max(-32767.0, std::min(32767.0, u))));
   };
   JointStop why = JointStop::kNone;
-  const double waist = effective(Joint::kWaist, now, &why), shoulder = effective(Joint::kShoulder, now, &why);
-  const double elbow = effective(Joint::kElbow, now, &why), neck = effective(Joint::kNeck, now, &why);
-  const double flippers = effective(Joint::kFlippers, now, &why);
+  std::array<double, kNumJoints> v{};
+  for (std::size_t i = 0; i < kNumJoints; ++i)
+    v[i] = effective(static_cast<Joint>(i), now, &why);
   // Arm mode only with the tracks stopped, and never right after a packet that
   // drove them.
   const bool arm_mode_free = !drivesTracks(p) && !drivesTracks(last_sent_);
+  guardMotion(&v, arm_mode_free, now);
+  const double waist = v[idx(Joint::kWaist)], shoulder = v[idx(Joint::kShoulder)];
+  const double elbow = v[idx(Joint::kElbow)], neck = v[idx(Joint::kNeck)];
+  const double flippers = v[idx(Joint::kFlippers)];
   if (elbow != 0.0)
   {
     p.axes[4] = axis(Joint::kElbow, elbow);
@@ -409,6 +464,7 @@ ArmController::Status ArmController::status(const protocol::ControlPacket& drive
                 !(j == Joint::kNeck && joints_[idx(Joint::kElbow)].active && joints_[idx(Joint::kElbow)].value != 0.0);
   }
   s.gripper = gripper_.active ? static_cast<int>(gripper_.value) : 0;
+  s.guard = guard_result_;
   return s;
 }
 

@@ -35,6 +35,7 @@
 #include <std_srvs/Trigger.h>
 #include <tf2_ros/transform_broadcaster.h>
 
+#include "servosila_engineer/kinematics/collision_guard.h"
 #include "servosila_engineer/ros/diagnostics_timer.h"
 #include "servosila_engineer/teleop/arm_controller.h"
 #include "servosila_engineer/teleop/command_mux.h"
@@ -66,6 +67,11 @@ struct TeleopBridgeParams
   double e_stop_heartbeat_timeout = 0.0;  // s, 0 = off
   std::string e_stop_latch_file;          // the latched state on disk (teleop/estop_latch_file.h)
   bool stop_on_link_down = true;
+  // Issue 30: every joint command checked against the collision model (the URDF's
+  // <collision> bodies and the workspace file), docs/collision.md.
+  bool collision_checking = true;
+  std::string workspace_file;             // config/workspace.yaml by default
+  kinematics::GuardConfig collision;      // ~collision_slowdown_distance, ~collision_stop_distance
 };
 
 /// Reads and checks the bridge's private parameters (src/ros/teleop_bridge_params.cpp).
@@ -124,6 +130,9 @@ private:
   /// which must not wait on the master.
   void persistEStop();
   void restoreEStop();
+  /// The collision model from robot_description (or the package's URDF) and
+  /// ~workspace, put between every joint command and the packet (~collision_checking).
+  void startCollisionGuard();
   void writeLatchLocked(bool engaged, const std::string& reason);
   /// Warns once per topic whose publishers carry the wrong type (from the master).
   void checkTopicTypes();
@@ -153,6 +162,7 @@ private:
   std::condition_variable wake_;
   std::unique_ptr<teleop::DriveController> controller_;
   std::unique_ptr<teleop::ArmController> arm_;
+  std::shared_ptr<const kinematics::CollisionGuard> collision_guard_;  ///< null: ~collision_checking false
   std::unique_ptr<teleop::CommandMux> mux_;
   std::unique_ptr<teleop::EStopLatch> estop_;
   std::unique_ptr<teleop::LinkMonitor> link_;

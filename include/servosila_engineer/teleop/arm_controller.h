@@ -25,6 +25,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -114,6 +115,27 @@ enum class JointStop
 };
 const char* jointStopText(JointStop s);
 
+/// One joint of the motion a packet will command, for a MotionGuard: its reading, the
+/// speed the robot will move it at (the neck's as the elbow drags it; the flippers'
+/// real speed), the reading's age and the interval until the next (as the limit
+/// look-ahead takes them).
+struct GuardSample
+{
+  double position = 0.0;  ///< rad
+  double velocity = 0.0;  ///< rad/s
+  double age = 0.0;       ///< s
+  double interval = 1.0;  ///< s
+};
+/// What a guard says of a motion: the share of every joint's speed it allows, and why
+/// less than all ("" at 1).
+struct GuardResult
+{
+  double scale = 1.0;
+  std::string reason;
+};
+/// The bridge's collision check (kinematics::CollisionGuard), by Joint.
+using MotionGuard = std::function<GuardResult(const std::array<GuardSample, kNumJoints>&)>;
+
 class ArmController
 {
 public:
@@ -168,6 +190,12 @@ public:
   bool headlightWanted() const { return light_wanted_; }
   std::uint64_t headlightPulses() const { return pulses_; }
 
+  /// Every joint motion compose() puts in a packet is first put to the guard, which
+  /// may slow it (waist, shoulder, elbow, neck by one scale) or stop it (the flippers,
+  /// which have no speed, stop only at 0). While any joint moves, every joint's reading
+  /// must be fresh: the guard needs the whole posture, or nothing moves.
+  void setMotionGuard(MotionGuard guard) { guard_ = std::move(guard); }
+
   /// Joints stopped at a limit in the last compose(), and those held by the drive.
   struct Status
   {
@@ -179,6 +207,7 @@ public:
     std::array<bool, kNumJoints> have_position{};
     std::array<double, kNumJoints> position{};  ///< rad, from telemetry
     int gripper = 0;
+    GuardResult guard;  ///< the guard's word on the motion (scale 1 and "" when none)
   };
   Status status(const protocol::ControlPacket& drive, double now) const;
 
@@ -194,6 +223,13 @@ private:
   double effective(Joint j, double now, JointStop* why) const;
   JointStop freshness(Joint j, double now) const;
   bool wouldPassMargin(Joint j, double rad_s, double now) const;
+  /// s from a reading to the next: the measured interval (at most 2 s), 1 s before two.
+  double readingInterval(Joint j) const;
+  /// rad of neck per rad of elbow while AXIS[4] moves both (count for count).
+  double neckPerElbow() const;
+  /// The speeds by Joint that the packet will move at (arm_mode_free: waist,
+  /// shoulder and the neck alone may move) put to the guard; scaled in place.
+  void guardMotion(std::array<double, kNumJoints>* v, bool arm_mode_free, double now) const;
 
   ArmConfig config_;
   std::array<Command, kNumJoints> joints_{};
@@ -207,6 +243,8 @@ private:
   bool pulse_sent_last_ = false;  // a pulse is one packet, then at least one without
   std::uint64_t pulses_ = 0;
   protocol::ControlPacket last_sent_;
+  MotionGuard guard_;
+  mutable GuardResult guard_result_;  ///< of the last compose()
 };
 
 /// A drive-mode packet that moves the tracks: AXIS[0] or AXIS[1] non-zero with

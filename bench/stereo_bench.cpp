@@ -216,10 +216,10 @@ void configure(stereo_image_proc::StereoProcessor* p, bool sgbm, int range, int 
 // What servosila_engineer/PointCloud2 does per frame (the same loops,
 // ros/point_cloud_fill.h), with the new message it publishes.
 void ourCloud(const stereo_msgs::DisparityImage& d, const sensor_msgs::Image& color,
-              const image_geometry::PinholeCameraModel& left, sensor_msgs::PointCloud2* cloud)
+              const image_geometry::StereoCameraModel& model, sensor_msgs::PointCloud2* cloud)
 {
   servosila_engineer::stereo::initCloud(color.header, color.width, color.height, cloud);
-  servosila_engineer::stereo::fillPoints(d, left, cloud);
+  servosila_engineer::stereo::fillPoints(d, model.left(), model.left().cx() - model.right().cx(), cloud);
   servosila_engineer::stereo::fillColours(color, 3, 0, 1, 2, cloud);  // rgb8
 }
 
@@ -544,7 +544,7 @@ void addCloudCases(std::vector<Matcher>& ms, StereoInputs& in, std::vector<Case>
                         [ip = &in, fp = &full](int k)
                         {
                           sensor_msgs::PointCloud2 cloud;
-                          ourCloud(*fp->last[k], *ip->left_rect_color[k], ip->model.left(), &cloud);
+                          ourCloud(*fp->last[k], *ip->left_rect_color[k], ip->model, &cloud);
                         }});
   cases->push_back(Case{"stereo", "pair", "cloud_sip", "StereoProcessor::processPoints2, 744x480, from bm160",
                         [ip = &in, fp = &full, proc](int k)
@@ -556,7 +556,7 @@ void addCloudCases(std::vector<Matcher>& ms, StereoInputs& in, std::vector<Case>
                         [ip = &in, hp = &half](int k)
                         {
                           sensor_msgs::PointCloud2 cloud;
-                          ourCloud(*hp->last[k], *halfColor(ip->left_rect_color[k]), ip->half_model.left(), &cloud);
+                          ourCloud(*hp->last[k], *halfColor(ip->left_rect_color[k]), ip->half_model, &cloud);
                         }});
 }
 

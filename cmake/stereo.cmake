@@ -35,3 +35,10 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(stereo_rostest ${catkin_LIBRARIES})
   add_rostest(test/integration/stereo_nodelet.test DEPENDENCIES stereo_rostest)
 endif()
+
+if(CATKIN_ENABLE_TESTING)
+  # Issue 30: the cloud's invalid pixels with the principal points apart.
+  catkin_add_gtest(point_cloud_fill_test test/unit/point_cloud_fill_test.cpp)
+  target_compile_options(point_cloud_fill_test PRIVATE ${SERVOSILA_WARNINGS})
+  target_link_libraries(point_cloud_fill_test ${catkin_LIBRARIES} ${GTEST_MAIN_LIBRARIES})
+endif()

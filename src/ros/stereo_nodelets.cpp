@@ -194,6 +194,15 @@ std::string checkPair(const CameraFrame& l, const CameraFrame& r)
     return "left and right projections differ in fx, fy or cy: not a rectified pair";
   if (l.info->binning_x > 1 || l.info->binning_y > 1 || r.info->binning_x > 1 || r.info->binning_y > 1)
     return "binned camera_info: rectify full images";
+  // image_geometry's StereoCameraModel asserts one region of interest for both (an
+  // assert would abort the whole nodelet manager).
+  const sensor_msgs::RegionOfInterest &lr = l.info->roi, &rr = r.info->roi;
+  if (lr.x_offset != rr.x_offset || lr.y_offset != rr.y_offset || lr.width != rr.width || lr.height != rr.height ||
+      lr.do_rectify != rr.do_rectify)
+    return "left and right camera_info ROIs differ (left " + std::to_string(lr.width) + "x" +
+           std::to_string(lr.height) + "+" + std::to_string(lr.x_offset) + "+" + std::to_string(lr.y_offset) +
+           ", right " + std::to_string(rr.width) + "x" + std::to_string(rr.height) + "+" + std::to_string(rr.x_offset) +
+           "+" + std::to_string(rr.y_offset) + "): crop both alike";
   return "";
 }
 
@@ -685,12 +694,15 @@ private:
       why = "colour encoding '" + color.encoding + "' is not mono8, rgb8, bgr8, rgba8 or bgra8";
     if (!why.empty())
       return refuse(why);
-    checkRightInfo(*p.right);
+    const CameraInfoConstPtr right_info = checkRightInfo(*p.right);
     image_geometry::PinholeCameraModel left;
     left.fromCameraInfo(p.left.info);
+    // The disparity was adjusted by the principal points' offset (cx_left - cx_right):
+    // its search range, and so which pixels are invalid, is the raw one.
+    const double cx_offset = right_info && right_info->P[0] > 0 ? left.cx() - right_info->P[2] : 0.0;
     auto cloud = boost::make_shared<sensor_msgs::PointCloud2>();
     stereo::initCloud(color.header, color.width, color.height, cloud.get());
-    stereo::fillPoints(*p.right, left, cloud.get());
+    stereo::fillPoints(*p.right, left, cx_offset, cloud.get());
     stereo::fillColours(color, channels, r, g, b, cloud.get());
     pub_.publish(cloud);
     std::lock_guard<std::mutex> l(mutex_);
@@ -699,7 +711,7 @@ private:
 
   // The geometry is the disparity's; a right camera_info that disagrees with it is worth
   // a word (a recalibration on the fly), not a refusal.
-  void checkRightInfo(const stereo_msgs::DisparityImage& d)
+  CameraInfoConstPtr checkRightInfo(const stereo_msgs::DisparityImage& d)
   {
     CameraInfoConstPtr right;
     {
@@ -707,13 +719,19 @@ private:
       right = right_info_;
     }
     if (!right || right->P[0] <= 0)
-      return;
+    {
+      NODELET_WARN_THROTTLE(10.0,
+                            "no right camera_info yet: invalid disparities are told by the search range "
+                            "alone (no principal-point offset)");
+      return right;
+    }
     const double baseline = -right->P[3] / right->P[0];
     if (std::fabs(baseline - d.T) > 1e-4 || std::fabs(right->P[0] - d.f) > 1e-3 * right->P[0])
       NODELET_WARN_THROTTLE(10.0,
                             "right camera_info (fx %.3f, baseline %.4f m) differs from the disparity's "
                             "(f %.3f, T %.4f m): the cloud uses the disparity's",
                             right->P[0], baseline, static_cast<double>(d.f), static_cast<double>(d.T));
+    return right;
   }
 
   void refuse(const std::string& why)

@@ -36,11 +36,16 @@ inline void initCloud(const std_msgs::Header& header, std::uint32_t width, std::
 
 /// x, y, z from the disparity (Z = f T / d, d pre-adjusted for the principal points, as
 /// stereo_msgs/DisparityImage defines it) and the left camera's centre and focal lengths;
-/// NaN where the disparity is outside the search range. The disparity image's size and
-/// data were checked against the cloud's by the caller.
+/// NaN where the disparity is outside the search range. The range (min_disparity ..
+/// max_disparity) is the matcher's, before the adjustment: cx_offset = cx_left -
+/// cx_right (px) is added back to each value before it is tested, or with the right
+/// principal point 2 px or more to the right the matcher's invalid marker (min - 1)
+/// would read as valid. The disparity image's size and data were checked against the
+/// cloud's by the caller.
 inline void fillPoints(const stereo_msgs::DisparityImage& d, const image_geometry::PinholeCameraModel& left,
-                       sensor_msgs::PointCloud2* cloud)
+                       double cx_offset, sensor_msgs::PointCloud2* cloud)
 {
+  const float offset = static_cast<float>(cx_offset);
   const float nan = std::numeric_limits<float>::quiet_NaN();
   const double fT = static_cast<double>(d.f) * static_cast<double>(d.T);
   const double cx = left.cx(), cy = left.cy(), fx = left.fx(), fy = left.fy();
@@ -51,8 +56,9 @@ inline void fillPoints(const stereo_msgs::DisparityImage& d, const image_geometr
     for (std::uint32_t u = 0; u < d.image.width; ++u, ++x, ++y, ++z)
     {
       const float disparity = row[u];
+      const float raw = disparity + offset;  // what the matcher found, against its range
       // (invalid disparities are below min_disparity; 0 or less has no finite depth)
-      if (!(disparity >= d.min_disparity && disparity <= d.max_disparity && disparity > 0.0f))
+      if (!(raw >= d.min_disparity && raw <= d.max_disparity && disparity > 0.0f))
       {
         *x = *y = *z = nan;
         continue;

@@ -210,7 +210,8 @@ void StreamClient::onFrame(const stream::DecodedFrame& f)
     stamp = ros::Time::now();
   {
     std::lock_guard<std::mutex> lock(stats_mutex_);
-    if (!last_stamp_.isZero() && stamp <= last_stamp_)
+    if (!last_stamp_.isZero() && stamp <= last_stamp_ &&
+        (last_stamp_ - stamp).toNSec() <= static_cast<std::int64_t>(stream::kClockStepBackNs))
     {
       ++backwards_;
       return;
@@ -316,6 +317,8 @@ void StreamClient::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   status.add("frames without a capture stamp", unstamped_);
   status.add("frames dropped: damaged", damaged_earlier_ + rs.frames_damaged);
   status.add("frames dropped: stamp backwards", backwards);
+  status.add("clock steps back (> 1 s, followed)", rs.clock_steps);
+  status.add("key frames requested", rs.keyframe_requests);
   status.add("reconnects", rs.reconnects);
   status.add("sequence gaps", rs.sequence_gaps);
   status.add("retransmission", rs.retransmission ? "yes (RTP/AVPF)" : "no (RTP/AVP)");

@@ -84,8 +84,12 @@ FrameGate::Verdict FrameGate::frame(bool au_known, bool au_passed, bool has_stam
   {
     if (have_last_ && stamp_ns <= last_stamp_ns_)
     {
-      ++backwards_;
-      return Verdict::kBackwards;
+      if (last_stamp_ns_ - stamp_ns <= kClockStepBackNs)
+      {
+        ++backwards_;
+        return Verdict::kBackwards;
+      }
+      ++clock_steps_;  // the robot's clock was set back: start again from here
     }
     have_last_ = true;
     last_stamp_ns_ = stamp_ns;
@@ -572,6 +576,7 @@ ReceiverStats StreamReceiver::stats() const
   ReceiverStats s = impl_->stats;
   s.frames_damaged = impl_->gate.damaged();
   s.frames_backwards = impl_->gate.backwards();
+  s.clock_steps = impl_->gate.clockSteps();
   return s;
 }
 

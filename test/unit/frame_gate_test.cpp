@@ -91,6 +91,23 @@ TEST(FrameGate, AStampNotAfterTheLastIsDroppedAndCounted)
   EXPECT_EQ(g.damaged(), 0u);
 }
 
+// The robot's clock set back (issue 30): every frame would count as backwards and the
+// operator's view would freeze until the stamps passed the old ones. A step back of
+// more than 1 s starts the gate again; a smaller one is still a frame out of order.
+TEST(FrameGate, AClockSetBackByMoreThanASecondStartsAgain)
+{
+  s::FrameGate g;
+  const std::uint64_t s1 = 1000;  // ms
+  EXPECT_EQ(feed(&g, false, true, 100 * s1), V::kPass);
+  EXPECT_EQ(feed(&g, false, false, 100 * s1 + s1 / 10), V::kPass);
+  EXPECT_EQ(feed(&g, false, false, 40 * s1), V::kPass);  // set back by a minute
+  EXPECT_EQ(feed(&g, false, false, 40 * s1 + s1 / 10), V::kPass);
+  EXPECT_EQ(feed(&g, false, false, 40 * s1 + s1 / 20), V::kBackwards);  // 50 ms back: out of order
+  EXPECT_EQ(feed(&g, false, false, 39 * s1 + s1 / 10), V::kBackwards);  // exactly 1 s back: still out of order
+  EXPECT_EQ(g.clockSteps(), 1u);
+  EXPECT_EQ(g.backwards(), 2u);
+}
+
 TEST(FrameGate, AFrameWithNoKnownAccessUnitIsDamaged)
 {
   s::FrameGate g;

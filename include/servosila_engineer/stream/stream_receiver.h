@@ -50,6 +50,9 @@ struct DecodedFrame
   std::size_t access_unit_bytes = 0;  ///< compressed size of this frame
   /// ReceiverStats::frames_damaged and frames_backwards when this frame was passed on
   std::uint64_t frames_damaged = 0, frames_backwards = 0;
+  /// The capture stamps stepped back by more than kClockStepBackNs (the robot's clock
+  /// was set back): the gate started again from the new stamp.
+  std::uint64_t clock_steps = 0;
 };
 
 enum class ReceiverState
@@ -70,6 +73,9 @@ struct ReceiverStats
   /// (every frame after a loss until the next intact key frame, and before a session's
   /// first key frame); backwards: a capture stamp not later than the last one passed on.
   std::uint64_t frames_damaged = 0, frames_backwards = 0;
+  /// The capture stamps stepped back by more than kClockStepBackNs (the robot's clock
+  /// was set back): the gate started again from the new stamp.
+  std::uint64_t clock_steps = 0;
   /// RTP packets, from the jitter buffer (summed over reconnections): lost for good
   /// (neither arrived nor resent in time), retransmissions asked for, and those that
   /// came back in time.
@@ -86,6 +92,12 @@ struct ReceiverStats
 std::string urlWithoutUserinfo(const std::string& url);
 /// Whether the URL carries userinfo (credentials belong in an auth file).
 bool urlHasUserinfo(const std::string& url);
+
+/// A capture stamp more than this before the last one passed on is the robot's clock set
+/// back (NTP, a reboot), not a frame out of order: FrameGate (and stream_client) start
+/// again from it, as the stereo pairing does, instead of freezing the view until the
+/// stamps pass the old ones. Issue 30.
+constexpr std::uint64_t kClockStepBackNs = 1000000000ull;
 
 /// What may reach a consumer, decided from what the receiver knows of each access unit
 /// (AU) as it leaves the depayloader (decode order) and of each decoded frame. The rule:
@@ -108,7 +120,7 @@ public:
   {
     kPass,
     kDamaged,   ///< its AU was refused, or no AU is known for it (counted if unknown)
-    kBackwards  ///< stamp <= the last passed on (counted)
+    kBackwards  ///< stamp <= the last passed on, by at most kClockStepBackNs (counted)
   };
   /// A decoded frame. au_known: an AU with its PTS went through accessUnit; au_passed:
   /// what accessUnit said for it.
@@ -124,13 +136,15 @@ public:
 
   std::uint64_t damaged() const { return damaged_; }
   std::uint64_t backwards() const { return backwards_; }
+  /// Steps back of the stamps by more than kClockStepBackNs: passed on, counted.
+  std::uint64_t clockSteps() const { return clock_steps_; }
 
 private:
   bool chain_intact_ = false;  // every AU since the last key frame arrived whole
   bool stamps_seen_ = false;   // the stream carries stamps
   bool have_last_ = false;
   std::uint64_t last_stamp_ns_ = 0;
-  std::uint64_t damaged_ = 0, backwards_ = 0;
+  std::uint64_t damaged_ = 0, backwards_ = 0, clock_steps_ = 0;
 };
 
 /// Throws std::runtime_error naming the first GStreamer element a receiver needs

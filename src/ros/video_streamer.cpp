@@ -89,6 +89,8 @@ VideoStreamerParams VideoStreamer::readParams() const
   readParam(p, "speed_preset", &r.encoder.speed_preset, "a string (x264enc's speed-preset)");
   readParam(p, "retransmission_time", &r.encoder.retransmission_time, "a number (s; 0 = no retransmission)");
   readParam(p, "max_clients", &r.max_clients, "an integer");
+  readParam(p, "max_connections", &r.server.max_connections, "an integer");
+  readParam(p, "max_connections_per_peer", &r.server.max_connections_per_peer, "an integer");
   if (r.encoder.encoder == "x264")
     r.encoder.encoder = "x264enc";
   if (r.server.port < 1 || r.server.port > 65535)
@@ -109,6 +111,12 @@ VideoStreamerParams VideoStreamer::readParams() const
     badParam(p, "max_clients", std::to_string(r.max_clients) + " is out of range 1..64");
   if (!(r.server.session_timeout >= 1.0 && r.server.session_timeout <= 3600.0))
     badParam(p, "session_timeout", "must be within [1, 3600] s");
+  if (r.server.max_connections < 1 || r.server.max_connections > 512)
+    badParam(p, "max_connections", std::to_string(r.server.max_connections) + " is out of range 1..512");
+  if (r.server.max_connections_per_peer < 1 || r.server.max_connections_per_peer > r.server.max_connections)
+    badParam(p, "max_connections_per_peer",
+             std::to_string(r.server.max_connections_per_peer) + " is out of range 1..max_connections (" +
+                 std::to_string(r.server.max_connections) + ")");
   if (!r.server.auth_file.empty() && r.server.realm.empty())
     badParam(p, "auth_realm", "is empty: an auth_file needs a realm (its htdigest lines' realm)");
   if (r.mount.empty() || r.mount == "/")
@@ -373,6 +381,9 @@ void VideoStreamer::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   status.add("wrong credentials (401, this port)", server.auth_failures);
   status.add("unknown mounts (404, this port)", server.not_found);
   status.add("idle connections closed (no SETUP for session_timeout, this port)", server.idle_closed);
+  status.add("connections open (this port)", server.connections);
+  status.add("connections closed on arrival (max_connections, max_connections_per_peer; this port)",
+             server.refused_connections);
   status.add("last error", s.last_error.empty() ? std::string("-") : s.last_error);
   last_stats_ = s;
   last_time_ = now;

@@ -195,9 +195,13 @@ public:
   std::map<GstRTSPClient*, guint> idle_timers_;                      // server thread only: the idle check
   std::set<GstRTSPClient*> connected_;                               // server thread only
   ServerStats stats_;
-  // The "wrong credentials" and "closed an idle connection" lines (under mutex_).
-  PeerLogThrottle auth_log_, idle_log_;
+  // The "wrong credentials", "closed an idle connection" and "closed on arrival" lines
+  // (under mutex_).
+  PeerLogThrottle auth_log_, idle_log_, cap_log_;
 
+  /// A new connection over max_connections or max_connections_per_peer: counted,
+  /// logged, closed on the loop's next turn; true.
+  bool overCap(GstRTSPClient* client);
   static void onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpointer self);
   static void onSessionRemoved(GstRTSPSessionPool*, GstRTSPSession* session, gpointer self);
 };
@@ -833,9 +837,60 @@ void RtspServer::onSessionRemoved(GstRTSPSessionPool*, GstRTSPSession* session, 
   }
 }
 
+// A connection over a cap: closed from the server's context once the accept is done (the
+// client is not finalised inside its own signal).
+struct RefusedClose
+{
+  GstRTSPClient* client;  // a reference, dropped with this
+};
+
+gboolean refusedCloseCb(gpointer p)
+{
+  gst_rtsp_client_close(static_cast<RefusedClose*>(p)->client);
+  return G_SOURCE_REMOVE;
+}
+
+bool RtspServer::overCap(GstRTSPClient* client)
+{
+  const std::string peer = peerOf(client);
+  std::size_t same_peer = 0;
+  for (GstRTSPClient* c : connected_)
+    same_peer += peerOf(c) == peer ? 1 : 0;
+  const bool total = connected_.size() >= static_cast<std::size_t>(std::max(1, config_.max_connections));
+  const bool per_peer = same_peer >= static_cast<std::size_t>(std::max(1, config_.max_connections_per_peer));
+  if (!total && !per_peer)
+    return false;
+  std::uint64_t held = 0;
+  bool say = false;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    ++stats_.refused_connections;
+    say = cap_log_.pass(steadyNow(), &held);
+  }
+  if (say && log_)
+    log_(1, "closed an RTSP connection from " + peer + " on arrival: " +
+                (total ? "max_connections " + std::to_string(config_.max_connections) + " are open"
+                       : "max_connections_per_peer " + std::to_string(config_.max_connections_per_peer) +
+                             " are open from that address") +
+                heldBack(held));
+  GSource* close = g_idle_source_new();
+  g_source_set_callback(close, refusedCloseCb, new RefusedClose{GST_RTSP_CLIENT(g_object_ref(client))},
+                        [](gpointer p)
+                        {
+                          auto* r = static_cast<RefusedClose*>(p);
+                          g_object_unref(r->client);
+                          delete r;
+                        });
+  g_source_attach(close, context_);
+  g_source_unref(close);
+  return true;
+}
+
 void RtspServer::onClientConnected(GstRTSPServer*, GstRTSPClient* client, gpointer self)
 {
   RtspServer* s = serverOf(self);
+  if (s->overCap(client))
+    return;  // no signals, no idle check: it closes on the next turn of the loop
   s->connected_.insert(client);
   {
     std::lock_guard<std::mutex> lock(s->mutex_);

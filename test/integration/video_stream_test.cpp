@@ -6,16 +6,22 @@
 //  - max_fps and bitrate change at runtime (dynamic_reconfigure) without a reconnect;
 //  - start-up refuses an unknown encoder, naming it, and an auth file others can read;
 //  - serving all interfaces without authentication is said at WARN, once per process.
+#include <arpa/inet.h>
 #include <dynamic_reconfigure/Reconfigure.h>
 #include <gtest/gtest.h>
+#include <netinet/in.h>
 #include <nodelet/NodeletUnload.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
+#include <sys/socket.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <fstream>
 #include <mutex>
 #include <set>
@@ -415,6 +421,79 @@ TEST_F(VideoStreamTest, NoAuthenticationOnAllInterfacesIsWarnedOnce)
 }
 
 }  // namespace
+
+// Issue 30: the RTSP server accepts before authentication, so a flood of connections
+// could exhaust the file descriptors of the process that holds the cameras. 20 peer
+// addresses (127.0.0.2 .. 127.0.0.21: loopback, in the test's own network namespace)
+// open 10 connections each, then 127.0.0.1 opens 30: at most ~max_connections (64)
+// stay open, at most ~max_connections_per_peer (16) from one address; the viewer, which
+// connected before, keeps its frames; once the flood is gone the server holds no more.
+TEST_F(VideoStreamTest, AConnectionFloodIsCappedAndTheViewerKeepsItsFrames)
+{
+  int port = 0;
+  ASSERT_TRUE(nh_.getParam(g_streamer + "/port", port));
+  Collector op;
+  ros::Subscriber s1 = nh_.subscribe(g_client_ns + "/image_raw", 10, &Collector::onImage, &op);
+  ASSERT_TRUE(waitFor([&] { return op.count() >= 3; }, 30.0)) << "no frame through RTSP";
+  auto value = [&](const std::string& key)
+  {
+    const auto d = diag_.get(streamerDiag());
+    auto it = d.values.find(key);
+    return it == d.values.end() ? -1L : std::stol(it->second);
+  };
+  const long refused_before =
+      value("connections closed on arrival (max_connections, max_connections_per_peer; this port)");
+  ASSERT_GE(refused_before, 0) << "no such diagnostics value";
+  std::vector<int> fds;
+  auto open_from = [&](const std::string& source)
+  {
+    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
+    ASSERT_GE(fd, 0);
+    fds.push_back(fd);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    ASSERT_EQ(inet_pton(AF_INET, source.c_str(), &a.sin_addr), 1);
+    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0) << source;
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_port = htons(static_cast<std::uint16_t>(port));
+    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
+    const int rc = connect(fd, reinterpret_cast<sockaddr*>(&to), sizeof to);
+    ASSERT_TRUE(rc == 0 || errno == EINPROGRESS) << std::strerror(errno);
+  };
+  for (int peer = 2; peer <= 21; ++peer)
+    for (int i = 0; i < 10; ++i)
+      open_from("127.0.0." + std::to_string(peer));
+  for (int i = 0; i < 30; ++i)
+    open_from("127.0.0.1");
+  const std::size_t during = op.count();
+  const long offered = 230;  // and the viewer's own connection, open before
+  EXPECT_TRUE(waitFor(
+      [&]
+      {
+        return value(
+                   "connections closed on arrival (max_connections, max_connections_per_peer; "
+                   "this port)") -
+                   refused_before >=
+               offered + 1 - 64;
+      },
+      10.0))
+      << value("connections closed on arrival (max_connections, max_connections_per_peer; this port)") - refused_before
+      << " closed on arrival";
+  EXPECT_LE(value("connections open (this port)"), 64);
+  // The viewer's stream goes on through the flood (10 fps here).
+  EXPECT_TRUE(waitFor([&] { return op.count() >= during + 15; }, 10.0)) << op.count() - during << " frames";
+  std::printf(
+      "flood: %ld offered, %ld closed on arrival, %ld open; the viewer got %zu frames meanwhile\n", offered,
+      value("connections closed on arrival (max_connections, max_connections_per_peer; this port)") - refused_before,
+      value("connections open (this port)"), op.count() - during);
+  for (int fd : fds)
+    close(fd);
+  EXPECT_TRUE(waitFor([&] { return value("connections open (this port)") <= 2; }, 10.0))
+      << value("connections open (this port)") << " connections still open after the flood";
+  const std::size_t after = op.count();
+  EXPECT_TRUE(waitFor([&] { return op.count() >= after + 10; }, 10.0));
+}
 
 int main(int argc, char** argv)
 {

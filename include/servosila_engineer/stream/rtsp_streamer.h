@@ -37,6 +37,12 @@ struct ServerConfig
   /// without a session (it never did SETUP, or tore all down) for this long is closed
   /// (checked every session_timeout s, so within 1..2 x session_timeout).
   double session_timeout = 10.0;
+  /// Connections held at once, in all and from one peer address (issue 30): the
+  /// server accepts before authentication, so without a cap a flood of connections
+  /// exhausts the file descriptors of the process that holds the cameras. One over
+  /// either cap is closed as soon as it is accepted, counted and logged (throttled).
+  int max_connections = 64;
+  int max_connections_per_peer = 16;
 };
 
 struct EncoderConfig
@@ -96,6 +102,9 @@ struct ServerStats
   int connections = 0;              ///< RTSP connections open
   int sessions = 0;                 ///< sessions the open connections hold (SETUP adds, TEARDOWN/timeout/close remove)
   std::uint64_t idle_closed = 0;    ///< connections closed for having no session for session_timeout
+  /// Connections closed on arrival: over max_connections, or over
+  /// max_connections_per_peer from their address.
+  std::uint64_t refused_connections = 0;
 };
 
 class RtspServer;

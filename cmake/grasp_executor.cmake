@@ -3,6 +3,7 @@
 add_library(servosila_engineer_grasp_motion STATIC
   src/kinematics/grasp_plan.cpp
   src/kinematics/joint_motion.cpp
+  src/kinematics/path_check.cpp
 )
 set_target_properties(servosila_engineer_grasp_motion PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(servosila_engineer_grasp_motion PRIVATE ${SERVOSILA_WARNINGS})
@@ -55,5 +56,5 @@ if(CATKIN_ENABLE_TESTING)
   target_compile_options(grasp_robot_rostest PRIVATE ${SERVOSILA_WARNINGS})
   target_include_directories(grasp_robot_rostest PRIVATE test/include)
   add_dependencies(grasp_robot_rostest grasp_executor_node teleop_bridge_node mock_robot servosila_engineer_nodelets)
-  target_link_libraries(grasp_robot_rostest ${orocos_kdl_LIBRARIES} ${catkin_LIBRARIES})
+  target_link_libraries(grasp_robot_rostest servosila_engineer_kinematics ${orocos_kdl_LIBRARIES} ${catkin_LIBRARIES})
 endif()

@@ -39,3 +39,10 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(collision_guard_test servosila_engineer_kinematics servosila_engineer_core Threads::Threads
     ${GTEST_MAIN_LIBRARIES})
 endif()
+
+# Issue 30: the collision model's speed (docs/collision.md quotes it).
+add_executable(collision_bench bench/collision_bench.cpp)
+target_compile_options(collision_bench PRIVATE ${SERVOSILA_WARNINGS})
+target_compile_definitions(collision_bench PRIVATE SERVOSILA_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+target_link_libraries(collision_bench servosila_engineer_kinematics servosila_engineer_core)
+install(TARGETS collision_bench RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

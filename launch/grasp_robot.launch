@@ -22,6 +22,8 @@
   <arg name="x" default="0.49"/>
   <arg name="z" default="0.5"/>
   <arg name="yaw" default="0"/>
+  <arg name="workspace" default="$(find servosila_engineer)/config/workspace.yaml"
+       doc="sim_camera's table and the ground, for the bridge's and the executor's collision checks"/>
 
   <include file="$(find servosila_engineer)/launch/mock_robot.launch">
     <arg name="port" value="$(arg robot_port)"/>
@@ -32,6 +34,7 @@
     <arg name="robot_address" value="127.0.0.1"/>
     <arg name="robot_port" value="$(arg robot_port)"/>
     <arg name="local_port" value="$(arg local_port)"/>
+    <arg name="workspace" value="$(arg workspace)"/>
   </include>
   <param name="robot_description" textfile="$(find servosila_engineer)/urdf/servosila_engineer.urdf"/>
   <node pkg="robot_state_publisher" type="robot_state_publisher" name="robot_state_publisher"/>
@@ -61,6 +64,7 @@
   <node pkg="servosila_engineer" type="grasp_executor" name="grasp_executor" required="true" output="screen">
     <rosparam command="load" file="$(find servosila_engineer)/config/grasp_executor.yaml"/>
     <rosparam param="observation_posture" subst_value="true">$(arg observation_posture)</rosparam>
+    <param name="workspace" value="$(arg workspace)"/>
     <remap from="grasp_pose" to="grasp/grasp_pose"/>
   </node>
 </launch>

@@ -6,6 +6,8 @@
   <arg name="config" default="$(find servosila_engineer)/config/teleop.yaml"/>
   <arg name="nodelet" default="false" doc="load the bridge as a nodelet into its own manager"/>
   <arg name="manager" default="teleop_manager"/>
+  <arg name="workspace" default="$(find servosila_engineer)/config/workspace_open.yaml"
+       doc="the world the arm's collision check knows (docs/collision.md); the grasp scene's table: config/workspace.yaml"/>
 
   <group unless="$(arg nodelet)">
     <node pkg="servosila_engineer" type="teleop_bridge" name="teleop_bridge" output="screen">
@@ -13,6 +15,7 @@
       <param name="robot_address" value="$(arg robot_address)"/>
       <param name="robot_port" value="$(arg robot_port)"/>
       <param name="local_port" value="$(arg local_port)"/>
+      <param name="workspace" value="$(arg workspace)"/>
     </node>
   </group>
   <group if="$(arg nodelet)">
@@ -23,6 +26,7 @@
       <param name="robot_address" value="$(arg robot_address)"/>
       <param name="robot_port" value="$(arg robot_port)"/>
       <param name="local_port" value="$(arg local_port)"/>
+      <param name="workspace" value="$(arg workspace)"/>
     </node>
   </group>
 </launch>

@@ -215,7 +215,7 @@ void project(const Core& k, const Eigen::Vector3d& n, double* lo, double* hi)
 /// Overlapping cores (one of them a box): the smallest overlap along the separating
 /// axis candidates (faces, and crossed directions), the penetration's estimate (exact
 /// for a point in a box and for two boxes).
-double penetration(const Core& a, const Core& b)
+double penetration(const Core& a, const Core& b, Eigen::Vector3d* axis_out, double* face_out)
 {
   std::array<Eigen::Vector3d, 3> da, db;
   const int na = directions(a, &da), nb = directions(b, &db);
@@ -229,7 +229,14 @@ double penetration(const Core& a, const Core& b)
     double alo = 0, ahi = 0, blo = 0, bhi = 0;
     project(a, u, &alo, &ahi);
     project(b, u, &blo, &bhi);
-    depth = std::min(depth, std::min(ahi - blo, bhi - alo));
+    // a pushed into b's far (hi) side along u, or into its near side.
+    const double into_hi = bhi - alo, into_lo = ahi - blo;
+    if (std::min(into_hi, into_lo) < depth)
+    {
+      depth = std::min(into_hi, into_lo);
+      *axis_out = into_hi < into_lo ? u : Eigen::Vector3d(-u);
+      *face_out = into_hi < into_lo ? bhi : -blo;
+    }
   };
   if (a.kind == Core::kBox)
     for (int i = 0; i < na; ++i)
@@ -319,9 +326,13 @@ Distance coreDistance(const Core& a, const Core& b)
   }
   if (coresOverlap(a, va, ea, nea, b, vb, eb, neb))
   {
+    // The witness on b: a's centre carried along the axis of least overlap onto the
+    // face of b it went in through (the table's top for a gripper pushed down into it).
     Distance d;
-    d.distance = -penetration(a, b);
-    d.point_b = closestOnCore(b, a.c);
+    Eigen::Vector3d u = Eigen::Vector3d::UnitZ();
+    double face = 0.0;
+    d.distance = -penetration(a, b, &u, &face);
+    d.point_b = closestOnCore(b, a.c + u * (face - u.dot(a.c)));
     d.point_a = closestOnCore(a, d.point_b);
     return d;
   }

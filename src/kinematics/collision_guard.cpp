@@ -42,6 +42,14 @@ Eigen::VectorXd CollisionGuard::at(const std::vector<GuardJoint>& joints, double
   return q;
 }
 
+void CollisionGuard::thresholds(std::size_t pair, double* slowdown, double* stop) const
+{
+  const bool support = model_.pairs()[pair].support;
+  const Workspace::Support& s = model_.workspace().support;
+  *slowdown = support ? std::min(s.slowdown_distance, config_.slowdown_distance) : config_.slowdown_distance;
+  *stop = support ? std::min(s.clearance, config_.stop_distance) : config_.stop_distance;
+}
+
 void CollisionGuard::distancesAt(const Eigen::VectorXd& q, std::vector<Distance>* d) const
 {
   thread_local std::vector<Eigen::Isometry3d> poses;
@@ -76,12 +84,12 @@ GuardVerdict CollisionGuard::check(const std::vector<GuardJoint>& joints) const
   int limiting = -1;
   for (std::size_t i = 0; i < now.size(); ++i)
   {
-    if (!(ahead[i].distance < now[i].distance - 1e-9) || ahead[i].distance > config_.slowdown_distance)
+    double slow = 0.0, stop = 0.0;
+    thresholds(i, &slow, &stop);
+    if (!(ahead[i].distance < now[i].distance - 1e-9) || ahead[i].distance > slow)
       continue;
     approaching.push_back(i);
-    const double s = std::clamp((now[i].distance - config_.stop_distance) /
-                                    (config_.slowdown_distance - config_.stop_distance),
-                                0.0, 1.0);
+    const double s = std::clamp((now[i].distance - stop) / (slow - stop), 0.0, 1.0);
     if (s < v.scale || limiting < 0)
     {
       v.scale = std::min(v.scale, s);
@@ -98,11 +106,15 @@ GuardVerdict CollisionGuard::check(const std::vector<GuardJoint>& joints) const
     std::vector<Distance> d;
     distancesAt(at(joints, s), &d);
     for (std::size_t i : approaching)
-      if (d[i].distance < config_.stop_distance)
+    {
+      double slow = 0.0, stop = 0.0;
+      thresholds(i, &slow, &stop);
+      if (d[i].distance < stop)
       {
         *pair = static_cast<int>(i);
         return true;
       }
+    }
     return false;
   };
   int stopper = -1;

@@ -186,6 +186,32 @@ std::string parseWorkspaceNode(const YAML::Node& root, const std::string& where,
       ws->disabled_pairs.emplace_back(d[i][0].as<std::string>(), d[i][1].as<std::string>());
     }
   }
+  if (root["support"])
+  {
+    const YAML::Node s = root["support"];
+    const std::string at = where + ": support";
+    if (!s.IsMap())
+      return at + " must be a map (surfaces, links, clearance, slowdown_distance)";
+    try
+    {
+      if (s["surfaces"])
+        ws->support.surfaces = s["surfaces"].as<std::vector<std::string>>();
+      if (s["links"])
+        ws->support.links = s["links"].as<std::vector<std::string>>();
+    }
+    catch (const YAML::Exception&)
+    {
+      return at + ": surfaces and links must be lists of names";
+    }
+    if (s["clearance"])
+      ws->support.clearance = s["clearance"].as<double>();
+    if (s["slowdown_distance"])
+      ws->support.slowdown_distance = s["slowdown_distance"].as<double>();
+    if (!(std::isfinite(ws->support.clearance) && ws->support.clearance >= 0.0))
+      return at + ": clearance must be >= 0 (m)";
+    if (!(std::isfinite(ws->support.slowdown_distance) && ws->support.slowdown_distance > ws->support.clearance))
+      return at + ": slowdown_distance must be greater than its clearance (m)";
+  }
   return "";
 }
 
@@ -292,6 +318,13 @@ std::string CollisionModel::create(const std::string& urdf_xml, const Workspace&
       b.arm = arm[i];
       b.link_index = static_cast<int>(i);
       b.offset = isometry(c->origin);
+      // A cylinder on its link's revolute axis (the waist's turntable): its pose skips
+      // that joint's turn.
+      const Link& own = m.links_[i];
+      const Eigen::Vector3d cz = b.offset.linear().col(2), c0 = b.offset.translation();
+      b.axisymmetric = c->geometry->type == urdf::Geometry::CYLINDER && own.motion == Link::Motion::kRevolute &&
+                       std::fabs(std::fabs(cz.dot(own.axis)) - 1.0) < 1e-9 &&
+                       (c0 - own.axis * own.axis.dot(c0)).norm() < 1e-9;
       const std::string e = primitiveOf(*c->geometry, b.link, &b.shape);
       if (!e.empty())
         return e;
@@ -330,7 +363,12 @@ std::string CollisionModel::create(const std::string& urdf_xml, const Workspace&
       if (counted_already || body_group[a] == body_group[b] ||
           disabled(workspace, m.bodies_[a].link, m.bodies_[b].link))
         continue;
-      m.pairs_.push_back(Pair{static_cast<int>(a), static_cast<int>(b)});
+      const Workspace::Support& sup = workspace.support;
+      const bool support =
+          m.bodies_[b].world &&
+          std::find(sup.surfaces.begin(), sup.surfaces.end(), m.bodies_[b].link) != sup.surfaces.end() &&
+          std::find(sup.links.begin(), sup.links.end(), m.bodies_[a].link) != sup.links.end();
+      m.pairs_.push_back(Pair{static_cast<int>(a), static_cast<int>(b), support});
     }
   }
   *out = m;
@@ -345,17 +383,19 @@ int CollisionModel::jointIndex(const std::string& name) const
 
 void CollisionModel::poses(const Eigen::VectorXd& q, std::vector<Eigen::Isometry3d>* body_poses) const
 {
-  thread_local std::vector<Eigen::Isometry3d> link_pose;
+  thread_local std::vector<Eigen::Isometry3d> link_pose, before_joint;
   link_pose.resize(links_.size());
+  before_joint.resize(links_.size());
   for (std::size_t i = 0; i < links_.size(); ++i)
   {
     const Link& l = links_[i];
     if (l.parent < 0)
     {
-      link_pose[i] = Eigen::Isometry3d::Identity();
+      link_pose[i] = before_joint[i] = Eigen::Isometry3d::Identity();
       continue;
     }
     Eigen::Isometry3d t = link_pose[static_cast<std::size_t>(l.parent)] * l.origin;
+    before_joint[i] = t;
     const double v = l.joint >= 0 && l.joint < q.size() ? q[l.joint] : 0.0;
     if (l.motion == Link::Motion::kRevolute)
       t.rotate(Eigen::AngleAxisd(v, l.axis));
@@ -367,7 +407,11 @@ void CollisionModel::poses(const Eigen::VectorXd& q, std::vector<Eigen::Isometry
   for (std::size_t b = 0; b < bodies_.size(); ++b)
   {
     const Body& body = bodies_[b];
-    (*body_poses)[b] = body.world ? body.offset : link_pose[static_cast<std::size_t>(body.link_index)] * body.offset;
+    const std::size_t l = static_cast<std::size_t>(body.link_index);
+    // A cylinder on its own joint's axis is the same whatever that joint's angle.
+    (*body_poses)[b] = body.world          ? body.offset
+                       : body.axisymmetric ? before_joint[l] * body.offset
+                                           : link_pose[l] * body.offset;
   }
 }
 

@@ -111,7 +111,27 @@ JointMotion::JointMotion(const MotionConfig& config, const std::vector<JointLimi
 {
 }
 
-std::string JointMotion::start(const Joints& q_now, const Joints& goal)
+std::vector<JointMotion::Waypoint> JointMotion::waypoints(const Joints& q_now) const
+{
+  std::vector<Waypoint> w{{q_now, MoveStage::kIdle}};
+  if (stage_ != MoveStage::kNeckFirst && stage_ != MoveStage::kArm)
+    return w;
+  Joints q = q_now;
+  if (stage_ == MoveStage::kNeckFirst)
+  {
+    q[kNeck] = neck_first_;
+    w.push_back({q, MoveStage::kNeckFirst});
+  }
+  q[kNeck] += config_.coupling * (goal_[kElbow] - q[kElbow]);
+  q[kWaist] = goal_[kWaist];
+  q[kShoulder] = goal_[kShoulder];
+  q[kElbow] = goal_[kElbow];
+  w.push_back({q, MoveStage::kArm});
+  w.push_back({goal_, MoveStage::kNeck});
+  return w;
+}
+
+std::string JointMotion::start(const Joints& q_now, const Joints& goal, bool neck_first)
 {
   error_.clear();
   replans_ = 0;
@@ -139,13 +159,14 @@ std::string JointMotion::start(const Joints& q_now, const Joints& goal)
   const JointLimits& n = limits_[kNeck];
   const double drag = config_.coupling * (goal[kElbow] - q_now[kElbow]);
   const double neck_after = q_now[kNeck] + drag;
-  if (neck_after >= n.lower && neck_after <= n.upper)
+  neck_first_ = goal[kNeck] - drag;
+  const bool neck_first_fits = neck_first_ >= n.lower && neck_first_ <= n.upper;
+  if (neck_after >= n.lower && neck_after <= n.upper && !(neck_first && neck_first_fits))
   {
     enter(MoveStage::kArm);
     return std::string();
   }
-  neck_first_ = goal[kNeck] - drag;
-  if (neck_first_ >= n.lower && neck_first_ <= n.upper)
+  if (neck_first_fits)
   {
     enter(MoveStage::kNeckFirst);
     return std::string();

@@ -4,10 +4,12 @@
 #include <chrono>
 #include <cmath>
 #include <iomanip>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 #include <thread>
 
+#include <ros/package.h>
 #include <std_msgs/Int8.h>
 #include <tf2_eigen/tf2_eigen.h>
 #include <tf2_geometry_msgs/tf2_geometry_msgs.h>
@@ -102,6 +104,15 @@ void GraspExecutor::readParams()
   pnh_.param("min_x", p.plan.min_x, p.plan.min_x);
   pnh_.param("min_z", p.plan.min_z, p.plan.min_z);
   pnh_.param("max_joint_step", p.plan.max_joint_step, p.plan.max_joint_step);
+  pnh_.param("clearance", p.path.clearance, p.path.clearance);
+  pnh_.param("alternative_approach", p.alternative_approach, p.alternative_approach);
+  pnh_.param("via_height", p.via_height, p.via_height);
+  if (!(std::isfinite(p.via_height) && p.via_height >= 0.0))
+    throw std::runtime_error("grasp_executor: ~via_height = " + std::to_string(p.via_height) + ": must be >= 0 (m)");
+  p.workspace_file = ros::package::getPath("servosila_engineer") + "/config/workspace_open.yaml";
+  pnh_.param("workspace", p.workspace_file, p.workspace_file);
+  if (!(std::isfinite(p.path.clearance) && p.path.clearance >= 0.0))
+    throw std::runtime_error("grasp_executor: ~clearance = " + std::to_string(p.path.clearance) + ": must be >= 0 (m)");
   positive("rate", p.rate);
   positive("joint_states_timeout", p.joint_states_timeout);
   positive("move_timeout", p.move_timeout);
@@ -130,6 +141,19 @@ void GraspExecutor::start()
   e = k::ArmIk::create(chain_, params_.limit_margin, &ik_);
   if (!e.empty())
     throw std::runtime_error("grasp_executor: robot_description: " + e);
+  k::Workspace ws;
+  e = k::loadWorkspace(params_.workspace_file, &ws);
+  if (!e.empty())
+    throw std::runtime_error("grasp_executor: ~workspace: " + e);
+  if (ws.frame != params_.base_frame)
+    throw std::runtime_error("grasp_executor: ~workspace: " + params_.workspace_file + " is in '" + ws.frame +
+                             "', the executor plans in ~base_frame '" + params_.base_frame + "'");
+  e = k::CollisionModel::create(urdf, ws, {"waist"}, &collision_);
+  if (!e.empty())
+    throw std::runtime_error("grasp_executor: robot_description and ~workspace: " + e);
+  for (std::size_t j = 0; j < 4; ++j)
+    collision_arm_[j] = collision_.jointIndex(kJoints[j]);
+  collision_flippers_ = collision_.jointIndex("flippers");
   limits_ = chain_.limits();
   for (k::JointLimits& l : limits_)
   {
@@ -222,6 +246,10 @@ void GraspExecutor::jointStatesCallback(const sensor_msgs::JointState::ConstPtr&
     return;
   const double now = steadyNow();
   std::lock_guard<std::mutex> lock(mutex_);
+  const auto flippers = std::find(msg->name.begin(), msg->name.end(), "flippers");
+  if (flippers != msg->name.end() &&
+      std::isfinite(msg->position[static_cast<std::size_t>(flippers - msg->name.begin())]))
+    flippers_ = msg->position[static_cast<std::size_t>(flippers - msg->name.begin())];
   if (predictor_.haveReading())
   {
     const double dt = std::min(5.0, now - predictor_.readingTime());
@@ -345,14 +373,14 @@ std::string GraspExecutor::runLoop(const std::function<std::string(double now, b
   }
 }
 
-std::string GraspExecutor::move(const k::Joints& goal, const char* phase)
+std::string GraspExecutor::move(const k::Joints& goal, const char* phase, bool neck_first)
 {
   k::Joints q;
   double t = 0.0;
   if (!latestReading(&q, &t))
     return "aborted: no joint_states";
   k::JointMotion motion(params_.motion, limits_);
-  const std::string e = motion.start(q, goal);
+  const std::string e = motion.start(q, goal, neck_first);
   if (!e.empty())
     return std::string("refused: ") + phase + ": " + e;
   const double begin = steadyNow();
@@ -400,7 +428,80 @@ std::string GraspExecutor::hold(double seconds, int gripper, const char* phase)
       });
 }
 
-void GraspExecutor::publishMarkers(const k::GraspPlan& plan, const k::Joints& q_now)
+std::string GraspExecutor::checkMoves(const k::Joints& q_now, std::vector<k::MoveRequest>* moves,
+                                      std::vector<Eigen::Vector3d>* tool_path)
+{
+  Eigen::VectorXd others = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(collision_.jointNames().size()));
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (collision_flippers_ >= 0)
+      others[collision_flippers_] = flippers_;
+  }
+  k::MovePlanConfig c;
+  c.motion = params_.motion;
+  c.limits = limits_;
+  c.path = params_.path;
+  c.via_height = params_.via_height;
+  const std::size_t asked = moves->size();
+  const std::string refused = k::planMoves(collision_, collision_arm_, others, ik_, c, q_now, moves, tool_path);
+  if (refused.empty() && moves->size() != asked)
+    ROS_INFO("grasp_executor: a move goes through the tool raised %.2f m: the direct way collides", params_.via_height);
+  return refused;
+}
+
+bool GraspExecutor::topGraspInstead(const Eigen::Isometry3d& side, Eigen::Isometry3d* top, double* height) const
+{
+  if (k::approachPitch(side) < -M_PI / 4)
+    return false;  // a top grasp already
+  // The support surface under the target: the highest top face below it.
+  const k::Workspace& ws = collision_.workspace();
+  const Eigen::Vector3d c = side.translation();
+  double support = -std::numeric_limits<double>::infinity();
+  for (const std::string& name : ws.support.surfaces)
+  {
+    if (name == "ground" && ws.ground && ws.ground_z < c.z())
+      support = std::max(support, ws.ground_z);
+    for (const k::WorldObject& o : ws.objects)
+    {
+      if (o.name != name || o.shape.type != k::Primitive::Type::kBox)
+        continue;
+      const Eigen::Vector3d local = o.pose.inverse() * c;
+      const Eigen::Vector3d& h = o.shape.half_extents;
+      const double top_z = o.pose.translation().z() + h.z();
+      if (std::fabs(local.x()) <= h.x() && std::fabs(local.y()) <= h.y() && top_z < c.z())
+        support = std::max(support, top_z);
+    }
+  }
+  if (!std::isfinite(support))
+    return false;
+  // A side grasp holds the object at its middle: it stands 2 (z - support) tall. The
+  // top grasp is the thesis's: min(0.02, h / 2) below its top, the same azimuth.
+  *height = 2.0 * (c.z() - support);
+  const Eigen::Vector3d x = side.linear().col(0);
+  const double azimuth = std::atan2(x.y(), x.x());
+  *top = Eigen::Isometry3d::Identity();
+  top->translation() = Eigen::Vector3d(c.x(), c.y(), support + *height - std::min(0.02, *height / 2.0));
+  top->linear() = k::toolOrientation(azimuth, -M_PI / 2).toRotationMatrix();
+  return true;
+}
+
+std::string GraspExecutor::planAndCheck(const Eigen::Isometry3d& target, const k::Joints& q_now, k::GraspPlan* plan,
+                                        std::vector<k::MoveRequest>* moves)
+{
+  *plan = k::planGrasp(ik_, params_.plan, target, q_now);
+  if (!plan->ok)
+    return plan->reason;
+  moves->clear();
+  moves->push_back({plan->q_pregrasp, "the move to the pre-grasp", "pre-grasp", false, true});
+  moves->push_back({plan->q_grasp, "the approach", "approach", true, false});
+  moves->push_back({plan->q_lift, "the lift", "lift", true, false});
+  std::vector<Eigen::Vector3d> tool_path;
+  const std::string blocked = checkMoves(q_now, moves, &tool_path);
+  publishMarkers(*plan, tool_path);
+  return blocked;
+}
+
+void GraspExecutor::publishMarkers(const k::GraspPlan& plan, const std::vector<Eigen::Vector3d>& tool_path)
 {
   visualization_msgs::MarkerArray a;
   const ros::Time stamp = ros::Time::now();
@@ -433,17 +534,13 @@ void GraspExecutor::publishMarkers(const k::GraspPlan& plan, const k::Joints& q_
   target.scale.y = 0.02;
   target.color.r = 1.0;
   a.markers.push_back(target);
-  // The planned path of the tool: straight lines in joint space between the poses.
+  // The tool's path as the stages will run it (JointMotion's corners, sampled by the
+  // collision check).
   visualization_msgs::Marker path = base(1, visualization_msgs::Marker::LINE_STRIP, "path");
   path.scale.x = 0.005;
   path.color.g = 1.0;
-  const k::Joints way[4] = {q_now, plan.q_pregrasp, plan.q_grasp, plan.q_lift};
-  for (int s = 0; s < 3; ++s)
-    for (int i = 0; i <= 10; ++i)
-    {
-      const k::Joints q = way[s] + (way[s + 1] - way[s]) * (i / 10.0);
-      path.points.push_back(point(chain_.forward(Eigen::VectorXd(q)).translation()));
-    }
+  for (const Eigen::Vector3d& p : tool_path)
+    path.points.push_back(point(p));
   a.markers.push_back(path);
   visualization_msgs::Marker poses = base(2, visualization_msgs::Marker::SPHERE_LIST, "poses");
   poses.scale.x = poses.scale.y = poses.scale.z = 0.015;
@@ -478,26 +575,31 @@ std::string GraspExecutor::targetInBase(const geometry_msgs::PoseStamped& target
   return std::string();
 }
 
-std::string GraspExecutor::executePlan(const k::GraspPlan& plan, Result* r)
+std::string GraspExecutor::executePlan(const k::GraspPlan& plan, const std::vector<k::MoveRequest>& moves, Result* r)
 {
   double t = 0.0;
   // Open while nothing moves (the bridge sends the gripper with the joints, but a
-  // gripper opening into the scene is what a person would stop first), then go.
+  // gripper opening into the scene is what a person would stop first), then go, each
+  // move staged as the collision check found it clear; close before the lift.
   std::string why = hold(params_.gripper_open_time, +1, "opening the gripper");
-  if (why.empty())
-    why = move(plan.q_pregrasp, "pre-grasp");
-  if (why.empty())
-    why = move(plan.q_grasp, "approach");
-  if (why.empty())
+  bool closed = false;
+  for (const k::MoveRequest& m : moves)
   {
-    // The errors at the grasp, from a reading taken there.
-    k::Joints q;
-    latestReading(&q, &t);
-    k::graspError(chain_, q, plan.grasp, &r->position_error, &r->angle_error);
-    why = hold(params_.gripper_close_time, -1, "closing the gripper");
+    if (!why.empty())
+      break;
+    if (m.phase == "lift" && !closed)
+    {
+      // The errors at the grasp, from a reading taken there.
+      k::Joints q;
+      latestReading(&q, &t);
+      k::graspError(chain_, q, plan.grasp, &r->position_error, &r->angle_error);
+      why = hold(params_.gripper_close_time, -1, "closing the gripper");
+      closed = true;
+      if (!why.empty())
+        break;
+    }
+    why = move(m.goal, m.phase.c_str(), m.neck_first);
   }
-  if (why.empty())
-    why = move(plan.q_lift, "lift");
   return why;
 }
 
@@ -533,16 +635,36 @@ GraspExecutor::Result GraspExecutor::grasp(const geometry_msgs::PoseStamped& tar
     r.message = "refused: no joint_states yet";
     return done(r);
   }
-  const k::GraspPlan plan = k::planGrasp(ik_, params_.plan, target, q_now);
-  if (!plan.ok)
+  k::GraspPlan plan;
+  std::vector<k::MoveRequest> moves;
+  std::string refused = planAndCheck(target, q_now, &plan, &moves);
+  std::string instead;
+  Eigen::Isometry3d top;
+  double height = 0.0;
+  if (!refused.empty() && params_.alternative_approach && topGraspInstead(target, &top, &height))
   {
-    r.message = plan.reason;
+    // The approach the network did not pick: the same object from above.
+    const std::string side = refused.rfind("refused: ", 0) == 0 ? refused.substr(9) : refused;
+    const std::string again = planAndCheck(top, q_now, &plan, &moves);
+    if (again.empty())
+    {
+      instead = "a top grasp instead of the side grasp asked (" + side + "), " + fixed(height, 3) + " m tall object";
+      refused.clear();
+      ROS_INFO("grasp_executor: %s", instead.c_str());
+    }
+    else
+    {
+      refused += "; a top grasp instead: " + (again.rfind("refused: ", 0) == 0 ? again.substr(9) : again);
+    }
+  }
+  if (!refused.empty())
+  {
+    r.message = refused;
     return done(r);
   }
-  publishMarkers(plan, q_now);
   ROS_INFO("grasp_executor: grasping at (%.3f, %.3f, %.3f) m, approach pitch %.1f deg", plan.grasp.position.x(),
            plan.grasp.position.y(), plan.grasp.position.z(), plan.grasp.pitch * 180.0 / M_PI);
-  const std::string why = executePlan(plan, &r);
+  const std::string why = executePlan(plan, moves, &r);
   command(k::Joints::Zero(), steadyNow());
   if (!why.empty())
   {
@@ -551,8 +673,9 @@ GraspExecutor::Result GraspExecutor::grasp(const geometry_msgs::PoseStamped& tar
   }
   r = done(r);
   r.success = true;
-  r.message = "grasped: position error " + fixed(r.position_error * 1000.0, 1) + " mm, angle error " +
-              fixed(r.angle_error * 180.0 / M_PI, 2) + " deg, " + fixed(r.duration, 1) + " s";
+  r.message = "grasped" + (instead.empty() ? std::string() : " (" + instead + ")") + ": position error " +
+              fixed(r.position_error * 1000.0, 1) + " mm, angle error " + fixed(r.angle_error * 180.0 / M_PI, 2) +
+              " deg, " + fixed(r.duration, 1) + " s";
   return r;
 }
 
@@ -560,7 +683,18 @@ GraspExecutor::Result GraspExecutor::home()
 {
   Result r;
   const double begin = steadyNow();
-  const std::string why = move(params_.observation_posture, "home");
+  k::Joints q_now;
+  double t_now = 0.0;
+  std::string why;
+  std::vector<Eigen::Vector3d> tool_path;
+  if (!latestReading(&q_now, &t_now))
+    why = "refused: no joint_states yet";
+  std::vector<k::MoveRequest> moves = {{params_.observation_posture, "the move home", "home", false, true}};
+  if (why.empty())
+    why = checkMoves(q_now, &moves, &tool_path);
+  for (const k::MoveRequest& m : moves)
+    if (why.empty())
+      why = move(m.goal, "home", m.neck_first);
   command(k::Joints::Zero(), steadyNow());
   r.duration = steadyNow() - begin;
   r.success = why.empty();

@@ -191,7 +191,7 @@ void readSafetyParams(const ros::NodeHandle& p, TeleopBridgeParams* r)
   requireRange(p, "flipper_speed", r->arm.flipper_speed, 0, 100, true, "rad/s");
   r->mux = readMux(p, *r, &r->mux_configured);
   readParam(p, "collision_checking", &r->collision_checking, "a boolean");
-  r->workspace_file = ros::package::getPath("servosila_engineer") + "/config/workspace.yaml";
+  r->workspace_file = ros::package::getPath("servosila_engineer") + "/config/workspace_open.yaml";
   readParam(p, "workspace", &r->workspace_file, "a string (path to a workspace YAML file)");
   readParam(p, "collision_slowdown_distance", &r->collision.slowdown_distance, "a number (m)");
   readParam(p, "collision_stop_distance", &r->collision.stop_distance, "a number (m)");

@@ -176,8 +176,10 @@ TEST_F(GraspExecutorTest, GraspsTopAndSideTargetsWithinOneCentimetreAndFourDegre
   {
     goHome();
     const bool top = i % 2 == 0;
-    // Side grasps nearer than about 0.45 m need the neck beyond its limit (refused).
-    const double x = top ? 0.40 + 0.10 * u(rng) : 0.47 + 0.10 * u(rng);
+    // Side grasps nearer than about 0.45 m need the neck beyond its limit, and nearer
+    // than about 0.55 m the head or the gripper comes within the clearance of the
+    // chassis' front on the way, or at the pre-grasp (both refused).
+    const double x = top ? 0.40 + 0.10 * u(rng) : 0.55 + 0.07 * u(rng);
     const double y = -0.10 + 0.20 * u(rng);
     const double z = top ? -0.04 + 0.08 * u(rng) : 0.0 + 0.10 * u(rng);
     const double p = top ? -M_PI / 2 : 0.0;

@@ -21,11 +21,16 @@
 #include <sensor_msgs/JointState.h>
 #include <std_srvs/Trigger.h>
 
+#include <ros/package.h>
+
+#include "servosila_engineer/Grasp.h"
 #include "servosila_engineer/SetScene.h"
+#include "servosila_engineer/kinematics/collision_model.h"
 #include "servosila_test/mock_motors.h"
 
 namespace
 {
+namespace k = servosila_engineer::kinematics;
 using servosila_test::ArmModel;
 using servosila_test::MotorRow;
 
@@ -106,7 +111,7 @@ TEST(GraspRobot, GraspsRandomTable5BoxesSeenByTheRobotsCamera)
   std::mt19937 rng(static_cast<unsigned>(seed));
   std::uniform_int_distribution<std::size_t> pick(0, shapes.size() - 1);
   std::uniform_real_distribution<double> ux(0.25, 0.73), uz(0.3, 0.7);
-  int within = 0, executed = 0;
+  int within = 0, executed = 0, alternatives = 0;
   double grasp_time = 0.0;
   for (int i = 0; i < objects; ++i)
   {
@@ -164,8 +169,15 @@ TEST(GraspRobot, GraspsRandomTable5BoxesSeenByTheRobotsCamera)
     const MotorRow* at = servosila_test::graspRow(rows, t0);
     ASSERT_NE(at, nullptr) << "the gripper never opened then closed";
     const KDL::Frame f = arm.tool(*at);
-    const double ex = f.p.x() - tp.x, ey = f.p.y() - tp.y, ez = f.p.z() - tp.z;
-    const double ea = std::fabs(ArmModel::pitch(f) - true_pitch) * 180.0 / M_PI;
+    // A side grasp the collision check refused is done from above (issue 30): then the
+    // truth is the thesis's top grasp of the box the scene holds, its tool min(0.02,
+    // h / 2) below the top (the table top is at z = 0).
+    const bool instead = g.response.message.find("a top grasp instead") != std::string::npos;
+    const double want_z = instead ? s.height - std::min(0.02, s.height / 2.0) : tp.z;
+    const double want_pitch = instead ? -M_PI / 2 : true_pitch;
+    alternatives += instead ? 1 : 0;
+    const double ex = f.p.x() - tp.x, ey = f.p.y() - tp.y, ez = f.p.z() - want_z;
+    const double ea = std::fabs(ArmModel::pitch(f) - want_pitch) * 180.0 / M_PI;
     const bool ok = std::fabs(ex) < 0.01 && std::fabs(ey) < 0.01 && std::fabs(ez) < 0.01 && ea < 4.0;
     within += ok ? 1 : 0;
     // The time of the grasp itself, from the executor's report ("..., 14.2 s").
@@ -175,12 +187,144 @@ TEST(GraspRobot, GraspsRandomTable5BoxesSeenByTheRobotsCamera)
     std::printf(
         "object %2d: box %.3f x %.3f, %s grasp at (%.3f, %.3f, %.3f): the arm %+.1f %+.1f %+.1f mm, %.2f deg "
         "off: %s [%s]\n",
-        i, s.height, s.length, true_pitch < -0.7 ? "top" : "side", tp.x, tp.y, tp.z, ex * 1000.0, ey * 1000.0,
+        i, s.height, s.length, want_pitch < -0.7 ? "top" : "side", tp.x, tp.y, want_z, ex * 1000.0, ey * 1000.0,
         ez * 1000.0, ea, ok ? "ok" : "MISSED", g.response.message.c_str());
   }
-  std::printf("grasped within 0.01 m and 4 deg: %d of %d objects (%d executed); mean grasp %.1f s\n", within, objects,
-              executed, executed ? grasp_time / executed : 0.0);
+  std::printf(
+      "grasped within 0.01 m and 4 deg: %d of %d objects (%d executed, %d from above instead of the side); "
+      "mean grasp %.1f s\n",
+      within, objects, executed, alternatives, executed ? grasp_time / executed : 0.0);
   EXPECT_GE(within, static_cast<int>(std::ceil(min_rate * objects)));
+}
+
+// Issue 30 on the real processes: the planner refuses a grasp into the table before
+// anything moves; the pad holding the elbow down from the observation posture (the
+// tool came down to z = 0.002 m inside the chassis before) stops with at least 0.01 m
+// left, judged on the mock's recorded encoders through the URDF's collision model;
+// and backing out moves at once.
+TEST(GraspRobot, TheArmNeverHitsTheTableOrItsOwnBody)
+{
+  ros::NodeHandle nh, pnh("~");
+  std::string csv, urdf;
+  ASSERT_TRUE(pnh.getParam("motors_csv", csv));
+  ASSERT_TRUE(nh.getParam("robot_description", urdf));
+  ArmModel arm;
+  ASSERT_EQ(arm.load(nh, "/teleop_bridge"), "");
+  k::Workspace ws;
+  ASSERT_EQ(k::loadWorkspace(ros::package::getPath("servosila_engineer") + "/config/workspace.yaml", &ws), "");
+  k::CollisionModel model;
+  ASSERT_EQ(k::CollisionModel::create(urdf, ws, {"waist"}, &model), "");
+  auto nearest = [&](const MotorRow& r)
+  {
+    const KDL::JntArray a = arm.angles(r);
+    Eigen::VectorXd q = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.jointNames().size()));
+    const char* names[4] = {"waist", "shoulder", "elbow", "neck"};
+    for (unsigned j = 0; j < 4; ++j)
+      q[model.jointIndex(names[j])] = a(j);
+    return model.nearest(q, 1.0);
+  };
+  ros::ServiceClient home = nh.serviceClient<std_srvs::Trigger>("/grasp_executor/home");
+  ros::ServiceClient grasp = nh.serviceClient<servosila_engineer::Grasp>("/grasp_executor/grasp");
+  ASSERT_TRUE(home.waitForExistence(ros::Duration(30.0)));
+  ASSERT_TRUE(grasp.waitForExistence(ros::Duration(30.0)));
+  ros::Publisher pad = nh.advertise<sensor_msgs::JointState>("/joy_joint_velocity_cmd", 5);
+  auto goHome = [&]
+  {
+    std_srvs::Trigger h;
+    const double until = wallNow() + 60.0;
+    do
+      ASSERT_TRUE(home.call(h));
+    while (!h.response.success && wallNow() < until && (ros::WallDuration(0.5).sleep(), true));
+    ASSERT_TRUE(h.response.success) << h.response.message;
+  };
+  goHome();
+
+  // The issue's table case: a top grasp 5 cm below the table top.
+  servosila_engineer::Grasp g;
+  g.request.target.header.frame_id = "base_link";
+  g.request.target.pose.position.x = 0.44;
+  g.request.target.pose.position.z = -0.05;
+  g.request.target.pose.orientation.y = std::sin(M_PI / 4);  // Ry(90 deg): the tool's x straight down
+  g.request.target.pose.orientation.w = std::cos(M_PI / 4);
+  const double t0 = wallNow();
+  ASSERT_TRUE(grasp.call(g));
+  const double t1 = wallNow();
+  EXPECT_FALSE(g.response.success) << g.response.message;
+  EXPECT_NE(g.response.message.find("within 0.00 m of table at (0.44, 0.00, 0.00)"), std::string::npos)
+      << g.response.message;
+  std::printf("the table case: %s\n", g.response.message.c_str());
+  ros::WallDuration(0.5).sleep();
+  for (const MotorRow& r : servosila_test::readMotorCsv(csv))
+  {
+    if (r.t > t0 && r.t < t1 + 0.3)
+    {
+      ASSERT_TRUE(r.armStill()) << "the arm moved at " << r.t << " for a refused grasp";
+    }
+  }
+
+  // The pad holds the elbow down (the neck follows it) until it stops.
+  sensor_msgs::JointState down;
+  down.name = {"elbow"};
+  down.velocity = {-0.3};
+  const double p0 = wallNow();
+  for (double t = 0.0; t < 14.0; t += 0.1)
+  {
+    down.header.stamp = ros::Time::now();
+    pad.publish(down);
+    ros::WallDuration(0.1).sleep();
+  }
+  const double p1 = wallNow();
+  double least = 1e9, elbow_2s_before = std::nan(""), elbow_at_end = std::nan("");
+  std::string where;
+  const auto rows = servosila_test::readMotorCsv(csv);
+  for (const MotorRow& r : rows)
+  {
+    if (r.t < p0 || r.t > p1)
+      continue;
+    const k::CollisionModel::Contact c = nearest(r);
+    if (c.pair >= 0 && c.d.distance < least)
+    {
+      least = c.d.distance;
+      where = model.describe(c);
+    }
+    if (r.t <= p1 - 2.0)
+      elbow_2s_before = arm.angles(r)(2);
+    elbow_at_end = arm.angles(r)(2);
+  }
+  // It creeps to a stop (the speed scales with the distance left): over the last 2 s
+  // of the pad's push it moved at most 0.02 rad.
+  std::printf("the pad's elbow down: stopped %.3f m short (%s); the elbow's last 2 s: %.4f rad\n", least, where.c_str(),
+              elbow_at_end - elbow_2s_before);
+  EXPECT_GE(least, 0.01) << where;
+  EXPECT_LT(least, 0.06) << "it stopped early: " << where;
+  EXPECT_LT(std::fabs(elbow_at_end - elbow_2s_before), 0.02) << "the elbow did not stop while the pad held it down";
+
+  // Backing out: the elbow up again moves at once.
+  sensor_msgs::JointState up = down;
+  up.velocity = {0.3};
+  const double b0 = wallNow();
+  for (double t = 0.0; t < 2.0; t += 0.1)
+  {
+    up.header.stamp = ros::Time::now();
+    pad.publish(up);
+    ros::WallDuration(0.1).sleep();
+  }
+  ros::WallDuration(0.5).sleep();
+  const auto after = servosila_test::readMotorCsv(csv);
+  const MotorRow* first = nullptr;
+  const MotorRow* last = nullptr;
+  for (const MotorRow& r : after)
+    if (r.t >= b0)
+    {
+      first = first ? first : &r;
+      last = &r;
+    }
+  ASSERT_TRUE(first && last);
+  EXPECT_GT(arm.angles(*last)(2) - arm.angles(*first)(2), 0.3) << "the elbow did not back out";
+  up.velocity = {0.0};
+  pad.publish(up);
+  ros::WallDuration(1.0).sleep();  // the pad's source times out (0.5 s)
+  goHome();
 }
 
 }  // namespace

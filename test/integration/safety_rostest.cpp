@@ -726,6 +726,15 @@ TEST_F(SafetyTest, AnEngagedBridgeComesUpEngagedUnderANewMaster)
 // goes on sending zero packets; motion resumes on a command after the link is back.
 TEST_F(SafetyTest, TelemetryLostWhileCommandedStopsTracksAndJoints)
 {
+  // The arm starts outstretched, its gripper 5.5 cm over the ground: the elbow folding
+  // down would take it there, where the collision check stops it. The shoulder lifts
+  // it clear first (its own motion, with the tracks still).
+  sensor_msgs::JointState lift;
+  lift.name = {"shoulder"};
+  lift.velocity = {0.5};
+  every100ms(1.5, [&] { gui_joints_.publish(lift); });
+  lift.velocity = {0.0};
+  gui_joints_.publish(lift);
   sensor_msgs::JointState elbow;
   elbow.name = {"elbow"};
   elbow.velocity = {-0.2};

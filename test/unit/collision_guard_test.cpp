@@ -52,9 +52,9 @@ protected:
     ASSERT_EQ(k::loadWorkspace(kSource + "/config/workspace.yaml", &ws), "");
     const std::string urdf = readFile(kSource + "/urdf/servosila_engineer.urdf");
     ASSERT_EQ(k::CollisionModel::create(urdf, ws, {"waist"}, &model_), "");
-    ASSERT_EQ(k::ArmChain::fromUrdf(urdf, "base_link", "gripper_tool_frame", {"waist", "shoulder", "elbow", "neck"},
-                                    &chain_),
-              "");
+    ASSERT_EQ(
+        k::ArmChain::fromUrdf(urdf, "base_link", "gripper_tool_frame", {"waist", "shoulder", "elbow", "neck"}, &chain_),
+        "");
     guard_ = k::CollisionGuard(model_, k::GuardConfig(), bridgeJoints());
     arm_.setMotionGuard(
         [this](const std::array<teleop::GuardSample, teleop::kNumJoints>& s)
@@ -205,8 +205,10 @@ TEST_F(GuardedArm, TheGripperDrivenIntoTheTableFromAboveStopsBeforeIt)
   moveTo(r.q[0], r.q[1], r.q[2], r.q[3]);
   ASSERT_GT(nearest().d.distance, 0.05) << model_.describe(nearest());
   std::printf("over the table: %s\n", model_.describe(nearest()).c_str());
+  // The table is a support surface (config/workspace.yaml): the fingers may come
+  // within 5 mm of it (a top grasp of a 2.5 cm box needs 1.25 cm), never into it.
   const double least = run({{"shoulder", -0.3}}, 10.0);
-  EXPECT_GE(least, 0.01) << model_.describe(nearest());
+  EXPECT_GE(least, 0.003) << model_.describe(nearest());
   EXPECT_NE(model_.describe(nearest()).find("table"), std::string::npos) << model_.describe(nearest());
   // And up again.
   const auto before = angles();

@@ -10,6 +10,7 @@
 
 #include "servosila_engineer/kinematics/grasp_plan.h"
 #include "servosila_engineer/kinematics/joint_motion.h"
+#include "servosila_engineer/kinematics/path_check.h"
 
 namespace k = servosila_engineer::kinematics;
 
@@ -349,4 +350,134 @@ TEST(GraspPlan, AnObliqueApproachNeverPointsBackTowardsTheRobot)
     const Eigen::Matrix3d r = arm.chain.forward(out.q).linear();
     EXPECT_GT(r.col(0).x(), 0.0);
   }
+}
+
+// The executor's path check (issue 30) on the package's URDF and the grasp scene's
+// workspace (config/workspace.yaml: the ground and sim_camera's table).
+namespace
+{
+struct Scene
+{
+  Arm arm;
+  k::CollisionModel model;
+  std::array<int, 4> index{{-1, -1, -1, -1}};
+  Scene()
+  {
+    std::string ws_path = SERVOSILA_URDF;
+    ws_path.replace(ws_path.rfind("/urdf/"), std::string::npos, "/config/workspace.yaml");
+    k::Workspace ws;
+    EXPECT_EQ(k::loadWorkspace(ws_path, &ws), "");
+    EXPECT_EQ(k::CollisionModel::create(readUrdf(), ws, {"waist"}, &model), "");
+    const char* names[4] = {"waist", "shoulder", "elbow", "neck"};
+    for (std::size_t j = 0; j < 4; ++j)
+      index[j] = model.jointIndex(names[j]);
+  }
+  /// The executor's check of a grasp from the observation posture (planMoves: the
+  /// usual staging, the neck first, or through the raised pose).
+  k::PathVerdict check(const Eigen::Isometry3d& target, std::vector<k::MoveRequest>* legs = nullptr)
+  {
+    const k::Joints home(0.0, 1.85, -1.5, 0.15);
+    const k::GraspPlan p = k::planGrasp(arm.ik, k::GraspPlanConfig(), target, home);
+    EXPECT_TRUE(p.ok) << p.reason;
+    k::MovePlanConfig c;
+    c.limits = arm.chain.limits();
+    for (auto& l : c.limits)
+    {
+      l.lower += 0.0873;
+      l.upper -= 0.0873;
+    }
+    std::vector<k::MoveRequest> moves = {{p.q_pregrasp, "the move to the pre-grasp", "pre-grasp", false, true},
+                                         {p.q_grasp, "the approach", "approach", true, false},
+                                         {p.q_lift, "the lift", "lift", true, false}};
+    const Eigen::VectorXd others = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(model.jointNames().size()));
+    k::PathVerdict v;
+    v.reason = k::planMoves(model, index, others, arm.ik, c, home, &moves, &v.tool_path);
+    v.ok = v.reason.empty();
+    if (legs)
+      *legs = moves;
+    // The nearest pair over the legs chosen, checked again in one path.
+    std::vector<k::PathSegment> path;
+    k::Joints from = home;
+    for (const auto& m : moves)
+    {
+      std::string e;
+      const auto staged = k::stagedMove(c.motion, c.limits, from, m.goal, m.name, m.near_support, &e, m.neck_first);
+      path.insert(path.end(), staged.begin(), staged.end());
+      from = m.goal;
+    }
+    const k::PathVerdict all = k::checkPath(model, index, others, path, k::PathCheckConfig(), &arm.chain);
+    v.least = all.least;
+    v.least_pair = all.least_pair;
+    v.samples = all.samples;
+    return v;
+  }
+};
+}  // namespace
+
+TEST(PathCheck, ATopGraspBelowTheTableTopIsRefusedNamingTheBodiesAndWhere)
+{
+  Scene s;
+  // The issue's case: 5 cm below the table top at z = 0.
+  const k::PathVerdict v = s.check(pose(0.44, 0.0, -0.05, -M_PI / 2));
+  EXPECT_FALSE(v.ok);
+  EXPECT_NE(v.reason.find("brings gripper within 0.00 m of table at (0.44, 0.00, 0.00)"), std::string::npos)
+      << v.reason;
+}
+
+TEST(PathCheck, GraspsOnTheTableTopPass)
+{
+  Scene s;
+  // grasp_robot.test's kinds: top grasps of a 2.5 cm box (the tool 1.25 cm over the
+  // table) and a 5 cm one, a side grasp of a 12 cm one far enough out (nearer, the
+  // pre-grasp puts the head at the chassis' front).
+  for (const auto& t :
+       {pose(0.44, 0.05, 0.0125, -M_PI / 2), pose(0.52, -0.08, 0.03, -M_PI / 2), pose(0.57, 0.05, 0.06, 0.0)})
+  {
+    const k::PathVerdict v = s.check(t);
+    EXPECT_TRUE(v.ok) << v.reason;
+    EXPECT_GT(v.least, 0.004) << v.least_pair;
+    // Sampled so finely that the tool moves at most 1 cm between samples (within a leg).
+    int jumps = 0;
+    for (std::size_t i = 1; i < v.tool_path.size(); ++i)
+      jumps += (v.tool_path[i] - v.tool_path[i - 1]).norm() > 0.01 ? 1 : 0;
+    EXPECT_EQ(jumps, 0);
+    std::printf("%d samples, nearest %s\n", v.samples, v.least_pair.c_str());
+  }
+}
+
+TEST(PathCheck, ASideGraspTheUsualStagingSweepsThroughTheChassisGoesNeckFirst)
+{
+  Scene s;
+  // The usual staging runs the arm stage with the neck at its start: the gripper swings
+  // through the chassis' front. planMoves finds the neck first clear.
+  std::vector<k::MoveRequest> legs;
+  const k::PathVerdict v = s.check(pose(0.57, 0.05, 0.06, 0.0), &legs);
+  ASSERT_TRUE(v.ok) << v.reason;
+  ASSERT_GE(legs.size(), 3u);
+  EXPECT_TRUE(legs[0].neck_first || legs.size() > 3) << "the usual staging of the move to the pre-grasp was taken";
+  std::string e;
+  const auto usual = k::stagedMove(k::MotionConfig(), s.arm.chain.limits(), k::Joints(0.0, 1.85, -1.5, 0.15),
+                                   legs[0].goal, "the move to the pre-grasp", false, &e, false);
+  ASSERT_EQ(e, "");
+  const Eigen::VectorXd others = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(s.model.jointNames().size()));
+  const k::PathVerdict direct = k::checkPath(s.model, s.index, others, usual, k::PathCheckConfig());
+  EXPECT_FALSE(direct.ok) << "the usual staging is clear here: this case no longer shows the sweep";
+  std::printf("usual staging: %s\n", direct.reason.c_str());
+}
+
+TEST(PathCheck, StagedMoveHasOneSegmentAStage)
+{
+  Arm arm;
+  std::string e;
+  // The neck would be dragged past its lower limit: it moves first.
+  const auto path = k::stagedMove(k::MotionConfig(), arm.chain.limits(), k::Joints(0.0, 1.0, -2.0, 0.2),
+                                  k::Joints(0.0, 1.0, -1.0, 0.3), "the move", false, &e);
+  ASSERT_EQ(e, "");
+  ASSERT_EQ(path.size(), 3u);
+  EXPECT_EQ(path[0].name, "the move (neck first)");
+  EXPECT_EQ(path[1].name, "the move (waist, shoulder and elbow)");
+  EXPECT_EQ(path[2].name, "the move (neck)");
+  // The arm stage drags the neck by the coupling; the last stage ends at the goal.
+  EXPECT_NEAR(path[1].to[3] - path[1].from[3], -1.0083 * 1.0, 1e-9);
+  EXPECT_TRUE(path[2].to.isApprox(k::Joints(0.0, 1.0, -1.0, 0.3)));
 }

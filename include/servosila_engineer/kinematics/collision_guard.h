@@ -39,9 +39,9 @@ struct GuardJoint
 
 struct GuardVerdict
 {
-  double scale = 1.0;  ///< [0, 1]: of every joint's speed
+  double scale = 1.0;                                         ///< [0, 1]: of every joint's speed
   double distance = std::numeric_limits<double>::infinity();  ///< m, the limiting pair's, now
-  std::string reason;  ///< "" at 1; else "slowed to 40 %: ..." or "stopped: ..."
+  std::string reason;                                         ///< "" at 1; else "slowed to 40 %: ..." or "stopped: ..."
 };
 
 class CollisionGuard
@@ -62,6 +62,9 @@ private:
   /// The model's joint vector at scale s of the look-ahead (s < 0: now).
   Eigen::VectorXd at(const std::vector<GuardJoint>& joints, double s) const;
   void distancesAt(const Eigen::VectorXd& q, std::vector<Distance>* d) const;
+  /// A pair's slowdown and stop distances: the config's, or for a finger link against
+  /// a support surface the workspace's (never larger).
+  void thresholds(std::size_t pair, double* slowdown, double* stop) const;
 
   CollisionModel model_;
   GuardConfig config_;

@@ -40,6 +40,17 @@ struct Workspace
   std::vector<WorldObject> objects;
   /// Link (or world object) names never checked against each other.
   std::vector<std::pair<std::string, std::string>> disabled_pairs;
+  /// The surfaces objects are grasped from (MoveIt's support surface, with a margin):
+  /// the fingers' links may come nearer them than anything else comes to anything,
+  /// never into them. The planner's approach and lift and the live check use these
+  /// distances for those pairs.
+  struct Support
+  {
+    std::vector<std::string> surfaces;  ///< world object names ("ground" for the plane)
+    std::vector<std::string> links;     ///< the fingers' links
+    double clearance = 0.005;           ///< m: the planner's, and the live stop distance
+    double slowdown_distance = 0.02;    ///< m: the live check slows from here
+  } support;
 };
 
 /// Reads a workspace YAML file (config/workspace.yaml documents the format). "" or
@@ -57,15 +68,20 @@ public:
     std::string name;  ///< the link's name less "_link" (base_link: "chassis"), or the world object's
     std::string link;  ///< the URDF link, or the world object's name
     Primitive shape;
-    bool arm = false;                                          ///< moved by the arm's joints
-    bool world = false;                                        ///< a world object (pose fixed in the frame)
-    bool ground = false;                                       ///< the ground plane (shape unused)
-    int link_index = -1;                                       ///< into the model's links; -1 for the world
+    bool arm = false;     ///< moved by the arm's joints
+    bool world = false;   ///< a world object (pose fixed in the frame)
+    bool ground = false;  ///< the ground plane (shape unused)
+    int link_index = -1;  ///< into the model's links; -1 for the world
+    /// A URDF cylinder (its enclosing box) on its link's own revolute axis (the waist's
+    /// turntable): posed without that joint's turn, which moves the cylinder not at all
+    /// (the box would sweep its corners).
+    bool axisymmetric = false;
     Eigen::Isometry3d offset = Eigen::Isometry3d::Identity();  ///< link -> shape, or frame -> object
   };
   struct Pair
   {
-    int a = 0, b = 0;  ///< bodies; a is on the arm
+    int a = 0, b = 0;      ///< bodies; a is on the arm
+    bool support = false;  ///< a finger link against a support surface (Workspace::Support)
   };
 
   /// Reads the URDF's collision geometry below workspace.frame. arm_joints: the arm's

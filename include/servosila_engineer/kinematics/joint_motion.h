@@ -85,8 +85,10 @@ public:
   JointMotion(const MotionConfig& config, const std::vector<JointLimits>& limits);
 
   /// Plans the stages from q_now. "" or why it cannot be done without leaving the
-  /// limits (then nothing moves).
-  std::string start(const Joints& q_now, const Joints& goal);
+  /// limits (then nothing moves). neck_first: the neck moves first even where the
+  /// elbow's drag would keep it within its limits (a path the collision check found
+  /// clear when the usual one is not); ignored where that would leave the limits.
+  std::string start(const Joints& q_now, const Joints& goal, bool neck_first = false);
 
   struct Tick
   {
@@ -98,6 +100,17 @@ public:
   /// the latest reading and when it came; gain: the gain to use now (the caller lowers
   /// it when readings are rare).
   Tick step(const Joints& estimate, const Joints& reading, double reading_time, double now, double gain);
+
+  /// After start(): the corners of the path the stages take from q_now (straight
+  /// lines in joint space between them: the arm stage moves waist, shoulder and elbow
+  /// in proportion, the neck following the elbow), q_now first and the goal last; each
+  /// with the stage that ends there (kIdle for q_now). Only q_now when start() failed.
+  struct Waypoint
+  {
+    Joints q;
+    MoveStage stage;
+  };
+  std::vector<Waypoint> waypoints(const Joints& q_now) const;
 
   MoveStage stage() const { return stage_; }
   const Joints& goal() const { return goal_; }

@@ -32,6 +32,7 @@
 #include "servosila_engineer/kinematics/arm_kinematics.h"
 #include "servosila_engineer/kinematics/grasp_plan.h"
 #include "servosila_engineer/kinematics/joint_motion.h"
+#include "servosila_engineer/kinematics/path_check.h"
 
 namespace servosila_engineer
 {
@@ -51,6 +52,16 @@ struct GraspExecutorParams
   double transform_timeout = 0.5;     ///< s to wait for tf
   kinematics::MotionConfig motion;
   kinematics::GraspPlanConfig plan;
+  /// Issue 30: the whole staged path is checked against the collision model
+  /// (~clearance, ~workspace; docs/collision.md).
+  kinematics::PathCheckConfig path;
+  std::string workspace_file;  ///< config/workspace_open.yaml by default
+  /// A side grasp refused (reach, limits, collision): the same object from above,
+  /// its height from the support surface under it.
+  bool alternative_approach = true;
+  /// m: where both stagings of a move to the pre-grasp (or home) collide, it may go
+  /// through the lower end's tool pose raised by this much.
+  double via_height = 0.15;
 };
 
 class GraspExecutor
@@ -90,7 +101,8 @@ private:
   std::string targetInBase(const geometry_msgs::PoseStamped& target, geometry_msgs::PoseStamped* in_base);
   /// grasp()'s motions: open the gripper, pre-grasp, approach, the errors at the grasp
   /// into *r, close the gripper, lift; "" or why it stopped (the first step that did).
-  std::string executePlan(const kinematics::GraspPlan& plan, Result* r);
+  std::string executePlan(const kinematics::GraspPlan& plan, const std::vector<kinematics::MoveRequest>& moves,
+                          Result* r);
   Result home();
   /// Under one lock: refuses (the reason) when a job runs or the robot cannot be
   /// commanded, else marks a job as running from now; "".
@@ -109,7 +121,7 @@ private:
   /// abortReason() gives one (then zero speeds and a gripper stop go out); "" or why.
   std::string runLoop(const std::function<std::string(double now, bool* finished)>& tick);
   /// One move; "" or why it stopped ("aborted: e-stop").
-  std::string move(const kinematics::Joints& goal, const char* phase);
+  std::string move(const kinematics::Joints& goal, const char* phase, bool neck_first);
   /// Holds still (explicit zero speeds) for seconds, with gripper_cmd = gripper; "" or
   /// why it stopped.
   std::string hold(double seconds, int gripper, const char* phase);
@@ -119,7 +131,20 @@ private:
   void command(const kinematics::Joints& v, double now);
   void commandGripper(int direction);
   bool latestReading(kinematics::Joints* q, double* t);
-  void publishMarkers(const kinematics::GraspPlan& plan, const kinematics::Joints& q_now);
+  /// The markers: the target, and the tool's path as the stages will run it.
+  void publishMarkers(const kinematics::GraspPlan& plan, const std::vector<Eigen::Vector3d>& tool_path);
+  /// Moves (each from the previous goal, from q_now first) as JointMotion stages them,
+  /// checked against the collision model; "" or "refused: ..." naming the stage, the
+  /// two bodies and where. tool_path: the tool's samples, for the markers.
+  std::string checkMoves(const kinematics::Joints& q_now, std::vector<kinematics::MoveRequest>* moves,
+                         std::vector<Eigen::Vector3d>* tool_path);
+  /// The grasp's plan and its checked moves (markers published); "" or why refused.
+  std::string planAndCheck(const Eigen::Isometry3d& target, const kinematics::Joints& q_now,
+                           kinematics::GraspPlan* plan, std::vector<kinematics::MoveRequest>* moves);
+  /// A side grasp's object (its middle at the target, standing on the support surface
+  /// under it, as the thesis's boxes) grasped from above instead: false for a top grasp
+  /// or with no support surface under it.
+  bool topGraspInstead(const Eigen::Isometry3d& side, Eigen::Isometry3d* top, double* height) const;
   void setPhase(const std::string& phase);
   void finish(const Result& r);
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
@@ -132,6 +157,10 @@ private:
   kinematics::ArmChain chain_;
   kinematics::ArmIk ik_;
   std::vector<kinematics::JointLimits> limits_;
+  kinematics::CollisionModel collision_;
+  std::array<int, 4> collision_arm_{{-1, -1, -1, -1}};  ///< the model's index of waist .. neck
+  int collision_flippers_ = -1;                         ///< and of the flippers (-1: none)
+  double flippers_ = 0.0;                               ///< rad, from joint_states (0 until read)
   std::unique_ptr<tf2_ros::Buffer> tf_buffer_;
   std::unique_ptr<tf2_ros::TransformListener> tf_listener_;
 

@@ -253,6 +253,147 @@ std::string loadWorkspace(const std::string& path, Workspace* out)
   return parseWorkspace(s.str(), path, out);
 }
 
+// create()'s steps, on the model being built.
+struct CollisionModel::Builder
+{
+  CollisionModel m;
+  std::vector<urdf::LinkConstSharedPtr> order;  ///< the tree below the frame, parents first
+  std::vector<int> group;                       ///< per link: its rigid group (the link whose joint moves it)
+  std::vector<bool> arm;                        ///< per link: the arm moves it
+  std::vector<int> body_group;                  ///< per body: its link's group (-2: the world)
+
+  /// The link below order[parent] that child's joint holds: "" or why not.
+  std::string addLink(const urdf::LinkConstSharedPtr& child, std::size_t parent,
+                      const std::vector<std::string>& arm_joints)
+  {
+    const urdf::JointConstSharedPtr& j = child->parent_joint;
+    Link l;
+    l.name = child->name;
+    l.parent = static_cast<int>(parent);
+    l.origin = isometry(j->parent_to_joint_origin_transform);
+    l.axis = Eigen::Vector3d(j->axis.x, j->axis.y, j->axis.z);
+    if (j->type == urdf::Joint::REVOLUTE || j->type == urdf::Joint::CONTINUOUS)
+      l.motion = Link::Motion::kRevolute;
+    else if (j->type == urdf::Joint::PRISMATIC)
+      l.motion = Link::Motion::kPrismatic;
+    else if (j->type != urdf::Joint::FIXED)
+      return "joint '" + j->name + "' is floating or planar: not supported";
+    if (l.motion != Link::Motion::kFixed)
+    {
+      if (!(l.axis.norm() > 0.0))
+        return "joint '" + j->name + "' has a zero axis";
+      l.axis.normalize();
+      l.joint = static_cast<int>(m.joint_names_.size());
+      m.joint_names_.push_back(j->name);
+    }
+    const int index = static_cast<int>(order.size());
+    order.push_back(child);
+    group.push_back(l.motion != Link::Motion::kFixed ? index : group[parent]);
+    arm.push_back(arm[parent] || std::find(arm_joints.begin(), arm_joints.end(), j->name) != arm_joints.end());
+    m.links_.push_back(l);
+    return "";
+  }
+
+  /// The tree below root, breadth first.
+  std::string readTree(const urdf::LinkConstSharedPtr& root, const std::vector<std::string>& arm_joints)
+  {
+    order = {root};
+    group = {-1};
+    arm = {false};
+    m.links_.push_back(Link{root->name});
+    for (std::size_t i = 0; i < order.size(); ++i)
+      for (const auto& child : order[i]->child_links)
+      {
+        const std::string e = addLink(child, i, arm_joints);
+        if (!e.empty())
+          return e;
+      }
+    for (const std::string& j : arm_joints)
+      if (m.jointIndex(j) < 0)
+        return "no movable joint '" + j + "' below '" + root->name + "' in the URDF";
+    return "";
+  }
+
+  /// Every collision element of every link.
+  std::string addRobotBodies()
+  {
+    for (std::size_t i = 0; i < order.size(); ++i)
+      for (const auto& c : order[i]->collision_array)
+      {
+        if (!c || !c->geometry)
+          continue;
+        Body b;
+        b.link = order[i]->name;
+        b.name = bodyName(b.link);
+        b.arm = arm[i];
+        b.link_index = static_cast<int>(i);
+        b.offset = isometry(c->origin);
+        // A cylinder on its link's revolute axis (the waist's turntable): its pose
+        // skips that joint's turn.
+        const Link& own = m.links_[i];
+        const Eigen::Vector3d cz = b.offset.linear().col(2), c0 = b.offset.translation();
+        b.axisymmetric = c->geometry->type == urdf::Geometry::CYLINDER && own.motion == Link::Motion::kRevolute &&
+                         std::fabs(std::fabs(cz.dot(own.axis)) - 1.0) < 1e-9 &&
+                         (c0 - own.axis * own.axis.dot(c0)).norm() < 1e-9;
+        const std::string e = primitiveOf(*c->geometry, b.link, &b.shape);
+        if (!e.empty())
+          return e;
+        m.bodies_.push_back(b);
+        body_group.push_back(group[i]);
+      }
+    return "";
+  }
+
+  /// The workspace's objects and the ground.
+  void addWorld(const Workspace& workspace)
+  {
+    for (const WorldObject& w : workspace.objects)
+    {
+      Body b;
+      b.name = b.link = w.name;
+      b.shape = w.shape;
+      b.world = true;
+      b.offset = w.pose;
+      m.bodies_.push_back(b);
+      body_group.push_back(-2);
+    }
+    if (workspace.ground)
+    {
+      Body b;
+      b.name = b.link = "ground";
+      b.world = b.ground = true;
+      m.bodies_.push_back(b);
+      body_group.push_back(-2);
+    }
+    for (const Body& b : m.bodies_)
+      m.bounding_.push_back(b.ground ? 0.0 : b.shape.boundingRadius());
+  }
+
+  /// The arm against everything not fixed to it, less the disabled pairs; the fingers
+  /// against a support surface marked.
+  void choosePairs(const Workspace& workspace)
+  {
+    const Workspace::Support& sup = workspace.support;
+    auto listed = [](const std::vector<std::string>& names, const std::string& n)
+    { return std::find(names.begin(), names.end(), n) != names.end(); };
+    for (std::size_t a = 0; a < m.bodies_.size(); ++a)
+    {
+      if (!m.bodies_[a].arm)
+        continue;
+      for (std::size_t b = 0; b < m.bodies_.size(); ++b)
+      {
+        const bool counted_already = m.bodies_[b].arm && b <= a;
+        if (counted_already || body_group[a] == body_group[b] ||
+            disabled(workspace, m.bodies_[a].link, m.bodies_[b].link))
+          continue;
+        const bool support =
+            m.bodies_[b].world && listed(sup.surfaces, m.bodies_[b].link) && listed(sup.links, m.bodies_[a].link);
+        m.pairs_.push_back(Pair{static_cast<int>(a), static_cast<int>(b), support});
+      }
+    }
+  }
+};
+
 std::string CollisionModel::create(const std::string& urdf_xml, const Workspace& workspace,
                                    const std::vector<std::string>& arm_joints, CollisionModel* out)
 {
@@ -262,116 +403,16 @@ std::string CollisionModel::create(const std::string& urdf_xml, const Workspace&
   const urdf::LinkConstSharedPtr root = model.getLink(workspace.frame);
   if (!root)
     return "no link '" + workspace.frame + "' (the workspace's frame) in the URDF";
-  CollisionModel m;
-  m.workspace_ = workspace;
-  // The tree below the frame, parents first; each link's rigid group (the nearest link
-  // above it, or itself, whose joint moves) and whether the arm moves it.
-  std::vector<urdf::LinkConstSharedPtr> order{root};
-  std::vector<int> group{-1};
-  std::vector<bool> arm{false};
-  m.links_.push_back(Link{root->name});
-  for (std::size_t i = 0; i < order.size(); ++i)
-  {
-    for (const auto& child : order[i]->child_links)
-    {
-      const urdf::JointConstSharedPtr& j = child->parent_joint;
-      Link l;
-      l.name = child->name;
-      l.parent = static_cast<int>(i);
-      l.origin = isometry(j->parent_to_joint_origin_transform);
-      l.axis = Eigen::Vector3d(j->axis.x, j->axis.y, j->axis.z);
-      if (j->type == urdf::Joint::REVOLUTE || j->type == urdf::Joint::CONTINUOUS)
-        l.motion = Link::Motion::kRevolute;
-      else if (j->type == urdf::Joint::PRISMATIC)
-        l.motion = Link::Motion::kPrismatic;
-      else if (j->type != urdf::Joint::FIXED)
-        return "joint '" + j->name + "' is floating or planar: not supported";
-      if (l.motion != Link::Motion::kFixed)
-      {
-        if (!(l.axis.norm() > 0.0))
-          return "joint '" + j->name + "' has a zero axis";
-        l.axis.normalize();
-        l.joint = static_cast<int>(m.joint_names_.size());
-        m.joint_names_.push_back(j->name);
-      }
-      const int index = static_cast<int>(order.size());
-      order.push_back(child);
-      group.push_back(l.motion != Link::Motion::kFixed ? index : group[i]);
-      arm.push_back(arm[i] || std::find(arm_joints.begin(), arm_joints.end(), j->name) != arm_joints.end());
-      m.links_.push_back(l);
-    }
-  }
-  for (const std::string& j : arm_joints)
-    if (m.jointIndex(j) < 0)
-      return "no movable joint '" + j + "' below '" + workspace.frame + "' in the URDF";
-  // The bodies: every collision element of every link, then the world.
-  std::vector<int> body_group;
-  for (std::size_t i = 0; i < order.size(); ++i)
-  {
-    for (const auto& c : order[i]->collision_array)
-    {
-      if (!c || !c->geometry)
-        continue;
-      Body b;
-      b.link = order[i]->name;
-      b.name = bodyName(b.link);
-      b.arm = arm[i];
-      b.link_index = static_cast<int>(i);
-      b.offset = isometry(c->origin);
-      // A cylinder on its link's revolute axis (the waist's turntable): its pose skips
-      // that joint's turn.
-      const Link& own = m.links_[i];
-      const Eigen::Vector3d cz = b.offset.linear().col(2), c0 = b.offset.translation();
-      b.axisymmetric = c->geometry->type == urdf::Geometry::CYLINDER && own.motion == Link::Motion::kRevolute &&
-                       std::fabs(std::fabs(cz.dot(own.axis)) - 1.0) < 1e-9 &&
-                       (c0 - own.axis * own.axis.dot(c0)).norm() < 1e-9;
-      const std::string e = primitiveOf(*c->geometry, b.link, &b.shape);
-      if (!e.empty())
-        return e;
-      m.bodies_.push_back(b);
-      body_group.push_back(group[i]);
-    }
-  }
-  for (const WorldObject& w : workspace.objects)
-  {
-    Body b;
-    b.name = b.link = w.name;
-    b.shape = w.shape;
-    b.world = true;
-    b.offset = w.pose;
-    m.bodies_.push_back(b);
-    body_group.push_back(-2);
-  }
-  if (workspace.ground)
-  {
-    Body b;
-    b.name = b.link = "ground";
-    b.world = b.ground = true;
-    m.bodies_.push_back(b);
-    body_group.push_back(-2);
-  }
-  for (const Body& b : m.bodies_)
-    m.bounding_.push_back(b.ground ? 0.0 : b.shape.boundingRadius());
-  // The pairs: arm against everything else not fixed to it, less the disabled.
-  for (std::size_t a = 0; a < m.bodies_.size(); ++a)
-  {
-    if (!m.bodies_[a].arm)
-      continue;
-    for (std::size_t b = 0; b < m.bodies_.size(); ++b)
-    {
-      const bool counted_already = m.bodies_[b].arm && b <= a;
-      if (counted_already || body_group[a] == body_group[b] ||
-          disabled(workspace, m.bodies_[a].link, m.bodies_[b].link))
-        continue;
-      const Workspace::Support& sup = workspace.support;
-      const bool support =
-          m.bodies_[b].world &&
-          std::find(sup.surfaces.begin(), sup.surfaces.end(), m.bodies_[b].link) != sup.surfaces.end() &&
-          std::find(sup.links.begin(), sup.links.end(), m.bodies_[a].link) != sup.links.end();
-      m.pairs_.push_back(Pair{static_cast<int>(a), static_cast<int>(b), support});
-    }
-  }
-  *out = m;
+  Builder b;
+  b.m.workspace_ = workspace;
+  std::string e = b.readTree(root, arm_joints);
+  if (e.empty())
+    e = b.addRobotBodies();
+  if (!e.empty())
+    return e;
+  b.addWorld(workspace);
+  b.choosePairs(workspace);
+  *out = b.m;
   return "";
 }
 

@@ -403,6 +403,9 @@ RtspServer::RtspServer(const ServerConfig& config, RtspMount::LogFn log) : confi
   server_ = gst_rtsp_server_new();
   gst_rtsp_server_set_address(server_, config.address.c_str());
   gst_rtsp_server_set_service(server_, std::to_string(config.port).c_str());
+  // The kernel's accept queue (gst-rtsp-server's default is 5): a burst of connections
+  // waits in it instead of in SYN retries of a second, and the caps below decide.
+  gst_rtsp_server_set_backlog(server_, std::max(16, config.max_connections));
   if (!users.empty())
   {
     auth_ = gst_rtsp_auth_new();

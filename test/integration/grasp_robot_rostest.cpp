@@ -198,9 +198,9 @@ TEST(GraspRobot, GraspsRandomTable5BoxesSeenByTheRobotsCamera)
 }
 
 // Issue 30 on the real processes: the planner refuses a grasp into the table before
-// anything moves; the pad holding the elbow down from the observation posture (the
-// tool came down to z = 0.002 m inside the chassis before) stops with at least 0.01 m
-// left, judged on the mock's recorded encoders through the URDF's collision model;
+// anything moves; the pad holding the shoulder and elbow down from the observation
+// posture (the elbow alone brought the tool to z = 0.002 m inside the chassis before)
+// stops with at least 0.01 m left, judged on the mock's recorded encoders through the URDF's collision model;
 // and backing out moves at once.
 TEST(GraspRobot, TheArmNeverHitsTheTableOrItsOwnBody)
 {
@@ -262,10 +262,11 @@ TEST(GraspRobot, TheArmNeverHitsTheTableOrItsOwnBody)
     }
   }
 
-  // The pad holds the elbow down (the neck follows it) until it stops.
+  // The pad holds the shoulder and the elbow down (the neck follows the elbow) until
+  // they stop.
   sensor_msgs::JointState down;
-  down.name = {"elbow"};
-  down.velocity = {-0.3};
+  down.name = {"shoulder", "elbow"};
+  down.velocity = {-0.3, -0.3};
   const double p0 = wallNow();
   for (double t = 0.0; t < 14.0; t += 0.1)
   {
@@ -292,15 +293,16 @@ TEST(GraspRobot, TheArmNeverHitsTheTableOrItsOwnBody)
     elbow_at_end = arm.angles(r)(2);
   }
   // It creeps to a stop (the speed scales with the distance left): over the last 2 s
-  // of the pad's push it moved at most 0.02 rad.
-  std::printf("the pad's elbow down: stopped %.3f m short (%s); the elbow's last 2 s: %.4f rad\n", least, where.c_str(),
-              elbow_at_end - elbow_2s_before);
+  // of the pad's push the elbow moved at most 0.02 rad.
+  std::printf("the pad's shoulder and elbow down: stopped %.3f m short (%s); the elbow's last 2 s: %.4f rad\n", least,
+              where.c_str(), elbow_at_end - elbow_2s_before);
   EXPECT_GE(least, 0.01) << where;
   EXPECT_LT(least, 0.06) << "it stopped early: " << where;
   EXPECT_LT(std::fabs(elbow_at_end - elbow_2s_before), 0.02) << "the elbow did not stop while the pad held it down";
 
   // Backing out: the elbow up again moves at once.
-  sensor_msgs::JointState up = down;
+  sensor_msgs::JointState up;
+  up.name = {"elbow"};
   up.velocity = {0.3};
   const double b0 = wallNow();
   for (double t = 0.0; t < 2.0; t += 0.1)

@@ -589,8 +589,16 @@ TEST(Stereo, BadInputIsRefusedAndCountedNotACrash)
   pair(mono_l, info_l, mono_r, uncalibrated);
   pair(mono_l, nan, mono_r, info_r);
   pair(mono_l, info_l, small, small_info);  // sizes differ
+  // Issue 30: regions of interest that differ (image_geometry's StereoCameraModel asserts
+  // they are one, and an assert would take the whole manager down).
+  sensor_msgs::CameraInfo roi_l = info_l;
+  roi_l.roi.x_offset = 8;
+  roi_l.roi.y_offset = 4;
+  roi_l.roi.width = kW - 16;
+  roi_l.roi.height = kH - 8;
+  pair(mono_l, roi_l, mono_r, info_r);
   EXPECT_TRUE(waitFor(
-      [&] { return rig->pairing(&after) && value(after, "refused inputs") >= value(before, "refused inputs") + 4; },
+      [&] { return rig->pairing(&after) && value(after, "refused inputs") >= value(before, "refused inputs") + 5; },
       10.0));
   std::printf("refused: %.0f bad pairs (last: %s)\n", value(after, "refused inputs") - value(before, "refused inputs"),
               [&]
@@ -601,7 +609,15 @@ TEST(Stereo, BadInputIsRefusedAndCountedNotACrash)
                 return std::string();
               }()
                   .c_str());
-  EXPECT_EQ(value(after, "refused inputs") - value(before, "refused inputs"), 4.0);
+  EXPECT_EQ(value(after, "refused inputs") - value(before, "refused inputs"), 5.0);
+  const std::string last = [&]
+  {
+    for (const auto& kv : after.values)
+      if (kv.key == "last refusal")
+        return kv.value;
+    return std::string();
+  }();
+  EXPECT_NE(last.find("ROIs differ"), std::string::npos) << last;
   // Still working.
   EXPECT_TRUE(feedUntil(
       &t, [&] { return out.disparity(t) != nullptr; }, 30.0));

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 #include <netinet/in.h>
 #include <nodelet/NodeletUnload.h>
+#include <poll.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/CameraInfo.h>
@@ -460,6 +461,10 @@ TEST_F(VideoStreamTest, AConnectionFloodIsCappedAndTheViewerKeepsItsFrames)
     inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
     const int rc = connect(fd, reinterpret_cast<sockaddr*>(&to), sizeof to);
     ASSERT_TRUE(rc == 0 || errno == EINPROGRESS) << std::strerror(errno);
+    // One at a time, each until it is established (the server's listen backlog is 5:
+    // a burst would mostly wait for SYN retries).
+    pollfd p{fd, POLLOUT, 0};
+    ASSERT_EQ(poll(&p, 1, 2000), 1) << "connection " << fds.size() << " from " << source << " not established in 2 s";
   };
   for (int peer = 2; peer <= 21; ++peer)
     for (int i = 0; i < 10; ++i)

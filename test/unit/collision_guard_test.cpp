@@ -11,6 +11,8 @@
 
 #include <gtest/gtest.h>
 
+#include "servosila_test/package_files.h"
+
 #include "servosila_engineer/kinematics/arm_kinematics.h"
 #include "servosila_engineer/mock/mock_robot.h"
 #include "servosila_engineer/protocol/si_conversion.h"
@@ -25,13 +27,7 @@ namespace
 {
 const std::string kSource = SERVOSILA_SOURCE_DIR;
 
-std::string readFile(const std::string& path)
-{
-  std::ifstream f(path);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using servosila_test::readFile;
 
 std::vector<std::string> bridgeJoints()
 {

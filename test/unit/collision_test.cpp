@@ -11,6 +11,8 @@
 
 #include <gtest/gtest.h>
 
+#include "servosila_test/package_files.h"
+
 #include "servosila_engineer/kinematics/arm_kinematics.h"
 
 namespace k = servosila_engineer::kinematics;
@@ -20,13 +22,7 @@ namespace
 {
 const std::string kSource = SERVOSILA_SOURCE_DIR;
 
-std::string readFile(const std::string& path)
-{
-  std::ifstream f(path);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using servosila_test::readFile;
 
 Eigen::Isometry3d pose(double x, double y, double z, double roll = 0, double pitch = 0, double yaw = 0)
 {

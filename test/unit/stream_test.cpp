@@ -4,9 +4,12 @@
 #include <glib.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <poll.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <unistd.h>
+#include <cerrno>
+#include <cstring>
 
 #include <algorithm>
 #include <atomic>
@@ -504,6 +507,78 @@ TEST(RtspStream, UnknownMountIs404AndMaxClientsIs503)
   const std::size_t before = rx.count();
   EXPECT_TRUE(waitFor([&] { return rx.count() >= before + 10; }, 10.0)) << "the first client goes on";
   first.stop();
+  cam.stop();
+}
+
+// Issue 30: the server accepts before authentication, so a flood of connections could
+// exhaust the file descriptors of the process that holds the cameras. Over
+// max_connections in all, or max_connections_per_peer from one address, a connection is
+// closed as soon as it is accepted (the peer sees the close), counted; the client that
+// was watching goes on.
+TEST(RtspStream, ConnectionsOverTheCapsAreClosedOnArrival)
+{
+  const int port = freePort();
+  ServerConfig sc;
+  sc.address = "127.0.0.1";
+  sc.port = port;
+  sc.max_connections = 12;
+  sc.max_connections_per_peer = 4;
+  auto server = acquireServer(sc);
+  FakeCamera cam("mono8", 160, 120, 30);
+  RtspMount mount(server, "/rear", EncoderConfig{}, 2, cam.activeFn(), {});
+  cam.start(&mount);
+  Received rx;
+  StreamReceiver viewer(receiverFor(port, "/rear"), rx.fn());
+  viewer.start();
+  ASSERT_TRUE(waitFor([&] { return rx.count() >= 5; }, 30.0));
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<int> fds;
+  auto open_from = [&](const std::string& source)
+  {
+    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+    ASSERT_GE(fd, 0);
+    fds.push_back(fd);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    ASSERT_EQ(inet_pton(AF_INET, source.c_str(), &a.sin_addr), 1);
+    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0) << source << ": " << std::strerror(errno);
+    sockaddr_in to{};
+    to.sin_family = AF_INET;
+    to.sin_port = htons(static_cast<std::uint16_t>(port));
+    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
+    ASSERT_EQ(connect(fd, reinterpret_cast<sockaddr*>(&to), sizeof to), 0) << std::strerror(errno);
+  };
+  // 6 from each of 5 addresses (4 each may stay), then 10 from the viewer's own.
+  for (int peer = 2; peer <= 6; ++peer)
+    for (int i = 0; i < 6; ++i)
+      open_from("127.0.0." + std::to_string(peer));
+  for (int i = 0; i < 10; ++i)
+    open_from("127.0.0.1");
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  // Per peer: 5 x 2 over the cap; then the total: 12 less the viewer and the 20 kept
+  // ... the total cap (12) is reached first: every connection after 11 more is closed.
+  EXPECT_TRUE(waitFor([&] { return serverStats(*server).refused_connections >= 40u + 1u - 12u; }, 10.0))
+      << serverStats(*server).refused_connections << " closed on arrival";
+  EXPECT_LE(serverStats(*server).connections, 12);
+  // The closed ones read EOF.
+  int closed = 0;
+  for (int fd : fds)
+  {
+    pollfd p{fd, POLLIN, 0};
+    char c = 0;
+    if (poll(&p, 1, 300) == 1 && recv(fd, &c, 1, MSG_DONTWAIT) == 0)
+      ++closed;
+  }
+  EXPECT_EQ(static_cast<std::uint64_t>(closed), serverStats(*server).refused_connections);
+  const std::size_t before = rx.count();
+  EXPECT_TRUE(waitFor([&] { return rx.count() >= before + 10; }, 10.0)) << "the viewer goes on";
+  std::printf("40 connections in %.3f s: %llu closed on arrival, %d open\n", took,
+              static_cast<unsigned long long>(serverStats(*server).refused_connections),
+              serverStats(*server).connections);
+  for (int fd : fds)
+    close(fd);
+  EXPECT_TRUE(waitFor([&] { return serverStats(*server).connections <= 1; }, 10.0));
+  viewer.stop();
   cam.stop();
 }
 

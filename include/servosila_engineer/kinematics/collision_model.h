@@ -117,6 +117,7 @@ public:
   std::string describe(const Contact& c) const;
 
 private:
+  struct Builder;  // create()'s steps (collision_model.cpp)
   struct Link
   {
     std::string name;

@@ -168,7 +168,7 @@ std::string parseWorkspaceNode(const YAML::Node& root, const std::string& where,
     for (std::size_t i = 0; i < root["objects"].size(); ++i)
     {
       WorldObject w;
-      const std::string e = parseObject(root["objects"][i], where + ": objects[" + std::to_string(i) + "]", &w);
+      std::string e = parseObject(root["objects"][i], where + ": objects[" + std::to_string(i) + "]", &w);
       if (!e.empty())
         return e;
       ws->objects.push_back(w);
@@ -231,7 +231,7 @@ std::string parseWorkspace(const std::string& yaml, const std::string& where, Wo
   Workspace ws;
   try
   {
-    const std::string e = parseWorkspaceNode(YAML::Load(yaml), where, &ws);
+    std::string e = parseWorkspaceNode(YAML::Load(yaml), where, &ws);
     if (!e.empty())
       return e;
   }
@@ -304,7 +304,7 @@ struct CollisionModel::Builder
     for (std::size_t i = 0; i < order.size(); ++i)
       for (const auto& child : order[i]->child_links)
       {
-        const std::string e = addLink(child, i, arm_joints);
+        std::string e = addLink(child, i, arm_joints);
         if (!e.empty())
           return e;
       }
@@ -335,7 +335,7 @@ struct CollisionModel::Builder
         b.axisymmetric = c->geometry->type == urdf::Geometry::CYLINDER && own.motion == Link::Motion::kRevolute &&
                          std::fabs(std::fabs(cz.dot(own.axis)) - 1.0) < 1e-9 &&
                          (c0 - own.axis * own.axis.dot(c0)).norm() < 1e-9;
-        const std::string e = primitiveOf(*c->geometry, b.link, &b.shape);
+        std::string e = primitiveOf(*c->geometry, b.link, &b.shape);
         if (!e.empty())
           return e;
         m.bodies_.push_back(b);

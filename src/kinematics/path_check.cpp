@@ -145,7 +145,7 @@ std::string planMoves(const CollisionModel& model, const std::array<int, 4>& arm
   for (MoveRequest m : *moves)
   {
     std::vector<Eigen::Vector3d> path;
-    const std::string direct = planLeg(model, arm_index, others, chain, config, from, &m, &path);
+    std::string direct = planLeg(model, arm_index, others, chain, config, from, &m, &path);
     if (direct.empty())
     {
       legs.push_back(m);

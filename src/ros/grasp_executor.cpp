@@ -443,7 +443,7 @@ std::string GraspExecutor::checkMoves(const k::Joints& q_now, std::vector<k::Mov
   c.path = params_.path;
   c.via_height = params_.via_height;
   const std::size_t asked = moves->size();
-  const std::string refused = k::planMoves(collision_, collision_arm_, others, ik_, c, q_now, moves, tool_path);
+  std::string refused = k::planMoves(collision_, collision_arm_, others, ik_, c, q_now, moves, tool_path);
   if (refused.empty() && moves->size() != asked)
     ROS_INFO("grasp_executor: a move goes through the tool raised %.2f m: the direct way collides", params_.via_height);
   return refused;
@@ -496,7 +496,7 @@ std::string GraspExecutor::planAndCheck(const Eigen::Isometry3d& target, const k
   moves->push_back({plan->q_grasp, "the approach", "approach", true, false});
   moves->push_back({plan->q_lift, "the lift", "lift", true, false});
   std::vector<Eigen::Vector3d> tool_path;
-  const std::string blocked = checkMoves(q_now, moves, &tool_path);
+  std::string blocked = checkMoves(q_now, moves, &tool_path);
   publishMarkers(*plan, tool_path);
   return blocked;
 }

@@ -1082,7 +1082,7 @@ void TeleopBridge::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
     status.mergeSummary(diagnostic_msgs::DiagnosticStatus::WARN, "collision check: " + arm.guard.reason);
   }
   diagnoseSafety(status, now);
-  status.add("collision check", !collision_guard_      ? std::string("off (~collision_checking false)")
+  status.add("collision check", !collision_guard_          ? std::string("off (~collision_checking false)")
                                 : arm.guard.reason.empty() ? std::string("clear")
                                                            : arm.guard.reason);
   status.add("link", teleop::linkStateText(link_state));

@@ -297,8 +297,8 @@ void ArmController::guardMotion(std::array<double, kNumJoints>* v, bool arm_mode
   // What the robot will do with the packet: waist, shoulder and the neck alone only
   // in arm mode; the elbow drags the neck; the flippers run at their own speed.
   std::array<double, kNumJoints> moves{};
-  const std::size_t w = idx(Joint::kWaist), s = idx(Joint::kShoulder), e = idx(Joint::kElbow),
-                    n = idx(Joint::kNeck), f = idx(Joint::kFlippers);
+  const std::size_t w = idx(Joint::kWaist), s = idx(Joint::kShoulder), e = idx(Joint::kElbow), n = idx(Joint::kNeck),
+                    f = idx(Joint::kFlippers);
   moves[w] = arm_mode_free ? (*v)[w] : 0.0;
   moves[s] = arm_mode_free ? (*v)[s] : 0.0;
   moves[e] = (*v)[e];

@@ -70,8 +70,8 @@ struct TeleopBridgeParams
   // Issue 30: every joint command checked against the collision model (the URDF's
   // <collision> bodies and the workspace file), docs/collision.md.
   bool collision_checking = true;
-  std::string workspace_file;             // config/workspace.yaml by default
-  kinematics::GuardConfig collision;      // ~collision_slowdown_distance, ~collision_stop_distance
+  std::string workspace_file;         // config/workspace.yaml by default
+  kinematics::GuardConfig collision;  // ~collision_slowdown_distance, ~collision_stop_distance
 };
 
 /// Reads and checks the bridge's private parameters (src/ros/teleop_bridge_params.cpp).

@@ -360,6 +360,15 @@ std::string mm(double m)
 }
 }  // namespace
 
+std::string metres(double m)
+{
+  if (std::fabs(m) < 0.005)
+    m = 0.0;  // no "-0.00"
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f", m);
+  return b;
+}
+
 Primitive Primitive::sphere(double r)
 {
   Primitive p;

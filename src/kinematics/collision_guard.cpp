@@ -57,16 +57,6 @@ void CollisionGuard::distancesAt(const Eigen::VectorXd& q, std::vector<Distance>
   model_.distances(poses, config_.slowdown_distance, d);
 }
 
-namespace
-{
-std::string fixed2(double v)
-{
-  char b[32];
-  std::snprintf(b, sizeof b, "%.2f", std::max(0.0, v));
-  return b;
-}
-}  // namespace
-
 GuardVerdict CollisionGuard::check(const std::vector<GuardJoint>& joints) const
 {
   GuardVerdict v;
@@ -139,7 +129,7 @@ GuardVerdict CollisionGuard::check(const std::vector<GuardJoint>& joints) const
   char pct[16];
   std::snprintf(pct, sizeof pct, "%.0f", 100.0 * v.scale);
   v.reason = (v.scale <= 0.0 ? std::string("stopped: ") : "slowed to " + std::string(pct) + " %: ") + a + " " +
-             fixed2(v.distance) + " m from " + b + " and closing";
+             metres(std::max(0.0, v.distance)) + " m from " + b + " and closing";
   return v;
 }
 

@@ -67,15 +67,6 @@ std::string primitiveOf(const urdf::Geometry& g, const std::string& link, Primit
   return where + "its collision geometry is a mesh; give a box, cylinder or sphere";
 }
 
-std::string fixed2(double v)
-{
-  if (std::fabs(v) < 0.005)
-    v = 0.0;  // no "-0.00"
-  char b[32];
-  std::snprintf(b, sizeof b, "%.2f", v);
-  return b;
-}
-
 // --- the workspace file ------------------------------------------------------------
 
 bool numbers(const YAML::Node& n, std::size_t count, std::vector<double>* out)
@@ -504,9 +495,9 @@ std::string CollisionModel::describe(const Contact& c) const
     return "nothing within reach";
   const Pair& p = pairs_[static_cast<std::size_t>(c.pair)];
   const Eigen::Vector3d& at = c.d.point_b;
-  return bodies_[static_cast<std::size_t>(p.a)].name + " within " + fixed2(std::max(0.0, c.d.distance)) + " m of " +
-         bodies_[static_cast<std::size_t>(p.b)].name + " at (" + fixed2(at.x()) + ", " + fixed2(at.y()) + ", " +
-         fixed2(at.z()) + ")";
+  return bodies_[static_cast<std::size_t>(p.a)].name + " within " + metres(std::max(0.0, c.d.distance)) + " m of " +
+         bodies_[static_cast<std::size_t>(p.b)].name + " at (" + metres(at.x()) + ", " + metres(at.y()) + ", " +
+         metres(at.z()) + ")";
 }
 
 }  // namespace kinematics

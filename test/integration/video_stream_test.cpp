@@ -6,19 +6,14 @@
 //  - max_fps and bitrate change at runtime (dynamic_reconfigure) without a reconnect;
 //  - start-up refuses an unknown encoder, naming it, and an auth file others can read;
 //  - serving all interfaces without authentication is said at WARN, once per process.
-#include <arpa/inet.h>
 #include <dynamic_reconfigure/Reconfigure.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
 #include <nodelet/NodeletUnload.h>
-#include <poll.h>
 #include <ros/ros.h>
 #include <rosgraph_msgs/Log.h>
 #include <sensor_msgs/CameraInfo.h>
 #include <sensor_msgs/Image.h>
-#include <sys/socket.h>
 #include <sys/stat.h>
-#include <unistd.h>
 
 #include <cerrno>
 #include <cstdio>
@@ -30,6 +25,7 @@
 #include <vector>
 
 #include "servosila_test/camera_helpers.h"
+#include "servosila_test/loopback_connect.h"
 #include "servosila_test/startup_failure.h"
 #include "servosila_test/wait_for.h"
 
@@ -448,23 +444,10 @@ TEST_F(VideoStreamTest, AConnectionFloodIsCappedAndTheViewerKeepsItsFrames)
   std::vector<int> fds;
   auto open_from = [&](const std::string& source)
   {
-    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_NONBLOCK | SOCK_CLOEXEC, 0);
-    ASSERT_GE(fd, 0);
+    std::string e;
+    const int fd = servosila_test::connectFromLoopback(source, port, &e);
+    ASSERT_GE(fd, 0) << "connection " << fds.size() << ": " << e;
     fds.push_back(fd);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    ASSERT_EQ(inet_pton(AF_INET, source.c_str(), &a.sin_addr), 1);
-    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0) << source;
-    sockaddr_in to{};
-    to.sin_family = AF_INET;
-    to.sin_port = htons(static_cast<std::uint16_t>(port));
-    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
-    const int rc = connect(fd, reinterpret_cast<sockaddr*>(&to), sizeof to);
-    ASSERT_TRUE(rc == 0 || errno == EINPROGRESS) << std::strerror(errno);
-    // One at a time, each until it is established (the server's listen backlog is 5:
-    // a burst would mostly wait for SYN retries).
-    pollfd p{fd, POLLOUT, 0};
-    ASSERT_EQ(poll(&p, 1, 2000), 1) << "connection " << fds.size() << " from " << source << " not established in 2 s";
   };
   for (int peer = 2; peer <= 21; ++peer)
     for (int i = 0; i < 10; ++i)

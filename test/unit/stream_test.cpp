@@ -29,6 +29,7 @@
 #include "servosila_engineer/stream/rtsp_streamer.h"
 #include "servosila_engineer/stream/stream_receiver.h"
 #include "servosila_test/free_port.h"
+#include "servosila_test/loopback_connect.h"
 
 using namespace servosila_engineer::stream;
 
@@ -535,18 +536,10 @@ TEST(RtspStream, ConnectionsOverTheCapsAreClosedOnArrival)
   std::vector<int> fds;
   auto open_from = [&](const std::string& source)
   {
-    const int fd = socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    ASSERT_GE(fd, 0);
+    std::string e;
+    const int fd = servosila_test::connectFromLoopback(source, port, &e);
+    ASSERT_GE(fd, 0) << e;
     fds.push_back(fd);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    ASSERT_EQ(inet_pton(AF_INET, source.c_str(), &a.sin_addr), 1);
-    ASSERT_EQ(bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0) << source << ": " << std::strerror(errno);
-    sockaddr_in to{};
-    to.sin_family = AF_INET;
-    to.sin_port = htons(static_cast<std::uint16_t>(port));
-    inet_pton(AF_INET, "127.0.0.1", &to.sin_addr);
-    ASSERT_EQ(connect(fd, reinterpret_cast<sockaddr*>(&to), sizeof to), 0) << std::strerror(errno);
   };
   // 6 from each of 5 addresses (4 each may stay), then 10 from the viewer's own.
   for (int peer = 2; peer <= 6; ++peer)

@@ -48,6 +48,9 @@ struct Distance
   Eigen::Vector3d point_a = Eigen::Vector3d::Zero(), point_b = Eigen::Vector3d::Zero();
 };
 
+/// m with two decimals, as the collision messages print them ("0.03"; never "-0.00").
+std::string metres(double m);
+
 /// a at pose pa, b at pose pb (both in one frame).
 Distance distance(const Primitive& a, const Eigen::Isometry3d& pa, const Primitive& b, const Eigen::Isometry3d& pb);
 /// a at pose pa against the half-space z <= height (the ground below the plane z =
